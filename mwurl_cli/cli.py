@@ -1,0 +1,217 @@
+"""The mwurl command line: parse, call one library function, print with rich, set the exit code."""
+
+from __future__ import annotations
+
+import functools
+import shlex
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any, Optional
+
+import typer
+
+from mwurl_cli import __version__
+from mwurl_cli.errors import MwurlError
+
+app = typer.Typer(
+    help="Run Multiplicative Weight Update methods and RL baselines on mazes, measured exactly against the optimum.",
+    no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False,
+)
+
+SetOption = Annotated[Optional[list[str]], typer.Option(
+    "--set", metavar="KEY=VALUE", help="Override a config value by its dotted key, e.g. --set methods.q-learning.alpha=0.2 (repeatable).")]
+
+
+def _user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """Turn MwurlError into one `error:` line on stderr and exit code 2; anything else is a bug and keeps its traceback."""
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except MwurlError as e:
+            typer.echo(f"error: {e}", err=True)
+            raise typer.Exit(2) from None
+    return wrapper
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"mwurl {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main(version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit.")] = False) -> None:
+    """Run Multiplicative Weight Update methods and RL baselines on mazes, measured exactly against the optimum."""
+
+
+@app.command()
+@_user_errors
+def run(
+    config: Annotated[Path, typer.Argument(help="YAML experiment config, e.g. configs/quickstart.yaml.")],
+    method: Annotated[Optional[list[str]], typer.Option("--method", "-m", help="Run only this method (repeatable); one the config lacks runs with its defaults.")] = None,
+    maze: Annotated[Optional[list[str]], typer.Option("--maze", help="Run on this maze file instead of the config's (repeatable).")] = None,
+    seeds: Annotated[Optional[int], typer.Option(help="Number of seeds (indices 0..N-1) instead of the config's.")] = None,
+    episodes: Annotated[Optional[int], typer.Option(help="Episodes per method, maze and seed instead of the config's.")] = None,
+    set_: SetOption = None,
+    out: Annotated[Path, typer.Option(help="Folder under which the results folder <name>-<timestamp> is made.")] = Path("results"),
+    jobs: Annotated[Optional[int], typer.Option(help="Worker processes (default: all cores); never changes a result.")] = None,
+) -> None:
+    """Run every method of CONFIG on its mazes and seeds; write CSV logs to a new results folder and print a summary."""
+    from mwurl_cli.config import load_config, select_methods
+    from mwurl_cli.runner import Interrupted, plan_tasks, run_experiment
+
+    options = {"mazes": (maze, "--maze") if maze else None, "seeds": (seeds, "--seeds") if seeds is not None else None,
+               "episodes": (episodes, "--episodes") if episodes is not None else None}
+    cfg = load_config(config, set_ or [], options)
+    if method:
+        cfg = select_methods(cfg, method)
+    if jobs is not None and jobs < 1:
+        raise MwurlError(f"--jobs {jobs}: must be at least 1")
+    tasks = plan_tasks(cfg)
+    command = shlex.join(["mwurl", *sys.argv[1:]])
+    with _progress(len(tasks) * cfg.episodes, len(tasks)) as progress:
+        try:
+            result = run_experiment(cfg, out, jobs, command, progress)
+        except Interrupted as e:
+            progress.stop()
+            typer.echo(f"interrupted: finished rows are kept in {e.run_dir} (manifest status: interrupted)", err=True)
+            raise typer.Exit(130 if e.signum == 2 else 143) from None
+    _print_summary(result.run_dir)
+
+
+@app.command()
+@_user_errors
+def check(config: Annotated[Path, typer.Argument(help="YAML experiment config.")], set_: SetOption = None) -> None:
+    """Validate CONFIG and its mazes without running anything."""
+    from mwurl_cli.config import load_config
+    from mwurl_cli.runner import check_config, plan_tasks
+
+    cfg = load_config(config, set_ or [])
+    mdps = check_config(cfg)
+    typer.echo(f"ok: {config}: {len(cfg.mazes)} maze(s) x {len(cfg.methods)} method(s) x {len(cfg.seeds)} seed(s) = "
+               f"{len(plan_tasks(cfg))} runs of {cfg.episodes} episodes; mazes: "
+               + ", ".join(f"{m.maze.name} ({m.n_states} states)" for m in mdps))
+
+
+@app.command()
+@_user_errors
+def show(
+    maze: Annotated[Path, typer.Argument(help="Maze text file, e.g. mazes/maze10.txt.")],
+    values: Annotated[bool, typer.Option("--values", help="Shade cells by the optimal value and draw greedy arrows.")] = False,
+    config: Annotated[Optional[Path], typer.Option(help="Take dynamics, rewards, gamma and max_steps from this config.")] = None,
+) -> None:
+    """Draw MAZE; with --values also its exact optimal values and an optimal policy."""
+    from rich.console import Console
+
+    from mwurl_cli.maze import load_maze
+    from mwurl_cli.render import render_maze, render_policy
+
+    console = Console()
+    m = load_maze(maze)
+    if not values:
+        console.print(render_maze(m))
+        console.print(f"{m.name}: {m.height}x{m.width}, start {m.start[0] + 1}:{m.start[1] + 1}")
+        return
+    from mwurl_cli.config import load_config
+    from mwurl_cli.mdp import Dynamics, Rewards, build_mdp, greedy_policy, optimal_values
+
+    cfg = load_config(config) if config else None
+    gamma, horizon = (cfg.gamma, cfg.max_steps) if cfg else (1.0, 200)
+    mdp = build_mdp(m, cfg.dynamics if cfg else Dynamics(), cfg.rewards if cfg else Rewards())
+    v, q = optimal_values(mdp, gamma, horizon)
+    console.print(render_policy(m, mdp.state_of_cell, v, greedy_policy(q)))
+    console.print(f"{m.name}: optimal value from the start {v[mdp.start]:.6g} (gamma {gamma:g}, horizon {horizon}); "
+                  "arrows: a best first action, + where several tie; red = low value, green = high")
+
+
+@app.command()
+def methods() -> None:
+    """List the methods with their parameters, defaults and accepted values."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from mwurl_cli.methods import REGISTRY
+    from mwurl_cli.params import fields_of
+
+    console = Console()
+    for spec in REGISTRY.values():
+        table = Table(title=f"{spec.name} — {spec.summary}", title_justify="left", show_lines=False)
+        for col in ("parameter", "default", "accepts", "meaning"):
+            table.add_column(col, overflow="fold")
+        for name, f in fields_of(spec.params).items():
+            table.add_row(name, repr(f.default) if f.default is not None else "null", f.metadata["check"].describe(), f.metadata["doc"])
+        console.print(table)
+
+
+class _Plain:
+    """Progress as plain lines, for output that is not a terminal."""
+
+    def __init__(self, n_tasks: int):
+        self.n_tasks, self.done = n_tasks, 0
+
+    def __call__(self, task: Any, kind: str, n: int) -> None:
+        if kind == "done":
+            self.done += 1
+            typer.echo(f"[{self.done}/{self.n_tasks}] {task.label} done", err=True)
+
+    def stop(self) -> None:
+        pass
+
+
+class _Bar:
+    """A rich progress bar over all episodes of the run."""
+
+    def __init__(self, total: int, n_tasks: int):
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+        self.n_tasks, self.done = n_tasks, 0
+        self.bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("episodes"),
+                            TimeElapsedColumn(), TimeRemainingColumn(), transient=False)
+        self.id = self.bar.add_task(f"0/{n_tasks} runs", total=total)
+
+    def __call__(self, task: Any, kind: str, n: int) -> None:
+        if kind == "episodes":
+            self.bar.advance(self.id, n)
+        elif kind == "done":
+            self.done += 1
+            self.bar.update(self.id, description=f"{self.done}/{self.n_tasks} runs")
+
+    def stop(self) -> None:
+        self.bar.stop()
+
+
+class _progress:
+    """Context manager choosing a rich bar on a terminal and plain lines otherwise."""
+
+    def __init__(self, total: int, n_tasks: int):
+        self.reporter: _Bar | _Plain = _Bar(total, n_tasks) if sys.stderr.isatty() else _Plain(n_tasks)
+
+    def __enter__(self) -> _Bar | _Plain:
+        if isinstance(self.reporter, _Bar):
+            self.reporter.bar.start()
+        return self.reporter
+
+    def __exit__(self, *exc: object) -> None:
+        self.reporter.stop()
+
+
+def _print_summary(run_dir: Path) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    from mwurl_cli.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, read_csv, write_summary
+    from mwurl_cli.stats import summarize_run
+
+    rows = summarize_run(read_csv(run_dir / EPISODES_CSV, EPISODE_COLUMNS), read_csv(run_dir / EVALS_CSV, EVAL_COLUMNS))
+    write_summary(run_dir, rows)
+    table = Table(title="means over seeds; value, gap and success are exact, at the last evaluation", title_justify="left")
+    for col in ("maze", "method", "seeds", "final return", "value", "optimal", "gap", "gap/first", "success"):
+        table.add_column(col, justify="left" if col in ("maze", "method") else "right")
+    for r in rows:
+        table.add_row(r["maze"], r["method"], str(r["seeds"]), f"{r['final_return']:.4g}", f"{r['value']:.4g}",
+                      f"{r['optimal']:.4g}", f"{r['gap']:.4g}", f"{100 * r['gap_vs_first']:.1f}%", f"{r['success']:.3f}")
+    console = Console() if sys.stdout.isatty() else Console(width=120)
+    console.print(table)
+    typer.echo(f"results: {run_dir}")

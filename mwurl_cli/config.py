@@ -1,0 +1,283 @@
+"""YAML + dotted overrides -> a validated, frozen `Config`; every check of user input lives here."""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from mwurl_cli.errors import MwurlError
+from mwurl_cli.mdp import Dynamics, Rewards
+from mwurl_cli.params import Check, coerce, fields_of, param
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The top-level scalars of a config."""
+
+    name: str = param("run", "name of the run; the results folder is results/<name>-<timestamp>", Check("str"))
+    gamma: float = param(1.0, "discount factor in [0, 1]; 1 is the undiscounted return within max_steps", Check("float", 0.0, 1.0))
+    episodes: int = param(500, "episodes per method, maze and seed", Check("int", 1, None))
+    max_steps: int = param(200, "episode length limit H; truncation, not termination; also the horizon of exact evaluation", Check("int", 1, None))
+    seed: int = param(0, "base seed; seed k of the run draws from SeedSequence([seed, k])", Check("int", 0, None))
+    eval_every: int = param(10, "evaluate the current policy exactly every this many episodes (and at 0 and the end)", Check("int", 1, None))
+
+
+@dataclass(frozen=True)
+class Config:
+    """A validated experiment: mazes x methods x seeds, with the model and the run's length."""
+
+    name: str
+    mazes: tuple[Path, ...]
+    dynamics: Dynamics
+    rewards: Rewards
+    gamma: float
+    episodes: int
+    max_steps: int
+    seeds: tuple[int, ...]
+    seed: int
+    eval_every: int
+    methods: tuple[tuple[str, Any], ...]
+    source: str = "<config>"
+
+    @property
+    def method_names(self) -> tuple[str, ...]:
+        return tuple(name for name, _ in self.methods)
+
+    def params_of(self, method: str) -> Any:
+        """The parameter dataclass of one method of this config."""
+        return dict(self.methods)[method]
+
+
+TOP_KEYS = ("name", "mazes", "dynamics", "rewards", "gamma", "episodes", "max_steps", "seeds", "seed", "eval_every", "methods")
+
+
+class _Where:
+    """Where each dotted key of the raw config came from: file:line:col, or the override that set it."""
+
+    def __init__(self, source: str, node: yaml.Node | None):
+        self.source = source
+        self.keys: dict[tuple[str, ...], str] = {}
+        self.values: dict[tuple[str, ...], str] = {}
+        if node is not None:
+            self._walk(node, ())
+
+    def _walk(self, node: yaml.Node, path: tuple[str, ...]) -> None:
+        if isinstance(node, yaml.MappingNode):
+            for k, v in node.value:
+                sub = (*path, str(k.value))
+                self.keys[sub] = self._mark(k)
+                self.values[sub] = self._mark(v)
+                self._walk(v, sub)
+
+    def _mark(self, node: yaml.Node) -> str:
+        return f"{self.source}:{node.start_mark.line + 1}:{node.start_mark.column + 1}"
+
+    def set_origin(self, path: tuple[str, ...], origin: str) -> None:
+        for i in range(1, len(path) + 1):
+            self.keys.setdefault(path[:i], origin)
+        self.keys[path] = self.values[path] = origin
+
+    def key(self, path: tuple[str, ...]) -> str:
+        return self.keys.get(path) or self.value(path[:-1])
+
+    def value(self, path: tuple[str, ...]) -> str:
+        while path and path not in self.values:
+            path = path[:-1]
+        return self.values.get(path, self.source)
+
+
+def load_config(path: str | Path, overrides: list[str] = (), options: dict[str, Any] | None = None) -> Config:
+    """Read a YAML config, apply `--set K=V` overrides and CLI options (dotted key -> value), and validate it."""
+    p = Path(path)
+    if not p.is_file():
+        raise MwurlError(f"{p}: {'is a directory, not a config file' if p.is_dir() else 'no such config file'}")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise MwurlError(f"{p}: not UTF-8 text") from None
+    return parse_config(text, str(p), overrides, options, base_dir=p.parent)
+
+
+def parse_config(text: str, source: str = "<config>", overrides: list[str] = (), options: dict[str, Any] | None = None,
+                 base_dir: Path = Path(".")) -> Config:
+    """Validate config text; every problem raises MwurlError naming the file, line and column or the override."""
+    try:
+        node = yaml.compose(text)
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f"{source}:{mark.line + 1}:{mark.column + 1}" if mark else source
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise MwurlError(f"{where}: YAML syntax error: {problem}") from None
+    if raw is None:
+        raise MwurlError(f"{source}: the config is empty; it needs at least `mazes:` and `methods:`")
+    where = _Where(source, node)
+    if not isinstance(raw, dict):
+        raise MwurlError(f"{source}:1:1: the config must be a mapping of keys ({', '.join(TOP_KEYS)}), not a {type(raw).__name__}")
+    for expr in overrides:
+        key, value = parse_override(expr)
+        _assign(raw, key, value, where, f"--set {expr}")
+    for dotted, value in (options or {}).items():
+        if value is not None:
+            _assign(raw, tuple(dotted.split(".")), value[0], where, value[1])
+    return _validate(raw, where, base_dir)
+
+
+def parse_override(expr: str) -> tuple[tuple[str, ...], Any]:
+    """`a.b.c=value` -> (("a", "b", "c"), value parsed as a YAML scalar or flow list, never evaluated)."""
+    key, sep, text = expr.partition("=")
+    parts = tuple(key.strip().split("."))
+    if not sep or not all(parts):
+        raise MwurlError(f"--set {expr}: expected KEY=VALUE with a dotted KEY, such as --set methods.q-learning.alpha=0.2")
+    try:
+        value = yaml.safe_load(text) if text.strip() else None
+    except yaml.YAMLError:
+        raise MwurlError(f"--set {expr}: the value {text!r} is not a YAML scalar or list") from None
+    if isinstance(value, dict):
+        raise MwurlError(f"--set {expr}: set one key at a time (got a mapping)")
+    return parts, value
+
+
+def _assign(raw: dict, path: tuple[str, ...], value: Any, where: _Where, origin: str) -> None:
+    node = raw
+    for i, part in enumerate(path[:-1]):
+        nxt = node.get(part)
+        if nxt is None:
+            nxt = node[part] = {}
+        if not isinstance(nxt, dict):
+            raise MwurlError(f"{origin}: {'.'.join(path[: i + 1])} is not a mapping, so it has no key {path[i + 1]!r}")
+        node = nxt
+    node[path[-1]] = value
+    where.set_origin(path, origin)
+
+
+def _unknown(key: Any, valid: list[str], path: tuple[str, ...], where: _Where, what: str = "key") -> MwurlError:
+    near = difflib.get_close_matches(str(key), valid, n=1)
+    hint = f"; did you mean {near[0]!r}?" if near else ""
+    dotted = ".".join((*path, str(key)))
+    return MwurlError(f"{where.key((*path, str(key)))}: unknown {what} {dotted!r}{hint} (valid: {', '.join(valid)})")
+
+
+def validate_section(cls: type, raw: Any, path: tuple[str, ...], where: _Where) -> Any:
+    """Build the parameter dataclass `cls` from a raw mapping, checking every key and value."""
+    if raw is None:
+        raw = {}
+    dotted = ".".join(path)
+    if not isinstance(raw, dict):
+        raise MwurlError(f"{where.value(path)}: {dotted} must be a mapping of keys, not {raw!r}")
+    fields = fields_of(cls)
+    for key in raw:
+        if key not in fields:
+            raise _unknown(key, list(fields), path, where)
+    kwargs = {}
+    for name, f in fields.items():
+        if name in raw:
+            value, why = coerce(raw[name], f.metadata["check"])
+            if why:
+                raise MwurlError(f"{where.value((*path, name))}: {'.'.join((*path, name))} {why}")
+            kwargs[name] = value
+    try:
+        return cls(**kwargs)
+    except ValueError as e:
+        raise MwurlError(f"{where.value(path)}: {dotted}: {e}") from None
+
+
+def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
+    from mwurl_cli.methods import REGISTRY
+
+    for key in raw:
+        if key not in TOP_KEYS:
+            raise _unknown(key, list(TOP_KEYS), (), where)
+    settings = validate_section(Settings, {k: raw[k] for k in fields_of(Settings) if k in raw}, (), where)
+    dynamics = validate_section(Dynamics, raw.get("dynamics"), ("dynamics",), where)
+    rewards = validate_section(Rewards, raw.get("rewards"), ("rewards",), where)
+    mazes = _mazes(raw.get("mazes"), where, base_dir)
+    seeds = _seeds(raw.get("seeds", 1), where)
+    methods_raw = raw.get("methods")
+    if not isinstance(methods_raw, dict) or not methods_raw:
+        raise MwurlError(f"{where.value(('methods',))}: methods must map at least one method name to its parameters "
+                         f"(methods: {{q-learning: {{alpha: 0.1}}}}); available: {', '.join(REGISTRY)}")
+    methods = []
+    for name, params in methods_raw.items():
+        if name not in REGISTRY:
+            raise _unknown(name, list(REGISTRY), ("methods",), where, what="method")
+        methods.append((name, validate_section(REGISTRY[name].params, params, ("methods", name), where)))
+    if "name" not in raw:
+        settings = dataclasses.replace(settings, name=Path(where.source).stem)
+    return Config(mazes=mazes, dynamics=dynamics, rewards=rewards, seeds=seeds, methods=tuple(methods),
+                  source=where.source, **dataclasses.asdict(settings))
+
+
+def select_methods(config: Config, names: list[str]) -> Config:
+    """Keep only the named methods (`--method`); a registered method missing from the config runs with defaults."""
+    from mwurl_cli.methods import REGISTRY
+
+    chosen = []
+    for name in dict.fromkeys(names):
+        if name not in REGISTRY:
+            near = difflib.get_close_matches(name, list(REGISTRY), n=1)
+            hint = f"; did you mean {near[0]!r}?" if near else ""
+            raise MwurlError(f"--method {name}: unknown method{hint} (valid: {', '.join(REGISTRY)})")
+        params = dict(config.methods).get(name) or REGISTRY[name].params()
+        chosen.append((name, params))
+    return dataclasses.replace(config, methods=tuple(chosen))
+
+
+def _mazes(value: Any, where: _Where, base_dir: Path) -> tuple[Path, ...]:
+    if isinstance(value, str):
+        value = [value]
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
+        raise MwurlError(f"{where.value(('mazes',))}: mazes must be a maze file or a list of them (mazes: [mazes/maze10.txt])")
+    paths = []
+    for text in value:
+        candidates = [Path(text)] if Path(text).is_absolute() else [Path(text), base_dir / text, base_dir.parent / text]
+        found = next((c for c in candidates if c.exists()), None)
+        if found is None:
+            tried = " or ".join(str(c) for c in dict.fromkeys(candidates))
+            raise MwurlError(f"{where.value(('mazes',))}: maze file {text!r} not found (looked for {tried})")
+        paths.append(found.resolve())
+    stems = [p.stem for p in paths]
+    for stem in stems:
+        if stems.count(stem) > 1:
+            raise MwurlError(f"{where.value(('mazes',))}: two mazes are named {stem!r}; maze file names must differ")
+    return tuple(paths)
+
+
+def _seeds(value: Any, where: _Where) -> tuple[int, ...]:
+    at = where.value(("seeds",))
+    if isinstance(value, bool):
+        raise MwurlError(f"{at}: seeds must be a count (5) or a list of seed indices ([0, 3, 7]); got {value!r}")
+    if isinstance(value, int):
+        if value < 1:
+            raise MwurlError(f"{at}: seeds must be a positive count; got {value}")
+        return tuple(range(value))
+    if isinstance(value, list) and value and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value):
+        if len(set(value)) != len(value):
+            raise MwurlError(f"{at}: seeds lists an index twice: {value}")
+        return tuple(value)
+    raise MwurlError(f"{at}: seeds must be a count (5) or a list of distinct seed indices >= 0 ([0, 3, 7]); got {value!r}")
+
+
+def config_to_dict(config: Config) -> dict[str, Any]:
+    """The resolved config as plain YAML-ready data; `parse_config` of it gives the same Config."""
+    def plain(obj: Any) -> dict[str, Any]:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(obj).items()}
+
+    return {
+        "name": config.name,
+        "mazes": [str(p) for p in config.mazes],
+        "dynamics": plain(config.dynamics),
+        "rewards": plain(config.rewards),
+        "gamma": config.gamma,
+        "episodes": config.episodes,
+        "max_steps": config.max_steps,
+        "seeds": list(config.seeds),
+        "seed": config.seed,
+        "eval_every": config.eval_every,
+        "methods": {name: plain(params) for name, params in config.methods},
+    }

@@ -1,0 +1,8 @@
+"""The one user-facing error of mwurl: bad mazes, configs, feedback and results folders."""
+
+
+class MwurlError(Exception):
+    """A problem with what the user gave mwurl; the message says what is wrong, where, and what to change.
+
+    The CLI prints it as one ``error: ...`` line and exits with code 2. Any other exception is a bug.
+    """

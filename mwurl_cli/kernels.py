@@ -1,0 +1,106 @@
+"""Compiled building blocks of every method kernel: the generator, the environment step, random tie-breaking.
+
+The generator is xoshiro256** (Blackman and Vigna) on a 4-word uint64 state array that the caller owns, so no
+kernel touches global random state. Its state is seeded from ``np.random.SeedSequence`` (see `seed_state`).
+Everything here also runs, more slowly and with the same numbers, under ``NUMBA_DISABLE_JIT=1``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_ROT7, _ROT45, _SHIFT17 = np.uint64(7), np.uint64(45), np.uint64(17)
+_FIVE, _NINE, _SHIFT11 = np.uint64(5), np.uint64(9), np.uint64(11)
+_TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53
+
+
+def seed_state(seq: np.random.SeedSequence) -> np.ndarray:
+    """A fresh generator state (4,) uint64 drawn from `seq`; never all zero."""
+    state = seq.generate_state(4, dtype=np.uint64)
+    if not state.any():  # pragma: no cover - probability 2**-256
+        state[0] = 1
+    return state
+
+
+@njit(cache=True, inline="always")
+def _rotl(x, k):  # pragma: no cover - compiled
+    return (x << k) | (x >> (np.uint64(64) - k))
+
+
+@njit(cache=True)
+def next_u64(state):  # pragma: no cover - compiled
+    """The next 64 random bits; advances `state` (4,) uint64 in place."""
+    s0, s1, s2, s3 = state[0], state[1], state[2], state[3]
+    result = _rotl(s1 * _FIVE, _ROT7) * _NINE
+    t = s1 << _SHIFT17
+    s2 ^= s0
+    s3 ^= s1
+    s1 ^= s2
+    s0 ^= s3
+    s2 ^= t
+    s3 = _rotl(s3, _ROT45)
+    state[0], state[1], state[2], state[3] = s0, s1, s2, s3
+    return result
+
+
+@njit(cache=True)
+def uniform(state):  # pragma: no cover - compiled
+    """A uniform double in [0, 1) with 53 random bits."""
+    return float(next_u64(state) >> _SHIFT11) * _TO_UNIT
+
+
+@njit(cache=True)
+def randint(state, n):  # pragma: no cover - compiled
+    """A uniform integer in [0, n) (n far below 2**53, so the bias is below 2**-40)."""
+    return int(uniform(state) * n)
+
+
+@njit(cache=True)
+def sample_outcome(prob, s, a, state):  # pragma: no cover - compiled
+    """Index j of the outcome of (s, a), drawn from prob[s, a, :]."""
+    u = uniform(state)
+    last = prob.shape[2] - 1
+    j = 0
+    acc = prob[s, a, 0]
+    while u >= acc and j < last:
+        j += 1
+        acc += prob[s, a, j]
+    # Floating sums may leave u >= total; fall back to the last outcome with positive probability.
+    while prob[s, a, j] == 0.0 and j > 0:
+        j -= 1
+    return j
+
+
+@njit(cache=True)
+def argmax_random_tie(values, state):  # pragma: no cover - compiled
+    """Index of the largest entry of the 1-D array `values`, ties broken uniformly at random."""
+    best = values[0]
+    arg = 0
+    ties = 1
+    for i in range(1, values.shape[0]):
+        v = values[i]
+        if v > best:
+            best = v
+            arg = i
+            ties = 1
+        elif v == best:
+            ties += 1
+            if randint(state, ties) == 0:
+                arg = i
+    return arg
+
+
+@njit(cache=True)
+def sample_categorical(p, state):  # pragma: no cover - compiled
+    """An index drawn with probabilities p (1-D, summing to 1)."""
+    u = uniform(state)
+    acc = 0.0
+    last = 0
+    for i in range(p.shape[0]):
+        if p[i] > 0.0:
+            acc += p[i]
+            last = i
+            if u < acc:
+                return i
+    return last

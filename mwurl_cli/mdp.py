@@ -1,0 +1,255 @@
+"""Maze + dynamics + rewards -> `TabularMDP` arrays; exact finite-horizon evaluation, optimum and value iteration."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from mwurl_cli.maze import CLIFF, GOAL, HOLE, MOVES, WALL, Maze
+from mwurl_cli.params import Check, param, prob
+
+N_ACTIONS = 4
+N_OUTCOMES = 3
+#: What happened on a transition, stored per outcome in `TabularMDP.event`.
+EVENT_NONE, EVENT_BUMP, EVENT_GOAL, EVENT_HOLE, EVENT_CLIFF = 0, 1, 2, 3, 4
+
+
+@dataclass(frozen=True)
+class Dynamics:
+    """How the agent moves."""
+
+    slip: float = prob(0.0, "probability of slipping: the intended move happens with 1 - slip, each perpendicular one with slip/2 (FrozenLake: 2/3)", hi_open=True)
+    wind: tuple[int, ...] | None = param(None, "upward push per column, one integer >= 0 per column, read from the column the move starts in (null: no wind)", Check("ints", 0, None, nullable=True))
+    cliff: str = param("teleport", "entering a cliff cell sends the agent back to the start (teleport) or ends the episode (terminate)", Check("str", choices=("teleport", "terminate")))
+
+
+@dataclass(frozen=True)
+class Rewards:
+    """The reward of a transition, by what it does; exactly one of these applies to each transition."""
+
+    step: float = param(-1.0, "a move that enters no goal, hole or cliff and bumps into no wall", Check("float"))
+    goal: float = param(0.0, "the move into a goal cell (the episode ends)", Check("float"))
+    hole: float = param(-100.0, "the move into a hole (the episode ends)", Check("float"))
+    cliff: float = param(-100.0, "the move into a cliff cell", Check("float"))
+    bump: float | None = param(None, "a move into a wall or the border, the agent stays (null: the same as step)", Check("float", nullable=True))
+
+
+@dataclass(frozen=True, eq=False)
+class TabularMDP:
+    """A maze as arrays; every non-wall cell is a state, numbered in row-major order.
+
+    next_state (S, A, 3) int64, prob (S, A, 3), reward (S, A, 3), event (S, A, 3) int8: the (at most) three
+    outcomes of each state-action; terminal (S,), goal (S,) bool; cells (S, 2) (row, col) of each state;
+    state_of_cell (H, W) with -1 for walls. Terminal states loop to themselves with probability 1 and reward 0.
+    """
+
+    maze: Maze
+    next_state: np.ndarray
+    prob: np.ndarray
+    reward: np.ndarray
+    event: np.ndarray
+    terminal: np.ndarray
+    goal: np.ndarray
+    start: int
+    cells: np.ndarray
+    state_of_cell: np.ndarray
+    dynamics: Dynamics = field(default_factory=Dynamics)
+    rewards: Rewards = field(default_factory=Rewards)
+
+    @property
+    def n_states(self) -> int:
+        return self.next_state.shape[0]
+
+    @property
+    def n_actions(self) -> int:
+        return self.next_state.shape[1]
+
+    def expected_reward(self) -> np.ndarray:
+        """Immediate expected reward sum_s' P(s'|s,a) R(s,a,s'), shape (S, A); 0 in terminal states."""
+        return np.einsum("saj,saj->sa", self.prob, self.reward)
+
+
+def build_mdp(maze: Maze, dynamics: Dynamics | None = None, rewards: Rewards | None = None) -> TabularMDP:
+    """Build the transition and reward arrays of `maze` under `dynamics` and `rewards`."""
+    dynamics = dynamics or Dynamics()
+    rewards = rewards or Rewards()
+    cells = np.array([(r, c) for r in range(maze.height) for c in range(maze.width) if maze.rows[r][c] != WALL])
+    state_of_cell = np.full((maze.height, maze.width), -1, dtype=np.int64)
+    state_of_cell[cells[:, 0], cells[:, 1]] = np.arange(len(cells))
+    n = len(cells)
+    next_state = np.zeros((n, N_ACTIONS, N_OUTCOMES), dtype=np.int64)
+    prob = np.zeros((n, N_ACTIONS, N_OUTCOMES))
+    reward = np.zeros((n, N_ACTIONS, N_OUTCOMES))
+    event = np.zeros((n, N_ACTIONS, N_OUTCOMES), dtype=np.int8)
+    kinds = [maze.rows[r][c] for r, c in cells]
+    terminal = np.array([k in (GOAL, HOLE, CLIFF) for k in kinds])
+    goal = np.array([k == GOAL for k in kinds])
+    start = int(state_of_cell[maze.start])
+    p = dynamics.slip
+    for s, (r, c) in enumerate(cells):
+        if terminal[s]:
+            next_state[s, :, :] = s
+            prob[s, :, 0] = 1.0
+            continue
+        for a in range(N_ACTIONS):
+            # Intended move, then the two perpendicular slips; never backwards.
+            for j, (d, q) in enumerate(((a, 1.0 - p), ((a - 1) % 4, p / 2), ((a + 1) % 4, p / 2))):
+                cell, ev = _move(maze, (int(r), int(c)), d, dynamics)
+                next_state[s, a, j] = start if ev == EVENT_CLIFF and dynamics.cliff == "teleport" else state_of_cell[cell]
+                prob[s, a, j] = q
+                event[s, a, j] = ev
+                reward[s, a, j] = _reward_of(ev, rewards)
+    return TabularMDP(maze, next_state, prob, reward, event, terminal, goal, start, cells, state_of_cell, dynamics, rewards)
+
+
+def _move(maze: Maze, cell: tuple[int, int], d: int, dynamics: Dynamics) -> tuple[tuple[int, int], int]:
+    """Where a move in direction d from `cell` ends, and its event; wind pushes up after a move into a free cell."""
+    r, c = cell
+    nr, nc = r + MOVES[d][0], c + MOVES[d][1]
+    kind = maze.cell(nr, nc)
+    if kind == WALL:
+        nr, nc, ev = r, c, EVENT_BUMP
+    else:
+        ev = {GOAL: EVENT_GOAL, HOLE: EVENT_HOLE, CLIFF: EVENT_CLIFF}.get(kind, EVENT_NONE)
+    if ev in (EVENT_NONE, EVENT_BUMP) and dynamics.wind is not None:
+        for _ in range(dynamics.wind[c]):
+            kind = maze.cell(nr - 1, nc)
+            if kind == WALL:
+                break
+            nr -= 1
+            if kind in (GOAL, HOLE, CLIFF):
+                ev = {GOAL: EVENT_GOAL, HOLE: EVENT_HOLE, CLIFF: EVENT_CLIFF}[kind]
+                break
+    return (nr, nc), ev
+
+
+def _reward_of(ev: int, rewards: Rewards) -> float:
+    if ev == EVENT_GOAL:
+        return rewards.goal
+    if ev == EVENT_HOLE:
+        return rewards.hole
+    if ev == EVENT_CLIFF:
+        return rewards.cliff
+    if ev == EVENT_BUMP:
+        return rewards.step if rewards.bump is None else rewards.bump
+    return rewards.step
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Exact finite-horizon evaluation of one policy from every state: values (S,), success (S,)."""
+
+    values: np.ndarray
+    success: np.ndarray
+    start: int
+
+    @property
+    def value(self) -> float:
+        """E[sum_{t<H} gamma^t r_t | start, pi]."""
+        return float(self.values[self.start])
+
+    @property
+    def success_probability(self) -> float:
+        """P(a goal is reached within H steps | start, pi)."""
+        return float(self.success[self.start])
+
+
+def evaluate_policy(mdp: TabularMDP, policy: np.ndarray, gamma: float, horizon: int) -> Evaluation:
+    """Evaluate a stochastic policy (S, A) exactly over `horizon` steps by backward induction."""
+    s, a, k = mdp.prob.shape
+    weight = (policy[:, :, None] * mdp.prob).reshape(s, a * k)
+    r_pi = np.einsum("sa,saj,saj->s", policy, mdp.prob, mdp.reward)
+    values, success = _evaluate_kernel(
+        mdp.next_state.reshape(s, a * k), weight, r_pi, mdp.terminal, mdp.goal, float(gamma), int(horizon)
+    )
+    return Evaluation(values, success, mdp.start)
+
+
+@njit(cache=True)
+def _evaluate_kernel(next_state, weight, r_pi, terminal, goal, gamma, horizon):  # pragma: no cover - compiled
+    n, m = weight.shape
+    v = np.zeros(n)
+    p = np.zeros(n)
+    v_new = np.zeros(n)
+    p_new = np.zeros(n)
+    for s in range(n):
+        p[s] = 1.0 if goal[s] else 0.0
+    p_new[:] = p
+    for _ in range(horizon):
+        for s in range(n):
+            if terminal[s]:
+                continue
+            acc_v = r_pi[s]
+            acc_p = 0.0
+            for j in range(m):
+                w = weight[s, j]
+                if w != 0.0:
+                    t = next_state[s, j]
+                    acc_v += gamma * w * v[t]
+                    acc_p += w * p[t]
+            v_new[s] = acc_v
+            p_new[s] = acc_p
+        v, v_new = v_new, v
+        p, p_new = p_new, p
+    return v, p
+
+
+def optimal_values(mdp: TabularMDP, gamma: float, horizon: int) -> tuple[np.ndarray, np.ndarray]:
+    """Best expected return over all policies within `horizon` steps: V_H (S,) and Q_H (S, A) of the first step."""
+    return _optimal_kernel(mdp.next_state, mdp.prob, mdp.reward, mdp.terminal, float(gamma), int(horizon))
+
+
+@njit(cache=True)
+def _optimal_kernel(next_state, prob, reward, terminal, gamma, horizon):  # pragma: no cover - compiled
+    n, a_count, k_count = prob.shape
+    v = np.zeros(n)
+    v_new = np.zeros(n)
+    q = np.zeros((n, a_count))
+    for _ in range(horizon):
+        for s in range(n):
+            if terminal[s]:
+                continue
+            best = -np.inf
+            for a in range(a_count):
+                acc = 0.0
+                for k in range(k_count):
+                    pr = prob[s, a, k]
+                    if pr != 0.0:
+                        acc += pr * (reward[s, a, k] + gamma * v[next_state[s, a, k]])
+                q[s, a] = acc
+                if acc > best:
+                    best = acc
+            v_new[s] = best
+        v, v_new = v_new, v
+    return v, q
+
+
+def value_iteration(mdp: TabularMDP, gamma: float, tol: float = 1e-10, max_iter: int = 1_000_000) -> tuple[np.ndarray, np.ndarray]:
+    """Infinite-horizon V* (S,) and Q* (S, A) for gamma < 1, to within `tol` of the fixed point."""
+    if not 0.0 <= gamma < 1.0:
+        raise ValueError(f"value iteration needs gamma in [0, 1), got {gamma}")
+    v = np.zeros(mdp.n_states)
+    live = ~mdp.terminal
+    threshold = tol * (1.0 - gamma) / max(gamma, 1e-12)
+    for _ in range(max_iter):
+        q = np.einsum("saj,saj->sa", mdp.prob, mdp.reward + gamma * v[mdp.next_state])
+        q[~live] = 0.0
+        v_new = q.max(axis=1)
+        done = np.max(np.abs(v_new - v)) < threshold
+        v = v_new
+        if done:
+            break
+    return v, q
+
+
+def uniform_policy(mdp: TabularMDP) -> np.ndarray:
+    """The uniform random policy, shape (S, A)."""
+    return np.full((mdp.n_states, mdp.n_actions), 1.0 / mdp.n_actions)
+
+
+def greedy_policy(q: np.ndarray) -> np.ndarray:
+    """The greedy policy of Q (S, A) with ties split evenly: the exact mean of uniform random tie-breaking."""
+    best = q == q.max(axis=1, keepdims=True)
+    return best / best.sum(axis=1, keepdims=True)

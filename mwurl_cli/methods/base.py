@@ -1,0 +1,56 @@
+"""What every method provides to the runner, and what the runner gives every method."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from mwurl_cli.mdp import TabularMDP
+
+#: Per-episode arrays every method returns from `run_episodes`, in this column order.
+EPISODE_FIELDS = ("return", "discounted_return", "steps", "goal")
+
+
+@dataclass(frozen=True)
+class Setting:
+    """The experiment around a method: discount, episode length limit, and the number of episodes of the run."""
+
+    gamma: float
+    max_steps: int
+    episodes: int
+
+
+class Method(Protocol):
+    """One method on one maze and seed; it holds its parameters, its state arrays and its generator state."""
+
+    def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
+        """Run episodes first .. first+count-1; arrays of length `count` keyed by EPISODE_FIELDS (+ extras)."""
+        ...
+
+    def policy(self) -> np.ndarray:
+        """The policy to evaluate exactly, shape (S, A), rows summing to 1."""
+        ...
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """A registry entry: the CLI name, the parameter dataclass (its field docs are the documentation), a builder."""
+
+    name: str
+    params: type
+    build: Callable[[TabularMDP, Any, Setting, np.random.SeedSequence], Method]
+    summary: str
+    section: str
+
+
+def episode_buffers(count: int) -> dict[str, np.ndarray]:
+    """Empty per-episode output arrays for a kernel to fill."""
+    return {
+        "return": np.zeros(count),
+        "discounted_return": np.zeros(count),
+        "steps": np.zeros(count, dtype=np.int64),
+        "goal": np.zeros(count, dtype=np.int8),
+    }

@@ -1,0 +1,100 @@
+"""Parameter fields with a one-line doc and a check; the schema of every config section and method."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Check:
+    """A constraint on one value: its kind, an optional interval, or a set of choices."""
+
+    kind: str  # "float", "int", "str", "bool", "floats" (list of floats), "ints" (list of ints)
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple[str, ...] = ()
+    nullable: bool = False
+
+    def describe(self) -> str:
+        """The accepted values, as a phrase for messages and `mwurl methods`."""
+        if self.choices:
+            text = " | ".join(self.choices)
+        elif self.lo is not None or self.hi is not None:
+            left = "(" if self.lo_open else "["
+            right = ")" if self.hi_open or self.hi is None else "]"
+            lo = "-inf" if self.lo is None else f"{self.lo:g}"
+            hi = "inf" if self.hi is None else f"{self.hi:g}"
+            text = f"{'an integer' if self.kind == 'int' else 'a number'} in {left}{lo}, {hi}{right}"
+        else:
+            text = {"float": "a number", "int": "an integer", "str": "text", "bool": "true or false",
+                    "floats": "a list of numbers", "ints": "a list of integers"}[self.kind]
+        return text + (" or null" if self.nullable else "")
+
+
+def param(default: Any, doc: str, check: Check) -> Any:
+    """A dataclass field carrying its doc and check, for config validation and `mwurl methods`."""
+    return dataclasses.field(default=default, metadata={"doc": doc, "check": check})
+
+
+def prob(default: Any, doc: str, *, hi_open: bool = False, nullable: bool = False) -> Any:
+    """A field holding a probability in [0, 1] (or [0, 1)); fractions such as 2/3 are accepted."""
+    return param(default, doc, Check("float", 0.0, 1.0, hi_open=hi_open, nullable=nullable))
+
+
+def coerce(value: Any, check: Check) -> tuple[Any, str | None]:
+    """Convert `value` to the checked kind; returns (value, None) or (None, why it is not accepted)."""
+    if value is None:
+        return (None, None) if check.nullable else (None, f"must be {check.describe()}, not null")
+    if check.kind in ("floats", "ints"):
+        if not isinstance(value, list):
+            return None, f"must be {check.describe()}; got {value!r}"
+        out = []
+        for item in value:
+            one, why = coerce(item, dataclasses.replace(check, kind=check.kind[:-1], nullable=False))
+            if why:
+                return None, f"item {item!r} {why}"
+            out.append(one)
+        return tuple(out), None
+    if check.kind == "bool":
+        return (value, None) if isinstance(value, bool) else (None, f"must be true or false; got {value!r}")
+    if check.kind == "str":
+        if not isinstance(value, str) or (check.choices and value not in check.choices):
+            return None, f"must be one of {check.describe()}; got {value!r}"
+        return value, None
+    number = _number(value)
+    if number is None or isinstance(value, bool):
+        return None, f"must be {check.describe()}; got {value!r}"
+    if check.kind == "int":
+        if number != int(number):
+            return None, f"must be {check.describe()}; got {value!r}"
+        number = int(number)
+    if not math.isfinite(number):
+        return None, f"must be {check.describe()}; got {value!r}"
+    if check.lo is not None and (number < check.lo or (check.lo_open and number == check.lo)):
+        return None, f"must be {check.describe()}; got {value!r}"
+    if check.hi is not None and (number > check.hi or (check.hi_open and number == check.hi)):
+        return None, f"must be {check.describe()}; got {value!r}"
+    return number, None
+
+
+def _number(value: Any) -> float | None:
+    """A float from an int, a float, or text such as '2/3' or '0.5'; None when it is not a number."""
+    if isinstance(value, (int, float)):
+        return float(value)
+    if isinstance(value, str):
+        try:
+            return float(Fraction(value.strip()))
+        except (ValueError, ZeroDivisionError):
+            return None
+    return None
+
+
+def fields_of(cls: type) -> dict[str, dataclasses.Field]:
+    """The documented fields of a parameter dataclass, by name."""
+    return {f.name: f for f in dataclasses.fields(cls) if "check" in f.metadata}

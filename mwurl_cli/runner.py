@@ -1,0 +1,222 @@
+"""Config -> for each maze x method x seed: episodes, exact evaluation every `eval_every` episodes, rows on disk."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import time
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+from queue import Empty
+from typing import Any
+
+import numpy as np
+
+from mwurl_cli import __version__
+from mwurl_cli.config import Config, config_to_dict
+from mwurl_cli.errors import MwurlError
+from mwurl_cli.maze import load_maze
+from mwurl_cli.mdp import TabularMDP, build_mdp, evaluate_policy, optimal_values
+from mwurl_cli.methods import EPISODE_FIELDS, REGISTRY, Setting
+from mwurl_cli.results import (EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, CsvLog, create_run_dir,
+                               write_config, write_manifest)
+
+
+@dataclass(frozen=True)
+class Task:
+    """One method on one maze with one seed index: the unit of work and of parallelism."""
+
+    method: str
+    maze: Path
+    seed: int
+
+    @property
+    def label(self) -> str:
+        return f"{self.method}/{self.maze.stem}/seed {self.seed}"
+
+
+class Interrupted(Exception):
+    """The run was stopped by Ctrl-C or SIGTERM; finished rows are on disk and the manifest says so."""
+
+    def __init__(self, run_dir: Path, signum: int):
+        super().__init__(f"interrupted; finished rows are in {run_dir}")
+        self.run_dir, self.signum = run_dir, signum
+
+
+def plan_tasks(config: Config) -> list[Task]:
+    """Every maze x method x seed of the config, in that order."""
+    return [Task(m, maze, k) for maze in config.mazes for m in config.method_names for k in config.seeds]
+
+
+def prepare_mdp(config: Config, maze_path: Path) -> TabularMDP:
+    """Load one maze of the config and build its model; a config that does not fit the maze raises MwurlError."""
+    maze = load_maze(maze_path)
+    wind = config.dynamics.wind
+    if wind is not None and len(wind) != maze.width:
+        raise MwurlError(f"{config.source}: dynamics.wind lists {len(wind)} columns but {maze_path} is {maze.width} wide")
+    return build_mdp(maze, config.dynamics, config.rewards)
+
+
+def check_config(config: Config) -> list[TabularMDP]:
+    """Everything `run` would refuse, without running: mazes parse and fit the config."""
+    return [prepare_mdp(config, path) for path in config.mazes]
+
+
+def seed_sequence(config: Config, k: int) -> np.random.SeedSequence:
+    """The randomness of seed index k: the same whether k runs alone, among others, in parallel or again."""
+    return np.random.SeedSequence([config.seed, k])
+
+
+def eval_points(config: Config) -> list[int]:
+    """Episode counts after which the policy is evaluated: 0, eval_every, 2 eval_every, ..., episodes."""
+    points = list(range(0, config.episodes, config.eval_every))
+    return [*points, config.episodes]
+
+
+Emit = Callable[[str, Any], None]
+
+
+def run_task(config: Config, task: Task, emit: Emit) -> None:
+    """Run one task; emit ("episodes", rows), ("evals", rows) as produced and ("done", timing) at the end."""
+    mdp = prepare_mdp(config, task.maze)
+    spec = REGISTRY[task.method]
+    setting = Setting(config.gamma, config.max_steps, config.episodes)
+    method = spec.build(mdp, config.params_of(task.method), setting, seed_sequence(config, task.seed))
+    optimal = float(optimal_values(mdp, config.gamma, config.max_steps)[0][mdp.start])
+    key = (task.method, task.maze.stem, task.seed)
+    points = eval_points(config)
+    steps, busy = 0, 0.0
+    for first, last in zip([0, *points[:-1]], points):
+        if last > first:
+            t0 = time.perf_counter()
+            out = method.run_episodes(first, last - first)
+            busy += time.perf_counter() - t0
+            steps += int(out["steps"].sum())
+            columns = [out[f].tolist() for f in EPISODE_FIELDS]
+            emit("episodes", [(*key, first + i, *(c[i] for c in columns)) for i in range(last - first)])
+        ev = evaluate_policy(mdp, method.policy(), config.gamma, config.max_steps)
+        emit("evals", [(*key, last, ev.value, ev.success_probability, optimal, optimal - ev.value)])
+    emit("done", {"steps": steps, "seconds": busy})
+
+
+@dataclass
+class RunResult:
+    """Where a finished run is, and what its tasks took."""
+
+    run_dir: Path
+    timings: dict[str, dict[str, float]]
+
+
+Progress = Callable[[Task, str, int], None]
+
+
+def run_experiment(config: Config, out: Path = Path("results"), jobs: int | None = None, command: str = "",
+                   progress: Progress | None = None) -> RunResult:
+    """Run every task of the config into a new results folder; returns the folder.
+
+    `progress(task, kind, n)` is called with kind "episodes" (n episodes finished) and "done".
+    """
+    check_config(config)
+    tasks = plan_tasks(config)
+    run_dir = create_run_dir(out, config.name)
+    write_config(run_dir, config_to_dict(config))
+    manifest: dict[str, Any] = {
+        "version": __version__, "command": command, "seeds": list(config.seeds), "status": "running",
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "tasks": {},
+    }
+    write_manifest(run_dir, manifest)
+    logs = {"episodes": CsvLog(run_dir / EPISODES_CSV, EPISODE_COLUMNS), "evals": CsvLog(run_dir / EVALS_CSV, EVAL_COLUMNS)}
+    started = time.perf_counter()
+
+    def handle(task: Task, kind: str, payload: Any) -> None:
+        if kind == "done":
+            manifest["tasks"][task.label] = payload
+            write_manifest(run_dir, manifest)
+        else:
+            logs[kind].append(payload)
+        if progress:
+            progress(task, kind, len(payload) if kind == "episodes" else 0)
+
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt) if _main_thread() else None
+    try:
+        n_jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
+        if n_jobs == 1:
+            for task in tasks:
+                run_task(config, task, lambda kind, payload, task=task: handle(task, kind, payload))
+        else:
+            _run_parallel(config, tasks, n_jobs, handle)
+    except (KeyboardInterrupt, _Terminated) as e:
+        _finish(manifest, run_dir, "interrupted", started)
+        raise Interrupted(run_dir, signal.SIGTERM if isinstance(e, _Terminated) else signal.SIGINT) from None
+    except BaseException:
+        _finish(manifest, run_dir, "failed", started)
+        raise
+    finally:
+        for log in logs.values():
+            log.close()
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+    _finish(manifest, run_dir, "complete", started)
+    return RunResult(run_dir, manifest["tasks"])
+
+
+def _finish(manifest: dict[str, Any], run_dir: Path, status: str, started: float) -> None:
+    manifest.update(status=status, finished=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                    wall_seconds=round(time.perf_counter() - started, 3))
+    write_manifest(run_dir, manifest)
+
+
+class _Terminated(Exception):
+    """SIGTERM, turned into an exception so the run stops like on Ctrl-C."""
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise _Terminated()
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+_QUEUE: Any = None
+
+
+def _init_worker(queue: Any) -> None:
+    global _QUEUE
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what an interrupt does
+    _QUEUE = queue
+
+
+def _worker(config: Config, index: int, task: Task) -> None:
+    run_task(config, task, lambda kind, payload: _QUEUE.put((index, kind, payload)))
+
+
+def _run_parallel(config: Config, tasks: list[Task], n_jobs: int, handle: Callable[[Task, str, Any], None]) -> None:
+    """Run tasks in `n_jobs` worker processes; their rows come back through a queue and are written here only."""
+    ctx = multiprocessing.get_context("spawn")
+    queue = ctx.Queue()
+    pool = ProcessPoolExecutor(n_jobs, mp_context=ctx, initializer=_init_worker, initargs=(queue,))
+    try:
+        pending = {pool.submit(_worker, config, i, t) for i, t in enumerate(tasks)}
+        remaining = len(tasks)
+        while remaining:
+            try:
+                index, kind, payload = queue.get(timeout=0.1)
+            except Empty:
+                done, pending = wait(pending, timeout=0, return_when=FIRST_COMPLETED)
+                for future in done:
+                    future.result()  # a worker's exception is raised here, with its traceback
+                continue
+            handle(tasks[index], kind, payload)
+            remaining -= kind == "done"
+    except BaseException:
+        for process in list((getattr(pool, "_processes", None) or {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
