@@ -7,7 +7,7 @@ import shlex
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any, Optional
+from typing import Annotated, Any
 
 import typer
 
@@ -19,7 +19,7 @@ app = typer.Typer(
     no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False,
 )
 
-SetOption = Annotated[Optional[list[str]], typer.Option(
+SetOption = Annotated[list[str] | None, typer.Option(
     "--set", metavar="KEY=VALUE", help="Override a config value by its dotted key, e.g. --set methods.q-learning.alpha=0.2 (repeatable).")]
 
 
@@ -50,13 +50,13 @@ def main(version: Annotated[bool, typer.Option("--version", callback=_version, i
 @_user_errors
 def run(
     config: Annotated[Path, typer.Argument(help="YAML experiment config, e.g. configs/quickstart.yaml.")],
-    method: Annotated[Optional[list[str]], typer.Option("--method", "-m", help="Run only this method (repeatable); one the config lacks runs with its defaults.")] = None,
-    maze: Annotated[Optional[list[str]], typer.Option("--maze", help="Run on this maze file instead of the config's (repeatable).")] = None,
-    seeds: Annotated[Optional[int], typer.Option(help="Number of seeds (indices 0..N-1) instead of the config's.")] = None,
-    episodes: Annotated[Optional[int], typer.Option(help="Episodes per method, maze and seed instead of the config's.")] = None,
+    method: Annotated[list[str] | None, typer.Option("--method", "-m", help="Run only this method (repeatable); one the config lacks runs with its defaults.")] = None,
+    maze: Annotated[list[str] | None, typer.Option("--maze", help="Run on this maze file instead of the config's (repeatable).")] = None,
+    seeds: Annotated[int | None, typer.Option(help="Number of seeds (indices 0..N-1) instead of the config's.")] = None,
+    episodes: Annotated[int | None, typer.Option(help="Episodes per method, maze and seed instead of the config's.")] = None,
     set_: SetOption = None,
     out: Annotated[Path, typer.Option(help="Folder under which the results folder <name>-<timestamp> is made.")] = Path("results"),
-    jobs: Annotated[Optional[int], typer.Option(help="Worker processes (default: all cores); never changes a result.")] = None,
+    jobs: Annotated[int | None, typer.Option(help="Worker processes (default: all cores); never changes a result.")] = None,
 ) -> None:
     """Run every method of CONFIG on its mazes and seeds; write CSV logs to a new results folder and print a summary."""
     from mwurl_cli.config import load_config, select_methods
@@ -100,7 +100,7 @@ def check(config: Annotated[Path, typer.Argument(help="YAML experiment config.")
 def show(
     maze: Annotated[Path, typer.Argument(help="Maze text file, e.g. mazes/maze10.txt.")],
     values: Annotated[bool, typer.Option("--values", help="Shade cells by the optimal value and draw greedy arrows.")] = False,
-    config: Annotated[Optional[Path], typer.Option(help="Take dynamics, rewards, gamma and max_steps from this config.")] = None,
+    config: Annotated[Path | None, typer.Option(help="Take dynamics, rewards, gamma and max_steps from this config.")] = None,
 ) -> None:
     """Draw MAZE; with --values also its exact optimal values and an optimal policy."""
     from rich.console import Console
@@ -164,7 +164,14 @@ class _Bar:
     """A rich progress bar over all episodes of the run."""
 
     def __init__(self, total: int, n_tasks: int):
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
 
         self.n_tasks, self.done = n_tasks, 0
         self.bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("episodes"),

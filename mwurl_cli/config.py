@@ -70,6 +70,8 @@ class _Where:
         if isinstance(node, yaml.MappingNode):
             for k, v in node.value:
                 sub = (*path, str(k.value))
+                if sub in self.keys:
+                    raise MwurlError(f"{self._mark(k)}: duplicate key {'.'.join(sub)!r} (first at {self.keys[sub]})")
                 self.keys[sub] = self._mark(k)
                 self.values[sub] = self._mark(v)
                 self._walk(v, sub)

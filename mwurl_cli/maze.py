@@ -51,12 +51,14 @@ def parse_maze(text: str, source: str = "<maze>") -> Maze:
     lines = text.split("\n")
     while lines and lines[-1].strip() == "":
         lines.pop()
-    if not lines:
+    if not any(line.strip() for line in lines):
         raise MwurlError(f"{source}: the maze file is empty; write the grid with one row per line ({ALPHABET})")
     rows: list[str] = []
     starts: list[tuple[int, int]] = []
     for i, raw in enumerate(lines):
         line = raw.rstrip("\r").rstrip(" ")
+        if line == "" and not rows:
+            continue  # blank lines before the grid
         if line == "":
             raise MwurlError(f"{source}:{i + 1}:1: empty row inside the maze; every row must hold {len(rows[0])} cells")
         for j, ch in enumerate(line):

@@ -21,8 +21,16 @@ from mwurl_cli.errors import MwurlError
 from mwurl_cli.maze import load_maze
 from mwurl_cli.mdp import TabularMDP, build_mdp, evaluate_policy, optimal_values
 from mwurl_cli.methods import EPISODE_FIELDS, REGISTRY, Setting
-from mwurl_cli.results import (EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, CsvLog, create_run_dir,
-                               write_config, write_manifest)
+from mwurl_cli.results import (
+    EPISODE_COLUMNS,
+    EPISODES_CSV,
+    EVAL_COLUMNS,
+    EVALS_CSV,
+    CsvLog,
+    create_run_dir,
+    write_config,
+    write_manifest,
+)
 
 
 @dataclass(frozen=True)
@@ -89,7 +97,7 @@ def run_task(config: Config, task: Task, emit: Emit) -> None:
     key = (task.method, task.maze.stem, task.seed)
     points = eval_points(config)
     steps, busy = 0, 0.0
-    for first, last in zip([0, *points[:-1]], points):
+    for first, last in zip([0, *points[:-1]], points, strict=True):
         if last > first:
             t0 = time.perf_counter()
             out = method.run_episodes(first, last - first)

@@ -20,7 +20,7 @@ def summarize_run(episodes: dict[str, np.ndarray], evals: dict[str, np.ndarray])
     divided by the mean first gap (0 when the first gap is 0).
     """
     rows = []
-    pairs = dict.fromkeys(zip(evals["maze"].tolist(), evals["method"].tolist()))
+    pairs = dict.fromkeys(zip(evals["maze"].tolist(), evals["method"].tolist(), strict=True))
     for maze, method in pairs:
         e_mask = (episodes["maze"] == maze) & (episodes["method"] == method)
         v_mask = (evals["maze"] == maze) & (evals["method"] == method)

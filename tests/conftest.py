@@ -1,0 +1,36 @@
+"""Shared fixtures: tiny mazes as strings, small configs, and temporary results folders."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+MAZES = sorted((ROOT / "mazes").glob("*.txt"))
+
+CORRIDOR = "S.G\n"
+GRIDWORLD4 = "GS..\n....\n....\n...G\n"
+
+
+def write(path: Path, text: str) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture
+def small_config(tmp_path: Path) -> Path:
+    """A config of Q-learning on the 5x5 room: 3 seeds, 40 episodes."""
+    return write(tmp_path / "small.yaml", f"""\
+name: small
+mazes: [{ROOT / 'mazes' / 'open5.txt'}]
+rewards: {{step: -1, goal: 0}}
+gamma: 1.0
+episodes: 40
+max_steps: 50
+seeds: 3
+eval_every: 10
+methods:
+  q-learning: {{alpha: 0.5, epsilon: 0.1}}
+""")

@@ -1,0 +1,137 @@
+"""The command line as a user runs it: exit codes, messages, and the README's main job."""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import ROOT, write
+from typer.testing import CliRunner
+
+from mwurl_cli import __version__
+from mwurl_cli.cli import app
+
+runner = CliRunner()
+
+
+def mwurl(*args: str):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def assert_user_error(result, *words: str) -> None:
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), result.output
+    assert "Traceback" not in result.output
+    for w in words:
+        assert w in lines[0], lines[0]
+
+
+def test_version_and_help():
+    assert mwurl("--version").output.strip() == f"mwurl {__version__}"
+    out = mwurl("run", "--help").output
+    assert "--set" in out and "--jobs" in out and "--method" in out
+
+
+def test_run_prints_summary_and_writes_results(small_config, tmp_path):
+    result = mwurl("run", small_config, "--out", tmp_path / "res", "--jobs", "1", "--episodes", "30")
+    assert result.exit_code == 0, result.output
+    assert "q-learning" in result.output and "open5" in result.output
+    run_dir = next((tmp_path / "res").iterdir())
+    summary = list(csv.DictReader(open(run_dir / "summary.csv")))
+    assert summary[0]["episodes"] == "30" and summary[0]["seeds"] == "3"
+    assert f"results: {run_dir}" in result.output
+
+
+def test_run_with_method_and_maze_options(small_config, tmp_path):
+    result = mwurl("run", small_config, "--out", tmp_path, "--jobs", "1", "--method", "q-learning",
+                   "--maze", ROOT / "mazes" / "tiny.txt", "--seeds", "1")
+    assert result.exit_code == 0, result.output
+    assert "tiny" in result.output and "open5" not in result.output
+
+
+def test_check_show_methods(small_config):
+    out = mwurl("check", small_config)
+    assert out.exit_code == 0 and out.output.startswith("ok: ") and "3 seed(s)" in out.output
+    shown = mwurl("show", ROOT / "mazes" / "maze10.txt")
+    assert shown.exit_code == 0 and "10x10" in shown.output
+    values = mwurl("show", ROOT / "mazes" / "cliff.txt", "--values", "--config", ROOT / "configs" / "cliff.yaml")
+    assert values.exit_code == 0 and "optimal value from the start -13" in values.output
+    listing = mwurl("methods")
+    assert listing.exit_code == 0 and "q-learning" in listing.output and "epsilon_final" in listing.output
+
+
+@pytest.mark.parametrize("maze, words", [
+    ("S.X\n..G\n", ":1:3: unknown cell 'X'"),
+    ("S..\n.G\n", ":2:3: ragged row"),
+    ("", "empty"),
+    ("S..\n.SG\n", ":2:2: a second start"),
+    ("S..\n...\n", "no goal cell"),
+    ("S#.\n##G\n", ":1:1: no goal is reachable"),
+    ("S.\tG\n", ":1:3: a tab"),
+])
+def test_bad_maze_through_the_cli(tmp_path, maze, words):
+    path = write(tmp_path / "bad.txt", maze)
+    assert_user_error(mwurl("show", path), str(path), words)
+    config = write(tmp_path / "c.yaml", f"mazes: [{path}]\nmethods: {{q-learning: {{}}}}\n")
+    assert_user_error(mwurl("run", config, "--out", tmp_path / "res"), str(path), words)
+    assert not (tmp_path / "res").exists() or not any((tmp_path / "res").iterdir())
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--set", "gamma=1.5"], "--set gamma=1.5: gamma must be a number in [0, 1]"),
+    (["--set", "methods.q-learning.epsilon=2"], "methods.q-learning.epsilon must be a number in [0, 1]"),
+    (["--set", "gamma"], "--set gamma: expected KEY=VALUE"),
+    (["--set", "dynamics.slip=1"], "dynamics.slip must be a number in [0, 1)"),
+    (["--method", "grid-expert"], "--method grid-expert: unknown method"),
+    (["--seeds", "0"], "--seeds: seeds must be a positive count"),
+    (["--episodes", "0"], "--episodes: episodes must be an integer in [1, inf)"),
+    (["--maze", "nowhere.txt"], "maze file 'nowhere.txt' not found"),
+    (["--jobs", "0"], "--jobs 0: must be at least 1"),
+])
+def test_bad_options_through_the_cli(small_config, tmp_path, args, words):
+    assert_user_error(mwurl("run", small_config, "--out", tmp_path, *args), words)
+
+
+@pytest.mark.parametrize("text, words", [
+    ("name: [x\n", ":2:1: YAML syntax error"),
+    ("", "the config is empty"),
+    ("- 1\n", ":1:1: the config must be a mapping"),
+    (f"mazes: [{ROOT}/mazes/open5.txt]\nmethods: {{q-learning: {{alpah: 1}}}}\n", ":2:24: unknown key 'methods.q-learning.alpah'; did you mean 'alpha'?"),
+    (f"mazes: [{ROOT}/mazes/open5.txt]\ngamma: -1\nmethods: {{q-learning: }}\n", ":2:8: gamma must be a number in [0, 1]"),
+])
+def test_bad_config_through_the_cli(tmp_path, text, words):
+    path = write(tmp_path / "c.yaml", text)
+    for command in ("run", "check"):
+        assert_user_error(mwurl(command, path, *(["--out", tmp_path] if command == "run" else [])), str(path), words)
+
+
+def test_missing_files_through_the_cli(tmp_path):
+    assert_user_error(mwurl("run", tmp_path / "none.yaml"), "no such config file")
+    assert_user_error(mwurl("check", tmp_path), "is a directory")
+    assert_user_error(mwurl("show", tmp_path / "none.txt"), "no such maze file")
+
+
+def test_help_imports_neither_numba_nor_matplotlib():
+    code = ("import sys\nfrom mwurl_cli.cli import app\nsys.argv = ['mwurl', '--help']\ntry:\n    app()\nexcept SystemExit:\n"
+            "    pass\nprint('heavy:', sorted(m for m in ('numba', 'matplotlib') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "heavy: []" in out
+
+
+def test_quickstart_through_the_installed_command(tmp_path):
+    """The README's main job as a user types it; Q-learning's last gap is below 10% of its first."""
+    exe = Path(sys.executable).with_name("mwurl")
+    command = [str(exe)] if exe.exists() else [sys.executable, "-m", "mwurl_cli"]
+    done = subprocess.run([*command, "run", "configs/quickstart.yaml", "--out", str(tmp_path)], cwd=ROOT,
+                          capture_output=True, text=True, env={**os.environ, "COLUMNS": "120"})
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr
+    run_dir = next(tmp_path.iterdir())
+    (summary,) = list(csv.DictReader(open(run_dir / "summary.csv")))
+    assert float(summary["gap_vs_first"]) < 0.10
+    assert "q-learning" in done.stdout and "maze10" in done.stdout

@@ -1,0 +1,163 @@
+"""The exact model: transitions, hand-computed values, Sutton & Barto's Example 4.1, Monte-Carlo agreement."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import CORRIDOR, GRIDWORLD4, MAZES, ROOT
+
+from mwurl_cli.maze import load_maze, parse_maze
+from mwurl_cli.mdp import (
+    EVENT_BUMP,
+    EVENT_CLIFF,
+    Dynamics,
+    Rewards,
+    build_mdp,
+    evaluate_policy,
+    greedy_policy,
+    optimal_values,
+    uniform_policy,
+    value_iteration,
+)
+
+RIGHT, DOWN, UP = 1, 2, 0
+
+
+@pytest.mark.parametrize("path", MAZES, ids=lambda p: p.stem)
+@pytest.mark.parametrize("slip", [0.0, 2 / 3, 0.2])
+def test_probabilities_sum_to_one_everywhere(path, slip):
+    maze = load_maze(path)
+    for cliff in ("teleport", "terminate"):
+        mdp = build_mdp(maze, Dynamics(slip=slip, cliff=cliff))
+        np.testing.assert_allclose(mdp.prob.sum(axis=2), 1.0, atol=1e-15)
+        assert (mdp.prob >= 0).all()
+        assert ((mdp.next_state >= 0) & (mdp.next_state < mdp.n_states)).all()
+        assert mdp.prob.shape[2] <= 3
+
+
+def test_corridor_by_hand():
+    mdp = build_mdp(parse_maze(CORRIDOR), rewards=Rewards(step=-1, goal=0))
+    s, mid = mdp.start, 1
+    assert mdp.next_state[s, RIGHT, 0] == mid and mdp.reward[s, RIGHT, 0] == -1
+    assert mdp.next_state[s, UP, 0] == s and mdp.event[s, UP, 0] == EVENT_BUMP
+    pi = uniform_policy(mdp)
+    # V_1(S) = -1, V_1(mid) = (3 * -1 + 0) / 4; V_2(S) = -1 + 3/4 V_1(S) + 1/4 V_1(mid).
+    ev1, ev2 = evaluate_policy(mdp, pi, 1.0, 1), evaluate_policy(mdp, pi, 1.0, 2)
+    np.testing.assert_allclose(ev1.values[:2], [-1.0, -0.75])
+    np.testing.assert_allclose(ev2.value, -1.0 + 0.75 * -1.0 + 0.25 * -0.75)
+    np.testing.assert_allclose(ev2.success_probability, 1 / 16)  # right, right
+    np.testing.assert_allclose(evaluate_policy(mdp, pi, 0.5, 2).value, -1.0 + 0.5 * (0.75 * -1.0 + 0.25 * -0.75))
+    assert optimal_values(mdp, 1.0, 1)[0][s] == -1.0
+    assert optimal_values(mdp, 1.0, 5)[0][s] == -1.0  # one step then the free move into the goal
+
+
+def test_sutton_barto_example_4_1_random_policy():
+    """Figure 4.1 (k = infinity): the equiprobable random policy on the 4x4 gridworld, reward -1 per step."""
+    mdp = build_mdp(parse_maze(GRIDWORLD4), rewards=Rewards(step=-1, goal=-1))
+    values = evaluate_policy(mdp, uniform_policy(mdp), 1.0, 5000).values
+    grid = np.zeros((4, 4))
+    grid[mdp.cells[:, 0], mdp.cells[:, 1]] = values
+    expected = [[0, -14, -20, -22], [-14, -18, -20, -20], [-20, -20, -18, -14], [-22, -20, -14, 0]]
+    np.testing.assert_allclose(grid, expected, atol=1e-6)
+
+
+def test_slip_splits_perpendicular_never_backwards():
+    mdp = build_mdp(parse_maze("...\n.S.\n..G\n"), Dynamics(slip=0.4))
+    s = mdp.start
+    ends = {tuple(mdp.cells[mdp.next_state[s, UP, j]]): mdp.prob[s, UP, j] for j in range(3)}
+    assert ends == {(0, 1): pytest.approx(0.6), (1, 0): pytest.approx(0.2), (1, 2): pytest.approx(0.2)}
+
+
+def test_wind_pushes_up_from_the_starting_column():
+    maze = parse_maze("....\n....\nS..G\n")
+    mdp = build_mdp(maze, Dynamics(wind=(0, 1, 2, 0)))
+    s = mdp.start
+    assert tuple(mdp.cells[mdp.next_state[s, RIGHT, 0]]) == (2, 1)  # column 0 has no wind
+    mid = mdp.state_of_cell[2, 1]
+    assert tuple(mdp.cells[mdp.next_state[mid, RIGHT, 0]]) == (1, 2)  # column 1 pushes up by one
+    assert tuple(mdp.cells[mdp.next_state[mdp.state_of_cell[2, 2], UP, 0]]) == (0, 2)  # stopped by the border
+
+
+def test_cliff_teleports_or_terminates():
+    maze = load_maze(ROOT / "mazes" / "cliff.txt")
+    rewards = Rewards(step=-1, goal=-1, cliff=-100)
+    above = lambda mdp: mdp.state_of_cell[2, 1]  # noqa: E731
+    tele = build_mdp(maze, Dynamics(cliff="teleport"), rewards)
+    assert tele.next_state[above(tele), DOWN, 0] == tele.start
+    assert tele.reward[above(tele), DOWN, 0] == -100 and tele.event[above(tele), DOWN, 0] == EVENT_CLIFF
+    assert not tele.terminal[tele.start]
+    term = build_mdp(maze, Dynamics(cliff="terminate"), rewards)
+    assert term.terminal[term.next_state[above(term), DOWN, 0]]
+    # The optimal path hugs the cliff: 13 steps at -1 each.
+    assert optimal_values(tele, 1.0, 100)[0][tele.start] == -13.0
+
+
+def test_monte_carlo_agrees_with_exact_evaluation():
+    mdp = build_mdp(load_maze(ROOT / "mazes" / "frozenlake4.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0))
+    rng = np.random.default_rng(12345)
+    pi = rng.dirichlet(np.ones(4), size=mdp.n_states)
+    gamma, horizon, n = 0.95, 40, 20000
+    exact = evaluate_policy(mdp, pi, gamma, horizon)
+    returns, wins = np.zeros(n), np.zeros(n)
+    for i in range(n):
+        s, scale = mdp.start, 1.0
+        for _ in range(horizon):
+            a = rng.choice(4, p=pi[s])
+            j = rng.choice(3, p=mdp.prob[s, a])
+            returns[i] += scale * mdp.reward[s, a, j]
+            scale *= gamma
+            s = mdp.next_state[s, a, j]
+            if mdp.terminal[s]:
+                wins[i] = mdp.goal[s]
+                break
+    for estimate, truth in ((returns, exact.value), (wins, exact.success_probability)):
+        se = estimate.std(ddof=1) / np.sqrt(n)
+        assert abs(estimate.mean() - truth) < 4 * se
+
+
+def test_value_iteration_matches_long_finite_horizon():
+    mdp = build_mdp(load_maze(ROOT / "mazes" / "dyna-maze.txt"), Dynamics(slip=0.1))
+    v_star, q_star = value_iteration(mdp, 0.9)
+    v_h, _ = optimal_values(mdp, 0.9, 2000)
+    np.testing.assert_allclose(v_star, v_h, atol=1e-8)
+    ev = evaluate_policy(mdp, greedy_policy(q_star), 0.9, 2000)
+    np.testing.assert_allclose(ev.values, v_star, atol=1e-8)
+
+
+def _gym_frozenlake_optimum(rows: list[str], horizon: int) -> float:
+    """FrozenLake's model written independently, as Gymnasium builds it (actions left, down, right, up)."""
+    n_r, n_c = len(rows), len(rows[0])
+    moves = [(0, -1), (1, 0), (0, 1), (-1, 0)]
+    n = n_r * n_c
+    P = np.zeros((4, n, n))
+    R = np.zeros((4, n, n))
+    for r in range(n_r):
+        for c in range(n_c):
+            s = r * n_c + c
+            for a in range(4):
+                if rows[r][c] in "GH":
+                    P[a, s, s] = 1.0
+                    continue
+                for b in ((a - 1) % 4, a, (a + 1) % 4):
+                    nr, nc = min(max(r + moves[b][0], 0), n_r - 1), min(max(c + moves[b][1], 0), n_c - 1)
+                    P[a, s, nr * n_c + nc] += 1 / 3
+                    R[a, s, nr * n_c + nc] = 1.0 if rows[nr][nc] == "G" else 0.0
+    v = np.zeros(n)
+    for _ in range(horizon):
+        v = np.max(np.einsum("ast,ast->as", P, R) + P @ v, axis=0)
+    return float(v[0])
+
+
+def test_frozenlake8_optimum_matches_an_independent_model():
+    maze = load_maze(ROOT / "mazes" / "frozenlake8.txt")
+    mdp = build_mdp(maze, Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0))
+    ours = optimal_values(mdp, 1.0, 200)[0][mdp.start]
+    theirs = _gym_frozenlake_optimum([row.replace(".", "F") for row in maze.rows], 200)
+    np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-12)
+    assert 0.8 < ours < 1.0
+
+
+def test_frozenlake4_optimum_is_the_known_14_over_17():
+    """With gamma 1 and a long horizon, the best success probability on slippery FrozenLake 4x4 is 14/17."""
+    mdp = build_mdp(load_maze(ROOT / "mazes" / "frozenlake4.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0))
+    np.testing.assert_allclose(optimal_values(mdp, 1.0, 100_000)[0][mdp.start], 14 / 17, atol=1e-12)

@@ -1,0 +1,84 @@
+"""The runner and the results folder: layout, manifest, exact evaluation rows, seeds independent of scheduling."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+import yaml
+
+from mwurl_cli.config import load_config
+from mwurl_cli.errors import MwurlError
+from mwurl_cli.results import create_run_dir, read_csv
+from mwurl_cli.runner import eval_points, run_experiment
+
+
+def rows(path):
+    with open(path, newline="") as f:
+        return sorted(tuple(r) for r in csv.reader(f))
+
+
+def run(config, out, **kw):
+    return run_experiment(config, out, **kw).run_dir
+
+
+def test_results_folder_layout(small_config, tmp_path):
+    cfg = load_config(small_config)
+    run_dir = run(cfg, tmp_path / "res", jobs=1)
+    assert run_dir.name.startswith("small-")
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    assert manifest["status"] == "complete" and manifest["seeds"] == [0, 1, 2] and len(manifest["tasks"]) == 3
+    assert yaml.safe_load((run_dir / "config.yaml").read_text())["episodes"] == 40
+    episodes = read_csv(run_dir / "episodes.csv", ("method", "maze", "seed", "episode", "return"))
+    assert len(episodes["episode"]) == 3 * 40
+    evals = read_csv(run_dir / "evals.csv", ("method", "maze", "seed", "episode", "value", "success", "optimal", "gap"))
+    assert sorted(set(evals["episode"].tolist())) == [0, 10, 20, 30, 40]
+    assert (evals["gap"] >= -1e-9).all() and (evals["optimal"] == -7).all()  # 8 moves, the last into the goal pays 0
+
+
+def test_eval_points_include_start_and_end(small_config):
+    cfg = load_config(small_config, ["episodes=25"])
+    assert eval_points(cfg) == [0, 10, 20, 25]
+
+
+def test_seed_rows_do_not_depend_on_other_seeds_order_or_jobs(small_config, tmp_path):
+    all_seeds = run(load_config(small_config), tmp_path / "a", jobs=1)
+    alone = run(load_config(small_config, ["seeds=[1]"]), tmp_path / "b", jobs=1)
+    parallel = run(load_config(small_config), tmp_path / "c", jobs=2)
+    again = run(load_config(small_config), tmp_path / "d", jobs=1)
+    for name in ("episodes.csv", "evals.csv"):
+        assert rows(all_seeds / name) == rows(parallel / name) == rows(again / name)
+        seed1 = [r for r in rows(all_seeds / name) if r[2] == "1"]
+        assert seed1 == [r for r in rows(alone / name) if r[0] != "method"]
+        assert len(seed1) > 0
+
+
+def test_never_overwrites_a_results_folder(tmp_path):
+    first = create_run_dir(tmp_path, "x", now=0)
+    second = create_run_dir(tmp_path, "x", now=0)
+    assert first != second and first.exists() and second.exists()
+
+
+def test_unwritable_output(tmp_path, small_config):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    with pytest.raises(MwurlError, match="cannot create the results folder"):
+        run(load_config(small_config), blocker / "sub")
+
+
+def test_wind_must_fit_the_maze(small_config, tmp_path):
+    with pytest.raises(MwurlError, match="dynamics.wind lists 2 columns but .* is 5 wide"):
+        run(load_config(small_config, ["dynamics.wind=[1, 0]"]), tmp_path)
+
+
+def test_corrupt_csv_names_file_and_line(small_config, tmp_path):
+    run_dir = run(load_config(small_config), tmp_path, jobs=1)
+    path = run_dir / "episodes.csv"
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join(lines[:5] + [lines[5][:9]] + lines[6:]) + "\n")
+    with pytest.raises(MwurlError, match=r"episodes.csv:6: .* truncated"):
+        read_csv(path, ("method", "maze", "seed", "episode", "return"))
+    path.write_text("\n".join(lines[:3] + [lines[3].replace(",0,", ",x,", 1)]) + "\n")
+    with pytest.raises(MwurlError, match=r"episodes.csv:4: column 'seed' holds 'x'"):
+        read_csv(path, ("method", "maze", "seed", "episode", "return"))
