@@ -67,6 +67,8 @@ def run(
     cfg = load_config(config, set_ or [], options)
     if method:
         cfg = select_methods(cfg, method)
+    for warning in cfg.warnings:
+        typer.echo(f"warning: {warning}", err=True)
     if jobs is not None and jobs < 1:
         raise MwurlError(f"--jobs {jobs}: must be at least 1")
     tasks = plan_tasks(cfg)
@@ -90,6 +92,8 @@ def check(config: Annotated[Path, typer.Argument(help="YAML experiment config.")
 
     cfg = load_config(config, set_ or [])
     mdps = check_config(cfg)
+    for warning in cfg.warnings:
+        typer.echo(f"warning: {warning}", err=True)
     typer.echo(f"ok: {config}: {len(cfg.mazes)} maze(s) x {len(cfg.methods)} method(s) x {len(cfg.seeds)} seed(s) = "
                f"{len(plan_tasks(cfg))} runs of {cfg.episodes} episodes; mazes: "
                + ", ".join(f"{m.maze.name} ({m.n_states} states)" for m in mdps))
@@ -129,11 +133,16 @@ def show(
 @app.command()
 def methods() -> None:
     """List the methods with their parameters, defaults and accepted values."""
+    import yaml
     from rich.console import Console
     from rich.table import Table
 
+    from mwurl_cli.config import to_plain
     from mwurl_cli.methods import REGISTRY
     from mwurl_cli.params import fields_of
+
+    def shown(value: Any) -> str:
+        return yaml.safe_dump(to_plain(value), default_flow_style=True, width=10_000, sort_keys=False).strip().removesuffix("...").strip()
 
     console = Console()
     for spec in REGISTRY.values():
@@ -141,7 +150,7 @@ def methods() -> None:
         for col in ("parameter", "default", "accepts", "meaning"):
             table.add_column(col, overflow="fold")
         for name, f in fields_of(spec.params).items():
-            table.add_row(name, repr(f.default) if f.default is not None else "null", f.metadata["check"].describe(), f.metadata["doc"])
+            table.add_row(name, shown(f.default), f.metadata["check"].describe(), f.metadata["doc"])
         console.print(table)
 
 

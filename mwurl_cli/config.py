@@ -43,6 +43,7 @@ class Config:
     eval_every: int
     methods: tuple[tuple[str, Any], ...]
     source: str = "<config>"
+    warnings: tuple[str, ...] = ()
 
     @property
     def method_names(self) -> tuple[str, ...]:
@@ -178,11 +179,21 @@ def validate_section(cls: type, raw: Any, path: tuple[str, ...], where: _Where) 
             raise _unknown(key, list(fields), path, where)
     kwargs = {}
     for name, f in fields.items():
+        check = f.metadata["check"]
+        if check.kind == "section":
+            continue
         if name in raw:
-            value, why = coerce(raw[name], f.metadata["check"])
+            value, why = coerce(raw[name], check)
             if why:
                 raise MwurlError(f"{where.value((*path, name))}: {'.'.join((*path, name))} {why}")
             kwargs[name] = value
+    for name, f in fields.items():
+        check = f.metadata["check"]
+        if check.kind == "section":  # parameters of another method, named by a sibling field (reward-experts' learner)
+            from mwurl_cli.methods import REGISTRY
+
+            owner = kwargs.get(check.section_of, fields[check.section_of].default)
+            kwargs[name] = validate_section(REGISTRY[owner].params, raw.get(name), (*path, name), where)
     try:
         return cls(**kwargs)
     except ValueError as e:
@@ -211,8 +222,11 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
         methods.append((name, validate_section(REGISTRY[name].params, params, ("methods", name), where)))
     if "name" not in raw:
         settings = dataclasses.replace(settings, name=Path(where.source).stem)
+    warnings = tuple(
+        f"{where.value(('methods', name, 'eta'))}: methods.{name}.eta = {params.eta:g} is above 1/2, where the regret "
+        "bound of the paper's Theorem 1 no longer holds" for name, params in methods if getattr(params, "eta", 0) > 0.5)
     return Config(mazes=mazes, dynamics=dynamics, rewards=rewards, seeds=seeds, methods=tuple(methods),
-                  source=where.source, **dataclasses.asdict(settings))
+                  source=where.source, warnings=warnings, **dataclasses.asdict(settings))
 
 
 def select_methods(config: Config, names: list[str]) -> Config:
@@ -265,21 +279,27 @@ def _seeds(value: Any, where: _Where) -> tuple[int, ...]:
     raise MwurlError(f"{at}: seeds must be a count (5) or a list of distinct seed indices >= 0 ([0, 3, 7]); got {value!r}")
 
 
+def to_plain(obj: Any) -> Any:
+    """Parameters as plain YAML data: dataclasses as mappings, strategy weights as a mapping, tuples as lists."""
+    if dataclasses.is_dataclass(obj):
+        return {f.name: to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, tuple) and obj and all(isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], str) for p in obj):
+        return {k: v for k, v in obj}
+    return list(obj) if isinstance(obj, tuple) else obj
+
+
 def config_to_dict(config: Config) -> dict[str, Any]:
     """The resolved config as plain YAML-ready data; `parse_config` of it gives the same Config."""
-    def plain(obj: Any) -> dict[str, Any]:
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(obj).items()}
-
     return {
         "name": config.name,
         "mazes": [str(p) for p in config.mazes],
-        "dynamics": plain(config.dynamics),
-        "rewards": plain(config.rewards),
+        "dynamics": to_plain(config.dynamics),
+        "rewards": to_plain(config.rewards),
         "gamma": config.gamma,
         "episodes": config.episodes,
         "max_steps": config.max_steps,
         "seeds": list(config.seeds),
         "seed": config.seed,
         "eval_every": config.eval_every,
-        "methods": {name: plain(params) for name, params in config.methods},
+        "methods": {name: to_plain(params) for name, params in config.methods},
     }

@@ -104,3 +104,19 @@ def sample_categorical(p, state):  # pragma: no cover - compiled
             if u < acc:
                 return i
     return last
+
+
+@njit(cache=True)
+def sample_softmax(logits, state):  # pragma: no cover - compiled
+    """An index drawn with probability proportional to exp(logits) (1-D), without overflow."""
+    m = np.max(logits)
+    total = 0.0
+    for i in range(logits.shape[0]):
+        total += np.exp(logits[i] - m)
+    u = uniform(state) * total
+    acc = 0.0
+    for i in range(logits.shape[0]):
+        acc += np.exp(logits[i] - m)
+        if u < acc:
+            return i
+    return logits.shape[0] - 1

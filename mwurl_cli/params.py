@@ -13,13 +13,14 @@ from typing import Any
 class Check:
     """A constraint on one value: its kind, an optional interval, or a set of choices."""
 
-    kind: str  # "float", "int", "str", "bool", "floats" (list of floats), "ints" (list of ints)
+    kind: str  # "float", "int", "str", "bool", "floats", "ints" (lists), "weights" (name: number), "section"
     lo: float | None = None
     hi: float | None = None
     lo_open: bool = False
     hi_open: bool = False
     choices: tuple[str, ...] = ()
     nullable: bool = False
+    section_of: str = ""  # kind "section": the sibling field naming the method whose parameters this holds
 
     def describe(self) -> str:
         """The accepted values, as a phrase for messages and `mwurl methods`."""
@@ -33,7 +34,10 @@ class Check:
             text = f"{'an integer' if self.kind == 'int' else 'a number'} in {left}{lo}, {hi}{right}"
         else:
             text = {"float": "a number", "int": "an integer", "str": "text", "bool": "true or false",
-                    "floats": "a list of numbers", "ints": "a list of integers"}[self.kind]
+                    "floats": "a list of numbers", "ints": "a list of integers",
+                    "section": f"the parameters of the {self.section_of}"}.get(self.kind, "")
+        if self.kind == "weights":
+            text = f"a mapping of {' | '.join(self.choices)} to numbers"
         return text + (" or null" if self.nullable else "")
 
 
@@ -60,6 +64,19 @@ def coerce(value: Any, check: Check) -> tuple[Any, str | None]:
             if why:
                 return None, f"item {item!r} {why}"
             out.append(one)
+        return tuple(out), None
+    if check.kind == "weights":
+        pairs = list(value.items()) if isinstance(value, dict) else value
+        if not isinstance(pairs, list) or not pairs or not all(isinstance(p, (list, tuple)) and len(p) == 2 for p in pairs):
+            return None, f"must be {check.describe()}, such as {{{check.choices[0]}: 1.0}}; got {value!r}"
+        out = []
+        for key, number in pairs:
+            if key not in check.choices:
+                return None, f"names unknown strategy {key!r} (valid: {', '.join(check.choices)})"
+            one, why = coerce(number, Check("float"))
+            if why:
+                return None, f"scale of {key!r} {why}"
+            out.append((key, one))
         return tuple(out), None
     if check.kind == "bool":
         return (value, None) if isinstance(value, bool) else (None, f"must be true or false; got {value!r}")

@@ -69,8 +69,14 @@ def prepare_mdp(config: Config, maze_path: Path) -> TabularMDP:
 
 
 def check_config(config: Config) -> list[TabularMDP]:
-    """Everything `run` would refuse, without running: mazes parse and fit the config."""
-    return [prepare_mdp(config, path) for path in config.mazes]
+    """Everything `run` would refuse, without running: mazes parse, fit the config and suit every method."""
+    mdps = [prepare_mdp(config, path) for path in config.mazes]
+    for mdp, path in zip(mdps, config.mazes, strict=True):
+        for name, params in config.methods:
+            spec = REGISTRY[name]
+            if spec.check:
+                spec.check(mdp, params, f"{path}: ")
+    return mdps
 
 
 def seed_sequence(config: Config, k: int) -> np.random.SeedSequence:
@@ -105,6 +111,10 @@ def run_task(config: Config, task: Task, emit: Emit) -> None:
             steps += int(out["steps"].sum())
             columns = [out[f].tolist() for f in EPISODE_FIELDS]
             emit("episodes", [(*key, first + i, *(c[i] for c in columns)) for i in range(last - first)])
+            drain = getattr(method, "drain_logs", None)
+            for name, (cols, rows) in (drain() if drain else {}).items():
+                if rows:
+                    emit("extra", (name, cols, [(*key, *row) for row in rows]))
         ev = evaluate_policy(mdp, method.policy(), config.gamma, config.max_steps)
         emit("evals", [(*key, last, ev.value, ev.success_probability, optimal, optimal - ev.value)])
     emit("done", {"steps": steps, "seconds": busy})
@@ -136,13 +146,18 @@ def run_experiment(config: Config, out: Path = Path("results"), jobs: int | None
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "tasks": {},
     }
     write_manifest(run_dir, manifest)
-    logs = {"episodes": CsvLog(run_dir / EPISODES_CSV, EPISODE_COLUMNS), "evals": CsvLog(run_dir / EVALS_CSV, EVAL_COLUMNS)}
+    logs: dict[str, CsvLog] = {"episodes": CsvLog(run_dir / EPISODES_CSV, EPISODE_COLUMNS), "evals": CsvLog(run_dir / EVALS_CSV, EVAL_COLUMNS)}
     started = time.perf_counter()
 
     def handle(task: Task, kind: str, payload: Any) -> None:
         if kind == "done":
             manifest["tasks"][task.label] = payload
             write_manifest(run_dir, manifest)
+        elif kind == "extra":
+            name, columns, rows = payload
+            if name not in logs:
+                logs[name] = CsvLog(run_dir / name, ("method", "maze", "seed", *columns))
+            logs[name].append(rows)
         else:
             logs[kind].append(payload)
         if progress:

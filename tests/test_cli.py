@@ -110,6 +110,18 @@ def test_bad_config_through_the_cli(tmp_path, text, words):
         assert_user_error(mwurl(command, path, *(["--out", tmp_path] if command == "run" else [])), str(path), words)
 
 
+def test_maze_too_large_for_enumerated_policy_experts(tmp_path):
+    config = write(tmp_path / "c.yaml", f"mazes: [{ROOT}/mazes/maze10.txt]\nmethods: {{policy-experts: {{update: linear}}}}\n")
+    for command in ("run", "check"):
+        assert_user_error(mwurl(command, config), "maze10.txt: maze10 has", "4^", "update: exp")
+
+
+def test_eta_above_one_half_warns(tmp_path):
+    config = write(tmp_path / "c.yaml", f"mazes: [{ROOT}/mazes/tiny.txt]\nmethods: {{grid-experts: {{eta: 0.7}}}}\n")
+    result = mwurl("check", config)
+    assert result.exit_code == 0 and "warning: " in result.output and "eta = 0.7 is above 1/2" in result.output
+
+
 def test_missing_files_through_the_cli(tmp_path):
     assert_user_error(mwurl("run", tmp_path / "none.yaml"), "no such config file")
     assert_user_error(mwurl("check", tmp_path), "is a directory")

@@ -35,6 +35,10 @@ class Method(Protocol):
         ...
 
 
+#: A method may also define ``drain_logs() -> {file name: (columns, rows)}``: its extra rows since the last call,
+#: written by the runner to that file of the results folder behind the columns method, maze, seed.
+
+
 @dataclass(frozen=True)
 class MethodSpec:
     """A registry entry: the CLI name, the parameter dataclass (its field docs are the documentation), a builder."""
@@ -44,13 +48,16 @@ class MethodSpec:
     build: Callable[[TabularMDP, Any, Setting, np.random.SeedSequence], Method]
     summary: str
     section: str
+    check: Callable[[TabularMDP, Any, str], None] | None = None
+    """Refuse, before anything runs, a maze this method cannot take (raises MwurlError)."""
 
 
 def episode_buffers(count: int) -> dict[str, np.ndarray]:
-    """Empty per-episode output arrays for a kernel to fill."""
+    """Empty per-episode output arrays for a kernel to fill (train_return: the return in the reward it learns from)."""
     return {
         "return": np.zeros(count),
         "discounted_return": np.zeros(count),
         "steps": np.zeros(count, dtype=np.int64),
         "goal": np.zeros(count, dtype=np.int8),
+        "train_return": np.zeros(count),
     }

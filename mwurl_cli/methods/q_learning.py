@@ -31,6 +31,8 @@ class QLearning:
         self.mdp, self.params, self.setting = mdp, params, setting
         self.q = np.full((mdp.n_states, mdp.n_actions), float(params.q_init))
         self.rng = seed_state(seq)
+        #: The reward it learns from (S, A, 3): the maze's own, unless a reward-experts combination replaces it.
+        self.train_reward = mdp.reward.copy()
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
         p, m = self.params, self.mdp
@@ -38,9 +40,9 @@ class QLearning:
         decay = p.epsilon_decay or self.setting.episodes
         out = episode_buffers(count)
         run_q_learning(
-            m.next_state, m.prob, m.reward, m.terminal, m.goal, m.start, self.q, self.rng,
+            m.next_state, m.prob, self.train_reward, m.reward, m.terminal, m.goal, m.start, self.q, self.rng,
             p.alpha, self.setting.gamma, p.epsilon, eps_final, decay, self.setting.max_steps, first, count,
-            out["return"], out["discounted_return"], out["steps"], out["goal"],
+            out["return"], out["discounted_return"], out["steps"], out["goal"], out["train_return"],
         )
         return out
 
@@ -57,16 +59,17 @@ def epsilon_at(episode, eps0, eps1, decay):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def run_q_learning(next_state, prob, reward, terminal, goal, start, q, rng, alpha, gamma, eps0, eps1, decay,
-                   max_steps, first, count, out_return, out_disc, out_steps, out_goal):  # pragma: no cover - compiled
-    """Run `count` episodes of epsilon-greedy Q-learning, updating q (S, A) and rng (4,) in place."""
+def run_q_learning(next_state, prob, reward, task_reward, terminal, goal, start, q, rng, alpha, gamma, eps0, eps1, decay,
+                   max_steps, first, count, out_return, out_disc, out_steps, out_goal, out_train):  # pragma: no cover - compiled
+    """Run `count` episodes of epsilon-greedy Q-learning on `reward`, updating q (S, A) and rng (4,) in place.
+
+    Returns are logged in the maze's own `task_reward`, and in the training reward in out_train.
+    """
     n_actions = q.shape[1]
     for e in range(count):
         eps = epsilon_at(first + e, eps0, eps1, decay)
         s = start
-        ret = 0.0
-        disc = 0.0
-        scale = 1.0
+        ret, disc, scale, train = 0.0, 0.0, 1.0, 0.0
         t = 0
         while t < max_steps:
             if uniform(rng) < eps:
@@ -81,8 +84,9 @@ def run_q_learning(next_state, prob, reward, terminal, goal, start, q, rng, alph
             if not terminal[s2]:
                 target += gamma * np.max(q[s2])
             q[s, a] += alpha * (target - q[s, a])
-            ret += r
-            disc += scale * r
+            train += r
+            ret += task_reward[s, a, j]
+            disc += scale * task_reward[s, a, j]
             scale *= gamma
             s = s2
             t += 1
@@ -92,6 +96,7 @@ def run_q_learning(next_state, prob, reward, terminal, goal, start, q, rng, alph
         out_disc[e] = disc
         out_steps[e] = t
         out_goal[e] = goal[s]
+        out_train[e] = train
 
 
 SPEC = MethodSpec(

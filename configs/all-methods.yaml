@@ -1,0 +1,15 @@
+# All five methods on the same maze and seeds, into one results folder.
+name: all-methods
+mazes: [mazes/tiny.txt, mazes/open5.txt]
+rewards: {step: -1, goal: 0, hole: -10}
+gamma: 1.0
+episodes: 300
+max_steps: 50
+seeds: 3
+eval_every: 10
+methods:
+  q-learning: {alpha: 0.5, epsilon: 0.1}
+  actor-critic: {alpha_actor: 0.1, alpha_critic: 0.2}
+  policy-experts: {eta: 0.1, n: 10, update: exp, signal: q-star}
+  grid-experts: {eta: 0.1, n: 5}
+  reward-experts: {eta: 0.2, strategies: {task: 1, progress: 1}, feedback_every: 20}

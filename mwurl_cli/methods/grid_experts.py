@@ -1,0 +1,140 @@
+"""§4.2 grid-based experts: one expert per (state, action), believers and non-believers, n-step window losses."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from mwurl_cli.kernels import sample_outcome, sample_softmax, seed_state
+from mwurl_cli.mdp import TabularMDP
+from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
+from mwurl_cli.mwu import RULES, log_factor, max_min_loss, softmax_rows
+from mwurl_cli.params import Check, param
+
+DIAGNOSTICS = ("episode", "metric", "value")
+
+
+@dataclass(frozen=True)
+class GridExpertsParams:
+    """Hyperparameters of grid-based experts."""
+
+    eta: float = param(0.1, "MWU learning rate in (0, 1); the theorem of §3 assumes eta <= 1/2", Check("float", 0.0, 1.0, lo_open=True, hi_open=True))
+    n: int = param(5, "window: the loss of (s_t, a_t) uses G = r_t + ... + r_{t+n-1}, applied n steps later", Check("int", 1, None))
+    update: str = param("linear", "linear: w(1 -/+ eta l) as in the paper; exp: w exp(-/+ eta l)", Check("str", choices=tuple(RULES)))
+
+
+class GridExperts:
+    """Log-weights logw (S, A), per-state running min/max of window sums R_min, R_max (S,), and the generator."""
+
+    def __init__(self, mdp: TabularMDP, params: GridExpertsParams, setting: Setting, seq: np.random.SeedSequence):
+        self.mdp, self.params, self.setting = mdp, params, setting
+        self.logw = np.zeros((mdp.n_states, mdp.n_actions))
+        self.r_min = np.full(mdp.n_states, np.inf)
+        self.r_max = np.full(mdp.n_states, -np.inf)
+        self.signaled = np.zeros(mdp.n_states, dtype=np.bool_)
+        self.rng = seed_state(seq)
+        #: The last episode's states, actions and rewards (max_steps,), for inspection and tests.
+        self.trace = (np.zeros(setting.max_steps, dtype=np.int64), np.zeros(setting.max_steps, dtype=np.int64), np.zeros(setting.max_steps))
+        self._rows: list[tuple] = []
+
+    def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
+        m, p = self.mdp, self.params
+        out = episode_buffers(count)
+        entropy = np.zeros(count)
+        share = np.zeros(count)
+        run_grid_experts(m.next_state, m.prob, m.reward, m.terminal, m.goal, m.start, self.logw, self.r_min, self.r_max,
+                         self.signaled, self.rng, p.eta, p.n, RULES[p.update], self.setting.gamma, self.setting.max_steps,
+                         count, out["return"], out["discounted_return"], out["steps"], out["goal"], out["train_return"],
+                         entropy, share, *self.trace)
+        for i in range(count):
+            self._rows += [(first + i, "entropy", float(entropy[i])), (first + i, "signal_share", float(share[i]))]
+        return out
+
+    def policy(self) -> np.ndarray:
+        """Actions in proportion to the weights of the state's experts."""
+        return softmax_rows(self.logw)
+
+    def drain_logs(self) -> dict[str, tuple[tuple[str, ...], list[tuple]]]:
+        rows, self._rows = self._rows, []
+        return {"diagnostics.csv": (DIAGNOSTICS, rows)}
+
+
+@njit(cache=True)
+def _apply(logw, r_min, r_max, signaled, s, a, g, eta, rule):  # pragma: no cover - compiled
+    """§4.2's update of state s's experts for window sum g: R_min, R_max first, then l, believer a and the others."""
+    r_min[s] = min(r_min[s], g)
+    r_max[s] = max(r_max[s], g)
+    loss = max_min_loss(g, r_min[s], r_max[s])  # 0 while max == min (the first visit)
+    if r_max[s] > r_min[s]:
+        signaled[s] = True
+    for b in range(logw.shape[1]):
+        # Believer: w (1 - eta l); non-believers: w (1 + eta l), i.e. the loss -l.
+        logw[s, b] += log_factor(loss if b == a else -loss, eta, rule)
+
+
+@njit(cache=True)
+def run_grid_experts(next_state, prob, reward, terminal, goal, start, logw, r_min, r_max, signaled, rng, eta, n, rule,
+                     gamma, max_steps, count, out_return, out_disc, out_steps, out_goal, out_train, out_entropy, out_share,
+                     trace_s, trace_a, trace_r):  # pragma: no cover - compiled
+    """Run `count` episodes; a window never crosses an episode end (pending updates are flushed with truncated sums)."""
+    win_s = np.zeros(n, dtype=np.int64)
+    win_a = np.zeros(n, dtype=np.int64)
+    win_r = np.zeros(n)
+    visited = np.zeros(logw.shape[0], dtype=np.bool_)
+    live = 0
+    for s in range(logw.shape[0]):
+        if not terminal[s]:
+            live += 1
+    for e in range(count):
+        s = start
+        ret, disc, scale = 0.0, 0.0, 1.0
+        visited[:] = False
+        t = 0
+        while t < max_steps:
+            a = sample_softmax(logw[s], rng)
+            j = sample_outcome(prob, s, a, rng)
+            r = reward[s, a, j]
+            k = t % n
+            win_s[k], win_a[k], win_r[k] = s, a, r
+            trace_s[t], trace_a[t], trace_r[t] = s, a, r
+            visited[s] = True
+            ret += r
+            disc += scale * r
+            scale *= gamma
+            t += 1
+            if t >= n:  # the window that started at t - n is complete: G = r_{t-n} + ... + r_{t-1}
+                k0 = t % n
+                _apply(logw, r_min, r_max, signaled, win_s[k0], win_a[k0], win_r.sum(), eta, rule)
+            s = next_state[s, a, j]
+            if terminal[s]:
+                break
+        # Flush the windows still open, oldest first, each with the rewards it saw before the episode ended.
+        for i in range(max(0, t - n + 1), t):
+            g = 0.0
+            for u in range(i, t):
+                g += win_r[u % n]
+            _apply(logw, r_min, r_max, signaled, win_s[i % n], win_a[i % n], g, eta, rule)
+        out_return[e], out_disc[e], out_steps[e], out_goal[e] = ret, disc, t, goal[s]
+        out_train[e] = ret
+        h, cnt = 0.0, 0
+        for v in range(logw.shape[0]):
+            if visited[v]:
+                row = logw[v] - np.max(logw[v])
+                p = np.exp(row) / np.exp(row).sum()
+                for b in range(p.shape[0]):
+                    if p[b] > 0.0:
+                        h -= p[b] * np.log(p[b])
+                cnt += 1
+        out_entropy[e] = h / max(cnt, 1)
+        out_share[e] = signaled.sum() / max(live, 1)
+
+
+SPEC = MethodSpec(
+    name="grid-experts",
+    params=GridExpertsParams,
+    build=GridExperts,
+    summary="one MWU expert per (state, action), believers vs non-believers on n-step reward windows (paper §4.2)",
+    section="§4.2",
+)

@@ -1,0 +1,265 @@
+"""§4.1 every deterministic policy as an expert: rounds of n steps with one sampled policy, MWU over all policies.
+
+Two exact forms. `enumerate` keeps one log-weight per policy (N = |A|^L for L non-terminal states). `factored`
+(exponential update only) keeps G (S, A): since the loss is additive over states, exp(-eta sum_t l_t(i)) factorizes
+into one softmax per state, q_s(a) ~ exp(eta G(s, a)), G(s, a) = sum_t 2 (N_t(s) / n_t) x_t(s, a).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from mwurl_cli.errors import MwurlError
+from mwurl_cli.kernels import sample_outcome, sample_softmax, seed_state
+from mwurl_cli.mdp import TabularMDP, evaluate_policy, optimal_values
+from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
+from mwurl_cli.mwu import EXP, RULES, probabilities, regret_bound, sample, softmax_rows, update
+from mwurl_cli.params import Check, param
+
+EXPERTS = ("round", "episode", "steps", "sampled_loss", "expected_loss", "regret", "bound")
+
+
+@dataclass(frozen=True)
+class PolicyExpertsParams:
+    """Hyperparameters of policy experts."""
+
+    eta: float = param(0.1, "MWU learning rate in (0, 1); the linear rule's theorem assumes eta <= 1/2", Check("float", 0.0, 1.0, lo_open=True, hi_open=True))
+    n: int = param(10, "steps per round with one sampled policy (cut short at the end of an episode)", Check("int", 1, None))
+    update: str = param("linear", "linear: w(1 - eta l) (Algorithm 2, the paper's); exp: w exp(-eta l) (Hedge)", Check("str", choices=tuple(RULES)))
+    form: str = param("auto", "enumerate every policy, or the factored exact form (exp only); auto: enumerate up to max_experts", Check("str", choices=("auto", "enumerate", "factored")))
+    max_experts: int = param(4**10, "largest number of policies to enumerate", Check("int", 1, None))
+    signal: str = param("immediate", "score x(s, a): immediate expected reward (the paper's), q-star (Q*), or q-pi (Q of the current policy)", Check("str", choices=("immediate", "q-star", "q-pi")))
+    scaling: str = param("max-min", "max-min over each state's actions (the paper's), or none: one fixed affine map of the whole signal to [0, 1]", Check("str", choices=("max-min", "none")))
+
+
+def choose_form(mdp: TabularMDP, params: PolicyExpertsParams, source: str = "") -> str:
+    """The form to run; a linear update over more policies than max_experts is refused with what to do instead."""
+    live = int((~mdp.terminal).sum())
+    big = live * math.log(mdp.n_actions) > math.log(params.max_experts) + 1e-9
+    if params.form == "factored" and params.update != "exp":
+        raise MwurlError(f"{source}methods.policy-experts: form: factored needs update: exp (the linear update does not factorize)")
+    if params.form == "factored" or (params.form == "auto" and big and params.update == "exp"):
+        return "factored"
+    if big:
+        raise MwurlError(
+            f"{source}{mdp.maze.name} has {live} non-terminal cells, so policy-experts would enumerate "
+            f"{mdp.n_actions}^{live} = {float(mdp.n_actions) ** live:.3g} policies, above max_experts = {params.max_experts}; "
+            "use update: exp (the factored form is exact on any maze), a smaller maze, or a larger max_experts")
+    return "enumerate"
+
+
+class PolicyExperts:
+    """MWU over deterministic policies; the per-step loop of a round is compiled, the round's update is numpy."""
+
+    def __init__(self, mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, seq: np.random.SeedSequence):
+        self.mdp, self.params, self.setting = mdp, params, setting
+        self.form = choose_form(mdp, params)
+        self.rule = RULES[params.update]
+        self.live = np.flatnonzero(~mdp.terminal)
+        self.n_experts = float(mdp.n_actions) ** len(self.live)
+        self.rng = seed_state(seq)
+        self.G = np.zeros((mdp.n_states, mdp.n_actions))  # cumulative 2 (N_t(s)/n_t) x_t(s, a): L(i) = T - sum_s G(s, pi_i(s))
+        if self.form == "enumerate":
+            self.logw = np.zeros(int(self.n_experts))
+            self.table = _policy_table(mdp.n_actions, len(self.live))  # (N, L) int8: action of policy i in live state k
+        self.rounds = 0
+        self.alg_loss = 0.0      # sum_t p_t . l_t
+        self.abs_sum = 0.0       # the bound's sum: |l_t(leader)| (linear) or p_t . l_t^2 (exp)
+        self.leader = np.zeros(mdp.n_states, dtype=np.int64)
+        self.history = _History(mdp.n_actions)
+        self.fixed_x = None if params.signal == "q-pi" else self._scores(self._signal(None))
+        self._rows: list[tuple] = []
+
+    # -- the signal x_t(s, a) in [0, 1] -------------------------------------------------------------------------------
+    def _signal(self, policy: np.ndarray | None) -> np.ndarray:
+        m, s = self.mdp, self.setting
+        if self.params.signal == "immediate":
+            return m.expected_reward()
+        if self.params.signal == "q-star":
+            return optimal_values(m, s.gamma, s.max_steps)[1]
+        v = evaluate_policy(m, policy, s.gamma, s.max_steps - 1).values
+        return np.einsum("saj,saj->sa", m.prob, m.reward + s.gamma * v[m.next_state])
+
+    def _scores(self, y: np.ndarray) -> np.ndarray:
+        if self.params.scaling == "none":
+            # One affine map for every state: |y| <= max|r| times the effective horizon of the signal.
+            g, h = self.setting.gamma, self.setting.max_steps
+            steps = 1.0 if self.params.signal == "immediate" else min(h, 1.0 / (1.0 - g) if g < 1 else h)
+            bound = max(float(np.abs(self.mdp.reward).max()), 1e-12) * steps
+            return np.clip((y + bound) / (2 * bound), 0.0, 1.0)
+        lo, hi = y.min(axis=1, keepdims=True), y.max(axis=1, keepdims=True)
+        span = hi - lo
+        # A state where every action scores the same is uninformative: the neutral 1/2 (loss 0).
+        return np.where(span > 0, (y - lo) / np.where(span > 0, span, 1.0), 0.5)
+
+    # -- the runner's interface -----------------------------------------------------------------------------------------
+    def policy(self) -> np.ndarray:
+        """The marginal policy of the current distribution over policies: q_s(a) = P_{i ~ p}(pi_i(s) = a)."""
+        m = self.mdp
+        if self.form == "factored":
+            return softmax_rows(self.params.eta * self.G)
+        pol = np.full((m.n_states, m.n_actions), 1.0 / m.n_actions)
+        p = probabilities(self.logw)
+        for k, s in enumerate(self.live):
+            pol[s] = np.bincount(self.table[:, k], weights=p, minlength=m.n_actions)
+        return pol
+
+    def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
+        m, s = self.mdp, self.setting
+        out = episode_buffers(count)
+        actions = np.zeros(m.n_states, dtype=np.int64)
+        visits = np.zeros(m.n_states, dtype=np.int64)
+        acc = np.zeros(3)  # return, discounted return, discount scale: carried across the rounds of an episode
+        for e in range(count):
+            state, t = m.start, 0
+            acc[:] = (0.0, 0.0, 1.0)
+            while True:
+                marginal = self.policy() if self.params.signal == "q-pi" else None
+                x = self.fixed_x if marginal is None else self._scores(self._signal(marginal))
+                before = self._distribution()
+                if self.form == "enumerate":
+                    expert = sample(self.logw, self.rng)
+                    actions[self.live] = self.table[expert]
+                    logits = self.G  # unused by the kernel in this form
+                else:
+                    actions[:] = -1  # sampled at first visit: the same law as sampling the whole product policy now
+                    logits = self.params.eta * self.G
+                visits[:] = 0
+                state, steps, done = play_round(m.next_state, m.prob, m.reward, m.terminal, state, actions, logits,
+                                                min(self.params.n, s.max_steps - t), s.gamma, self.rng, visits, acc)
+                t += steps
+                self._update(x, visits, steps, actions, before, first + e)
+                if done or t >= s.max_steps:
+                    break
+            out["return"][e], out["discounted_return"][e], out["steps"][e] = acc[0], acc[1], t
+            out["goal"][e] = m.goal[state]
+            out["train_return"][e] = acc[0]
+        return out
+
+    def drain_logs(self) -> dict[str, tuple[tuple[str, ...], list[tuple]]]:
+        rows, self._rows = self._rows, []
+        return {"experts.csv": (EXPERTS, rows)}
+
+    # -- one MWU round --------------------------------------------------------------------------------------------------
+    def _distribution(self) -> np.ndarray:
+        """p_t before the round: over policies (N,) when enumerated, per-state marginals (S, A) when factored."""
+        return probabilities(self.logw) if self.form == "enumerate" else softmax_rows(self.params.eta * self.G)
+
+    def _update(self, x: np.ndarray, visits: np.ndarray, steps: int, actions: np.ndarray, before: np.ndarray, episode: int) -> None:
+        eta = self.params.eta
+        states = np.flatnonzero(visits)
+        weight = visits[states] / steps                     # N_t(s) / n_t
+        xs = x[states]                                       # (k, A)
+        sampled = 1.0 - 2.0 * float(weight @ xs[np.arange(len(states)), actions[states]])
+        if self.form == "enumerate":
+            cols = np.searchsorted(self.live, states)
+            contrib = np.zeros(len(self.logw))
+            for w, k, row in zip(weight, cols, xs, strict=True):
+                contrib += w * row[self.table[:, k]]
+            loss = 1.0 - 2.0 * contrib                       # l_t(i) for every policy i, eq. of §4.1
+            expected = float(before @ loss)
+            second = float(before @ loss**2)
+            update(self.logw, loss, eta, self.rule)
+        else:
+            q = before[states]                               # independent per-state choices under the product law
+            mean = weight @ np.einsum("ka,ka->k", q, xs)
+            var = (weight**2) @ (np.einsum("ka,ka->k", q, xs**2) - np.einsum("ka,ka->k", q, xs) ** 2)
+            expected = 1.0 - 2.0 * float(mean)
+            second = expected**2 + 4.0 * float(var)
+        self.G[states] += 2.0 * weight[:, None] * xs
+        self.rounds += 1
+        self.alg_loss += expected
+        self.history.append(states, weight, xs)
+        best = self.rounds - float(self.G.max(axis=1)[self.live].sum())   # min_i L_T(i) = T - sum_s max_a G(s, a)
+        if self.rule == EXP:
+            self.abs_sum += second                           # AHK Theorem 2.3: eta sum_t p_t . m_t^2 + ln N / eta
+        else:
+            leader = self.G.argmax(axis=1)                   # AHK Theorem 2.1 for the leader: eta sum_t |m_t(i*)| + ln N / eta
+            if np.array_equal(leader, self.leader):
+                self.abs_sum += abs(1.0 - 2.0 * float(weight @ xs[np.arange(len(states)), leader[states]]))
+            else:
+                self.leader = leader
+                self.abs_sum = self.history.abs_loss_sum(leader)
+        bound = regret_bound(self.abs_sum, eta, self.n_experts)
+        self._rows.append((self.rounds, episode, steps, sampled, expected, self.alg_loss - best, bound))
+
+
+class _History:
+    """Every round's visited states, weights N_t(s)/n_t and scores x_t(s, .): to re-score past rounds for a new leader."""
+
+    def __init__(self, n_actions: int):
+        self.size, self.rounds = 0, 0
+        self.round = np.zeros(64, dtype=np.int64)
+        self.state = np.zeros(64, dtype=np.int64)
+        self.weight = np.zeros(64)
+        self.x = np.zeros((64, n_actions))
+
+    def append(self, states: np.ndarray, weight: np.ndarray, xs: np.ndarray) -> None:
+        k = len(states)
+        while self.size + k > len(self.round):
+            self.round, self.state, self.weight, self.x = (np.concatenate([a, np.zeros_like(a)]) for a in
+                                                           (self.round, self.state, self.weight, self.x))
+        sl = slice(self.size, self.size + k)
+        self.round[sl], self.state[sl], self.weight[sl], self.x[sl] = self.rounds, states, weight, xs
+        self.size += k
+        self.rounds += 1
+
+    def abs_loss_sum(self, leader: np.ndarray) -> float:
+        """sum_t |l_t(pi)| for the deterministic policy pi = leader (S,)."""
+        n = self.size
+        score = self.weight[:n] * self.x[np.arange(n), leader[self.state[:n]]]
+        per_round = np.bincount(self.round[:n], weights=score, minlength=self.rounds)
+        return float(np.abs(1.0 - 2.0 * per_round).sum())
+
+
+def _policy_table(n_actions: int, n_live: int) -> np.ndarray:
+    """All n_actions^n_live deterministic policies: table[i, k] = (i // n_actions^k) % n_actions, as int8."""
+    index = np.arange(n_actions**n_live, dtype=np.int64)
+    table = np.empty((len(index), n_live), dtype=np.int8)
+    for k in range(n_live):
+        table[:, k] = (index // n_actions**k) % n_actions
+    return table
+
+
+@njit(cache=True)
+def play_round(next_state, prob, reward, terminal, s, actions, logits, n, gamma, rng, visits, acc):  # pragma: no cover - compiled
+    """Follow one deterministic policy for up to n steps from s; actions[s] == -1 is drawn from softmax(logits[s]).
+
+    Counts visits (S,) of the states acted in, adds to acc = (return, discounted return, scale, -); returns
+    (state, steps, episode ended).
+    """
+    t = 0
+    while t < n:
+        if actions[s] < 0:
+            actions[s] = sample_softmax(logits[s], rng)
+        a = actions[s]
+        j = sample_outcome(prob, s, a, rng)
+        r = reward[s, a, j]
+        acc[0] += r
+        acc[1] += acc[2] * r
+        acc[2] *= gamma
+        visits[s] += 1
+        s = next_state[s, a, j]
+        t += 1
+        if terminal[s]:
+            return s, t, True
+    return s, t, False
+
+
+def check(mdp: TabularMDP, params: PolicyExpertsParams, source: str) -> None:
+    """Refuse, before running, a maze with too many policies to enumerate under the linear update."""
+    choose_form(mdp, params, source)
+
+
+SPEC = MethodSpec(
+    name="policy-experts",
+    params=PolicyExpertsParams,
+    build=PolicyExperts,
+    summary="every deterministic policy an MWU expert, rounds of n steps, max-min scaled losses (paper §4.1)",
+    section="§4.1",
+    check=check,
+)

@@ -1,0 +1,130 @@
+"""§4.3 reward-strategy experts: MWU over K reward strategies, an inner learner trained on their combination, and
+one rating H in [-1, 1] per round of `feedback_every` episodes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mwurl_cli.feedback import FeedbackSource, Oracle, Replay, RoundInfo
+from mwurl_cli.mdp import TabularMDP
+from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
+from mwurl_cli.methods.q_learning import QLearningParams
+from mwurl_cli.methods.reward_strategies import STRATEGIES, strategy_rewards
+from mwurl_cli.mwu import RULES, probabilities, update
+from mwurl_cli.params import Check, param, prob
+
+FEEDBACK = ("round", "episode", "rating", "strategy", "loss", "weight_before", "weight_after")
+DIAGNOSTICS = ("episode", "metric", "value")
+AT_AVERAGE = 1e-12  # |w_k / sum w - 1/K| at or below this counts as "at 1/K" (the loss-0 case)
+
+
+@dataclass(frozen=True)
+class RewardExpertsParams:
+    """Hyperparameters of reward-strategy experts."""
+
+    eta: float = param(0.1, "MWU learning rate in (0, 1)", Check("float", 0.0, 1.0, lo_open=True, hi_open=True))
+    strategies: tuple = param((("task", 1.0), ("progress", 1.0), ("safety", 1.0)), "the strategies R_k and their scales: " + "; ".join(f"{k}: {v}" for k, v in STRATEGIES.items()), Check("weights", choices=tuple(STRATEGIES)))
+    combine: str = param("normalized", "R = sum_k (w_k / sum_j w_j) R_k (normalized), or the paper's raw sum_k w_k R_k", Check("str", choices=("normalized", "raw")))
+    update: str = param("linear", "linear: w(1 - eta l) (the paper's); exp: w exp(-eta l)", Check("str", choices=tuple(RULES)))
+    init_weights: tuple | None = param(None, "initial weights, one positive number per strategy (null: all 1)", Check("floats", 0.0, None, lo_open=True, nullable=True))
+    perturbation: float = param(1e-3, "log-weights start at log(init) + perturbation * U(-1, 1), seeded: equal weights never move (every loss is 0)", Check("float", 0.0, None))
+    feedback_every: int = param(10, "episodes of the inner learner per round; then one rating H", Check("int", 1, None))
+    feedback: str = param("oracle", "who rates: oracle (a simulated person, exact) or replay (ratings from replay_file)", Check("str", choices=("oracle", "replay")))
+    noise: float = prob(0.0, "oracle: standard deviation of Gaussian noise added to H before clipping")
+    replay_file: str | None = param(None, "replay: a feedback.csv of an earlier run, or a text file with one rating per line", Check("str", nullable=True))
+    learner: str = param("q-learning", "the inner learner trained on the combined reward", Check("str", choices=("q-learning", "actor-critic")))
+    learner_params: Any = param(QLearningParams(), "parameters of the inner learner (see its own entry)", Check("section", section_of="learner"))
+
+
+def strategy_losses(p: np.ndarray, h: float) -> np.ndarray:
+    """§4.3: l_k = H below the average weight 1/K, -H above it, 0 at it; p (K,) normalized weights."""
+    k = len(p)
+    above = p - 1.0 / k
+    return np.where(above > AT_AVERAGE, -h, np.where(above < -AT_AVERAGE, h, 0.0))
+
+
+class RewardExperts:
+    """Strategy log-weights logw (K,), their reward arrays (K, S, A, 3), the inner learner and the rater."""
+
+    def __init__(self, mdp: TabularMDP, params: RewardExpertsParams, setting: Setting, seq: np.random.SeedSequence,
+                 feedback: FeedbackSource | None = None):
+        from mwurl_cli.methods import REGISTRY
+
+        self.mdp, self.params, self.setting = mdp, params, setting
+        learner_seq, init_seq, rater_seq = seq.spawn(3)
+        self.names = [name for name, _ in params.strategies]
+        self.R = np.stack([scale * strategy_rewards(mdp, name) for name, scale in params.strategies])
+        init = np.ones(len(self.names)) if params.init_weights is None else np.asarray(params.init_weights, float)
+        noise = np.random.Generator(np.random.PCG64(init_seq)).uniform(-1.0, 1.0, len(self.names))
+        self.logw = np.log(init) + params.perturbation * noise
+        learner = REGISTRY[params.learner]
+        inner = params.learner_params if isinstance(params.learner_params, learner.params) else learner.params()
+        self.learner = learner.build(mdp, inner, setting, learner_seq)
+        rng = np.random.Generator(np.random.PCG64(rater_seq))
+        if feedback is not None:
+            self.feedback = feedback
+        elif params.feedback == "replay":
+            self.feedback = Replay(Path(params.replay_file or ""), mdp.maze.name, _seed_index(seq))
+        else:
+            self.feedback = Oracle(mdp, setting.gamma, setting.max_steps, params.noise, rng)
+        self.round = 0
+        self._feedback_rows: list[tuple] = []
+        self._diag_rows: list[tuple] = []
+
+    def combined_reward(self) -> np.ndarray:
+        """R^t(s, a, s') = sum_k c_k R_k with c = w / sum w (normalized) or c = w (raw), shape (S, A, 3)."""
+        c = probabilities(self.logw) if self.params.combine == "normalized" else np.exp(self.logw)
+        return np.tensordot(c, self.R, axes=1)
+
+    def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
+        every = self.params.feedback_every
+        parts, e = [], first
+        while e < first + count:
+            block = min(first + count - e, every - e % every)
+            self.learner.train_reward[:] = self.combined_reward()
+            parts.append(self.learner.run_episodes(e, block))
+            e += block
+            if e % every == 0:
+                self._rate(e)
+        out = {k: np.concatenate([p[k] for p in parts]) for k in episode_buffers(0)}
+        self._diag_rows += [(first + i, "train_return", float(v)) for i, v in enumerate(out["train_return"])]
+        return out
+
+    def _rate(self, episode: int) -> None:
+        self.round += 1
+        before = probabilities(self.logw)
+        h = self.feedback.rate(RoundInfo(self.round, episode, self.learner.policy()))
+        loss = np.zeros(len(before)) if h is None else strategy_losses(before, h)
+        if h is not None:
+            update(self.logw, loss, self.params.eta, RULES[self.params.update])
+        after = probabilities(self.logw)
+        rating = "" if h is None else h
+        self._feedback_rows += [(self.round, episode, rating, name, float(loss[k]), float(before[k]), float(after[k]))
+                                for k, name in enumerate(self.names)]
+
+    def policy(self) -> np.ndarray:
+        return self.learner.policy()
+
+    def drain_logs(self) -> dict[str, tuple[tuple[str, ...], list[tuple]]]:
+        out = {"feedback.csv": (FEEDBACK, self._feedback_rows), "diagnostics.csv": (DIAGNOSTICS, self._diag_rows)}
+        self._feedback_rows, self._diag_rows = [], []
+        return out
+
+
+def _seed_index(seq: np.random.SeedSequence) -> int:
+    """The seed index k of SeedSequence([base, k]), to pick a replayed session's own ratings."""
+    entropy = seq.entropy
+    return int(entropy[-1]) if isinstance(entropy, (list, tuple)) else 0
+
+
+SPEC = MethodSpec(
+    name="reward-experts",
+    params=RewardExpertsParams,
+    build=RewardExperts,
+    summary="MWU over reward strategies rated by a person (or an oracle), an inner learner on their mix (paper §4.3)",
+    section="§4.3",
+)

@@ -1,0 +1,93 @@
+"""The multiplicative weight rules of §3 on log-weights, and the max-min scaling of §4 that makes their losses.
+
+Weights are kept as log-weights: the plain weights of a long run underflow to an absorbing 0 within about a thousand
+rounds. Every function here is compiled with numba and callable from numpy code and from the method kernels alike.
+`rule` is LINEAR (Algorithm 2, w <- w (1 - eta m)) or EXP (Hedge, w <- w exp(-eta m)).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from mwurl_cli.kernels import sample_softmax, uniform
+
+LINEAR, EXP = 0, 1
+RULES = {"linear": LINEAR, "exp": EXP}
+
+
+@njit(cache=True)
+def log_factor(loss, eta, rule):  # pragma: no cover - compiled
+    """log of the factor an expert's weight is multiplied by for `loss` in [-1, 1]: log(1 - eta loss) or -eta loss."""
+    if rule == LINEAR:
+        return math.log1p(-eta * loss)
+    return -eta * loss
+
+
+@njit(cache=True)
+def update(logw, loss, eta, rule):  # pragma: no cover - compiled
+    """One round for every expert: logw (N,) += log_factor(loss (N,), eta, rule), in place."""
+    for i in range(logw.shape[0]):
+        logw[i] += log_factor(loss[i], eta, rule)
+
+
+@njit(cache=True)
+def halving(logw, wrong):  # pragma: no cover - compiled
+    """§3.1's halving algorithm: the linear rule with eta = 1/2 and loss 1 for a wrong expert, 0 for a right one."""
+    for i in range(logw.shape[0]):
+        logw[i] += log_factor(1.0 if wrong[i] else 0.0, 0.5, LINEAR)
+
+
+@njit(cache=True)
+def probabilities(logw):  # pragma: no cover - compiled
+    """p(i) = w(i) / sum_j w(j), computed as a softmax of logw - max(logw) so it never underflows to 0/0."""
+    p = np.exp(logw - np.max(logw))
+    return p / p.sum()
+
+
+@njit(cache=True)
+def sample(logw, rng):  # pragma: no cover - compiled
+    """An expert drawn with probability w(i) / sum_j w(j) (the paper's 'uniformly, i.e. with probability p_t(i)')."""
+    return sample_softmax(logw, rng)
+
+
+@njit(cache=True)
+def weighted_majority(logw, advice, n_options, rng):  # pragma: no cover - compiled
+    """Algorithm 1's choice: the option whose advisers (advice (N,) of option indices) carry the most weight.
+
+    Ties between options are broken uniformly at random.
+    """
+    m = np.max(logw)
+    votes = np.zeros(n_options)
+    for i in range(logw.shape[0]):
+        votes[advice[i]] += math.exp(logw[i] - m)
+    best, arg, ties = -1.0, 0, 0
+    for a in range(n_options):
+        if votes[a] > best:
+            best, arg, ties = votes[a], a, 1
+        elif votes[a] == best:
+            ties += 1
+            if int(uniform(rng) * ties) == 0:
+                arg = a
+    return arg
+
+
+@njit(cache=True)
+def max_min_loss(x, lo, hi):  # pragma: no cover - compiled
+    """§4's scaling of a score x in [lo, hi] to a loss in [-1, 1]: 1 - 2 (x - lo) / (hi - lo); 0 when hi == lo."""
+    if hi <= lo:
+        return 0.0
+    return 1.0 - 2.0 * (x - lo) / (hi - lo)
+
+
+def regret_bound(abs_loss_sum: float, eta: float, n_experts: float) -> float:
+    """Arora-Hazan-Kale Theorem 2.1's bound on sum_t p_t.m_t - sum_t m_t(i): eta sum_t |m_t(i)| + ln N / eta."""
+    return eta * abs_loss_sum + math.log(n_experts) / eta
+
+
+def softmax_rows(logw: np.ndarray) -> np.ndarray:
+    """Row-wise probabilities of log-weights (S, A): each state's experts normalized on their own."""
+    p = np.exp(logw - logw.max(axis=1, keepdims=True))
+    return p / p.sum(axis=1, keepdims=True)

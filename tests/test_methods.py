@@ -1,0 +1,119 @@
+"""Every registered method: learns at fixed seeds, reproduces its rows, runs without JIT, and runs from its config."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+from typer.testing import CliRunner
+
+from mwurl_cli.cli import app
+from mwurl_cli.maze import load_maze
+from mwurl_cli.mdp import Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
+from mwurl_cli.methods import REGISTRY, Setting
+
+#: Parameters with which each method must learn the 5x5 room (step -1, 100-step horizon) in 300 episodes.
+LEARNING = {
+    "q-learning": {"alpha": 0.5},
+    "actor-critic": {},
+    "policy-experts": {"update": "exp", "signal": "q-star", "eta": 0.3},
+    "grid-experts": {"eta": 0.1, "n": 5},
+    "reward-experts": {"strategies": (("task", 1.0), ("progress", 1.0)), "feedback_every": 20},
+}
+OPEN5 = build_mdp(load_maze(ROOT / "mazes" / "open5.txt"), rewards=Rewards(step=-1, goal=0))
+
+
+def test_every_method_has_a_learning_case():
+    assert set(LEARNING) == set(REGISTRY) == {"q-learning", "actor-critic", "policy-experts", "grid-experts", "reward-experts"}
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_learns_the_open_room(name):
+    """Closes at least 75% of the exact gap between the uniform random policy (-69.9) and the optimum (-7)."""
+    spec = REGISTRY[name]
+    lo = evaluate_policy(OPEN5, uniform_policy(OPEN5), 1.0, 100).value
+    best = optimal_values(OPEN5, 1.0, 100)[0][OPEN5.start]
+    for seed in (0, 1):
+        method = spec.build(OPEN5, spec.params(**LEARNING[name]), Setting(1.0, 100, 300), np.random.SeedSequence([seed, 0]))
+        method.run_episodes(0, 300)
+        value = evaluate_policy(OPEN5, method.policy(), 1.0, 100).value
+        assert value >= lo + 0.75 * (best - lo), (name, seed, value)
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_same_seed_same_rows(name):
+    spec = REGISTRY[name]
+    outs = []
+    for _ in range(2):
+        method = spec.build(OPEN5, spec.params(**LEARNING[name]), Setting(1.0, 100, 40), np.random.SeedSequence([9, 2]))
+        outs.append((method.run_episodes(0, 40), method.policy(), getattr(method, "drain_logs", dict)()))
+    for key in outs[0][0]:
+        np.testing.assert_array_equal(outs[0][0][key], outs[1][0][key])
+    np.testing.assert_array_equal(outs[0][1], outs[1][1])
+    assert outs[0][2] == outs[1][2]
+
+
+SCRIPT = """
+import json, sys, numpy as np
+from mwurl_cli.maze import parse_maze
+from mwurl_cli.mdp import Dynamics, build_mdp
+from mwurl_cli.methods import REGISTRY, Setting
+mdp = build_mdp(parse_maze("S.H\\n..G\\n"), Dynamics(slip=0.2))
+result = {}
+for name, spec in REGISTRY.items():
+    m = spec.build(mdp, spec.params(), Setting(0.9, 20, 20), np.random.SeedSequence([5, 1]))
+    out = m.run_episodes(0, 20)
+    result[name] = {k: v.tolist() for k, v in out.items()} | {"policy": m.policy().tolist()}
+print(json.dumps(result))
+"""
+
+
+def test_every_kernel_runs_without_jit_and_gives_the_same_numbers():
+    def run(disable: str) -> dict:
+        env = {**os.environ, "NUMBA_DISABLE_JIT": disable}
+        done = subprocess.run([sys.executable, "-c", SCRIPT], env=env, capture_output=True, text=True)
+        assert done.returncode == 0, done.stderr
+        return json.loads(done.stdout)
+
+    jit, plain = run("0"), run("1")
+    assert set(jit) == set(REGISTRY)
+    for name in jit:
+        for key in jit[name]:
+            np.testing.assert_allclose(plain[name][key], jit[name][key], rtol=0, atol=1e-12, err_msg=f"{name} {key}")
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_config_of_each_method_runs_through_the_cli(name, tmp_path):
+    config = ROOT / "configs" / f"{name}.yaml"
+    result = CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path), "--seeds", "2", "--episodes", "60", "--jobs", "1"])
+    assert result.exit_code == 0, result.output
+    run_dir = next(tmp_path.iterdir())
+    (row,) = list(csv.DictReader(open(run_dir / "summary.csv")))
+    assert row["method"] == name and row["seeds"] == "2"
+
+
+def test_all_five_methods_into_one_results_folder(tmp_path):
+    result = CliRunner().invoke(app, ["run", str(ROOT / "configs" / "all-methods.yaml"), "--out", str(tmp_path),
+                                      "--episodes", "40", "--seeds", "2"])
+    assert result.exit_code == 0, result.output
+    (run_dir,) = list(tmp_path.iterdir())
+    rows = list(csv.DictReader(open(run_dir / "summary.csv")))
+    assert {r["method"] for r in rows} == set(REGISTRY) and len(rows) == 2 * len(REGISTRY)
+    for extra in ("experts.csv", "feedback.csv", "diagnostics.csv"):
+        assert (run_dir / extra).stat().st_size > 0
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    assert manifest["status"] == "complete" and len(manifest["tasks"]) == 2 * 2 * len(REGISTRY)
+
+
+def test_methods_lists_every_method_and_parameter():
+    out = CliRunner().invoke(app, ["methods"], env={"COLUMNS": "200"}).output
+    for name, spec in REGISTRY.items():
+        assert name in out
+        for field in spec.params.__dataclass_fields__:
+            assert field in out, field

@@ -1,0 +1,94 @@
+"""§4.1 policy experts: factorization, the theorem in real runs, the paper's blind spot and its fix, size limits."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import GRIDWORLD4, ROOT
+
+from mwurl_cli.errors import MwurlError
+from mwurl_cli.maze import load_maze, parse_maze
+from mwurl_cli.mdp import Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
+from mwurl_cli.methods import Setting
+from mwurl_cli.methods.policy_experts import PolicyExperts, PolicyExpertsParams
+from mwurl_cli.mwu import softmax_rows
+
+TINY = build_mdp(load_maze(ROOT / "mazes" / "tiny.txt"), rewards=Rewards(step=-1, goal=0, hole=-10))
+
+
+def make(mdp=TINY, max_steps=30, seed=0, **params):
+    return PolicyExperts(mdp, PolicyExpertsParams(**params), Setting(1.0, max_steps, 100), np.random.SeedSequence([seed, 0]))
+
+
+def test_enumerated_exponential_weights_factorize_exactly():
+    agent = make(update="exp", form="enumerate", eta=0.3, n=4, signal="q-pi")
+    agent.run_episodes(0, 400)
+    assert agent.rounds >= 400
+    np.testing.assert_allclose(agent.policy(), softmax_rows(agent.params.eta * agent.G), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("update, form, signal", [
+    ("linear", "enumerate", "immediate"), ("linear", "enumerate", "q-star"), ("exp", "enumerate", "q-pi"),
+    ("exp", "factored", "immediate"), ("exp", "factored", "q-star"), ("exp", "factored", "q-pi"),
+])
+def test_regret_never_exceeds_the_bound(update, form, signal):
+    agent = make(update=update, form=form, signal=signal, eta=0.4, n=3)
+    agent.run_episodes(0, 80)
+    rows = agent.drain_logs()["experts.csv"][1]
+    regret = np.array([r[5] for r in rows])
+    bound = np.array([r[6] for r in rows])
+    assert len(rows) == agent.rounds >= 80
+    assert (regret <= bound + 1e-9).all()
+    assert all(-1 - 1e-12 <= r[3] <= 1 + 1e-12 and -1 - 1e-12 <= r[4] <= 1 + 1e-12 for r in rows)
+
+
+def test_regret_is_against_the_true_best_policy_when_enumerated():
+    """The leader's cumulative loss from G equals the minimum over all 256 enumerated cumulative losses."""
+    agent = make(update="linear", form="enumerate", signal="q-star", eta=0.2, n=5)
+    total = np.zeros(len(agent.logw))
+    original = agent._update
+
+    def spy(x, visits, steps, actions, before, episode):
+        states = np.flatnonzero(visits)
+        w = visits[states] / steps
+        cols = np.searchsorted(agent.live, states)
+        total[:] += 1 - 2 * sum(wi * x[s][agent.table[:, k]] for wi, s, k in zip(w, states, cols, strict=True))
+        original(x, visits, steps, actions, before, episode)
+
+    agent._update = spy
+    agent.run_episodes(0, 20)
+    np.testing.assert_allclose(total.min(), agent.rounds - agent.G.max(axis=1)[agent.live].sum(), atol=1e-9)
+
+
+def test_immediate_signal_is_blind_on_the_4x4_gridworld():
+    """Every move costs -1 in Example 4.1, so no state is informative: the paper's loss is 0 and nothing is learned."""
+    mdp = build_mdp(parse_maze(GRIDWORLD4), rewards=Rewards(step=-1, goal=-1))
+    agent = make(mdp, max_steps=100, update="exp", signal="immediate", eta=0.4)
+    agent.run_episodes(0, 200)
+    np.testing.assert_array_equal(agent.policy(), uniform_policy(mdp))
+
+
+def test_q_star_signal_converges_to_an_optimal_policy():
+    mdp = build_mdp(parse_maze(GRIDWORLD4), rewards=Rewards(step=-1, goal=-1))
+    agent = make(mdp, max_steps=100, update="exp", signal="q-star", eta=0.4, n=10)
+    gap0 = optimal_values(mdp, 1.0, 100)[0][mdp.start] - evaluate_policy(mdp, agent.policy(), 1.0, 100).value
+    agent.run_episodes(0, 300)
+    gap = optimal_values(mdp, 1.0, 100)[0][mdp.start] - evaluate_policy(mdp, agent.policy(), 1.0, 100).value
+    assert gap0 > 5 and gap < 1e-3
+
+
+def test_linear_update_above_the_cap_is_refused_with_the_count():
+    mdp = build_mdp(parse_maze(GRIDWORLD4))
+    with pytest.raises(MwurlError, match=r"14 non-terminal cells, so policy-experts would enumerate 4\^14 = 2.68e\+08 policies.*update: exp"):
+        make(mdp, update="linear")
+    assert make(mdp, update="exp").form == "factored"
+    with pytest.raises(MwurlError, match="form: factored needs update: exp"):
+        make(update="linear", form="factored")
+
+
+def test_same_seed_same_rounds():
+    a, b = make(update="linear", seed=4), make(update="linear", seed=4)
+    a.run_episodes(0, 30)
+    b.run_episodes(0, 30)
+    assert a.drain_logs() == b.drain_logs()
+    np.testing.assert_array_equal(a.logw, b.logw)

@@ -1,0 +1,125 @@
+"""§4.3 reward-strategy experts: the loss rule, the deadlock and its break, strategies by hand, oracle, replay."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+from conftest import ROOT, write
+
+from mwurl_cli.config import load_config
+from mwurl_cli.errors import MwurlError
+from mwurl_cli.feedback import RoundInfo, parse_rating, read_ratings
+from mwurl_cli.maze import parse_maze
+from mwurl_cli.mdp import Dynamics, Rewards, build_mdp
+from mwurl_cli.methods import Setting
+from mwurl_cli.methods.reward_experts import RewardExperts, RewardExpertsParams, strategy_losses
+from mwurl_cli.methods.reward_strategies import goal_distances, strategy_rewards
+from mwurl_cli.runner import run_experiment
+
+UP, RIGHT, DOWN, LEFT = range(4)
+
+
+def test_loss_rule_below_above_and_at_the_average():
+    p = np.array([0.2, 0.5, 0.3])
+    np.testing.assert_array_equal(strategy_losses(p, 0.6), [0.6, -0.6, 0.6])
+    np.testing.assert_array_equal(strategy_losses(p, -0.4), [-0.4, 0.4, -0.4])
+    np.testing.assert_array_equal(strategy_losses(np.array([0.25, 0.25, 0.5]), 1.0)[:2], [1.0, 1.0])
+    np.testing.assert_array_equal(strategy_losses(np.full(4, 0.25), 1.0), 0.0)  # at 1/K: loss 0
+
+
+class Always:
+    def __init__(self, h):
+        self.h, self.seen = h, []
+
+    def rate(self, info: RoundInfo):
+        self.seen.append(info.round)
+        return self.h
+
+
+def make(perturbation=1e-3, source=None, **params):
+    mdp = build_mdp(parse_maze("S...\n....\n...G\n"), rewards=Rewards(step=-1, goal=0))
+    params = RewardExpertsParams(perturbation=perturbation, feedback_every=5, **params)
+    return RewardExperts(mdp, params, Setting(1.0, 50, 100), np.random.SeedSequence([0, 0]), feedback=source)
+
+
+def test_equal_weights_deadlock_and_the_perturbation_breaks_it():
+    stuck = make(perturbation=0.0, source=Always(1.0))
+    stuck.run_episodes(0, 50)
+    np.testing.assert_array_equal(stuck.logw, 0.0)  # every weight is exactly 1/K: every loss is 0, forever
+    moving = make(source=Always(1.0))
+    start = moving.logw.copy()
+    assert 0 < np.abs(start).max() <= 1e-3
+    moving.run_episodes(0, 50)
+    assert np.abs(moving.logw - start).max() > 0.1
+    assert moving.feedback.seen == list(range(1, 11))
+
+
+def test_rounds_do_not_depend_on_chunking():
+    a, b = make(source=Always(0.5)), make(source=Always(0.5))
+    ra = a.run_episodes(0, 30)
+    rb = [b.run_episodes(0, 7), b.run_episodes(7, 16), b.run_episodes(23, 7)]
+    np.testing.assert_array_equal(ra["return"], np.concatenate([r["return"] for r in rb]))
+    np.testing.assert_array_equal(a.logw, b.logw)
+
+
+def test_combination_normalized_and_raw():
+    agent = make(strategies=(("task", 1.0), ("energy", 2.0)), init_weights=(1.0, 3.0), perturbation=0.0)
+    np.testing.assert_allclose(agent.combined_reward(), 0.25 * agent.R[0] + 0.75 * agent.R[1])
+    raw = make(strategies=(("task", 1.0), ("energy", 2.0)), init_weights=(1.0, 3.0), perturbation=0.0, combine="raw")
+    np.testing.assert_allclose(raw.combined_reward(), raw.R[0] + 3.0 * raw.R[1])
+    np.testing.assert_array_equal(raw.R[1][~raw.mdp.terminal], -2.0)
+
+
+def test_strategies_by_hand():
+    mdp = build_mdp(parse_maze(".....\nS.H.G\n.....\n"), Dynamics(), Rewards(step=-1, goal=0, hole=-5))
+    at = lambda r, c: mdp.state_of_cell[r, c]  # noqa: E731
+    d = goal_distances(mdp)
+    assert d[at(1, 0)] == 6 and d[at(1, 1)] == 5 and d[at(1, 3)] == 1 and d[at(1, 2)] == np.inf  # around the hole
+    progress = strategy_rewards(mdp, "progress")
+    assert progress[at(0, 3), RIGHT, 0] == 1 and progress[at(0, 3), LEFT, 0] == -1 and progress[at(0, 3), UP, 0] == 0
+    safety = strategy_rewards(mdp, "safety")
+    assert safety[at(1, 0), UP, 0] == 0 and safety[at(1, 1), RIGHT, 0] == -1 and safety[at(0, 1), RIGHT, 0] == -1
+    bump = strategy_rewards(mdp, "bump")
+    assert bump[at(1, 0), LEFT, 0] == -1 and bump[at(1, 0), RIGHT, 0] == 0
+    np.testing.assert_array_equal(strategy_rewards(mdp, "task"), mdp.reward)
+    np.testing.assert_array_equal(strategy_rewards(mdp, "energy")[at(1, 0)], -1.0)
+    assert (strategy_rewards(mdp, "energy")[mdp.terminal] == 0).all()
+
+
+def test_oracle_moves_weight_to_the_maze_s_own_reward(tmp_path):
+    """configs/reward-experts.yaml: `task` against a strategy paying +1 per step; the oracle's ratings favour task."""
+    cfg = load_config(ROOT / "configs" / "reward-experts.yaml", ["seeds=4"])
+    run_dir = run_experiment(cfg, tmp_path, jobs=2).run_dir
+    rows = list(csv.DictReader(open(run_dir / "feedback.csv")))
+    last = max(int(r["round"]) for r in rows)
+    final = [float(r["weight_after"]) for r in rows if r["strategy"] == "task" and int(r["round"]) == last]
+    assert len(final) == 4 and sum(w > 0.9 for w in final) >= 3 and np.mean(final) > 0.7, final
+
+
+def test_replay_reproduces_an_oracle_run(tmp_path):
+    cfg = load_config(ROOT / "configs" / "reward-experts.yaml", ["seeds=2", "episodes=300", "eval_every=50"])
+    first = run_experiment(cfg, tmp_path / "a", jobs=1).run_dir
+    replay = load_config(ROOT / "configs" / "reward-experts.yaml", ["seeds=2", "episodes=300", "eval_every=50",
+                         "methods.reward-experts.feedback=replay", f"methods.reward-experts.replay_file={first / 'feedback.csv'}"])
+    second = run_experiment(replay, tmp_path / "b", jobs=1).run_dir
+    for name in ("episodes.csv", "evals.csv", "feedback.csv"):
+        assert sorted(open(first / name)) == sorted(open(second / name))
+
+
+def test_replay_files(tmp_path):
+    plain = write(tmp_path / "r.txt", "0.5\n s \n-1\n")
+    assert read_ratings(plain, "m", 0) == [0.5, None, -1.0]
+    with pytest.raises(MwurlError, match=r"bad.txt:2: '2' is not in \[-1, 1\]"):
+        read_ratings(write(tmp_path / "bad.txt", "0.5\n2\n"), "m", 0)
+    with pytest.raises(MwurlError, match="no such replay file"):
+        read_ratings(tmp_path / "none.txt", "m", 0)
+    short = make(feedback="replay", replay_file=str(plain))
+    with pytest.raises(MwurlError, match="holds 3 ratings, but the run asks for round 4"):
+        short.run_episodes(0, 20)
+    for text, value in (("0.5", 0.5), (" -1 ", -1.0), ("+.3", 0.3), ("1.", 1.0), ("s", None)):
+        assert parse_rating(text) == value
+    for text in ("abc", "2", "-1.5", "nan", "inf"):
+        with pytest.raises(ValueError):
+            parse_rating(text)
