@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import GRIDWORLD4, ROOT
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.maze import load_maze, parse_maze
@@ -92,3 +94,15 @@ def test_same_seed_same_rounds():
     b.run_episodes(0, 30)
     assert a.drain_logs() == b.drain_logs()
     np.testing.assert_array_equal(a.logw, b.logw)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.floats(0.01, 0.99), st.integers(1, 12), st.integers(0, 10**6), st.sampled_from(["linear", "exp"]),
+       st.sampled_from(["immediate", "q-star", "q-pi"]))
+def test_long_runs_keep_weights_finite_and_losses_in_range(eta, n, seed, rule, signal):
+    agent = make(update=rule, form="enumerate", eta=eta, n=n, signal=signal, seed=seed)
+    agent.run_episodes(0, 60)
+    rows = agent.drain_logs()["experts.csv"][1]
+    assert np.isfinite(agent.logw).all()
+    np.testing.assert_allclose(agent.policy().sum(axis=1), 1.0)
+    assert all(abs(r[3]) <= 1 + 1e-12 and abs(r[4]) <= 1 + 1e-12 for r in rows)

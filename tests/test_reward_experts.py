@@ -7,6 +7,8 @@ import csv
 import numpy as np
 import pytest
 from conftest import ROOT, write
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mwurl_cli.config import load_config
 from mwurl_cli.errors import MwurlError
@@ -123,3 +125,19 @@ def test_replay_files(tmp_path):
     for text in ("abc", "2", "-1.5", "nan", "inf"):
         with pytest.raises(ValueError):
             parse_rating(text)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.floats(0.01, 0.99), st.lists(st.floats(-1, 1, allow_nan=False), min_size=1, max_size=40),
+       st.sampled_from(["linear", "exp"]))
+def test_long_runs_keep_weights_finite_and_losses_in_range(eta, ratings, rule):
+    class Scripted:
+        def rate(self, info):
+            return ratings[(info.round - 1) % len(ratings)]
+
+    agent = make(source=Scripted(), eta=eta, update=rule, strategies=(("task", 1.0), ("progress", 1.0), ("bump", 2.0)))
+    agent.run_episodes(0, 200)
+    rows = agent.drain_logs()["feedback.csv"][1]
+    assert np.isfinite(agent.logw).all() and len(rows) == 3 * 40
+    assert all(abs(r[4]) <= 1 and 0 < r[5] < 1 and 0 < r[6] < 1 for r in rows)
+    np.testing.assert_allclose(sum(r[6] for r in rows[-3:]), 1.0)
