@@ -60,27 +60,75 @@ def run(
 ) -> None:
     """Run every method of CONFIG on its mazes and seeds; write CSV logs to a new results folder and print a summary."""
     from mwurl_cli.config import load_config, select_methods
-    from mwurl_cli.runner import Interrupted, plan_tasks, run_experiment
 
     options = {"mazes": (maze, "--maze") if maze else None, "seeds": (seeds, "--seeds") if seeds is not None else None,
                "episodes": (episodes, "--episodes") if episodes is not None else None}
     cfg = load_config(config, set_ or [], options)
     if method:
         cfg = select_methods(cfg, method)
-    for warning in cfg.warnings:
-        typer.echo(f"warning: {warning}", err=True)
+    run_dir = _execute(cfg, out, jobs)
+    from mwurl_cli.compare import compare_runs
+
+    summary = compare_runs([run_dir], run_dir, plots=False)
+    _print_summary(summary.rows, "means over seeds, with 95% percentile-bootstrap intervals")
+    typer.echo(f"results: {run_dir}")
+
+
+def _execute(cfg: Any, out: Path, jobs: int | None) -> Path:
+    """Run a loaded config with a progress display; on Ctrl-C or SIGTERM say where the kept rows are and exit."""
+    from mwurl_cli.runner import Interrupted, plan_tasks, run_experiment
+
     if jobs is not None and jobs < 1:
         raise MwurlError(f"--jobs {jobs}: must be at least 1")
+    for warning in cfg.warnings:
+        typer.echo(f"warning: {warning}", err=True)
     tasks = plan_tasks(cfg)
     command = shlex.join(["mwurl", *sys.argv[1:]])
     with _progress(len(tasks) * cfg.episodes, len(tasks)) as progress:
         try:
-            result = run_experiment(cfg, out, jobs, command, progress)
+            return run_experiment(cfg, out, jobs, command, progress).run_dir
         except Interrupted as e:
             progress.stop()
             typer.echo(f"interrupted: finished rows are kept in {e.run_dir} (manifest status: interrupted)", err=True)
             raise typer.Exit(130 if e.signum == 2 else 143) from None
-    _print_summary(result.run_dir)
+
+
+@app.command()
+@_user_errors
+def compare(
+    targets: Annotated[list[Path], typer.Argument(metavar="CONFIG | RESULTS_DIR...", help="A YAML config to run and compare, or results folders to compare without rerunning.")],
+    out: Annotated[Path | None, typer.Option(help="With a config: the folder under which the run is made (default results). With several results folders: where the comparison goes (default results/compare-<timestamp>).")] = None,
+    format: Annotated[str, typer.Option("--format", help="Figure file format: png, svg or pdf.")] = "png",
+    jobs: Annotated[int | None, typer.Option(help="Worker processes for a config (default: all cores).")] = None,
+    set_: SetOption = None,
+) -> None:
+    """Run every method of CONFIG on the same mazes and seeds (or load finished RESULTS_DIRs), then write
+    summary.csv and plots/ with learning curves, exact values, final performance and per-method figures."""
+    from mwurl_cli.compare import compare_runs
+    from mwurl_cli.config import load_config
+    from mwurl_cli.results import create_run_dir
+
+    if format not in ("png", "svg", "pdf"):
+        raise MwurlError(f"--format {format}: must be png, svg or pdf")
+    if len(targets) == 1 and targets[0].is_file():
+        cfg = load_config(targets[0], set_ or [])
+        dirs = [_execute(cfg, out or Path("results"), jobs)]
+        out_dir = dirs[0]
+    else:
+        for t in targets:
+            if not t.is_dir():
+                raise MwurlError(f"{t}: {'no such file or folder' if not t.exists() else 'give one config file, or results folders only'}")
+        if set_:
+            raise MwurlError("--set applies to a config; results folders are compared as they were run")
+        dirs = list(targets)
+        out_dir = dirs[0] if len(dirs) == 1 and out is None else create_run_dir(out or Path("results"), "compare")
+    result = compare_runs(dirs, out_dir, format)
+    for note in result.notes:
+        typer.echo(f"note: {note}", err=True)
+    _print_summary(result.rows, "means over seeds, with 95% percentile-bootstrap intervals")
+    typer.echo(f"summary: {result.summary}")
+    for path in result.figures:
+        typer.echo(f"figure: {path}")
 
 
 @app.command()
@@ -213,21 +261,48 @@ class _progress:
         self.reporter.stop()
 
 
-def _print_summary(run_dir: Path) -> None:
+def _print_summary(rows: list[dict[str, Any]], title: str) -> None:
+    """The summary table: per maze and method, the best of each column marked with *."""
+    import math
+
     from rich.console import Console
     from rich.table import Table
 
-    from mwurl_cli.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, read_csv, write_summary
-    from mwurl_cli.stats import summarize_run
+    def best(rows_of_maze: list[dict[str, Any]], key: str, high: bool) -> set[str]:
+        vals = [r[key] for r in rows_of_maze if not math.isnan(r[key]) and not math.isinf(r[key])]
+        if len(rows_of_maze) < 2 or not vals:
+            return set()
+        target = max(vals) if high else min(vals)
+        return {r["method"] for r in rows_of_maze if r[key] == target}
 
-    rows = summarize_run(read_csv(run_dir / EPISODES_CSV, EPISODE_COLUMNS), read_csv(run_dir / EVALS_CSV, EVAL_COLUMNS))
-    write_summary(run_dir, rows)
-    table = Table(title="means over seeds; value, gap and success are exact, at the last evaluation", title_justify="left")
-    for col in ("maze", "method", "seeds", "final return", "value", "optimal", "gap", "gap/first", "success"):
+    def fmt(x: float, digits: int = 4) -> str:
+        return "never" if math.isinf(x) else "-" if math.isnan(x) else f"{x:.{digits}g}"
+
+    table = Table(title=title, title_justify="left")
+    columns = ("maze", "method", "seeds", "final return [95% CI]", "IQM", "value", "optimal", "gap", "gap/first",
+               "success", "to 5%", "steps/s", "time s", "p vs best")
+    for col in columns:
         table.add_column(col, justify="left" if col in ("maze", "method") else "right")
-    for r in rows:
-        table.add_row(r["maze"], r["method"], str(r["seeds"]), f"{r['final_return']:.4g}", f"{r['value']:.4g}",
-                      f"{r['optimal']:.4g}", f"{r['gap']:.4g}", f"{100 * r['gap_vs_first']:.1f}%", f"{r['success']:.3f}")
-    console = Console() if sys.stdout.isatty() else Console(width=120)
+    marks = {"final_return": True, "final_return_iqm": True, "value": True, "gap": False, "success": True,
+             "episodes_to_5pct": False, "steps_per_second": True}
+    for maze in dict.fromkeys(r["maze"] for r in rows):
+        group = [r for r in rows if r["maze"] == maze]
+        winners = {key: best(group, key, high) for key, high in marks.items()}
+
+        def cell(r: dict[str, Any], key: str, text: str, winners: dict[str, set[str]] = winners) -> str:
+            return f"[bold]{text}*[/bold]" if r["method"] in winners.get(key, ()) else text
+
+        for r in group:
+            ci = "no interval (1 seed)" if math.isnan(r["final_return_lo"]) else f"[{fmt(r['final_return_lo'])}, {fmt(r['final_return_hi'])}]"
+            reach = fmt(r["episodes_to_5pct"]) + ("" if r["reached_5pct"] == r["seeds"] else f" ({r['reached_5pct']}/{r['seeds']})")
+            p = "best" if r["best"] else fmt(r["p_vs_best"], 2)
+            table.add_row(maze, r["method"], str(r["seeds"]), cell(r, "final_return", f"{fmt(r['final_return'])} {ci}"),
+                          cell(r, "final_return_iqm", fmt(r["final_return_iqm"])), cell(r, "value", fmt(r["value"])),
+                          fmt(r["optimal"]), cell(r, "gap", fmt(r["gap"])), f"{100 * r['gap_vs_first']:.1f}%",
+                          cell(r, "success", f"{r['success']:.3f}"), cell(r, "episodes_to_5pct", reach),
+                          cell(r, "steps_per_second", fmt(r["steps_per_second"], 3)), fmt(r["wall_seconds"], 3), p)
+    console = Console() if sys.stdout.isatty() else Console(width=200)
     console.print(table)
-    typer.echo(f"results: {run_dir}")
+    typer.echo("final return: mean over seeds of the last 10% of episodes; value, gap, success: exact, at the last "
+               "evaluation; to 5%: median episodes until the gap is within 5% of |optimal|; p vs best: two-sided "
+               "Mann-Whitney U on the seeds' final returns; * marks the best of a column")

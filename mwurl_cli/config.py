@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -54,6 +55,7 @@ class Config:
         return dict(self.methods)[method]
 
 
+VARIANT = re.compile(r"[A-Za-z0-9_-]+")
 TOP_KEYS = ("name", "mazes", "dynamics", "rewards", "gamma", "episodes", "max_steps", "seeds", "seed", "eval_every", "methods")
 
 
@@ -217,9 +219,13 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
                          f"(methods: {{q-learning: {{alpha: 0.1}}}}); available: {', '.join(REGISTRY)}")
     methods = []
     for name, params in methods_raw.items():
-        if name not in REGISTRY:
-            raise _unknown(name, list(REGISTRY), ("methods",), where, what="method")
-        methods.append((name, validate_section(REGISTRY[name].params, params, ("methods", name), where)))
+        base, _, variant = str(name).partition("@")
+        if base not in REGISTRY:
+            raise _unknown(base, list(REGISTRY), ("methods",), where, what="method")
+        if "@" in str(name) and not VARIANT.fullmatch(variant):
+            raise MwurlError(f"{where.key(('methods', str(name)))}: method variant {name!r} needs a label of letters, "
+                             "digits, - or _ after the @, such as policy-experts@q-star")
+        methods.append((str(name), validate_section(REGISTRY[base].params, params, ("methods", str(name)), where)))
     if "name" not in raw:
         settings = dataclasses.replace(settings, name=Path(where.source).stem)
     warnings = tuple(
@@ -230,18 +236,27 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
 
 
 def select_methods(config: Config, names: list[str]) -> Config:
-    """Keep only the named methods (`--method`); a registered method missing from the config runs with defaults."""
+    """Keep only the named methods (`--method`): a config key (q-learning, policy-experts@q-star) or a registered
+    name, which keeps all its variants or, when the config has none, runs it with its defaults."""
     from mwurl_cli.methods import REGISTRY
 
-    chosen = []
-    for name in dict.fromkeys(names):
-        if name not in REGISTRY:
-            near = difflib.get_close_matches(name, list(REGISTRY), n=1)
+    chosen: dict[str, Any] = {}
+    for name in names:
+        matches = [(k, p) for k, p in config.methods if k == name or k.partition("@")[0] == name]
+        if not matches and name in REGISTRY:
+            matches = [(name, REGISTRY[name].params())]
+        if not matches:
+            valid = list(dict.fromkeys([*config.method_names, *REGISTRY]))
+            near = difflib.get_close_matches(name, valid, n=1)
             hint = f"; did you mean {near[0]!r}?" if near else ""
-            raise MwurlError(f"--method {name}: unknown method{hint} (valid: {', '.join(REGISTRY)})")
-        params = dict(config.methods).get(name) or REGISTRY[name].params()
-        chosen.append((name, params))
-    return dataclasses.replace(config, methods=tuple(chosen))
+            raise MwurlError(f"--method {name}: unknown method{hint} (valid: {', '.join(valid)})")
+        chosen.update(matches)
+    return dataclasses.replace(config, methods=tuple(chosen.items()))
+
+
+def base_method(name: str) -> str:
+    """The registered method of a config key: policy-experts@q-star -> policy-experts."""
+    return name.partition("@")[0]
 
 
 def _mazes(value: Any, where: _Where, base_dir: Path) -> tuple[Path, ...]:

@@ -66,7 +66,7 @@ def parse_maze(text: str, source: str = "<maze>") -> Maze:
                 shown = "a tab" if ch == "\t" else f"unknown cell {ch!r}"
                 raise MwurlError(f"{source}:{i + 1}:{j + 1}: {shown}; expected one of {' '.join(ALPHABET)}")
             if ch == START:
-                starts.append((i, j))
+                starts.append((len(rows), j, i + 1))
         if rows and len(line) != len(rows[0]):
             raise MwurlError(
                 f"{source}:{i + 1}:{min(len(line), len(rows[0])) + 1}: ragged row of {len(line)} cells; "
@@ -78,15 +78,15 @@ def parse_maze(text: str, source: str = "<maze>") -> Maze:
     if not starts:
         raise MwurlError(f"{source}:1:1: no start cell 'S'; mark exactly one")
     if len(starts) > 1:
-        r, c = starts[1]
-        raise MwurlError(f"{source}:{r + 1}:{c + 1}: a second start cell 'S' (the first is at {starts[0][0] + 1}:{starts[0][1] + 1}); mark exactly one")
-    maze = Maze(name=Path(source).stem, rows=tuple(rows), start=starts[0])
+        (_, c0, line0), (_, c, line) = starts[:2]
+        raise MwurlError(f"{source}:{line}:{c + 1}: a second start cell 'S' (the first is at {line0}:{c0 + 1}); mark exactly one")
+    maze = Maze(name=Path(source).stem, rows=tuple(rows), start=starts[0][:2])
     goals = maze.cells(GOAL)
     if not goals:
         raise MwurlError(f"{source}:1:1: no goal cell 'G'; mark at least one")
     if not _goal_reachable(maze):
-        r, c = maze.start
-        raise MwurlError(f"{source}:{r + 1}:{c + 1}: no goal is reachable from the start without crossing a wall, hole or cliff")
+        _, c, line = starts[0]
+        raise MwurlError(f"{source}:{line}:{c + 1}: no goal is reachable from the start without crossing a wall, hole or cliff")
     return maze
 
 

@@ -6,6 +6,7 @@ import csv
 import json
 import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +20,11 @@ EPISODES_CSV, EVALS_CSV, MANIFEST, CONFIG_YAML, SUMMARY_CSV = (
 KEY_COLUMNS = ("method", "maze", "seed", "episode")
 EPISODE_COLUMNS = (*KEY_COLUMNS, "return", "discounted_return", "steps", "goal")
 EVAL_COLUMNS = (*KEY_COLUMNS, "value", "success", "optimal", "gap")
-INTEGER_COLUMNS = ("seed", "episode", "steps", "goal")
+INTEGER_COLUMNS = ("seed", "episode", "steps", "goal", "round", "state", "row", "col")
+TEXT_COLUMNS = ("method", "maze", "metric", "strategy")
+OPTIONAL_COLUMNS = ("rating",)  # may be empty: a skipped round
+POLICY_COLUMNS = ("state", "row", "col", "value", "up", "right", "down", "left")
+EXTRA_CSVS = ("experts.csv", "feedback.csv", "diagnostics.csv", "policies.csv")
 
 
 def create_run_dir(base: Path, name: str, now: float | None = None) -> Path:
@@ -52,6 +57,14 @@ def write_atomic(path: Path, text: str) -> None:
 def write_config(run_dir: Path, data: dict[str, Any]) -> None:
     """Save the resolved config, from which the run can be repeated."""
     write_atomic(run_dir / CONFIG_YAML, yaml.safe_dump(data, sort_keys=False))
+
+
+def copy_mazes(run_dir: Path, mazes: tuple[Path, ...]) -> None:
+    """Keep a copy of every maze in ``run_dir/mazes/``, so the folder can be read (and plotted) on its own."""
+    folder = run_dir / "mazes"
+    folder.mkdir(exist_ok=True)
+    for path in mazes:
+        (folder / path.name).write_bytes(path.read_bytes())
 
 
 def write_manifest(run_dir: Path, manifest: dict[str, Any]) -> None:
@@ -90,42 +103,44 @@ class CsvLog:
         self._file.close()
 
 
-def read_csv(path: Path, columns: tuple[str, ...]) -> dict[str, np.ndarray]:
-    """Load a results CSV into one array per column; a missing, truncated or edited file raises MwurlError."""
+def read_csv(path: Path, columns: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
+    """Load a results CSV into one array per column (all columns, or the header must begin with `columns`).
+
+    A missing, truncated or edited file raises MwurlError naming the file and line.
+    """
     if not path.is_file():
         raise MwurlError(f"{path}: missing; the results folder is incomplete")
-    with open(path, encoding="utf-8", newline="") as f:
-        reader = csv.reader(f)
-        header = next(reader, None)
-        if header is None or tuple(header[: len(columns)]) != columns:
-            raise MwurlError(f"{path}:1: unexpected header {header}; expected {','.join(columns)}")
-        rows = []
-        for row in reader:
-            if len(row) != len(header):
-                raise MwurlError(f"{path}:{reader.line_num}: {len(row)} fields where the header has {len(header)}; "
-                                 "the file is truncated or was edited")
-            rows.append(row)
+    try:
+        with open(path, encoding="utf-8", newline="") as f:
+            reader = csv.reader(f)
+            header = next(reader, None)
+            if header is None or (columns is not None and tuple(header[: len(columns)]) != columns):
+                expected = ",".join(columns) if columns else "a header line"
+                raise MwurlError(f"{path}:1: unexpected header {header}; expected {expected}")
+            rows = []
+            for row in reader:
+                if len(row) != len(header):
+                    raise MwurlError(f"{path}:{reader.line_num}: {len(row)} fields where the header has {len(header)}; "
+                                     "the file is truncated or was edited")
+                rows.append(row)
+    except (UnicodeDecodeError, csv.Error) as e:
+        raise MwurlError(f"{path}: not a readable CSV file ({e})") from None
     data: dict[str, np.ndarray] = {}
-    for i, name in enumerate(columns):
+    for i, name in enumerate(header):
         column = [r[i] for r in rows]
-        if name in ("method", "maze"):
+        if name in TEXT_COLUMNS:
             data[name] = np.array(column, dtype=object)
             continue
         convert = int if name in INTEGER_COLUMNS else float
-        try:
-            data[name] = np.array([convert(v) for v in column], dtype=np.int64 if convert is int else float)
-        except ValueError:
-            bad = next(j for j, v in enumerate(column) if not _converts(convert, v))
-            raise MwurlError(f"{path}:{bad + 2}: column {name!r} holds {column[bad]!r}, not {'an integer' if convert is int else 'a number'}") from None
+        values = []
+        for j, text in enumerate(column):
+            try:
+                values.append(float("nan") if text == "" and name in OPTIONAL_COLUMNS else convert(text))
+            except ValueError:
+                kind = "an integer" if convert is int else "a number"
+                raise MwurlError(f"{path}:{j + 2}: column {name!r} holds {text!r}, not {kind}") from None
+        data[name] = np.array(values, dtype=np.int64 if convert is int else float)
     return data
-
-
-def _converts(convert: type, text: str) -> bool:
-    try:
-        convert(text)
-    except ValueError:
-        return False
-    return True
 
 
 def write_summary(run_dir: Path, rows: list[dict[str, Any]]) -> Path:
@@ -140,3 +155,40 @@ def write_summary(run_dir: Path, rows: list[dict[str, Any]]) -> Path:
     path = run_dir / SUMMARY_CSV
     write_atomic(path, buf.getvalue())
     return path
+
+
+@dataclass
+class RunData:
+    """One results folder loaded back: its resolved config, manifest, and every CSV as column arrays."""
+
+    path: Path
+    config: dict[str, Any]
+    manifest: dict[str, Any]
+    episodes: dict[str, np.ndarray]
+    evals: dict[str, np.ndarray]
+    extras: dict[str, dict[str, np.ndarray]]
+
+    def maze_text(self, maze: str) -> str | None:
+        """The maze grid as run (the copy kept in the folder), or None when the folder has none."""
+        path = self.path / "mazes" / f"{maze}.txt"
+        return path.read_text(encoding="utf-8") if path.is_file() else None
+
+
+def load_run(run_dir: Path) -> RunData:
+    """Load a finished or interrupted results folder; anything missing or corrupt raises MwurlError with its place."""
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise MwurlError(f"{run_dir}: {'not a folder' if run_dir.exists() else 'no such results folder'}")
+    manifest = read_manifest(run_dir)
+    config_path = run_dir / CONFIG_YAML
+    if not config_path.is_file():
+        raise MwurlError(f"{run_dir}: not a results folder (no {CONFIG_YAML})")
+    try:
+        config = yaml.safe_load(config_path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as e:
+        raise MwurlError(f"{config_path}: corrupt ({str(e).splitlines()[0]})") from None
+    if not isinstance(config, dict):
+        raise MwurlError(f"{config_path}: corrupt (not a mapping)")
+    extras = {name: read_csv(run_dir / name) for name in EXTRA_CSVS if (run_dir / name).is_file()}
+    return RunData(run_dir, config, manifest, read_csv(run_dir / EPISODES_CSV, EPISODE_COLUMNS),
+                   read_csv(run_dir / EVALS_CSV, EVAL_COLUMNS), extras)

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from mwurl_cli import __version__
-from mwurl_cli.config import Config, config_to_dict
+from mwurl_cli.config import Config, base_method, config_to_dict
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.maze import load_maze
 from mwurl_cli.mdp import TabularMDP, build_mdp, evaluate_policy, optimal_values
@@ -26,7 +26,9 @@ from mwurl_cli.results import (
     EPISODES_CSV,
     EVAL_COLUMNS,
     EVALS_CSV,
+    POLICY_COLUMNS,
     CsvLog,
+    copy_mazes,
     create_run_dir,
     write_config,
     write_manifest,
@@ -73,7 +75,7 @@ def check_config(config: Config) -> list[TabularMDP]:
     mdps = [prepare_mdp(config, path) for path in config.mazes]
     for mdp, path in zip(mdps, config.mazes, strict=True):
         for name, params in config.methods:
-            spec = REGISTRY[name]
+            spec = REGISTRY[base_method(name)]
             if spec.check:
                 spec.check(mdp, params, f"{path}: ")
     return mdps
@@ -96,7 +98,7 @@ Emit = Callable[[str, Any], None]
 def run_task(config: Config, task: Task, emit: Emit) -> None:
     """Run one task; emit ("episodes", rows), ("evals", rows) as produced and ("done", timing) at the end."""
     mdp = prepare_mdp(config, task.maze)
-    spec = REGISTRY[task.method]
+    spec = REGISTRY[base_method(task.method)]
     setting = Setting(config.gamma, config.max_steps, config.episodes)
     method = spec.build(mdp, config.params_of(task.method), setting, seed_sequence(config, task.seed))
     optimal = float(optimal_values(mdp, config.gamma, config.max_steps)[0][mdp.start])
@@ -115,8 +117,11 @@ def run_task(config: Config, task: Task, emit: Emit) -> None:
             for name, (cols, rows) in (drain() if drain else {}).items():
                 if rows:
                     emit("extra", (name, cols, [(*key, *row) for row in rows]))
-        ev = evaluate_policy(mdp, method.policy(), config.gamma, config.max_steps)
+        policy = method.policy()
+        ev = evaluate_policy(mdp, policy, config.gamma, config.max_steps)
         emit("evals", [(*key, last, ev.value, ev.success_probability, optimal, optimal - ev.value)])
+    rows = [(s, int(r), int(c), float(ev.values[s]), *map(float, policy[s])) for s, (r, c) in enumerate(mdp.cells)]
+    emit("extra", ("policies.csv", POLICY_COLUMNS, [(*key, *row) for row in rows]))
     emit("done", {"steps": steps, "seconds": busy})
 
 
@@ -141,6 +146,7 @@ def run_experiment(config: Config, out: Path = Path("results"), jobs: int | None
     tasks = plan_tasks(config)
     run_dir = create_run_dir(out, config.name)
     write_config(run_dir, config_to_dict(config))
+    copy_mazes(run_dir, config.mazes)
     manifest: dict[str, Any] = {
         "version": __version__, "command": command, "seeds": list(config.seeds), "status": "running",
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "tasks": {},

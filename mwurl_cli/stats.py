@@ -1,11 +1,101 @@
-"""Across-seed statistics of a run: the per maze and method summary of final performance."""
+"""Across-seed statistics: mean, IQM, percentile bootstrap intervals, probability of improvement, Mann-Whitney U.
+
+Arrays of per-seed scores have shape (n_seeds,); curves have shape (n_seeds, n_points). Every function that
+resamples takes its `np.random.Generator`; nothing here touches global random state.
+"""
 
 from __future__ import annotations
 
+import math
+from functools import lru_cache
+
 import numpy as np
 
-SUMMARY_COLUMNS = ("maze", "method", "seeds", "episodes", "final_return", "value", "optimal", "gap",
-                   "gap_vs_first", "success")
+LEVEL = 0.95
+N_BOOT = 2000
+
+
+def iqm(x: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Interquartile mean: the mean of the middle half, dropping floor(n/4) values at each end (as rliable)."""
+    x = np.sort(np.asarray(x, dtype=float), axis=axis)
+    n = x.shape[axis]
+    cut = n // 4
+    return np.take(x, np.arange(cut, n - cut), axis=axis).mean(axis=axis)
+
+
+def bootstrap_ci(x: np.ndarray, statistic=np.mean, rng: np.random.Generator | None = None, n_boot: int = N_BOOT,
+                 level: float = LEVEL) -> tuple[float, float]:
+    """Percentile bootstrap interval of `statistic` over seeds x (n,); (nan, nan) for one seed (no interval)."""
+    x = np.asarray(x, dtype=float)
+    if len(x) < 2:
+        return math.nan, math.nan
+    rng = rng if rng is not None else np.random.Generator(np.random.PCG64(0))
+    samples = x[rng.integers(0, len(x), size=(n_boot, len(x)))]
+    stats = np.apply_along_axis(statistic, 1, samples) if statistic is not np.mean else samples.mean(axis=1)
+    lo, hi = np.quantile(stats, [(1 - level) / 2, (1 + level) / 2])
+    return float(lo), float(hi)
+
+
+def bootstrap_band(curves: np.ndarray, rng: np.random.Generator, n_boot: int = 1000,
+                   level: float = LEVEL) -> tuple[np.ndarray, np.ndarray]:
+    """Pointwise percentile bootstrap interval of the mean of curves (n_seeds, n_points) over seeds."""
+    n = curves.shape[0]
+    if n < 2:
+        return np.full(curves.shape[1], np.nan), np.full(curves.shape[1], np.nan)
+    means = np.empty((n_boot, curves.shape[1]))
+    for b in range(n_boot):
+        means[b] = curves[rng.integers(0, n, size=n)].mean(axis=0)
+    lo, hi = np.quantile(means, [(1 - level) / 2, (1 + level) / 2], axis=0)
+    return lo, hi
+
+
+def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
+    """P(X > Y) + P(X = Y) / 2 for a random seed of each (the Mann-Whitney U of x divided by n_x n_y)."""
+    x, y = np.asarray(x, float)[:, None], np.asarray(y, float)[None, :]
+    return float(((x > y) + 0.5 * (x == y)).mean())
+
+
+def mann_whitney(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Two-sided Mann-Whitney U test of x against y: (U of x, p-value).
+
+    Exact (the permutation distribution of U) when there are no ties and n_x + n_y <= 30; otherwise the normal
+    approximation with tie and continuity corrections. p = 1 when either sample is empty or everything ties.
+    """
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    n1, n2 = len(x), len(y)
+    if n1 == 0 or n2 == 0:
+        return math.nan, 1.0
+    u = probability_of_improvement(x, y) * n1 * n2
+    both = np.concatenate([x, y])
+    ties = len(np.unique(both)) < len(both)
+    if not ties and n1 + n2 <= 30:
+        counts = _u_counts(n1, n2)
+        total = counts.sum()
+        k = int(round(min(u, n1 * n2 - u)))
+        return float(u), float(min(1.0, 2.0 * counts[: k + 1].sum() / total))
+    _, tie_sizes = np.unique(both, return_counts=True)
+    n = n1 + n2
+    var = n1 * n2 / 12.0 * ((n + 1) - (tie_sizes**3 - tie_sizes).sum() / (n * (n - 1)))
+    if var <= 0:
+        return float(u), 1.0
+    z = (abs(u - n1 * n2 / 2.0) - 0.5) / math.sqrt(var)
+    return float(u), float(min(1.0, math.erfc(max(z, 0.0) / math.sqrt(2.0))))
+
+
+@lru_cache(maxsize=256)
+def _u_counts(n1: int, n2: int) -> np.ndarray:
+    """Number of arrangements of n1 + n2 distinct values giving each U = 0 .. n1 n2 (the classic recursion)."""
+    table = {(0, j): np.ones(1) for j in range(n2 + 1)}
+    for i in range(1, n1 + 1):
+        table[(i, 0)] = np.ones(1)
+        for j in range(1, n2 + 1):
+            # The largest value is from x (adds j to U) or from y (adds nothing).
+            a, b = table[(i - 1, j)], table[(i, j - 1)]
+            out = np.zeros(i * j + 1)
+            out[j: j + len(a)] += a
+            out[: len(b)] += b
+            table[(i, j)] = out
+    return table[(n1, n2)]
 
 
 def final_window(episodes: int) -> int:
@@ -13,38 +103,10 @@ def final_window(episodes: int) -> int:
     return max(1, episodes // 10)
 
 
-def summarize_run(episodes: dict[str, np.ndarray], evals: dict[str, np.ndarray]) -> list[dict[str, object]]:
-    """One row per (maze, method): means over seeds of the final return and of the last exact evaluation.
-
-    `episodes` and `evals` are column arrays as loaded by `results.read_csv`. `gap_vs_first` is the mean last gap
-    divided by the mean first gap (0 when the first gap is 0).
-    """
-    rows = []
-    pairs = dict.fromkeys(zip(evals["maze"].tolist(), evals["method"].tolist(), strict=True))
-    for maze, method in pairs:
-        e_mask = (episodes["maze"] == maze) & (episodes["method"] == method)
-        v_mask = (evals["maze"] == maze) & (evals["method"] == method)
-        seeds = np.unique(evals["seed"][v_mask])
-        n_episodes = int(episodes["episode"][e_mask].max()) + 1 if e_mask.any() else 0
-        window = final_window(n_episodes)
-        final, first, last = [], [], []
-        for k in seeds:
-            ep = e_mask & (episodes["seed"] == k)
-            late = ep & (episodes["episode"] >= n_episodes - window)
-            final.append(episodes["return"][late].mean() if late.any() else np.nan)
-            ev = np.flatnonzero(v_mask & (evals["seed"] == k))
-            order = ev[np.argsort(evals["episode"][ev], kind="stable")]
-            first.append(order[0])
-            last.append(order[-1])
-        first_gap = float(np.mean(evals["gap"][first]))
-        last_gap = float(np.mean(evals["gap"][last]))
-        rows.append({
-            "maze": maze, "method": method, "seeds": len(seeds), "episodes": n_episodes,
-            "final_return": float(np.mean(final)),
-            "value": float(np.mean(evals["value"][last])),
-            "optimal": float(np.mean(evals["optimal"][last])),
-            "gap": last_gap,
-            "gap_vs_first": last_gap / first_gap if first_gap > 0 else 0.0,
-            "success": float(np.mean(evals["success"][last])),
-        })
-    return rows
+def smooth(y: np.ndarray, window: int) -> np.ndarray:
+    """Trailing moving average over `window` points along the last axis (shorter at the start)."""
+    c = np.cumsum(np.asarray(y, dtype=float), axis=-1)
+    out = c.copy()
+    out[..., window:] = c[..., window:] - c[..., :-window]
+    counts = np.minimum(np.arange(1, y.shape[-1] + 1), window)
+    return out / counts

@@ -136,14 +136,17 @@ def test_help_imports_neither_numba_nor_matplotlib():
 
 
 def test_quickstart_through_the_installed_command(tmp_path):
-    """The README's main job as a user types it; Q-learning's last gap is below 10% of its first."""
+    """The README's main job as a user types it: every method compared; Q-learning's last gap is below 10% of its
+    first, and the figures are written."""
     exe = Path(sys.executable).with_name("mwurl")
     command = [str(exe)] if exe.exists() else [sys.executable, "-m", "mwurl_cli"]
-    done = subprocess.run([*command, "run", "configs/quickstart.yaml", "--out", str(tmp_path)], cwd=ROOT,
+    done = subprocess.run([*command, "compare", "configs/quickstart.yaml", "--out", str(tmp_path)], cwd=ROOT,
                           capture_output=True, text=True, env={**os.environ, "COLUMNS": "120"})
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr
     run_dir = next(tmp_path.iterdir())
-    (summary,) = list(csv.DictReader(open(run_dir / "summary.csv")))
-    assert float(summary["gap_vs_first"]) < 0.10
-    assert "q-learning" in done.stdout and "maze10" in done.stdout
+    rows = {r["method"]: r for r in csv.DictReader(open(run_dir / "summary.csv"))}
+    assert float(rows["q-learning"]["gap_vs_first"]) < 0.10
+    assert set(rows) >= {"q-learning", "actor-critic", "policy-experts", "grid-experts", "reward-experts"}
+    assert (run_dir / "plots" / "maze10-learning.png").is_file()
+    assert "q-learning" in done.stdout and "maze10" in done.stdout and "figure: " in done.stdout

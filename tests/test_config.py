@@ -21,7 +21,7 @@ methods:
 
 def test_quickstart_loads():
     cfg = load_config(ROOT / "configs" / "quickstart.yaml")
-    assert cfg.name == "quickstart" and cfg.method_names == ("q-learning",)
+    assert cfg.name == "quickstart" and cfg.method_names[0] == "q-learning" and "policy-experts@q-star" in cfg.method_names
     assert cfg.seeds == (0, 1, 2, 3, 4) and cfg.params_of("q-learning").alpha == 0.5
 
 
@@ -44,6 +44,17 @@ def test_round_trip_through_the_saved_config(tmp_path):
     cfg = parse_config(BASE + "dynamics: {slip: 0.2, wind: [0, 0, 1, 1, 0]}\nseeds: 2\n")
     again = load_config(write(tmp_path / "c.yaml", yaml.safe_dump(config_to_dict(cfg))))
     assert config_to_dict(again) == config_to_dict(cfg)
+
+
+def test_method_variants():
+    cfg = parse_config(BASE + "  q-learning@greedy: {epsilon: 0.0}\n")
+    assert cfg.method_names == ("q-learning", "q-learning@greedy") and cfg.params_of("q-learning@greedy").epsilon == 0.0
+    assert select_methods(cfg, ["q-learning"]).method_names == ("q-learning", "q-learning@greedy")
+    assert select_methods(cfg, ["q-learning@greedy"]).method_names == ("q-learning@greedy",)
+    with pytest.raises(MwurlError, match="needs a label of letters"):
+        parse_config(BASE + "  q-learning@: {}\n", "c.yaml")
+    with pytest.raises(MwurlError, match="unknown method 'methods.q-lerning'"):
+        parse_config(BASE + "  q-lerning@x: {}\n", "c.yaml")
 
 
 def test_select_methods():

@@ -1,0 +1,177 @@
+"""Results folders -> what is comparable, the per maze and method summary, and the figures of `mwurl compare`."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mwurl_cli.results import RunData, load_run, write_summary
+from mwurl_cli.stats import bootstrap_ci, final_window, iqm, mann_whitney, probability_of_improvement
+
+#: Settings that must agree for two runs on the same maze to be compared.
+MODEL_KEYS = ("dynamics", "rewards", "gamma", "max_steps")
+#: Gap threshold of "episodes to 5%": the gap as a fraction of |optimal|.
+NEAR = 0.05
+
+
+@dataclass
+class Entry:
+    """One method on one maze from one results folder, under the label shown in tables and legends."""
+
+    label: str
+    method: str
+    maze: str
+    run: RunData
+    seeds: list[int] = field(default_factory=list)
+
+
+@dataclass
+class Comparison:
+    """What `compare` found: entries grouped by maze (in order), and notes on what was left out and why."""
+
+    mazes: dict[str, list[Entry]]
+    notes: list[str]
+
+
+def collect(runs: list[RunData]) -> Comparison:
+    """Group every (maze, method) of the runs by maze; keep what is comparable and say what was left out.
+
+    Runs on the same maze must share its model (dynamics, rewards, gamma, max_steps); a later run that differs is
+    left out for that maze. The same method in two folders gets the folder's name in its label. Seeds that did not
+    finish every episode (an interrupted run) are left out of the statistics.
+    """
+    mazes: dict[str, list[Entry]] = {}
+    model: dict[str, tuple[str, Any]] = {}
+    notes: list[str] = []
+    for run in runs:
+        pairs = dict.fromkeys(zip(run.evals["maze"].tolist(), run.evals["method"].tolist(), strict=True))
+        for maze, method in pairs:
+            signature = tuple(repr(run.config.get(k)) for k in MODEL_KEYS)
+            first = model.setdefault(maze, (run.path.name, signature))
+            if first[1] != signature:
+                differs = [k for k, a, b in zip(MODEL_KEYS, first[1], signature, strict=True) if a != b]
+                notes.append(f"left out {method} on {maze} from {run.path}: its {', '.join(differs)} differ from {first[0]}'s")
+                continue
+            entries = mazes.setdefault(maze, [])
+            label = method if all(e.label != method for e in entries) else f"{method} [{run.path.name}]"
+            entry = Entry(label, method, maze, run)
+            total = int(run.config.get("episodes", 0))
+            mask = (run.episodes["maze"] == maze) & (run.episodes["method"] == method)
+            for seed in sorted(set(run.evals["seed"][(run.evals["maze"] == maze) & (run.evals["method"] == method)].tolist())):
+                done = int(np.count_nonzero(mask & (run.episodes["seed"] == seed)))
+                if done < total:
+                    notes.append(f"left out seed {seed} of {method} on {maze} from {run.path}: {done} of {total} episodes (unfinished)")
+                else:
+                    entry.seeds.append(seed)
+            if entry.seeds:
+                entries.append(entry)
+    for maze, entries in mazes.items():
+        if len(entries) == 1:
+            notes.append(f"{maze}: only {entries[0].label} ran on it, so there is nothing to compare it with")
+    return Comparison({m: e for m, e in mazes.items() if e}, notes)
+
+
+def seed_curves(entry: Entry, column: str = "return") -> np.ndarray:
+    """Per-episode values (n_seeds, n_episodes) of one entry's finished seeds."""
+    ep = entry.run.episodes
+    mask = (ep["maze"] == entry.maze) & (ep["method"] == entry.method)
+    rows = []
+    for seed in entry.seeds:
+        sel = np.flatnonzero(mask & (ep["seed"] == seed))
+        rows.append(ep[column][sel[np.argsort(ep["episode"][sel], kind="stable")]])
+    return np.array(rows)
+
+
+def seed_evals(entry: Entry, column: str) -> tuple[np.ndarray, np.ndarray]:
+    """Evaluation points (n_points,) and the exact `column` at each (n_seeds, n_points)."""
+    ev = entry.run.evals
+    mask = (ev["maze"] == entry.maze) & (ev["method"] == entry.method)
+    rows, points = [], None
+    for seed in entry.seeds:
+        sel = np.flatnonzero(mask & (ev["seed"] == seed))
+        sel = sel[np.argsort(ev["episode"][sel], kind="stable")]
+        points = ev["episode"][sel]
+        rows.append(ev[column][sel])
+    return points, np.array(rows)
+
+
+def final_returns(entry: Entry) -> np.ndarray:
+    """Each finished seed's mean return over the last tenth of its episodes, shape (n_seeds,)."""
+    curves = seed_curves(entry)
+    return curves[:, -final_window(curves.shape[1]):].mean(axis=1)
+
+
+def summarize(comparison: Comparison, seed: int = 0) -> list[dict[str, Any]]:
+    """One row per maze and method: final return (mean, 95% bootstrap CI, IQM), exact value, optimal, gap, success,
+    episodes until the gap is first within 5% of |optimal|, speed, and the test against the best final return."""
+    rng = np.random.Generator(np.random.PCG64(seed))
+    rows = []
+    for maze, entries in comparison.mazes.items():
+        finals = {e.label: final_returns(e) for e in entries}
+        best = max(finals, key=lambda k: finals[k].mean())
+        for e in entries:
+            f = finals[e.label]
+            points, gaps = seed_evals(e, "gap")
+            _, values = seed_evals(e, "value")
+            _, success = seed_evals(e, "success")
+            _, optimal = seed_evals(e, "optimal")
+            opt = float(optimal[0, -1])
+            reach = [points[np.argmax(g <= NEAR * abs(opt) + 1e-12)] if (g <= NEAR * abs(opt) + 1e-12).any() else math.inf
+                     for g in gaps]
+            lo, hi = bootstrap_ci(f, rng=rng)
+            _, p = mann_whitney(f, finals[best]) if e.label != best else (math.nan, math.nan)
+            steps, seconds = _timing(e)
+            rows.append({
+                "maze": maze, "method": e.label, "seeds": len(e.seeds), "episodes": int(points[-1]),
+                "final_return": float(f.mean()), "final_return_lo": lo, "final_return_hi": hi,
+                "final_return_iqm": float(iqm(f)),
+                "value": float(values[:, -1].mean()), "optimal": opt, "gap": float(gaps[:, -1].mean()),
+                "gap_vs_first": float(gaps[:, -1].mean() / gaps[:, 0].mean()) if gaps[:, 0].mean() > 0 else 0.0,
+                "success": float(success[:, -1].mean()),
+                "episodes_to_5pct": float(np.median(reach)), "reached_5pct": int(np.isfinite(reach).sum()),
+                "steps_per_second": steps / seconds if seconds > 0 else math.nan, "wall_seconds": seconds,
+                "best": e.label == best, "p_vs_best": p,
+                "prob_improvement_vs_best": probability_of_improvement(f, finals[best]) if e.label != best else math.nan,
+            })
+    return rows
+
+
+def _timing(entry: Entry) -> tuple[float, float]:
+    """Environment steps and compute seconds of an entry's finished seeds, from the manifest."""
+    tasks = entry.run.manifest.get("tasks", {})
+    steps = seconds = 0.0
+    for seed in entry.seeds:
+        t = tasks.get(f"{entry.method}/{entry.maze}/seed {seed}", {})
+        steps += float(t.get("steps", 0))
+        seconds += float(t.get("seconds", 0))
+    return steps, seconds
+
+
+@dataclass
+class CompareResult:
+    """Where `compare` wrote its summary and figures, the rows it summarized, and what it left out."""
+
+    out_dir: Path
+    summary: Path
+    figures: list[Path]
+    rows: list[dict[str, Any]]
+    notes: list[str]
+
+
+def compare_runs(run_dirs: list[Path], out_dir: Path, fmt: str = "png", plots: bool = True) -> CompareResult:
+    """Load results folders, summarize them into out_dir/summary.csv and draw out_dir/plots/; no CSV row changes."""
+    runs = [load_run(Path(d)) for d in run_dirs]
+    comparison = collect(runs)
+    rows = summarize(comparison)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    summary = write_summary(out_dir, rows)
+    figures: list[Path] = []
+    if plots:
+        from mwurl_cli.plots import draw_comparison
+
+        figures = draw_comparison(comparison, rows, out_dir / "plots", fmt)
+    return CompareResult(out_dir, summary, figures, rows, comparison.notes)

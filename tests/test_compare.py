@@ -1,0 +1,179 @@
+"""`mwurl compare`: the summary equals a recomputation, plots show the CSV means, folders are never changed."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import ROOT, write
+from matplotlib.figure import Figure
+from typer.testing import CliRunner
+
+from mwurl_cli.cli import app
+from mwurl_cli.compare import collect, compare_runs
+from mwurl_cli.config import load_config
+from mwurl_cli.plots import colours, plot_exact, plot_learning_curves
+from mwurl_cli.results import load_run
+from mwurl_cli.runner import run_experiment
+
+CONFIG = f"""\
+name: cmp
+mazes: [{ROOT}/mazes/open5.txt, {ROOT}/mazes/tiny.txt]
+rewards: {{step: -1, goal: 0, hole: -10}}
+episodes: 60
+max_steps: 40
+seeds: 3
+eval_every: 20
+methods:
+  q-learning: {{alpha: 0.5}}
+  policy-experts: {{update: exp, signal: q-star}}
+  reward-experts: {{feedback_every: 10}}
+"""
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory) -> Path:
+    base = tmp_path_factory.mktemp("cmp")
+    return run_experiment(load_config(write(base / "c.yaml", CONFIG)), base / "results", jobs=1).run_dir
+
+
+def table(path: Path) -> list[dict[str, str]]:
+    return list(csv.DictReader(open(path)))
+
+
+def digest(folder: Path) -> dict[str, str]:
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in folder.glob("*.csv") if p.name != "summary.csv"}
+
+
+def test_summary_equals_a_recomputation_from_the_csvs(run_dir):
+    result = compare_runs([run_dir], run_dir, plots=False)
+    episodes, evals = table(run_dir / "episodes.csv"), table(run_dir / "evals.csv")
+    returns, last, first = defaultdict(lambda: defaultdict(list)), defaultdict(dict), defaultdict(dict)
+    for r in episodes:
+        returns[(r["maze"], r["method"])][r["seed"]].append((int(r["episode"]), float(r["return"])))
+    for r in evals:
+        key, seed, ep = (r["maze"], r["method"]), r["seed"], int(r["episode"])
+        if ep == 60:
+            last[key][seed] = r
+        if ep == 0:
+            first[key][seed] = r
+    rows = table(result.summary)
+    assert len(rows) == 6
+    for row in rows:
+        key = (row["maze"], row["method"])
+        finals = [np.mean([v for e, v in sorted(eps) if e >= 54]) for eps in returns[key].values()]
+        assert float(row["final_return"]) == pytest.approx(np.mean(finals), abs=1e-12)
+        for column in ("value", "gap", "success", "optimal"):
+            assert float(row[column]) == pytest.approx(np.mean([float(r[column]) for r in last[key].values()]), abs=1e-12)
+        first_gap = np.mean([float(r["gap"]) for r in first[key].values()])
+        assert float(row["gap_vs_first"]) == pytest.approx(float(row["gap"]) / first_gap, abs=1e-12)
+        assert float(row["final_return_lo"]) <= float(row["final_return"]) <= float(row["final_return_hi"])
+        assert row["seeds"] == "3"
+    for maze in ("open5", "tiny"):
+        group = [r for r in rows if r["maze"] == maze]
+        best = max(group, key=lambda r: float(r["final_return"]))
+        assert best["best"] == "True" and sum(r["best"] == "True" for r in group) == 1
+
+
+def test_plotted_lines_are_the_csv_means(run_dir):
+    comparison = collect([load_run(run_dir)])
+    entries = comparison.mazes["open5"]
+    ax = plot_exact(entries, colours(comparison), "value", ax=Figure().subplots())
+    evals = table(run_dir / "evals.csv")
+    for line, entry in zip(ax.get_lines(), entries, strict=False):
+        assert line.get_label() == entry.label
+        points = sorted({int(r["episode"]) for r in evals})
+        means = [np.mean([float(r["value"]) for r in evals if r["maze"] == "open5" and r["method"] == entry.method
+                          and int(r["episode"]) == p]) for p in points]
+        np.testing.assert_allclose(line.get_xdata(), points)
+        np.testing.assert_allclose(line.get_ydata(), means, atol=1e-12)
+    ax = plot_learning_curves(entries, colours(comparison), window=1, ax=Figure().subplots())
+    episodes = table(run_dir / "episodes.csv")
+    q = [float(r["return"]) for r in episodes if r["maze"] == "open5" and r["method"] == "q-learning"]
+    by_episode = np.array(q).reshape(3, 60)  # seeds in order, episodes in order (one worker)
+    np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), by_episode.mean(axis=0), atol=1e-12)
+
+
+def test_compare_a_folder_writes_figures_and_changes_no_row(run_dir):
+    before = digest(run_dir)
+    result = CliRunner().invoke(app, ["compare", str(run_dir), "--format", "svg"])
+    assert result.exit_code == 0, result.output
+    assert digest(run_dir) == before
+    figures = sorted(p.name for p in (run_dir / "plots").iterdir())
+    for name in ("open5-learning.svg", "open5-policies.svg", "open5-policy-experts-regret.svg",
+                 "open5-reward-experts-weights.svg", "tiny-learning.svg"):
+        assert name in figures
+    assert f"summary: {run_dir / 'summary.csv'}" in result.output and "figure: " in result.output
+
+
+def test_two_folders_with_different_methods_and_what_is_left_out(run_dir, tmp_path):
+    methods = CONFIG[CONFIG.index("methods:"):]
+    other_config = CONFIG.replace(methods, "methods:\n  actor-critic: {}\n  q-learning: {alpha: 0.2}\n")
+    other = run_experiment(load_config(write(tmp_path / "o.yaml", other_config), ["seeds=2"]), tmp_path / "r", jobs=1).run_dir
+    changed = run_experiment(load_config(write(tmp_path / "m.yaml", CONFIG.replace("max_steps: 40", "max_steps: 30")),
+                                         ["seeds=1"]), tmp_path / "r", jobs=1).run_dir
+    out = tmp_path / "cmp"
+    result = CliRunner().invoke(app, ["compare", str(run_dir), str(other), str(changed), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert f"left out q-learning on open5 from {changed}: its max_steps differ" in result.output
+    (folder,) = list(out.iterdir())
+    labels = {r["method"] for r in table(folder / "summary.csv")}
+    assert {"q-learning", f"q-learning [{other.name}]", "policy-experts", "actor-critic", "reward-experts"} <= labels
+    assert (folder / "plots" / "open5-learning.png").is_file()
+
+
+def test_unfinished_seeds_are_left_out_and_said(run_dir, tmp_path):
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(run_dir, copy)
+    lines = (copy / "episodes.csv").read_text().splitlines()
+    keep = [line for line in lines if not (line.startswith("q-learning,open5,2,") and int(line.split(",")[3]) >= 30)]
+    (copy / "episodes.csv").write_text("\n".join(keep) + "\n")
+    manifest = json.loads((copy / "manifest.json").read_text())
+    manifest["status"] = "interrupted"
+    (copy / "manifest.json").write_text(json.dumps(manifest))
+    result = compare_runs([copy], copy, plots=False)
+    assert any("left out seed 2 of q-learning on open5" in n and "30 of 60 episodes" in n for n in result.notes)
+    row = next(r for r in result.rows if r["maze"] == "open5" and r["method"] == "q-learning")
+    assert row["seeds"] == 2
+
+
+@pytest.mark.parametrize("damage, words", [
+    (lambda d: (d / "evals.csv").write_text((d / "evals.csv").read_text()[:-20]), "evals.csv:"),
+    (lambda d: (d / "episodes.csv").write_text("method,maze,seed,episode,return,discounted_return,steps,goal\nq,m,x,0,1,1,1,1\n"),
+     "episodes.csv:2: column 'seed' holds 'x'"),
+    (lambda d: (d / "manifest.json").write_text("{broken"), "manifest.json: corrupt manifest"),
+    (lambda d: (d / "episodes.csv").unlink(), "episodes.csv: missing"),
+])
+def test_corrupt_folders_give_one_clear_line(run_dir, tmp_path, damage, words):
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(run_dir, copy)
+    damage(copy)
+    result = CliRunner().invoke(app, ["compare", str(copy)])
+    assert result.exit_code == 2 and words in result.output and "Traceback" not in result.output, result.output
+
+
+def test_not_a_results_folder_and_bad_format(tmp_path):
+    result = CliRunner().invoke(app, ["compare", str(tmp_path)])
+    assert result.exit_code == 2 and "not a results folder" in result.output
+    result = CliRunner().invoke(app, ["compare", str(tmp_path), "--format", "gif"])
+    assert result.exit_code == 2 and "--format gif: must be png, svg or pdf" in result.output
+    result = CliRunner().invoke(app, ["compare", str(tmp_path / "nothing")])
+    assert result.exit_code == 2 and "no such file or folder" in result.output
+
+
+def test_compare_a_config_runs_then_compares(tmp_path):
+    config = write(tmp_path / "c.yaml", CONFIG.replace("episodes: 60", "episodes: 20").replace("seeds: 3", "seeds: 1"))
+    result = CliRunner().invoke(app, ["compare", str(config), "--out", str(tmp_path / "res"), "--format", "pdf", "--jobs", "1"])
+    assert result.exit_code == 0, result.output
+    (folder,) = list((tmp_path / "res").iterdir())
+    assert (folder / "plots" / "open5-learning.pdf").stat().st_size > 1000
+    assert "no interval (1 seed)" in result.output

@@ -1,0 +1,60 @@
+"""Across-seed statistics: exact tiny cases and properties."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mwurl_cli.stats import bootstrap_band, bootstrap_ci, iqm, mann_whitney, probability_of_improvement, smooth
+
+
+def test_iqm_drops_a_quarter_at_each_end():
+    assert iqm(np.array([1, 2, 3, 4, 100, 5, 6, 7])) == 4.5
+    assert iqm(np.array([3.0])) == 3.0 and iqm(np.array([1.0, 9.0, 2.0])) == 4.0
+
+
+def test_bootstrap_contains_the_estimate_and_shrinks_with_more_seeds():
+    rng = np.random.Generator(np.random.PCG64(0))
+    few = np.array([0.0, 1.0, 0.0, 1.0])
+    many = np.tile(few, 10)
+    lo4, hi4 = bootstrap_ci(few, rng=rng)
+    lo40, hi40 = bootstrap_ci(many, rng=rng)
+    assert lo4 <= 0.5 <= hi4 and lo40 <= 0.5 <= hi40
+    assert hi40 - lo40 < 0.5 * (hi4 - lo4)
+    assert all(math.isnan(v) for v in bootstrap_ci(np.array([2.0]), rng=rng))
+
+
+def test_bootstrap_band_and_smoothing():
+    rng = np.random.Generator(np.random.PCG64(0))
+    curves = np.array([[0.0, 1.0, 2.0], [2.0, 3.0, 4.0]])
+    lo, hi = bootstrap_band(curves, rng)
+    assert (lo <= curves.mean(axis=0)).all() and (curves.mean(axis=0) <= hi).all()
+    np.testing.assert_allclose(smooth(np.array([1.0, 3.0, 5.0, 7.0]), 2), [1.0, 2.0, 4.0, 6.0])
+
+
+def test_probability_of_improvement_counts_ties_half():
+    assert probability_of_improvement(np.array([1.0, 2.0]), np.array([0.0, 3.0])) == 0.5
+    assert probability_of_improvement(np.array([1.0]), np.array([1.0])) == 0.5
+
+
+def test_mann_whitney_exact_small_samples():
+    u, p = mann_whitney(np.array([1.0, 2, 3]), np.array([4.0, 5, 6]))
+    assert u == 0 and math.isclose(p, 0.1)  # 2 * 1 / C(6, 3)
+    _, p = mann_whitney(np.arange(5.0), np.arange(5.0) + 10)
+    assert math.isclose(p, 2 / 252)
+    _, p = mann_whitney(np.array([1.0, 1, 1]), np.array([1.0, 1, 1]))
+    assert p == 1.0
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.floats(-100, 100), min_size=2, max_size=12), st.lists(st.floats(-100, 100), min_size=1, max_size=12))
+def test_properties(x, y):
+    x, y = np.array(x), np.array(y)
+    lo, hi = bootstrap_ci(x, rng=np.random.Generator(np.random.PCG64(1)))
+    assert lo <= x.mean() + 1e-9 and x.mean() <= hi + 1e-9
+    assert math.isclose(probability_of_improvement(x, y) + probability_of_improvement(y, x), 1.0)
+    _, p = mann_whitney(x, y)
+    assert 0.0 <= p <= 1.0
