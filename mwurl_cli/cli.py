@@ -49,47 +49,67 @@ def main(version: Annotated[bool, typer.Option("--version", callback=_version, i
 @app.command()
 @_user_errors
 def run(
-    config: Annotated[Path, typer.Argument(help="YAML experiment config, e.g. configs/quickstart.yaml.")],
-    method: Annotated[list[str] | None, typer.Option("--method", "-m", help="Run only this method (repeatable); one the config lacks runs with its defaults.")] = None,
+    config: Annotated[Path | None, typer.Argument(help="YAML experiment config, e.g. configs/quickstart.yaml.")] = None,
+    method: Annotated[list[str] | None, typer.Option("--method", "-m", help="Run only this method (repeatable): a config key such as policy-experts@q-star, or a registered name (all its variants; its defaults if the config lacks it).")] = None,
     maze: Annotated[list[str] | None, typer.Option("--maze", help="Run on this maze file instead of the config's (repeatable).")] = None,
     seeds: Annotated[int | None, typer.Option(help="Number of seeds (indices 0..N-1) instead of the config's.")] = None,
     episodes: Annotated[int | None, typer.Option(help="Episodes per method, maze and seed instead of the config's.")] = None,
     set_: SetOption = None,
     out: Annotated[Path, typer.Option(help="Folder under which the results folder <name>-<timestamp> is made.")] = Path("results"),
     jobs: Annotated[int | None, typer.Option(help="Worker processes (default: all cores); never changes a result.")] = None,
+    resume: Annotated[Path | None, typer.Option(help="Finish an interrupted run in its results folder, exactly as if it had never stopped.")] = None,
 ) -> None:
     """Run every method of CONFIG on its mazes and seeds; write CSV logs to a new results folder and print a summary."""
-    from mwurl_cli.config import load_config, select_methods
-
-    options = {"mazes": (maze, "--maze") if maze else None, "seeds": (seeds, "--seeds") if seeds is not None else None,
-               "episodes": (episodes, "--episodes") if episodes is not None else None}
-    cfg = load_config(config, set_ or [], options)
-    if method:
-        cfg = select_methods(cfg, method)
-    run_dir = _execute(cfg, out, jobs)
     from mwurl_cli.compare import compare_runs
 
+    if resume is not None:
+        if config is not None or method or maze or seeds is not None or episodes is not None or set_:
+            raise MwurlError("--resume takes the folder's own config; give no CONFIG and no options that change it")
+        run_dir = _execute(None, resume, jobs)
+    else:
+        if config is None:
+            raise MwurlError("give a CONFIG to run (e.g. mwurl run configs/quickstart.yaml) or --resume RESULTS_DIR")
+        from mwurl_cli.config import load_config, select_methods
+
+        options = {"mazes": (maze, "--maze") if maze else None, "seeds": (seeds, "--seeds") if seeds is not None else None,
+                   "episodes": (episodes, "--episodes") if episodes is not None else None}
+        cfg = load_config(config, set_ or [], options)
+        if method:
+            cfg = select_methods(cfg, method)
+        run_dir = _execute(cfg, out, jobs)
     summary = compare_runs([run_dir], run_dir, plots=False)
     _print_summary(summary.rows, "means over seeds, with 95% percentile-bootstrap intervals")
     typer.echo(f"results: {run_dir}")
 
 
-def _execute(cfg: Any, out: Path, jobs: int | None) -> Path:
-    """Run a loaded config with a progress display; on Ctrl-C or SIGTERM say where the kept rows are and exit."""
-    from mwurl_cli.runner import Interrupted, plan_tasks, run_experiment
+def _execute(cfg: Any, target: Path, jobs: int | None) -> Path:
+    """Run a loaded config into a new folder under `target` (or resume the run in folder `target` when cfg is None)
+    with a progress display; on Ctrl-C or SIGTERM say where the kept rows are and how to resume, and exit."""
+    from mwurl_cli.results import read_manifest
+    from mwurl_cli.runner import Interrupted, load_run_config, plan_tasks, resume_experiment, run_experiment
 
     if jobs is not None and jobs < 1:
         raise MwurlError(f"--jobs {jobs}: must be at least 1")
-    for warning in cfg.warnings:
-        typer.echo(f"warning: {warning}", err=True)
-    tasks = plan_tasks(cfg)
     command = shlex.join(["mwurl", *sys.argv[1:]])
-    with _progress(len(tasks) * cfg.episodes, len(tasks)) as progress:
+    if cfg is None:
+        read_manifest(target)
+        planned = plan_tasks(load_run_config(target))
+    else:
+        for warning in cfg.warnings:
+            typer.echo(f"warning: {warning}", err=True)
+        planned = plan_tasks(cfg)
+    episodes = (cfg or load_run_config(target)).episodes
+    with _progress(len(planned) * episodes, len(planned)) as progress:
         try:
-            return run_experiment(cfg, out, jobs, command, progress).run_dir
+            if cfg is None:
+                result, starts = resume_experiment(target, jobs, command, progress)
+                typer.echo(f"resumed {len(starts)} unfinished run(s) of {len(planned)}", err=True)
+                return result.run_dir
+            return run_experiment(cfg, target, jobs, command, progress).run_dir
         except Interrupted as e:
             progress.stop()
-            typer.echo(f"interrupted: finished rows are kept in {e.run_dir} (manifest status: interrupted)", err=True)
+            typer.echo(f"interrupted: finished rows are kept in {e.run_dir} (manifest status: interrupted); "
+                       f"resume with: mwurl run --resume {shlex.quote(str(e.run_dir))}", err=True)
             raise typer.Exit(130 if e.signum == 2 else 143) from None
 
 
@@ -122,7 +142,11 @@ def compare(
             raise MwurlError("--set applies to a config; results folders are compared as they were run")
         dirs = list(targets)
         out_dir = dirs[0] if len(dirs) == 1 and out is None else create_run_dir(out or Path("results"), "compare")
-    result = compare_runs(dirs, out_dir, format)
+    try:
+        result = compare_runs(dirs, out_dir, format)
+    except KeyboardInterrupt:
+        typer.echo(f"interrupted: no results folder was changed; summary and figures in {out_dir} may be incomplete", err=True)
+        raise typer.Exit(130) from None
     for note in result.notes:
         typer.echo(f"note: {note}", err=True)
     _print_summary(result.rows, "means over seeds, with 95% percentile-bootstrap intervals")

@@ -78,22 +78,25 @@ def parse_rating(text: str) -> float | None:
     return h
 
 
-def read_ratings(path: Path, maze: str, seed: int) -> list[float | None]:
-    """The ratings of one maze and seed, in round order, from a feedback.csv or a plain list."""
+def read_ratings(path: Path, maze: str, seed: int | None) -> list[float | None]:
+    """The ratings of one maze and seed, in round order, from a feedback.csv or a plain list.
+
+    With seed None, the shortest list over the file's seeds (a check that every seed has enough)."""
     if not path.is_file():
         raise MwurlError(f"{path}: no such replay file")
     lines = path.read_text(encoding="utf-8").splitlines()
     if lines and "rating" in lines[0].split(","):
-        ratings: dict[int, float | None] = {}
+        by_seed: dict[str, dict[int, float | None]] = {}
         reader = csv.DictReader(lines)
         for i, row in enumerate(reader, start=2):
-            if ("maze" in row and row["maze"] != maze) or ("seed" in row and str(row["seed"]) != str(seed)):
+            if ("maze" in row and row["maze"] != maze) or (seed is not None and "seed" in row and str(row["seed"]) != str(seed)):
                 continue
             try:
-                ratings.setdefault(int(row["round"]), parse_rating(row["rating"] or ""))
+                by_seed.setdefault(str(row.get("seed")), {}).setdefault(int(row["round"]), parse_rating(row["rating"] or ""))
             except (ValueError, TypeError, KeyError) as e:
                 raise MwurlError(f"{path}:{i}: bad rating row ({e})") from None
-        return [ratings[k] for k in sorted(ratings)]
+        lists = [[r[k] for k in sorted(r)] for r in by_seed.values()]
+        return min(lists, key=len) if lists else []
     out = []
     for i, line in enumerate(lines, start=1):
         try:

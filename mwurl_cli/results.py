@@ -25,6 +25,11 @@ TEXT_COLUMNS = ("method", "maze", "metric", "strategy")
 OPTIONAL_COLUMNS = ("rating",)  # may be empty: a skipped round
 POLICY_COLUMNS = ("state", "row", "col", "value", "up", "right", "down", "left")
 EXTRA_CSVS = ("experts.csv", "feedback.csv", "diagnostics.csv", "policies.csv")
+CHECKPOINTS = "checkpoints"
+#: How each file's `episode` column counts: an episode's index (rows of episodes < k were made before a checkpoint
+#: at k), or the number of episodes done (rows with episode <= k); policies are written when a task ends.
+EPISODE_MEANS = {EPISODES_CSV: "index", "experts.csv": "index", "diagnostics.csv": "index",
+                 EVALS_CSV: "count", "feedback.csv": "count", "policies.csv": "end"}
 
 
 def create_run_dir(base: Path, name: str, now: float | None = None) -> Path:
@@ -44,14 +49,83 @@ def create_run_dir(base: Path, name: str, now: float | None = None) -> Path:
     raise MwurlError(f"{base}: too many results folders named {name}-{stamp}")  # pragma: no cover
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write text to a temporary file beside `path`, then rename it over `path`: readers see old or new, never half."""
+def write_atomic(path: Path, data: str | bytes) -> None:
+    """Write to a temporary file beside `path`, then rename it over `path`: readers see old or new, never half."""
     tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "w", encoding="utf-8", newline="") as f:
-        f.write(text)
+    with open(tmp, "wb") as f:
+        f.write(data.encode("utf-8") if isinstance(data, str) else data)
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
+
+
+def write_checkpoint(path: Path, checkpoint: tuple[int, bytes]) -> None:
+    """Save (episodes done, method state) of a task atomically."""
+    path.parent.mkdir(exist_ok=True)
+    episodes, state = checkpoint
+    write_atomic(path, episodes.to_bytes(8, "little") + state)
+
+
+def read_checkpoint(path: Path) -> tuple[int, bytes]:
+    """Load a task's checkpoint; a damaged one raises MwurlError."""
+    data = path.read_bytes()
+    if len(data) < 9:
+        raise MwurlError(f"{path}: damaged checkpoint; delete it to rerun that task from its start")
+    return int.from_bytes(data[:8], "little"), data[8:]
+
+
+def _rewrite_rows(path: Path, choose: Any) -> None:
+    """Rewrite a results CSV with `choose(header, rows)` of its complete rows; a last line cut short is dropped."""
+    raw = path.read_bytes().decode("utf-8", errors="replace")
+    complete = raw if raw.endswith("\n") or not raw else raw[: raw.rfind("\n") + 1]
+    reader = csv.reader(complete.splitlines())
+    header = next(reader, None)
+    if header is None:
+        return
+    rows = []
+    for row in reader:
+        if len(row) != len(header):
+            raise MwurlError(f"{path}:{reader.line_num}: {len(row)} fields where the header has {len(header)}; "
+                             "the file was edited or damaged")
+        rows.append(row)
+    import io
+
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(header)
+    writer.writerows(choose(header, rows))
+    write_atomic(path, buf.getvalue())
+
+
+def truncate_rows(run_dir: Path, keep: dict[tuple[str, str, int], int]) -> None:
+    """Before a resume: drop the rows of unfinished tasks that lie beyond their checkpoint (k episodes done)."""
+    for name, means in EPISODE_MEANS.items():
+        path = run_dir / name
+        if not path.is_file():
+            continue
+
+        def choose(header: list[str], rows: list[list[str]], means: str = means) -> list[list[str]]:
+            out = []
+            for row in rows:
+                k = keep.get((row[0], row[1], int(row[2])))
+                if k is None:
+                    out.append(row)
+                    continue
+                episode = int(row[header.index("episode")]) if means != "end" else 0
+                if (means == "index" and episode < k) or (means == "count" and episode <= k):
+                    out.append(row)
+            return out
+
+        _rewrite_rows(path, choose)
+
+
+def sort_rows(run_dir: Path, order: dict[tuple[str, str, int], int]) -> None:
+    """After a run: put every CSV's rows in plan order (maze, method, seed), each task's rows as produced, so a run
+    gives byte-identical files however its tasks were scheduled, interrupted or resumed."""
+    for name in EPISODE_MEANS:
+        path = run_dir / name
+        if path.is_file():
+            _rewrite_rows(path, lambda header, rows: sorted(rows, key=lambda r: order.get((r[0], r[1], int(r[2])), -1)))
 
 
 def write_config(run_dir: Path, data: dict[str, Any]) -> None:

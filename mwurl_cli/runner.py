@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import os
 import signal
@@ -16,12 +17,15 @@ from typing import Any
 import numpy as np
 
 from mwurl_cli import __version__
-from mwurl_cli.config import Config, base_method, config_to_dict
+from mwurl_cli.checkpoint import restore_state, save_state
+from mwurl_cli.config import Config, base_method, config_to_dict, load_config
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.maze import load_maze
 from mwurl_cli.mdp import TabularMDP, build_mdp, evaluate_policy, optimal_values
 from mwurl_cli.methods import EPISODE_FIELDS, REGISTRY, Setting
 from mwurl_cli.results import (
+    CHECKPOINTS,
+    CONFIG_YAML,
     EPISODE_COLUMNS,
     EPISODES_CSV,
     EVAL_COLUMNS,
@@ -30,6 +34,11 @@ from mwurl_cli.results import (
     CsvLog,
     copy_mazes,
     create_run_dir,
+    read_checkpoint,
+    read_manifest,
+    sort_rows,
+    truncate_rows,
+    write_checkpoint,
     write_config,
     write_manifest,
 )
@@ -73,11 +82,12 @@ def prepare_mdp(config: Config, maze_path: Path) -> TabularMDP:
 def check_config(config: Config) -> list[TabularMDP]:
     """Everything `run` would refuse, without running: mazes parse, fit the config and suit every method."""
     mdps = [prepare_mdp(config, path) for path in config.mazes]
+    setting = Setting(config.gamma, config.max_steps, config.episodes)
     for mdp, path in zip(mdps, config.mazes, strict=True):
         for name, params in config.methods:
             spec = REGISTRY[base_method(name)]
             if spec.check:
-                spec.check(mdp, params, f"{path}: ")
+                spec.check(mdp, params, setting, f"{path}: ")
     return mdps
 
 
@@ -95,31 +105,49 @@ def eval_points(config: Config) -> list[int]:
 Emit = Callable[[str, Any], None]
 
 
-def run_task(config: Config, task: Task, emit: Emit) -> None:
-    """Run one task; emit ("episodes", rows), ("evals", rows) as produced and ("done", timing) at the end."""
+#: A running task checkpoints its method at an evaluation point at most this often (seconds of its own compute);
+#: MWURL_CHECKPOINT_SECONDS=0 checkpoints at every evaluation point (the resume tests use it).
+CHECKPOINT_SECONDS = float(os.environ.get("MWURL_CHECKPOINT_SECONDS", "2.0"))
+
+
+def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | None = None) -> None:
+    """Run one task, or continue it from a checkpoint `start` = (episodes done, method state).
+
+    Emits, in this order for every stretch of `eval_every` episodes: ("episodes", rows), ("extra", (file, columns,
+    rows)), ("evals", rows) and now and then ("checkpoint", (episodes done, state)); at the end the final policy and
+    ("done", timing). A checkpoint therefore never runs ahead of the rows emitted before it.
+    """
     mdp = prepare_mdp(config, task.maze)
     spec = REGISTRY[base_method(task.method)]
     setting = Setting(config.gamma, config.max_steps, config.episodes)
     method = spec.build(mdp, config.params_of(task.method), setting, seed_sequence(config, task.seed))
+    done = 0
+    if start is not None:
+        done = start[0]
+        restore_state(method, mdp, start[1])
     optimal = float(optimal_values(mdp, config.gamma, config.max_steps)[0][mdp.start])
     key = (task.method, task.maze.stem, task.seed)
-    points = eval_points(config)
-    steps, busy = 0, 0.0
-    for first, last in zip([0, *points[:-1]], points, strict=True):
-        if last > first:
+    steps, busy, since = 0, 0.0, 0.0
+    for point in [p for p in eval_points(config) if p > done or (p == 0 and start is None)]:
+        if point > done:
             t0 = time.perf_counter()
-            out = method.run_episodes(first, last - first)
+            out = method.run_episodes(done, point - done)
             busy += time.perf_counter() - t0
+            since += time.perf_counter() - t0
             steps += int(out["steps"].sum())
             columns = [out[f].tolist() for f in EPISODE_FIELDS]
-            emit("episodes", [(*key, first + i, *(c[i] for c in columns)) for i in range(last - first)])
+            emit("episodes", [(*key, done + i, *(c[i] for c in columns)) for i in range(point - done)])
             drain = getattr(method, "drain_logs", None)
             for name, (cols, rows) in (drain() if drain else {}).items():
                 if rows:
                     emit("extra", (name, cols, [(*key, *row) for row in rows]))
+            done = point
         policy = method.policy()
         ev = evaluate_policy(mdp, policy, config.gamma, config.max_steps)
-        emit("evals", [(*key, last, ev.value, ev.success_probability, optimal, optimal - ev.value)])
+        emit("evals", [(*key, done, ev.value, ev.success_probability, optimal, optimal - ev.value)])
+        if since >= CHECKPOINT_SECONDS and done < config.episodes:
+            emit("checkpoint", (done, save_state(method, mdp)))
+            since = 0.0
     rows = [(s, int(r), int(c), float(ev.values[s]), *map(float, policy[s])) for s, (r, c) in enumerate(mdp.cells)]
     emit("extra", ("policies.csv", POLICY_COLUMNS, [(*key, *row) for row in rows]))
     emit("done", {"steps": steps, "seconds": busy})
@@ -143,7 +171,6 @@ def run_experiment(config: Config, out: Path = Path("results"), jobs: int | None
     `progress(task, kind, n)` is called with kind "episodes" (n episodes finished) and "done".
     """
     check_config(config)
-    tasks = plan_tasks(config)
     run_dir = create_run_dir(out, config.name)
     write_config(run_dir, config_to_dict(config))
     copy_mazes(run_dir, config.mazes)
@@ -152,13 +179,60 @@ def run_experiment(config: Config, out: Path = Path("results"), jobs: int | None
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "tasks": {},
     }
     write_manifest(run_dir, manifest)
-    logs: dict[str, CsvLog] = {"episodes": CsvLog(run_dir / EPISODES_CSV, EPISODE_COLUMNS), "evals": CsvLog(run_dir / EVALS_CSV, EVAL_COLUMNS)}
+    return _execute(config, run_dir, manifest, {t: None for t in plan_tasks(config)}, jobs, progress)
+
+
+def resume_experiment(run_dir: Path, jobs: int | None = None, command: str = "",
+                      progress: Progress | None = None) -> tuple[RunResult, dict[Task, int]]:
+    """Finish an interrupted run in its own folder: the tasks not done, each from its last checkpoint.
+
+    Rows written after that checkpoint (and a last row cut short by a kill) are dropped first, so every row ends up
+    on disk exactly once and equal to the row of a run that was never interrupted. Returns the result and, per task
+    resumed, the episodes it started from.
+    """
+    manifest = read_manifest(run_dir)
+    if manifest.get("status") == "complete":
+        raise MwurlError(f"{run_dir}: the run is already complete; nothing to resume")
+    config = load_run_config(run_dir)
+    check_config(config)
+    starts: dict[Task, tuple[int, bytes] | None] = {}
+    for task in plan_tasks(config):
+        if task.label in manifest.get("tasks", {}):
+            continue
+        path = run_dir / CHECKPOINTS / f"{_slug(task.label)}.pkl"
+        starts[task] = read_checkpoint(path) if path.is_file() else None
+    keep = {(t.method, t.maze.stem, t.seed): (s[0] if s else 0) for t, s in starts.items()}
+    truncate_rows(run_dir, keep)
+    manifest.setdefault("resumed", []).append({"at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": command})
+    manifest["status"] = "running"
+    write_manifest(run_dir, manifest)
+    return _execute(config, run_dir, manifest, starts, jobs, progress), {t: (s[0] if s else 0) for t, s in starts.items()}
+
+
+def load_run_config(run_dir: Path) -> Config:
+    """The config a results folder was run with, on the copies of its mazes kept in the folder."""
+    path = run_dir / CONFIG_YAML
+    if not path.is_file():
+        raise MwurlError(f"{run_dir}: not a results folder (no {CONFIG_YAML})")
+    config = load_config(path)
+    mazes = tuple(run_dir / "mazes" / p.name if (run_dir / "mazes" / p.name).is_file() else p for p in config.mazes)
+    return dataclasses.replace(config, mazes=mazes)
+
+
+def _execute(config: Config, run_dir: Path, manifest: dict[str, Any], starts: dict[Task, tuple[int, bytes] | None],
+             jobs: int | None, progress: Progress | None) -> RunResult:
+    """Run the given tasks into run_dir; the rows are written here only, checkpoints after the rows they cover."""
+    logs: dict[str, CsvLog] = {"episodes": CsvLog(run_dir / EPISODES_CSV, EPISODE_COLUMNS),
+                               "evals": CsvLog(run_dir / EVALS_CSV, EVAL_COLUMNS)}
     started = time.perf_counter()
 
     def handle(task: Task, kind: str, payload: Any) -> None:
         if kind == "done":
             manifest["tasks"][task.label] = payload
             write_manifest(run_dir, manifest)
+            (run_dir / CHECKPOINTS / f"{_slug(task.label)}.pkl").unlink(missing_ok=True)
+        elif kind == "checkpoint":
+            write_checkpoint(run_dir / CHECKPOINTS / f"{_slug(task.label)}.pkl", payload)
         elif kind == "extra":
             name, columns, rows = payload
             if name not in logs:
@@ -170,13 +244,14 @@ def run_experiment(config: Config, out: Path = Path("results"), jobs: int | None
             progress(task, kind, len(payload) if kind == "episodes" else 0)
 
     previous = signal.signal(signal.SIGTERM, _raise_interrupt) if _main_thread() else None
+    tasks = list(starts)
     try:
         n_jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
         if n_jobs == 1:
             for task in tasks:
-                run_task(config, task, lambda kind, payload, task=task: handle(task, kind, payload))
+                run_task(config, task, lambda kind, payload, task=task: handle(task, kind, payload), starts[task])
         else:
-            _run_parallel(config, tasks, n_jobs, handle)
+            _run_parallel(config, tasks, [starts[t] for t in tasks], n_jobs, handle)
     except (KeyboardInterrupt, _Terminated) as e:
         _finish(manifest, run_dir, "interrupted", started)
         raise Interrupted(run_dir, signal.SIGTERM if isinstance(e, _Terminated) else signal.SIGINT) from None
@@ -188,8 +263,16 @@ def run_experiment(config: Config, out: Path = Path("results"), jobs: int | None
             log.close()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+    order = {(t.method, t.maze.stem, t.seed): i for i, t in enumerate(plan_tasks(config))}
+    sort_rows(run_dir, order)
+    if (run_dir / CHECKPOINTS).is_dir() and not any((run_dir / CHECKPOINTS).iterdir()):
+        (run_dir / CHECKPOINTS).rmdir()
     _finish(manifest, run_dir, "complete", started)
     return RunResult(run_dir, manifest["tasks"])
+
+
+def _slug(label: str) -> str:
+    return label.replace("/", "__").replace(" ", "-").replace("@", "_at_")
 
 
 def _finish(manifest: dict[str, Any], run_dir: Path, status: str, started: float) -> None:
@@ -217,21 +300,23 @@ _QUEUE: Any = None
 
 def _init_worker(queue: Any) -> None:
     global _QUEUE
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what an interrupt does
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what an interrupt does, and stops workers
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     _QUEUE = queue
 
 
-def _worker(config: Config, index: int, task: Task) -> None:
-    run_task(config, task, lambda kind, payload: _QUEUE.put((index, kind, payload)))
+def _worker(config: Config, index: int, task: Task, start: tuple[int, bytes] | None) -> None:
+    run_task(config, task, lambda kind, payload: _QUEUE.put((index, kind, payload)), start)
 
 
-def _run_parallel(config: Config, tasks: list[Task], n_jobs: int, handle: Callable[[Task, str, Any], None]) -> None:
+def _run_parallel(config: Config, tasks: list[Task], starts: list[tuple[int, bytes] | None], n_jobs: int,
+                  handle: Callable[[Task, str, Any], None]) -> None:
     """Run tasks in `n_jobs` worker processes; their rows come back through a queue and are written here only."""
     ctx = multiprocessing.get_context("spawn")
     queue = ctx.Queue()
     pool = ProcessPoolExecutor(n_jobs, mp_context=ctx, initializer=_init_worker, initargs=(queue,))
     try:
-        pending = {pool.submit(_worker, config, i, t) for i, t in enumerate(tasks)}
+        pending = {pool.submit(_worker, config, i, t, starts[i]) for i, t in enumerate(tasks)}
         remaining = len(tasks)
         while remaining:
             try:
@@ -245,7 +330,7 @@ def _run_parallel(config: Config, tasks: list[Task], n_jobs: int, handle: Callab
             remaining -= kind == "done"
     except BaseException:
         for process in list((getattr(pool, "_processes", None) or {}).values()):
-            process.terminate()
+            process.kill()
         pool.shutdown(wait=False, cancel_futures=True)
         raise
     pool.shutdown(wait=True)

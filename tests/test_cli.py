@@ -110,6 +110,53 @@ def test_bad_config_through_the_cli(tmp_path, text, words):
         assert_user_error(mwurl(command, path, *(["--out", tmp_path] if command == "run" else [])), str(path), words)
 
 
+TINY = f"{ROOT}/mazes/tiny.txt"
+
+
+@pytest.mark.parametrize("methods, words", [
+    ("{grid-experts: {eta: 1}}", ":2:31: methods.grid-experts.eta must be a number in (0, 1); got 1"),
+    ("{policy-experts: {eta: 0}}", ":2:33: methods.policy-experts.eta must be a number in (0, 1); got 0"),
+    ("{q-learning: [1, 2]}", ":2:23: methods.q-learning must be a mapping of keys"),
+    ("[q-learning]", ":2:10: methods must map at least one method name"),
+    ("{reward-experts: {strategies: {task: 1, speed: 2}}}", "methods.reward-experts.strategies names unknown strategy 'speed'"),
+    ("{reward-experts: {strategies: {task: one}}}", "scale of 'task' must be a number"),
+    ("{reward-experts: {feedback: telepathy}}", "methods.reward-experts.feedback must be one of oracle | replay; got 'telepathy'"),
+    ("{reward-experts: {feedback: replay}}", "feedback: replay needs replay_file"),
+    ("{reward-experts: {feedback: replay, replay_file: nowhere.txt}}", "nowhere.txt: no such replay file"),
+    ("{reward-experts: {init_weights: [1, 2]}}", "init_weights lists 2 weights for 3 strategies"),
+    ("{actor-critic: {critic: w}}", "methods.actor-critic.critic must be one of v | q; got 'w'"),
+])
+def test_bad_method_settings_through_the_cli(tmp_path, methods, words):
+    config = write(tmp_path / "c.yaml", f"mazes: [{TINY}]\nmethods: {methods}\n")
+    assert_user_error(mwurl("run", config, "--out", tmp_path / "res"), words)
+    assert not (tmp_path / "res").exists()
+
+
+@pytest.mark.parametrize("ratings, words", [
+    ("0.5\nabc\n", "r.txt:2: 'abc' is not a number; a rating is a number in [-1, 1] or s to skip"),
+    ("0.5\n1.5\n", "r.txt:2: '1.5' is not in [-1, 1]"),
+    ("0.5\n0.1\n", "r.txt: holds 2 ratings for tiny, but the run has 5 rounds"),
+])
+def test_bad_replay_files_through_the_cli(tmp_path, ratings, words):
+    replay = write(tmp_path / "r.txt", ratings)
+    config = write(tmp_path / "c.yaml", f"mazes: [{TINY}]\nepisodes: 50\nmethods: {{reward-experts: "
+                   f"{{feedback: replay, replay_file: {replay}, feedback_every: 10}}}}\n")
+    assert_user_error(mwurl("run", config, "--out", tmp_path / "res"), words)
+
+
+def test_bad_maze_files_and_output_through_the_cli(tmp_path):
+    (tmp_path / "bin.txt").write_bytes(b"S\x00G\n")
+    (tmp_path / "latin.txt").write_bytes(b"S.G\n\xe9..\n")
+    (tmp_path / "adir").mkdir()
+    for name, words in [("bin.txt", "is a binary file"), ("latin.txt", "latin.txt:2:1: not UTF-8"), ("adir", "is a directory")]:
+        config = write(tmp_path / f"{name}.yaml", f"mazes: [{tmp_path / name}]\nmethods: {{q-learning: {{}}}}\n")
+        assert_user_error(mwurl("run", config, "--out", tmp_path / "res"), words)
+        assert_user_error(mwurl("show", tmp_path / name), words)
+    blocker = write(tmp_path / "file", "")
+    config = write(tmp_path / "ok.yaml", f"mazes: [{TINY}]\nmethods: {{q-learning: {{}}}}\n")
+    assert_user_error(mwurl("run", config, "--out", blocker / "sub"), "cannot create the results folder")
+
+
 def test_maze_too_large_for_enumerated_policy_experts(tmp_path):
     config = write(tmp_path / "c.yaml", f"mazes: [{ROOT}/mazes/maze10.txt]\nmethods: {{policy-experts: {{update: linear}}}}\n")
     for command in ("run", "check"):

@@ -48,8 +48,8 @@ class MethodSpec:
     build: Callable[[TabularMDP, Any, Setting, np.random.SeedSequence], Method]
     summary: str
     section: str
-    check: Callable[[TabularMDP, Any, str], None] | None = None
-    """Refuse, before anything runs, a maze this method cannot take (raises MwurlError)."""
+    check: Callable[[TabularMDP, Any, Setting, str], None] | None = None
+    """Refuse, before anything runs, a maze or setting this method cannot take (raises MwurlError)."""
 
 
 def episode_buffers(count: int) -> dict[str, np.ndarray]:

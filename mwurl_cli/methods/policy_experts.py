@@ -55,6 +55,8 @@ def choose_form(mdp: TabularMDP, params: PolicyExpertsParams, source: str = "") 
 class PolicyExperts:
     """MWU over deterministic policies; the per-step loop of a round is compiled, the round's update is numpy."""
 
+    derived = ("table",)  # rebuilt from the config; not part of a checkpoint
+
     def __init__(self, mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, seq: np.random.SeedSequence):
         self.mdp, self.params, self.setting = mdp, params, setting
         self.form = choose_form(mdp, params)
@@ -250,7 +252,7 @@ def play_round(next_state, prob, reward, terminal, s, actions, logits, n, gamma,
     return s, t, False
 
 
-def check(mdp: TabularMDP, params: PolicyExpertsParams, source: str) -> None:
+def check(mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, source: str) -> None:
     """Refuse, before running, a maze with too many policies to enumerate under the linear update."""
     choose_form(mdp, params, source)
 

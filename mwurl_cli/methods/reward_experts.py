@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from mwurl_cli.feedback import FeedbackSource, Oracle, Replay, RoundInfo
+from mwurl_cli.errors import MwurlError
+from mwurl_cli.feedback import FeedbackSource, Oracle, Replay, RoundInfo, read_ratings
 from mwurl_cli.mdp import TabularMDP
 from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
 from mwurl_cli.methods.q_learning import QLearningParams
@@ -121,10 +122,27 @@ def _seed_index(seq: np.random.SeedSequence) -> int:
     return int(entropy[-1]) if isinstance(entropy, (list, tuple)) else 0
 
 
+def check(mdp: TabularMDP, params: RewardExpertsParams, setting: Setting, source: str) -> None:
+    """A replay needs a readable ratings file with a rating for every round of the run; weights must fit."""
+    if params.init_weights is not None and len(params.init_weights) != len(params.strategies):
+        raise MwurlError(f"methods.reward-experts.init_weights lists {len(params.init_weights)} weights for "
+                         f"{len(params.strategies)} strategies")
+    if params.feedback != "replay":
+        return
+    if not params.replay_file:
+        raise MwurlError("methods.reward-experts: feedback: replay needs replay_file (a feedback.csv or a list of ratings)")
+    rounds = setting.episodes // params.feedback_every
+    for seed_ratings in [read_ratings(Path(params.replay_file), mdp.maze.name, None)]:
+        if len(seed_ratings) < rounds:
+            raise MwurlError(f"{params.replay_file}: holds {len(seed_ratings)} ratings for {mdp.maze.name}, but the run "
+                             f"has {rounds} rounds ({setting.episodes} episodes / feedback_every {params.feedback_every})")
+
+
 SPEC = MethodSpec(
     name="reward-experts",
     params=RewardExpertsParams,
     build=RewardExperts,
     summary="MWU over reward strategies rated by a person (or an oracle), an inner learner on their mix (paper §4.3)",
     section="§4.3",
+    check=check,
 )

@@ -1,0 +1,128 @@
+"""Interruption and resume: a real `mwurl run` stopped by SIGINT or SIGKILL, resumed, equals an uninterrupted run."""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import ROOT, write
+from typer.testing import CliRunner
+
+from mwurl_cli import runner
+from mwurl_cli.cli import app
+from mwurl_cli.config import load_config
+from mwurl_cli.errors import MwurlError
+from mwurl_cli.runner import Interrupted, resume_experiment, run_experiment
+
+#: Long enough (several seconds) to be stopped in the middle; every method, so every kind of state is checkpointed.
+CONFIG = f"""\
+name: long
+mazes: [{ROOT}/mazes/four-rooms.txt]
+rewards: {{step: -1, goal: 0}}
+episodes: 2000
+max_steps: 150
+seeds: 2
+eval_every: 50
+methods:
+  q-learning: {{alpha: 0.5}}
+  policy-experts: {{update: exp, signal: q-pi}}
+  grid-experts: {{}}
+  reward-experts: {{feedback_every: 20}}
+  actor-critic: {{}}
+"""
+FILES = ("episodes.csv", "evals.csv", "experts.csv", "feedback.csv", "diagnostics.csv", "policies.csv", "config.yaml")
+
+
+def mwurl_command() -> list[str]:
+    exe = Path(sys.executable).with_name("mwurl")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "mwurl_cli"]
+
+
+def files(run_dir: Path) -> dict[str, bytes]:
+    return {name: (run_dir / name).read_bytes() for name in FILES}
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> tuple[Path, Path]:
+    base = tmp_path_factory.mktemp("ref")
+    config = write(base / "long.yaml", CONFIG)
+    return config, run_experiment(load_config(config), base / "results", jobs=2).run_dir
+
+
+def test_reruns_and_jobs_give_byte_identical_csvs(reference, tmp_path):
+    config, ref = reference
+    one = run_experiment(load_config(config), tmp_path, jobs=1).run_dir
+    assert files(one) == files(ref)
+
+
+def test_in_process_interrupt_then_resume_is_exact(reference, tmp_path, monkeypatch):
+    config, ref = reference
+    monkeypatch.setattr(runner, "CHECKPOINT_SECONDS", 0.0)
+    seen = [0]
+
+    def stop_after(task, kind, n):
+        seen[0] += n
+        if seen[0] > 7000:
+            raise KeyboardInterrupt
+
+    with pytest.raises(Interrupted) as e:
+        run_experiment(load_config(config), tmp_path, jobs=1, progress=stop_after)
+    run_dir = e.value.run_dir
+    assert json.loads((run_dir / "manifest.json").read_text())["status"] == "interrupted"
+    assert any((run_dir / "checkpoints").iterdir())
+    result, starts = resume_experiment(run_dir, jobs=1)
+    assert any(k > 0 for k in starts.values())  # continued from checkpoints, not from scratch
+    assert files(run_dir) == files(ref)
+    assert json.loads((run_dir / "manifest.json").read_text())["status"] == "complete"
+    assert not (run_dir / "checkpoints").exists()
+    with pytest.raises(MwurlError, match="already complete"):
+        resume_experiment(run_dir)
+
+
+@pytest.mark.parametrize("how", ["SIGINT", "SIGTERM", "SIGKILL"])
+def test_stopped_subprocess_resumes_to_the_uninterrupted_rows(reference, tmp_path, how):
+    config, ref = reference
+    env = {**os.environ, "MWURL_CHECKPOINT_SECONDS": "0", "COLUMNS": "150"}
+    proc = subprocess.Popen([*mwurl_command(), "run", str(config), "--out", str(tmp_path), "--jobs", "2"], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    # Stop it at a random moment while policy-experts (the slow part, 41 evaluations per seed) is running.
+    target = 2 * 41 + random.Random().randint(5, 70)
+    deadline = time.time() + 60
+    while time.time() < deadline and proc.poll() is None:
+        evals = list(tmp_path.glob("*/evals.csv"))
+        if evals and evals[0].read_text().count("\n") > target:
+            break
+        time.sleep(0.02)
+    os.killpg(proc.pid, getattr(signal, how))
+    out, err = proc.communicate(timeout=60)
+    (run_dir,) = list(tmp_path.iterdir())
+    assert proc.returncode != 0, "the run finished before the signal: make CONFIG longer"
+    if how in ("SIGINT", "SIGTERM"):
+        assert proc.returncode == (130 if how == "SIGINT" else 143), err
+        assert "Traceback" not in err and f"resume with: mwurl run --resume {run_dir}" in err
+        assert json.loads((run_dir / "manifest.json").read_text())["status"] == "interrupted"
+    else:
+        assert proc.returncode == -signal.SIGKILL
+    done = subprocess.run([*mwurl_command(), "run", "--resume", str(run_dir), "--jobs", "2"], env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert files(run_dir) == files(ref)
+
+
+def test_resume_errors_through_the_cli(reference, tmp_path):
+    _, ref = reference
+    result = CliRunner().invoke(app, ["run", "--resume", str(ref)])
+    assert result.exit_code == 2 and "already complete; nothing to resume" in result.output
+    result = CliRunner().invoke(app, ["run", "--resume", str(tmp_path)])
+    assert result.exit_code == 2 and "not a results folder" in result.output
+    result = CliRunner().invoke(app, ["run", "--resume", str(ref), str(ROOT / "configs" / "quickstart.yaml")])
+    assert result.exit_code == 2 and "--resume takes the folder's own config" in result.output
+    result = CliRunner().invoke(app, ["run"])
+    assert result.exit_code == 2 and "give a CONFIG" in result.output
