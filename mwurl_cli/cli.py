@@ -57,13 +57,14 @@ def run(
     set_: SetOption = None,
     out: Annotated[Path, typer.Option(help="Folder under which the results folder <name>-<timestamp> is made.")] = Path("results"),
     jobs: Annotated[int | None, typer.Option(help="Worker processes (default: all cores); never changes a result.")] = None,
-    resume: Annotated[Path | None, typer.Option(help="Finish an interrupted run in its results folder, exactly as if it had never stopped.")] = None,
+    resume: Annotated[Path | None, typer.Option(help="Finish an interrupted run (or a paused human session) in its results folder, exactly as if it had never stopped.")] = None,
+    feedback: Annotated[str | None, typer.Option(help="Who rates reward-experts: human (you, at this terminal), oracle or replay; overrides the config.")] = None,
 ) -> None:
     """Run every method of CONFIG on its mazes and seeds; write CSV logs to a new results folder and print a summary."""
     from mwurl_cli.compare import compare_runs
 
     if resume is not None:
-        if config is not None or method or maze or seeds is not None or episodes is not None or set_:
+        if config is not None or method or maze or seeds is not None or episodes is not None or set_ or feedback:
             raise MwurlError("--resume takes the folder's own config; give no CONFIG and no options that change it")
         run_dir = _execute(None, resume, jobs)
     else:
@@ -76,10 +77,32 @@ def run(
         cfg = load_config(config, set_ or [], options)
         if method:
             cfg = select_methods(cfg, method)
+        if feedback is not None:
+            cfg = _with_feedback(cfg, feedback)
         run_dir = _execute(cfg, out, jobs)
     summary = compare_runs([run_dir], run_dir, plots=False)
     _print_summary(summary.rows, "means over seeds, with 95% percentile-bootstrap intervals")
     typer.echo(f"results: {run_dir}")
+
+
+def _with_feedback(cfg: Any, source: str) -> Any:
+    """The config with every reward-experts entry rated by `source` (--feedback)."""
+    import dataclasses
+
+    from mwurl_cli.config import base_method
+
+    if source not in ("human", "oracle", "replay"):
+        raise MwurlError(f"--feedback {source}: must be human, oracle or replay")
+    names = [n for n in cfg.method_names if base_method(n) == "reward-experts"]
+    if not names:
+        raise MwurlError(f"--feedback {source}: the config has no reward-experts method to rate")
+    methods = tuple((n, dataclasses.replace(p, feedback=source) if n in names else p) for n, p in cfg.methods)
+    return dataclasses.replace(cfg, methods=methods)
+
+
+def _is_session(cfg: Any) -> bool:
+    """Whether a person rates some method of the config at this terminal."""
+    return any(getattr(p, "feedback", None) == "human" for _, p in cfg.methods)
 
 
 def _execute(cfg: Any, target: Path, jobs: int | None) -> Path:
@@ -93,23 +116,30 @@ def _execute(cfg: Any, target: Path, jobs: int | None) -> Path:
     command = shlex.join(["mwurl", *sys.argv[1:]])
     if cfg is None:
         read_manifest(target)
-        planned = plan_tasks(load_run_config(target))
-    else:
-        for warning in cfg.warnings:
-            typer.echo(f"warning: {warning}", err=True)
-        planned = plan_tasks(cfg)
-    episodes = (cfg or load_run_config(target)).episodes
-    with _progress(len(planned) * episodes, len(planned)) as progress:
+    loaded = cfg or load_run_config(target)
+    for warning in loaded.warnings if cfg is not None else ():
+        typer.echo(f"warning: {warning}", err=True)
+    planned = plan_tasks(loaded)
+    rater = None
+    if _is_session(loaded):
+        from mwurl_cli.session import terminal_rater
+
+        rater = terminal_rater
+    with _progress(len(planned) * loaded.episodes, len(planned), quiet=rater is not None) as progress:
         try:
             if cfg is None:
-                result, starts = resume_experiment(target, jobs, command, progress)
+                result, starts = resume_experiment(target, jobs, command, progress, rater)
                 typer.echo(f"resumed {len(starts)} unfinished run(s) of {len(planned)}", err=True)
                 return result.run_dir
-            return run_experiment(cfg, target, jobs, command, progress).run_dir
+            return run_experiment(cfg, target, jobs, command, progress, rater).run_dir
         except Interrupted as e:
             progress.stop()
+            resume = f"mwurl run --resume {shlex.quote(str(e.run_dir))}"
+            if e.signum == 0:
+                typer.echo(f"session saved in {e.run_dir}; continue it with: {resume}", err=True)
+                raise typer.Exit(0) from None
             typer.echo(f"interrupted: finished rows are kept in {e.run_dir} (manifest status: interrupted); "
-                       f"resume with: mwurl run --resume {shlex.quote(str(e.run_dir))}", err=True)
+                       f"resume with: {resume}", err=True)
             raise typer.Exit(130 if e.signum == 2 else 143) from None
 
 
@@ -270,11 +300,19 @@ class _Bar:
         self.bar.stop()
 
 
-class _progress:
-    """Context manager choosing a rich bar on a terminal and plain lines otherwise."""
+class _Quiet(_Plain):
+    """No progress display: a person is answering questions on this terminal."""
 
-    def __init__(self, total: int, n_tasks: int):
-        self.reporter: _Bar | _Plain = _Bar(total, n_tasks) if sys.stderr.isatty() else _Plain(n_tasks)
+    def __call__(self, task: Any, kind: str, n: int) -> None:
+        pass
+
+
+class _progress:
+    """Context manager choosing a rich bar on a terminal, plain lines otherwise, nothing during a session."""
+
+    def __init__(self, total: int, n_tasks: int, quiet: bool = False):
+        self.reporter: _Bar | _Plain = (_Quiet(n_tasks) if quiet else _Bar(total, n_tasks) if sys.stderr.isatty()
+                                        else _Plain(n_tasks))
 
     def __enter__(self) -> _Bar | _Plain:
         if isinstance(self.reporter, _Bar):

@@ -18,13 +18,24 @@ from mwurl_cli.errors import MwurlError
 from mwurl_cli.mdp import TabularMDP, evaluate_policy, optimal_values, uniform_policy
 
 
+class SessionPaused(Exception):
+    """The person quit (q) or closed the input (Ctrl-D); the session is saved and can be resumed."""
+
+
 @dataclass(frozen=True)
 class RoundInfo:
-    """What a rater sees after a round: its number, the episodes so far, and the learner's current policy (S, A)."""
+    """What a rater sees after a round: its number (of `total`), the episodes so far, the learner's current policy
+    (S, A), the round's last episode as rows (state, action, outcome) with its return in the maze's own reward, and
+    the strategies' normalized weights."""
 
     round: int
     episode: int
     policy: np.ndarray
+    total: int = 0
+    mdp: TabularMDP | None = None
+    trace: np.ndarray | None = None
+    episode_return: float = 0.0
+    weights: dict[str, float] | None = None
 
 
 class FeedbackSource(Protocol):

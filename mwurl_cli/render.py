@@ -42,3 +42,70 @@ def render_policy(maze: Maze, state_of_cell: np.ndarray, values: np.ndarray, pol
             text.append(f"{glyph} ", style=f"bold {'black' if ch != START else 'white'} on rgb({red},{green},60)")
         text.append("\n")
     return text
+
+
+_EVENT_NONE, _EVENT_BUMP, _EVENT_GOAL, _EVENT_HOLE, _EVENT_CLIFF = range(5)  # as mdp.EVENT_*
+
+
+def episode_facts(mdp, trace: np.ndarray) -> dict[str, int]:
+    """Counts of what an episode did, from its rows (state, action, outcome): steps, bumps, holes, cliff falls, goal."""
+    events = mdp.event[trace[:, 0], trace[:, 1], trace[:, 2]] if len(trace) else np.zeros(0, dtype=np.int8)
+    return {"steps": len(trace), "bumps": int((events == _EVENT_BUMP).sum()), "holes": int((events == _EVENT_HOLE).sum()),
+            "cliff_falls": int((events == _EVENT_CLIFF).sum()), "goal": int((events == _EVENT_GOAL).any())}
+
+
+def render_episode(mdp, trace: np.ndarray, width: int) -> Text:
+    """The maze with one episode's path: the last action taken in each visited cell as an arrow, '!' after a cell
+    where the agent bumped into a wall, entered holes and cliff cells struck through in red, a reached goal in green.
+    One character per cell when two would not fit in `width` columns."""
+    maze = mdp.maze
+    compact = 2 * maze.width > width
+    arrows: dict[tuple[int, int], int] = {}
+    bumped, entered = set(), set()
+    for s, a, j in trace:
+        cell = tuple(mdp.cells[s])
+        arrows[cell] = int(a)
+        event = mdp.event[s, a, j]
+        if event == _EVENT_BUMP:
+            bumped.add(cell)
+        elif event in (_EVENT_HOLE, _EVENT_CLIFF, _EVENT_GOAL):
+            r, c = cell
+            dr, dc = ((-1, 0), (0, 1), (1, 0), (0, -1))[_slipped(int(a), int(j))]
+            entered.add((r + dr, c + dc))
+    text = Text()
+    for r, row in enumerate(maze.rows):
+        for c, ch in enumerate(row):
+            if ch == WALL:
+                text.append("█" if compact else "██", style="grey50")
+            elif ch in (GOAL, HOLE, CLIFF) and (r, c) in entered:
+                text.append(ch if compact else ch + "*", style="bold white on green" if ch == GOAL else "bold white on red")
+            elif ch in (GOAL, HOLE, CLIFF):
+                glyph, style = _CELL_STYLE[ch]
+                text.append(glyph[0] if compact else glyph, style=style)
+            elif (r, c) in arrows:
+                mark = ARROWS[arrows[(r, c)]]
+                style = "bold black on green" if ch == START else "bold cyan"
+                text.append(mark if compact else mark + ("!" if (r, c) in bumped else " "), style=style)
+            else:
+                glyph, style = _CELL_STYLE[ch]
+                text.append(glyph[0] if compact else glyph, style=style)
+        text.append("\n")
+    return text
+
+
+def _slipped(a: int, j: int) -> int:
+    """The direction actually taken by outcome slot j of action a (intended, then the two perpendicular slips)."""
+    return (a, (a - 1) % 4, (a + 1) % 4)[j]
+
+
+def render_weights(weights: dict[str, float], width: int = 30) -> Text:
+    """Each strategy's normalized weight as a bar."""
+    text = Text()
+    name_width = max(len(n) for n in weights)
+    for name, w in weights.items():
+        filled = int(round(w * width))
+        text.append(f"  {name:<{name_width}} ")
+        text.append("█" * filled, style="bold magenta")
+        text.append("░" * (width - filled), style="grey50")
+        text.append(f" {w:.3f}\n")
+    return text

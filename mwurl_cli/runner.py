@@ -20,6 +20,7 @@ from mwurl_cli import __version__
 from mwurl_cli.checkpoint import restore_state, save_state
 from mwurl_cli.config import Config, base_method, config_to_dict, load_config
 from mwurl_cli.errors import MwurlError
+from mwurl_cli.feedback import SessionPaused
 from mwurl_cli.maze import load_maze
 from mwurl_cli.mdp import TabularMDP, build_mdp, evaluate_policy, optimal_values
 from mwurl_cli.methods import EPISODE_FIELDS, REGISTRY, Setting
@@ -58,7 +59,8 @@ class Task:
 
 
 class Interrupted(Exception):
-    """The run was stopped by Ctrl-C or SIGTERM; finished rows are on disk and the manifest says so."""
+    """The run was stopped by Ctrl-C, SIGTERM (signum 2, 15) or a paused session (0); finished rows are on disk and
+    the manifest says so."""
 
     def __init__(self, run_dir: Path, signum: int):
         super().__init__(f"interrupted; finished rows are in {run_dir}")
@@ -110,7 +112,11 @@ Emit = Callable[[str, Any], None]
 CHECKPOINT_SECONDS = float(os.environ.get("MWURL_CHECKPOINT_SECONDS", "2.0"))
 
 
-def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | None = None) -> None:
+Rater = Callable[[Task, TabularMDP], Any]
+
+
+def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | None = None,
+             rater: Rater | None = None) -> None:
     """Run one task, or continue it from a checkpoint `start` = (episodes done, method state).
 
     Emits, in this order for every stretch of `eval_every` episodes: ("episodes", rows), ("extra", (file, columns,
@@ -120,7 +126,9 @@ def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | 
     mdp = prepare_mdp(config, task.maze)
     spec = REGISTRY[base_method(task.method)]
     setting = Setting(config.gamma, config.max_steps, config.episodes)
-    method = spec.build(mdp, config.params_of(task.method), setting, seed_sequence(config, task.seed))
+    params = config.params_of(task.method)
+    extra = {"feedback": rater(task, mdp)} if rater and getattr(params, "feedback", None) == "human" else {}
+    method = spec.build(mdp, params, setting, seed_sequence(config, task.seed), **extra)
     done = 0
     if start is not None:
         done = start[0]
@@ -128,7 +136,9 @@ def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | 
     optimal = float(optimal_values(mdp, config.gamma, config.max_steps)[0][mdp.start])
     key = (task.method, task.maze.stem, task.seed)
     steps, busy, since = 0, 0.0, 0.0
-    for point in [p for p in eval_points(config) if p > done or (p == 0 and start is None)]:
+    evals = set(eval_points(config))
+    syncs = set(getattr(method, "sync_points", list)())
+    for point in sorted(p for p in evals | syncs if p > done or (p == 0 and start is None)):
         if point > done:
             t0 = time.perf_counter()
             out = method.run_episodes(done, point - done)
@@ -142,10 +152,12 @@ def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | 
                 if rows:
                     emit("extra", (name, cols, [(*key, *row) for row in rows]))
             done = point
-        policy = method.policy()
-        ev = evaluate_policy(mdp, policy, config.gamma, config.max_steps)
-        emit("evals", [(*key, done, ev.value, ev.success_probability, optimal, optimal - ev.value)])
-        if since >= CHECKPOINT_SECONDS and done < config.episodes:
+        if point in evals:
+            policy = method.policy()
+            ev = evaluate_policy(mdp, policy, config.gamma, config.max_steps)
+            emit("evals", [(*key, done, ev.value, ev.success_probability, optimal, optimal - ev.value)])
+        due = since >= CHECKPOINT_SECONDS or (point in syncs and getattr(method, "checkpoint_always", False))
+        if due and done < config.episodes:
             emit("checkpoint", (done, save_state(method, mdp)))
             since = 0.0
     rows = [(s, int(r), int(c), float(ev.values[s]), *map(float, policy[s])) for s, (r, c) in enumerate(mdp.cells)]
@@ -165,7 +177,7 @@ Progress = Callable[[Task, str, int], None]
 
 
 def run_experiment(config: Config, out: Path = Path("results"), jobs: int | None = None, command: str = "",
-                   progress: Progress | None = None) -> RunResult:
+                   progress: Progress | None = None, rater: Rater | None = None) -> RunResult:
     """Run every task of the config into a new results folder; returns the folder.
 
     `progress(task, kind, n)` is called with kind "episodes" (n episodes finished) and "done".
@@ -179,11 +191,11 @@ def run_experiment(config: Config, out: Path = Path("results"), jobs: int | None
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "tasks": {},
     }
     write_manifest(run_dir, manifest)
-    return _execute(config, run_dir, manifest, {t: None for t in plan_tasks(config)}, jobs, progress)
+    return _execute(config, run_dir, manifest, {t: None for t in plan_tasks(config)}, jobs, progress, rater)
 
 
-def resume_experiment(run_dir: Path, jobs: int | None = None, command: str = "",
-                      progress: Progress | None = None) -> tuple[RunResult, dict[Task, int]]:
+def resume_experiment(run_dir: Path, jobs: int | None = None, command: str = "", progress: Progress | None = None,
+                      rater: Rater | None = None) -> tuple[RunResult, dict[Task, int]]:
     """Finish an interrupted run in its own folder: the tasks not done, each from its last checkpoint.
 
     Rows written after that checkpoint (and a last row cut short by a kill) are dropped first, so every row ends up
@@ -206,7 +218,8 @@ def resume_experiment(run_dir: Path, jobs: int | None = None, command: str = "",
     manifest.setdefault("resumed", []).append({"at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": command})
     manifest["status"] = "running"
     write_manifest(run_dir, manifest)
-    return _execute(config, run_dir, manifest, starts, jobs, progress), {t: (s[0] if s else 0) for t, s in starts.items()}
+    result = _execute(config, run_dir, manifest, starts, jobs, progress, rater)
+    return result, {t: (s[0] if s else 0) for t, s in starts.items()}
 
 
 def load_run_config(run_dir: Path) -> Config:
@@ -220,7 +233,7 @@ def load_run_config(run_dir: Path) -> Config:
 
 
 def _execute(config: Config, run_dir: Path, manifest: dict[str, Any], starts: dict[Task, tuple[int, bytes] | None],
-             jobs: int | None, progress: Progress | None) -> RunResult:
+             jobs: int | None, progress: Progress | None, rater: Rater | None = None) -> RunResult:
     """Run the given tasks into run_dir; the rows are written here only, checkpoints after the rows they cover."""
     logs: dict[str, CsvLog] = {"episodes": CsvLog(run_dir / EPISODES_CSV, EPISODE_COLUMNS),
                                "evals": CsvLog(run_dir / EVALS_CSV, EVAL_COLUMNS)}
@@ -246,15 +259,17 @@ def _execute(config: Config, run_dir: Path, manifest: dict[str, Any], starts: di
     previous = signal.signal(signal.SIGTERM, _raise_interrupt) if _main_thread() else None
     tasks = list(starts)
     try:
-        n_jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
+        # A person rating at this terminal is one, so a session runs its tasks here, one after the other.
+        n_jobs = 1 if rater else max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
         if n_jobs == 1:
             for task in tasks:
-                run_task(config, task, lambda kind, payload, task=task: handle(task, kind, payload), starts[task])
+                run_task(config, task, lambda kind, payload, task=task: handle(task, kind, payload), starts[task], rater)
         else:
             _run_parallel(config, tasks, [starts[t] for t in tasks], n_jobs, handle)
-    except (KeyboardInterrupt, _Terminated) as e:
+    except (KeyboardInterrupt, _Terminated, SessionPaused) as e:
         _finish(manifest, run_dir, "interrupted", started)
-        raise Interrupted(run_dir, signal.SIGTERM if isinstance(e, _Terminated) else signal.SIGINT) from None
+        signum = 0 if isinstance(e, SessionPaused) else signal.SIGTERM if isinstance(e, _Terminated) else signal.SIGINT
+        raise Interrupted(run_dir, signum) from None
     except BaseException:
         _finish(manifest, run_dir, "failed", started)
         raise

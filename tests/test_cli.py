@@ -120,7 +120,7 @@ TINY = f"{ROOT}/mazes/tiny.txt"
     ("[q-learning]", ":2:10: methods must map at least one method name"),
     ("{reward-experts: {strategies: {task: 1, speed: 2}}}", "methods.reward-experts.strategies names unknown strategy 'speed'"),
     ("{reward-experts: {strategies: {task: one}}}", "scale of 'task' must be a number"),
-    ("{reward-experts: {feedback: telepathy}}", "methods.reward-experts.feedback must be one of oracle | replay; got 'telepathy'"),
+    ("{reward-experts: {feedback: telepathy}}", "methods.reward-experts.feedback must be one of oracle | replay | human; got 'telepathy'"),
     ("{reward-experts: {feedback: replay}}", "feedback: replay needs replay_file"),
     ("{reward-experts: {feedback: replay, replay_file: nowhere.txt}}", "nowhere.txt: no such replay file"),
     ("{reward-experts: {init_weights: [1, 2]}}", "init_weights lists 2 weights for 3 strategies"),

@@ -36,6 +36,8 @@ class ActorCritic:
         self.q = np.zeros((mdp.n_states, mdp.n_actions))
         self.rng = seed_state(seq)
         self.train_reward = mdp.reward.copy()
+        #: The last episode as rows (state, action, outcome), its first out["steps"][-1] rows; for the human session.
+        self.trace = np.zeros((setting.max_steps, 3), dtype=np.int64)
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
         m, p = self.mdp, self.params
@@ -43,7 +45,7 @@ class ActorCritic:
         run_actor_critic(m.next_state, m.prob, self.train_reward, m.reward, m.terminal, m.goal, m.start, self.theta,
                          self.v, self.q, self.rng, p.alpha_actor, p.alpha_critic, CRITICS[p.critic], p.discount_actor,
                          self.setting.gamma, self.setting.max_steps, count, out["return"], out["discounted_return"],
-                         out["steps"], out["goal"], out["train_return"])
+                         out["steps"], out["goal"], out["train_return"], self.trace)
         return out
 
     def policy(self) -> np.ndarray:
@@ -54,7 +56,7 @@ class ActorCritic:
 @njit(cache=True)
 def run_actor_critic(next_state, prob, reward, task_reward, terminal, goal, start, theta, v, q, rng, alpha_actor,
                      alpha_critic, critic, discount_actor, gamma, max_steps, count, out_return, out_disc, out_steps,
-                     out_goal, out_train):  # pragma: no cover - compiled
+                     out_goal, out_train, trace):  # pragma: no cover - compiled
     """Run `count` episodes, learning from `reward` and logging returns in `task_reward`."""
     n_actions = theta.shape[1]
     pi = np.zeros(n_actions)
@@ -65,6 +67,7 @@ def run_actor_critic(next_state, prob, reward, task_reward, terminal, goal, star
         t = 0
         while t < max_steps:
             j = sample_outcome(prob, s, a, rng)
+            trace[t, 0], trace[t, 1], trace[t, 2] = s, a, j
             s2 = next_state[s, a, j]
             r = reward[s, a, j]
             done = terminal[s2]

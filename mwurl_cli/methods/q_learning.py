@@ -33,6 +33,8 @@ class QLearning:
         self.rng = seed_state(seq)
         #: The reward it learns from (S, A, 3): the maze's own, unless a reward-experts combination replaces it.
         self.train_reward = mdp.reward.copy()
+        #: The last episode as rows (state, action, outcome), its first out["steps"][-1] rows; for the human session.
+        self.trace = np.zeros((setting.max_steps, 3), dtype=np.int64)
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
         p, m = self.params, self.mdp
@@ -42,7 +44,7 @@ class QLearning:
         run_q_learning(
             m.next_state, m.prob, self.train_reward, m.reward, m.terminal, m.goal, m.start, self.q, self.rng,
             p.alpha, self.setting.gamma, p.epsilon, eps_final, decay, self.setting.max_steps, first, count,
-            out["return"], out["discounted_return"], out["steps"], out["goal"], out["train_return"],
+            out["return"], out["discounted_return"], out["steps"], out["goal"], out["train_return"], self.trace,
         )
         return out
 
@@ -60,7 +62,8 @@ def epsilon_at(episode, eps0, eps1, decay):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def run_q_learning(next_state, prob, reward, task_reward, terminal, goal, start, q, rng, alpha, gamma, eps0, eps1, decay,
-                   max_steps, first, count, out_return, out_disc, out_steps, out_goal, out_train):  # pragma: no cover - compiled
+                   max_steps, first, count, out_return, out_disc, out_steps, out_goal, out_train,
+                   trace):  # pragma: no cover - compiled
     """Run `count` episodes of epsilon-greedy Q-learning on `reward`, updating q (S, A) and rng (4,) in place.
 
     Returns are logged in the maze's own `task_reward`, and in the training reward in out_train.
@@ -77,6 +80,7 @@ def run_q_learning(next_state, prob, reward, task_reward, terminal, goal, start,
             else:
                 a = argmax_random_tie(q[s], rng)
             j = sample_outcome(prob, s, a, rng)
+            trace[t, 0], trace[t, 1], trace[t, 2] = s, a, j
             s2 = next_state[s, a, j]
             r = reward[s, a, j]
             # §2.3: Q(s,a) <- (1-alpha) Q(s,a) + alpha (r + gamma max_a Q(s',a)); no bootstrap from a terminal s'.

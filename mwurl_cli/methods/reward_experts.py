@@ -18,7 +18,7 @@ from mwurl_cli.methods.reward_strategies import STRATEGIES, strategy_rewards
 from mwurl_cli.mwu import RULES, probabilities, update
 from mwurl_cli.params import Check, param, prob
 
-FEEDBACK = ("round", "episode", "rating", "strategy", "loss", "weight_before", "weight_after")
+FEEDBACK = ("round", "episode", "rating", "strategy", "loss", "weight_before", "weight_after", "time")
 DIAGNOSTICS = ("episode", "metric", "value")
 AT_AVERAGE = 1e-12  # |w_k / sum w - 1/K| at or below this counts as "at 1/K" (the loss-0 case)
 
@@ -34,7 +34,7 @@ class RewardExpertsParams:
     init_weights: tuple | None = param(None, "initial weights, one positive number per strategy (null: all 1)", Check("floats", 0.0, None, lo_open=True, nullable=True))
     perturbation: float = param(1e-3, "log-weights start at log(init) + perturbation * U(-1, 1), seeded: equal weights never move (every loss is 0)", Check("float", 0.0, None))
     feedback_every: int = param(10, "episodes of the inner learner per round; then one rating H", Check("int", 1, None))
-    feedback: str = param("oracle", "who rates: oracle (a simulated person, exact) or replay (ratings from replay_file)", Check("str", choices=("oracle", "replay")))
+    feedback: str = param("oracle", "who rates: oracle (a simulated person, exact), replay (ratings from replay_file) or human (you, at the terminal)", Check("str", choices=("oracle", "replay", "human")))
     noise: float = prob(0.0, "oracle: standard deviation of Gaussian noise added to H before clipping")
     replay_file: str | None = param(None, "replay: a feedback.csv of an earlier run, or a text file with one rating per line", Check("str", nullable=True))
     learner: str = param("q-learning", "the inner learner trained on the combined reward", Check("str", choices=("q-learning", "actor-critic")))
@@ -68,13 +68,31 @@ class RewardExperts:
         rng = np.random.Generator(np.random.PCG64(rater_seq))
         if feedback is not None:
             self.feedback = feedback
+        elif params.feedback == "human":
+            raise MwurlError("methods.reward-experts: feedback: human needs a person at a terminal; start it with mwurl run")
         elif params.feedback == "replay":
             self.feedback = Replay(Path(params.replay_file or ""), mdp.maze.name, _seed_index(seq))
         else:
             self.feedback = Oracle(mdp, setting.gamma, setting.max_steps, params.noise, rng)
         self.round = 0
+        self.rounds = setting.episodes // params.feedback_every
         self._feedback_rows: list[tuple] = []
         self._diag_rows: list[tuple] = []
+
+    @property
+    def derived(self) -> tuple[str, ...]:
+        """A person at the terminal is not part of a checkpoint; a resumed session gets the terminal anew."""
+        return ("feedback",) if self.params.feedback == "human" else ()
+
+    @property
+    def checkpoint_always(self) -> bool:
+        """A human session saves after every rating."""
+        return self.params.feedback == "human"
+
+    def sync_points(self) -> list[int]:
+        """Episode counts at which the runner writes rows (and a checkpoint): every round, for a human session."""
+        every = self.params.feedback_every
+        return list(range(every, self.setting.episodes + 1, every)) if self.params.feedback == "human" else []
 
     def combined_reward(self) -> np.ndarray:
         """R^t(s, a, s') = sum_k c_k R_k with c = w / sum w (normalized) or c = w (raw), shape (S, A, 3)."""
@@ -90,21 +108,26 @@ class RewardExperts:
             parts.append(self.learner.run_episodes(e, block))
             e += block
             if e % every == 0:
-                self._rate(e)
+                self._rate(e, parts[-1])
         out = {k: np.concatenate([p[k] for p in parts]) for k in episode_buffers(0)}
         self._diag_rows += [(first + i, "train_return", float(v)) for i, v in enumerate(out["train_return"])]
         return out
 
-    def _rate(self, episode: int) -> None:
-        self.round += 1
+    def _rate(self, episode: int, last: dict[str, np.ndarray]) -> None:
         before = probabilities(self.logw)
-        h = self.feedback.rate(RoundInfo(self.round, episode, self.learner.policy()))
+        steps = int(last["steps"][-1])
+        info = RoundInfo(self.round + 1, episode, self.learner.policy(), total=self.rounds, mdp=self.mdp,
+                         trace=self.learner.trace[:steps].copy(), episode_return=float(last["return"][-1]),
+                         weights=dict(zip(self.names, before.tolist(), strict=True)))
+        h = self.feedback.rate(info)
+        self.round += 1
         loss = np.zeros(len(before)) if h is None else strategy_losses(before, h)
         if h is not None:
             update(self.logw, loss, self.params.eta, RULES[self.params.update])
         after = probabilities(self.logw)
         rating = "" if h is None else h
-        self._feedback_rows += [(self.round, episode, rating, name, float(loss[k]), float(before[k]), float(after[k]))
+        stamp = getattr(self.feedback, "stamp", lambda: "")()
+        self._feedback_rows += [(self.round, episode, rating, name, float(loss[k]), float(before[k]), float(after[k]), stamp)
                                 for k, name in enumerate(self.names)]
 
     def policy(self) -> np.ndarray:
