@@ -82,9 +82,11 @@ def max_min_loss(x, lo, hi):  # pragma: no cover - compiled
     return 1.0 - 2.0 * (x - lo) / (hi - lo)
 
 
-def regret_bound(abs_loss_sum: float, eta: float, n_experts: float) -> float:
-    """Arora-Hazan-Kale Theorem 2.1's bound on sum_t p_t.m_t - sum_t m_t(i): eta sum_t |m_t(i)| + ln N / eta."""
-    return eta * abs_loss_sum + math.log(n_experts) / eta
+def regret_bound(abs_loss_sum: float, eta: float, log_n_experts: float) -> float:
+    """Arora-Hazan-Kale Theorem 2.1's bound on sum_t p_t.m_t - sum_t m_t(i): eta sum_t |m_t(i)| + ln N / eta.
+
+    Takes ln N, since N = |A|^L overflows a float for mazes of a few hundred cells."""
+    return eta * abs_loss_sum + log_n_experts / eta
 
 
 def softmax_rows(logw: np.ndarray) -> np.ndarray:

@@ -88,6 +88,17 @@ def test_linear_update_above_the_cap_is_refused_with_the_count():
         make(update="linear", form="factored")
 
 
+def test_factored_form_runs_on_a_maze_with_far_more_policies_than_floats():
+    mdp = build_mdp(load_maze(ROOT / "mazes" / "maze50.txt"))
+    agent = make(mdp, max_steps=200, update="exp", eta=0.2, signal="q-star")
+    assert agent.form == "factored" and agent.log_n_experts > 1000  # N = 4^1393: far beyond a float
+    agent.run_episodes(0, 3)
+    rows = agent.drain_logs()["experts.csv"][1]
+    assert all(np.isfinite(r[6]) and r[5] <= r[6] for r in rows)
+    with pytest.raises(MwurlError, match=r"policy-experts would enumerate 4\^\d+ = [\d.]+e\+\d+ policies"):
+        make(mdp, update="linear")
+
+
 def test_same_seed_same_rounds():
     a, b = make(update="linear", seed=4), make(update="linear", seed=4)
     a.run_episodes(0, 30)

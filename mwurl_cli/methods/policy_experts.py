@@ -47,9 +47,15 @@ def choose_form(mdp: TabularMDP, params: PolicyExpertsParams, source: str = "") 
     if big:
         raise MwurlError(
             f"{source}{mdp.maze.name} has {live} non-terminal cells, so policy-experts would enumerate "
-            f"{mdp.n_actions}^{live} = {float(mdp.n_actions) ** live:.3g} policies, above max_experts = {params.max_experts}; "
+            f"{mdp.n_actions}^{live} = {_power(mdp.n_actions, live)} policies, above max_experts = {params.max_experts}; "
             "use update: exp (the factored form is exact on any maze), a smaller maze, or a larger max_experts")
     return "enumerate"
+
+
+def _power(base: int, exponent: int) -> str:
+    """base^exponent in scientific notation, without overflowing a float."""
+    digits = exponent * math.log10(base)
+    return f"{10 ** (digits % 1):.3g}e+{int(digits):02d}"
 
 
 class PolicyExperts:
@@ -62,11 +68,11 @@ class PolicyExperts:
         self.form = choose_form(mdp, params)
         self.rule = RULES[params.update]
         self.live = np.flatnonzero(~mdp.terminal)
-        self.n_experts = float(mdp.n_actions) ** len(self.live)
+        self.log_n_experts = len(self.live) * math.log(mdp.n_actions)  # ln N, N = |A|^L
         self.rng = seed_state(seq)
         self.G = np.zeros((mdp.n_states, mdp.n_actions))  # cumulative 2 (N_t(s)/n_t) x_t(s, a): L(i) = T - sum_s G(s, pi_i(s))
         if self.form == "enumerate":
-            self.logw = np.zeros(int(self.n_experts))
+            self.logw = np.zeros(mdp.n_actions ** len(self.live))
             self.table = _policy_table(mdp.n_actions, len(self.live))  # (N, L) int8: action of policy i in live state k
         self.rounds = 0
         self.alg_loss = 0.0      # sum_t p_t . l_t
@@ -186,7 +192,7 @@ class PolicyExperts:
             else:
                 self.leader = leader
                 self.abs_sum = self.history.abs_loss_sum(leader)
-        bound = regret_bound(self.abs_sum, eta, self.n_experts)
+        bound = regret_bound(self.abs_sum, eta, self.log_n_experts)
         self._rows.append((self.rounds, episode, steps, sampled, expected, self.alg_loss - best, bound))
 
 

@@ -86,7 +86,11 @@ def run_q_learning(next_state, prob, reward, task_reward, terminal, goal, start,
             # §2.3: Q(s,a) <- (1-alpha) Q(s,a) + alpha (r + gamma max_a Q(s',a)); no bootstrap from a terminal s'.
             target = r
             if not terminal[s2]:
-                target += gamma * np.max(q[s2])
+                best = q[s2, 0]
+                for b in range(1, n_actions):
+                    if q[s2, b] > best:
+                        best = q[s2, b]
+                target += gamma * best
             q[s, a] += alpha * (target - q[s, a])
             train += r
             ret += task_reward[s, a, j]
