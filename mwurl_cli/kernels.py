@@ -120,3 +120,29 @@ def sample_softmax(logits, state):  # pragma: no cover - compiled
         if u < acc:
             return i
     return logits.shape[0] - 1
+
+
+@njit(cache=True)
+def softmax_weights(logits, out):  # pragma: no cover - compiled
+    """Fill out (A,) with exp(logits - max(logits)) and return their sum: a softmax, left unnormalized."""
+    m = logits[0]
+    for i in range(1, logits.shape[0]):
+        if logits[i] > m:
+            m = logits[i]
+    total = 0.0
+    for i in range(logits.shape[0]):
+        out[i] = np.exp(logits[i] - m)
+        total += out[i]
+    return total
+
+
+@njit(cache=True)
+def sample_weights(w, total, state):  # pragma: no cover - compiled
+    """An index drawn with probability w[i] / total (w from `softmax_weights`); the same draw as `sample_softmax`."""
+    u = uniform(state) * total
+    acc = 0.0
+    for i in range(w.shape[0]):
+        acc += w[i]
+        if u < acc:
+            return i
+    return w.shape[0] - 1

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from mwurl_cli.kernels import sample_outcome, sample_softmax, seed_state
+from mwurl_cli.kernels import sample_outcome, sample_weights, seed_state, softmax_weights
 from mwurl_cli.mdp import TabularMDP
 from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
 from mwurl_cli.mwu import softmax_rows
@@ -60,9 +60,12 @@ def run_actor_critic(next_state, prob, reward, task_reward, terminal, goal, star
     """Run `count` episodes, learning from `reward` and logging returns in `task_reward`."""
     n_actions = theta.shape[1]
     pi = np.zeros(n_actions)
+    w = np.zeros(n_actions)   # exp(theta[s] - max): the actor at s, unnormalized
+    w2 = np.zeros(n_actions)  # the same at s'
     for e in range(count):
         s = start
-        a = sample_softmax(theta[s], rng)
+        total = softmax_weights(theta[s], w)
+        a = sample_weights(w, total, rng)
         ret, disc, scale, train = 0.0, 0.0, 1.0, 0.0
         t = 0
         while t < max_steps:
@@ -71,10 +74,12 @@ def run_actor_critic(next_state, prob, reward, task_reward, terminal, goal, star
             s2 = next_state[s, a, j]
             r = reward[s, a, j]
             done = terminal[s2]
-            a2 = 0 if done else sample_softmax(theta[s2], rng)
-            m = np.max(theta[s])
-            pi[:] = np.exp(theta[s] - m)
-            pi /= pi.sum()
+            a2 = 0
+            if not done:
+                total2 = softmax_weights(theta[s2], w2)
+                a2 = sample_weights(w2, total2, rng)
+            for b in range(n_actions):
+                pi[b] = w[b] / total
             if critic == 0:
                 # delta = R + gamma v(S') - v(S); v(S) += alpha_w delta; theta += alpha_theta I delta grad ln pi(A|S).
                 delta = r + (0.0 if done else gamma * v[s2]) - v[s]
@@ -95,10 +100,17 @@ def run_actor_critic(next_state, prob, reward, task_reward, terminal, goal, star
             ret += task_reward[s, a, j]
             disc += scale * task_reward[s, a, j]
             scale *= gamma
-            s, a = s2, a2
             t += 1
             if done:
+                s = s2
                 break
+            # The actor at s' was read before theta[s] changed: still exact unless s' is s (a bump).
+            if s2 == s:
+                total = softmax_weights(theta[s2], w)
+            else:
+                w, w2 = w2, w
+                total = total2
+            s, a = s2, a2
         out_return[e], out_disc[e], out_steps[e], out_goal[e], out_train[e] = ret, disc, t, goal[s], train
 
 

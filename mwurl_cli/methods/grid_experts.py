@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from mwurl_cli.kernels import sample_outcome, sample_softmax, seed_state
+from mwurl_cli.kernels import sample_outcome, sample_weights, seed_state, softmax_weights
 from mwurl_cli.mdp import TabularMDP
 from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
 from mwurl_cli.mwu import RULES, log_factor, max_min_loss, softmax_rows
@@ -69,9 +69,10 @@ def _apply(logw, r_min, r_max, signaled, s, a, g, eta, rule):  # pragma: no cove
     loss = max_min_loss(g, r_min[s], r_max[s])  # 0 while max == min (the first visit)
     if r_max[s] > r_min[s]:
         signaled[s] = True
+    # Believer: w (1 - eta l); non-believers: w (1 + eta l), i.e. the loss -l.
+    believer, others = log_factor(loss, eta, rule), log_factor(-loss, eta, rule)
     for b in range(logw.shape[1]):
-        # Believer: w (1 - eta l); non-believers: w (1 + eta l), i.e. the loss -l.
-        logw[s, b] += log_factor(loss if b == a else -loss, eta, rule)
+        logw[s, b] += believer if b == a else others
 
 
 @njit(cache=True)
@@ -83,6 +84,10 @@ def run_grid_experts(next_state, prob, reward, terminal, goal, start, logw, r_mi
     win_a = np.zeros(n, dtype=np.int64)
     win_r = np.zeros(n)
     visited = np.zeros(logw.shape[0], dtype=np.bool_)
+    # exp(logw[s] - max) and its sum, kept until state s's experts are next updated.
+    cache_w = np.zeros(logw.shape)
+    cache_total = np.zeros(logw.shape[0])
+    cache_ok = np.zeros(logw.shape[0], dtype=np.bool_)
     live = 0
     for s in range(logw.shape[0]):
         if not terminal[s]:
@@ -93,7 +98,10 @@ def run_grid_experts(next_state, prob, reward, terminal, goal, start, logw, r_mi
         visited[:] = False
         t = 0
         while t < max_steps:
-            a = sample_softmax(logw[s], rng)
+            if not cache_ok[s]:
+                cache_total[s] = softmax_weights(logw[s], cache_w[s])
+                cache_ok[s] = True
+            a = sample_weights(cache_w[s], cache_total[s], rng)
             j = sample_outcome(prob, s, a, rng)
             r = reward[s, a, j]
             k = t % n
@@ -107,6 +115,7 @@ def run_grid_experts(next_state, prob, reward, terminal, goal, start, logw, r_mi
             if t >= n:  # the window that started at t - n is complete: G = r_{t-n} + ... + r_{t-1}
                 k0 = t % n
                 _apply(logw, r_min, r_max, signaled, win_s[k0], win_a[k0], win_r.sum(), eta, rule)
+                cache_ok[win_s[k0]] = False
             s = next_state[s, a, j]
             if terminal[s]:
                 break
@@ -116,16 +125,21 @@ def run_grid_experts(next_state, prob, reward, terminal, goal, start, logw, r_mi
             for u in range(i, t):
                 g += win_r[u % n]
             _apply(logw, r_min, r_max, signaled, win_s[i % n], win_a[i % n], g, eta, rule)
+            cache_ok[win_s[i % n]] = False
         out_return[e], out_disc[e], out_steps[e], out_goal[e] = ret, disc, t, goal[s]
         out_train[e] = ret
         h, cnt = 0.0, 0
         for v in range(logw.shape[0]):
             if visited[v]:
-                row = logw[v] - np.max(logw[v])
-                p = np.exp(row) / np.exp(row).sum()
-                for b in range(p.shape[0]):
-                    if p[b] > 0.0:
-                        h -= p[b] * np.log(p[b])
+                if not cache_ok[v]:
+                    cache_total[v] = softmax_weights(logw[v], cache_w[v])
+                    cache_ok[v] = True
+                # H = -sum_b p_b log p_b with p_b = w_b / T and log w_b = logw[v, b] - max: one log per state.
+                m = np.max(logw[v])
+                acc = 0.0
+                for b in range(logw.shape[1]):
+                    acc += cache_w[v, b] * (logw[v, b] - m)
+                h += np.log(cache_total[v]) - acc / cache_total[v]
                 cnt += 1
         out_entropy[e] = h / max(cnt, 1)
         out_share[e] = signaled.sum() / max(live, 1)
