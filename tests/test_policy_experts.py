@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.maze import load_maze, parse_maze
-from mwurl_cli.mdp import Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
+from mwurl_cli.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
 from mwurl_cli.methods import Setting
 from mwurl_cli.methods.policy_experts import PolicyExperts, PolicyExpertsParams
 from mwurl_cli.mwu import softmax_rows
@@ -54,7 +54,8 @@ def test_regret_is_against_the_true_best_policy_when_enumerated():
         states = np.flatnonzero(visits)
         w = visits[states] / steps
         cols = np.searchsorted(agent.live, states)
-        total[:] += 1 - 2 * sum(wi * x[s][agent.table[:, k]] for wi, s, k in zip(w, states, cols, strict=True))
+        digits = (np.arange(len(total))[:, None] // 4 ** np.arange(len(agent.live))) % 4  # policy i's actions
+        total[:] += 1 - 2 * sum(wi * x[s][digits[:, k]] for wi, s, k in zip(w, states, cols, strict=True))
         original(x, visits, steps, actions, before, episode)
 
     agent._update = spy
@@ -97,6 +98,22 @@ def test_factored_form_runs_on_a_maze_with_far_more_policies_than_floats():
     assert all(np.isfinite(r[6]) and r[5] <= r[6] for r in rows)
     with pytest.raises(MwurlError, match=r"policy-experts would enumerate 4\^\d+ = [\d.]+e\+\d+ policies"):
         make(mdp, update="linear")
+
+
+@pytest.mark.parametrize("signal", ["immediate", "q-star"])
+def test_compiled_factored_kernel_equals_the_general_round_loop(signal):
+    mdp = build_mdp(load_maze(ROOT / "mazes" / "frozenlake4.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0))
+    runs = []
+    for compiled in (True, False):
+        agent = make(mdp, max_steps=60, update="exp", form="factored", signal=signal, eta=0.4, n=4)
+        agent.compiled = compiled
+        out = agent.run_episodes(0, 200)
+        runs.append((out, agent.drain_logs()["experts.csv"][1], agent.G.copy()))
+    (a, rows_a, g_a), (b, rows_b, g_b) = runs
+    np.testing.assert_array_equal(a["steps"], b["steps"])
+    np.testing.assert_array_equal(a["return"], b["return"])
+    np.testing.assert_allclose(np.array(rows_a), np.array(rows_b), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(g_a, g_b, rtol=1e-12)
 
 
 def test_same_seed_same_rounds():

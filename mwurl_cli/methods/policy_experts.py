@@ -14,10 +14,10 @@ import numpy as np
 from numba import njit
 
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.kernels import sample_outcome, sample_softmax, seed_state
+from mwurl_cli.kernels import sample_outcome, sample_softmax, sample_weights, seed_state, softmax_weights, uniform
 from mwurl_cli.mdp import TabularMDP, evaluate_policy, optimal_values
 from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
-from mwurl_cli.mwu import EXP, RULES, probabilities, regret_bound, sample, softmax_rows, update
+from mwurl_cli.mwu import EXP, RULES, regret_bound, softmax_rows, update
 from mwurl_cli.params import Check, param
 
 EXPERTS = ("round", "episode", "steps", "sampled_loss", "expected_loss", "regret", "bound")
@@ -61,7 +61,6 @@ def _power(base: int, exponent: int) -> str:
 class PolicyExperts:
     """MWU over deterministic policies; the per-step loop of a round is compiled, the round's update is numpy."""
 
-    derived = ("table",)  # rebuilt from the config; not part of a checkpoint
 
     def __init__(self, mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, seq: np.random.SeedSequence):
         self.mdp, self.params, self.setting = mdp, params, setting
@@ -72,15 +71,22 @@ class PolicyExperts:
         self.rng = seed_state(seq)
         self.G = np.zeros((mdp.n_states, mdp.n_actions))  # cumulative 2 (N_t(s)/n_t) x_t(s, a): L(i) = T - sum_s G(s, pi_i(s))
         if self.form == "enumerate":
+            # Policy i plays action (i // A^k) % A in live state k: the log-weights as a tensor of shape (A,) * L
+            # have live state k on axis L - 1 - k, so each round's work is whole-array numpy on views.
             self.logw = np.zeros(mdp.n_actions ** len(self.live))
-            self.table = _policy_table(mdp.n_actions, len(self.live))  # (N, L) int8: action of policy i in live state k
+            # p_t(i) = w(i) / W with w = exp(logw - max logw); the running sums of w, kept in step, serve the draws.
+            self.w = np.ones(len(self.logw))
+            self.cumulative = np.cumsum(self.w)
         self.rounds = 0
+        self.sum_max = 0.0       # sum over states of max_a G(s, a), kept by the compiled factored kernel
         self.alg_loss = 0.0      # sum_t p_t . l_t
         self.abs_sum = 0.0       # the bound's sum: |l_t(leader)| (linear) or p_t . l_t^2 (exp)
         self.leader = np.zeros(mdp.n_states, dtype=np.int64)
         self.history = _History(mdp.n_actions)
         self.fixed_x = None if params.signal == "q-pi" else self._scores(self._signal(None))
-        self._rows: list[tuple] = []
+        self._rows: list = []
+        #: Run the factored form with a fixed signal in one compiled kernel (False: the general round loop below).
+        self.compiled = True
 
     # -- the signal x_t(s, a) in [0, 1] -------------------------------------------------------------------------------
     def _signal(self, policy: np.ndarray | None) -> np.ndarray:
@@ -111,12 +117,18 @@ class PolicyExperts:
         if self.form == "factored":
             return softmax_rows(self.params.eta * self.G)
         pol = np.full((m.n_states, m.n_actions), 1.0 / m.n_actions)
-        p = probabilities(self.logw)
+        tensor, n_live = self._tensor(self.w / self.cumulative[-1]), len(self.live)
         for k, s in enumerate(self.live):
-            pol[s] = np.bincount(self.table[:, k], weights=p, minlength=m.n_actions)
+            pol[s] = tensor.sum(axis=tuple(j for j in range(n_live) if j != n_live - 1 - k))
         return pol
 
+    def _tensor(self, flat: np.ndarray) -> np.ndarray:
+        """A flat (N,) array over policies as a view of shape (A,) * L; live state k is axis L - 1 - k."""
+        return flat.reshape((self.mdp.n_actions,) * len(self.live))
+
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
+        if self.form == "factored" and self.fixed_x is not None and self.compiled:
+            return self._run_compiled(first, count)
         m, s = self.mdp, self.setting
         out = episode_buffers(count)
         actions = np.zeros(m.n_states, dtype=np.int64)
@@ -130,8 +142,9 @@ class PolicyExperts:
                 x = self.fixed_x if marginal is None else self._scores(self._signal(marginal))
                 before = self._distribution()
                 if self.form == "enumerate":
-                    expert = sample(self.logw, self.rng)
-                    actions[self.live] = self.table[expert]
+                    c = self.cumulative
+                    expert = min(int(np.searchsorted(c, uniform(self.rng) * c[-1], side="right")), len(c) - 1)
+                    actions[self.live] = (expert // m.n_actions ** np.arange(len(self.live))) % m.n_actions
                     logits = self.G  # unused by the kernel in this form
                 else:
                     actions[:] = -1  # sampled at first visit: the same law as sampling the whole product policy now
@@ -148,14 +161,36 @@ class PolicyExperts:
             out["train_return"][e] = acc[0]
         return out
 
+    def _run_compiled(self, first: int, count: int) -> dict[str, np.ndarray]:
+        """The factored form with a fixed signal: whole episodes, rounds and their updates in one compiled kernel."""
+        m, s = self.mdp, self.setting
+        out = episode_buffers(count)
+        capacity = count * -(-s.max_steps // self.params.n)
+        log = np.zeros((capacity, len(EXPERTS)))
+        stats = np.array([self.rounds, self.alg_loss, self.abs_sum, self.sum_max])
+        rows = run_factored(m.next_state, m.prob, m.reward, m.terminal, m.goal, m.start, self.G, self.fixed_x,
+                            self.params.eta, self.params.n, s.gamma, s.max_steps, first, count, self.log_n_experts,
+                            self.rng, stats, out["return"], out["discounted_return"], out["steps"], out["goal"], log)
+        self.rounds, self.alg_loss, self.abs_sum, self.sum_max = int(stats[0]), *map(float, stats[1:])
+        out["train_return"][:] = out["return"]
+        self._rows.append(log[:rows])
+        return out
+
     def drain_logs(self) -> dict[str, tuple[tuple[str, ...], list[tuple]]]:
-        rows, self._rows = self._rows, []
+        chunks, self._rows = self._rows, []
+        rows: list[tuple] = []
+        for chunk in chunks:
+            if isinstance(chunk, tuple):
+                rows.append(chunk)
+            else:  # a block of the compiled kernel: round, episode and steps are whole numbers
+                rows += [(int(r[0]), int(r[1]), int(r[2]), *map(float, r[3:])) for r in chunk.tolist()]
         return {"experts.csv": (EXPERTS, rows)}
 
     # -- one MWU round --------------------------------------------------------------------------------------------------
     def _distribution(self) -> np.ndarray:
-        """p_t before the round: over policies (N,) when enumerated, per-state marginals (S, A) when factored."""
-        return probabilities(self.logw) if self.form == "enumerate" else softmax_rows(self.params.eta * self.G)
+        """p_t before the round: weights over policies (N,) when enumerated (p = w / W), per-state marginals (S, A)
+        when factored."""
+        return self.w if self.form == "enumerate" else softmax_rows(self.params.eta * self.G)
 
     def _update(self, x: np.ndarray, visits: np.ndarray, steps: int, actions: np.ndarray, before: np.ndarray, episode: int) -> None:
         eta = self.params.eta
@@ -164,14 +199,26 @@ class PolicyExperts:
         xs = x[states]                                       # (k, A)
         sampled = 1.0 - 2.0 * float(weight @ xs[np.arange(len(states)), actions[states]])
         if self.form == "enumerate":
-            cols = np.searchsorted(self.live, states)
-            contrib = np.zeros(len(self.logw))
-            for w, k, row in zip(weight, cols, xs, strict=True):
-                contrib += w * row[self.table[:, k]]
-            loss = 1.0 - 2.0 * contrib                       # l_t(i) for every policy i, eq. of §4.1
-            expected = float(before @ loss)
-            second = float(before @ loss**2)
-            update(self.logw, loss, eta, self.rule)
+            # l_t(i) = 1 - 2 sum_k w_k x_k(pi_i(s_k)) depends only on the actions in the visited states: compute it
+            # (and its factor) on their axes alone, then broadcast the factor over every policy.
+            n_live, axes = len(self.live), [len(self.live) - 1 - int(k) for k in np.searchsorted(self.live, states)]
+            contrib = np.zeros([self.mdp.n_actions if j in axes else 1 for j in range(n_live)])
+            for w, axis, row in zip(weight, axes, xs, strict=True):
+                shape = [1] * n_live
+                shape[axis] = self.mdp.n_actions
+                contrib = contrib + w * row.reshape(shape)
+            loss = 1.0 - 2.0 * contrib                       # eq. of §4.1, for every combination of visited actions
+            others = tuple(j for j in range(n_live) if j not in axes)
+            p_visited = self._tensor(before).sum(axis=others, keepdims=True) / self.cumulative[-1]
+            expected = float((p_visited * loss).sum())
+            second = float((p_visited * loss**2).sum())
+            factor = np.zeros(loss.size)
+            update(factor, loss.ravel(), eta, self.rule)
+            tensor = self._tensor(self.logw)
+            tensor += factor.reshape(loss.shape)
+            np.subtract(self.logw, self.logw.max(), out=self.w)
+            np.exp(self.w, out=self.w)
+            np.cumsum(self.w, out=self.cumulative)
         else:
             q = before[states]                               # independent per-state choices under the product law
             mean = weight @ np.einsum("ka,ka->k", q, xs)
@@ -224,15 +271,6 @@ class _History:
         return float(np.abs(1.0 - 2.0 * per_round).sum())
 
 
-def _policy_table(n_actions: int, n_live: int) -> np.ndarray:
-    """All n_actions^n_live deterministic policies: table[i, k] = (i // n_actions^k) % n_actions, as int8."""
-    index = np.arange(n_actions**n_live, dtype=np.int64)
-    table = np.empty((len(index), n_live), dtype=np.int8)
-    for k in range(n_live):
-        table[:, k] = (index // n_actions**k) % n_actions
-    return table
-
-
 @njit(cache=True)
 def play_round(next_state, prob, reward, terminal, s, actions, logits, n, gamma, rng, visits, acc):  # pragma: no cover - compiled
     """Follow one deterministic policy for up to n steps from s; actions[s] == -1 is drawn from softmax(logits[s]).
@@ -256,6 +294,85 @@ def play_round(next_state, prob, reward, terminal, s, actions, logits, n, gamma,
         if terminal[s]:
             return s, t, True
     return s, t, False
+
+
+@njit(cache=True)
+def run_factored(next_state, prob, reward, terminal, goal, start, G, x, eta, n, gamma, max_steps, first, count, log_n,
+                 rng, stats, out_return, out_disc, out_steps, out_goal, log):  # pragma: no cover - compiled
+    """Episodes of factored policy experts with fixed scores x (S, A); one row per round into log; returns the rows.
+
+    stats = (rounds, sum_t p_t.l_t, sum_t p_t.l_t^2, sum_s max_a G(s, a)) is carried across calls. The law of each
+    round is the product of the per-state softmaxes of eta G, drawn state by state at first visit.
+    """
+    n_states, n_actions = G.shape
+    actions = np.full(n_states, -1, dtype=np.int64)
+    visits = np.zeros(n_states, dtype=np.int64)
+    order = np.zeros(n, dtype=np.int64)
+    q = np.zeros((n, n_actions))
+    w = np.zeros(n_actions)
+    logits = np.zeros(n_actions)
+    rows = 0
+    for e in range(count):
+        s = start
+        t = 0
+        ret, disc, scale = 0.0, 0.0, 1.0
+        while True:
+            k, steps, done = 0, 0, False
+            limit = min(n, max_steps - t)
+            while steps < limit:
+                if actions[s] < 0:
+                    for b in range(n_actions):
+                        logits[b] = eta * G[s, b]
+                    total = softmax_weights(logits, w)
+                    actions[s] = sample_weights(w, total, rng)
+                    for b in range(n_actions):
+                        q[k, b] = w[b] / total
+                    order[k] = s
+                    k += 1
+                a = actions[s]
+                j = sample_outcome(prob, s, a, rng)
+                r = reward[s, a, j]
+                ret += r
+                disc += scale * r
+                scale *= gamma
+                visits[s] += 1
+                s = next_state[s, a, j]
+                steps += 1
+                if terminal[s]:
+                    done = True
+                    break
+            t += steps
+            # eq. of §4.1: l_t(i) = 1 - 2 sum_s (N_t(s)/n_t) x_t(s, pi_i(s)); G(s, .) += 2 (N_t(s)/n_t) x_t(s, .).
+            sampled, mean, var = 0.0, 0.0, 0.0
+            for i in range(k):
+                v = order[i]
+                wv = visits[v] / steps
+                sampled += wv * x[v, actions[v]]
+                m1, m2 = 0.0, 0.0
+                for b in range(n_actions):
+                    m1 += q[i, b] * x[v, b]
+                    m2 += q[i, b] * x[v, b] * x[v, b]
+                mean += wv * m1
+                var += wv * wv * (m2 - m1 * m1)
+                old = np.max(G[v])
+                for b in range(n_actions):
+                    G[v, b] += 2.0 * wv * x[v, b]
+                stats[3] += np.max(G[v]) - old
+                actions[v] = -1
+                visits[v] = 0
+            expected = 1.0 - 2.0 * mean
+            stats[0] += 1.0
+            stats[1] += expected
+            stats[2] += expected * expected + 4.0 * var  # E_p[l^2]: the states' choices are independent
+            log[rows, 0], log[rows, 1], log[rows, 2] = stats[0], first + e, steps
+            log[rows, 3], log[rows, 4] = 1.0 - 2.0 * sampled, expected
+            log[rows, 5] = stats[1] - (stats[0] - stats[3])       # regret against min_i L(i) = T - sum_s max_a G
+            log[rows, 6] = eta * stats[2] + log_n / eta           # AHK Theorem 2.3
+            rows += 1
+            if done or t >= max_steps:
+                break
+        out_return[e], out_disc[e], out_steps[e], out_goal[e] = ret, disc, t, goal[s]
+    return rows
 
 
 def check(mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, source: str) -> None:
