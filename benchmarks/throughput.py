@@ -138,21 +138,22 @@ def compile_times() -> dict[str, float]:
 
 
 ENUMERATED = """
-import resource, sys, time, numpy as np
+import resource, sys, time, tracemalloc, numpy as np
 from mwurl_cli.maze import parse_maze
 from mwurl_cli.mdp import Rewards, build_mdp
 from mwurl_cli.methods import Setting
 from mwurl_cli.methods.policy_experts import PolicyExperts, PolicyExpertsParams
 mdp = build_mdp(parse_maze("S....\\n.....\\nG####\\n"), rewards=Rewards(step=-1, goal=0))
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+tracemalloc.start()
 agent = PolicyExperts(mdp, PolicyExpertsParams(update=sys.argv[1], form="enumerate", n=10, eta=0.1),
                       Setting(1.0, 200, 1000), np.random.SeedSequence([0, 0]))
 agent.run_episodes(0, 1)
 start, rounds = time.perf_counter(), agent.rounds
 agent.run_episodes(1, int(sys.argv[2]))
 rate = (agent.rounds - rounds) / (time.perf_counter() - start)
+traced = tracemalloc.get_traced_memory()[1]
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(len(agent.logw), rate, (peak - base) / 1024, peak / 1024)
+print(len(agent.logw), rate, traced / 2**20, peak / 1024)
 """
 
 
@@ -160,13 +161,17 @@ def enumerated(update: str, episodes: int) -> dict[str, float]:
     """Rounds per second of enumerated policy-experts at 4^10 policies with 10-step rounds, and its peak memory."""
     out = subprocess.run([sys.executable, "-c", ENUMERATED, update, str(episodes)], capture_output=True, text=True,
                          check=True, cwd=ROOT).stdout.split()
-    return {"experts": int(out[0]), "rounds_per_s": float(out[1]), "extra_peak_mib": float(out[2]),
+    return {"experts": int(out[0]), "rounds_per_s": float(out[1]), "method_peak_mib": float(out[2]),
             "peak_rss_mib": float(out[3])}
 
 
 def jobs_scaling(seeds: int, episodes: int) -> dict[str, float]:
-    """Seeds per second of `mwurl run` with --jobs 1 and --jobs 2 (q-learning on the 50x50 maze)."""
-    config = f"""name: bench
+    """Seeds per second of a run (worker start-up, row writing and the final sort included, the printed summary not)
+    with --jobs 1 and --jobs 2: grid-experts on the 50x50 maze, each seed a few seconds of work."""
+    from mwurl_cli.config import parse_config
+    from mwurl_cli.runner import run_experiment
+
+    config = parse_config(f"""name: bench
 mazes: [{ROOT / 'mazes' / 'maze50.txt'}]
 dynamics: {{slip: 0.1}}
 gamma: 0.99
@@ -174,17 +179,14 @@ episodes: {episodes}
 max_steps: 1000
 seeds: {seeds}
 eval_every: {episodes}
-methods: {{q-learning: {{alpha: 0.1, epsilon: 0.1}}, actor-critic: {{}}}}
-"""
+methods: {{grid-experts: {{}}}}
+""")
     rates = {}
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "bench.yaml"
-        path.write_text(config)
         for jobs in (1, 2):
             start = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "mwurl_cli", "run", str(path), "--out", tmp, "--jobs", str(jobs)],
-                           capture_output=True, text=True, check=True, cwd=ROOT)
-            rates[f"jobs{jobs}_seeds_per_s"] = 2 * seeds / (time.perf_counter() - start)
+            run_experiment(config, Path(tmp), jobs=jobs)
+            rates[f"jobs{jobs}_seeds_per_s"] = seeds / (time.perf_counter() - start)
     rates["speedup"] = rates["jobs2_seeds_per_s"] / rates["jobs1_seeds_per_s"]
     return rates
 
@@ -248,7 +250,8 @@ def main() -> None:
     for update in ("linear", "exp"):
         results[f"enumerated_{update}"] = e = enumerated(update, max(int(20 * scale), 3))
         print(f"policy-experts enumerated, {update}: {e['experts']:,} policies, {e['rounds_per_s']:.0f} rounds/s "
-              f"(10-step rounds); peak memory {e['peak_rss_mib']:.0f} MiB ({e['extra_peak_mib']:.0f} MiB for the method)")
+              f"(10-step rounds); peak memory of the method {e['method_peak_mib']:.0f} MiB (traced allocations), "
+              f"of the whole process {e['peak_rss_mib']:.0f} MiB")
     mdp = models["maze50"][0]
     pi = uniform_policy(mdp)
     evaluate_policy(mdp, pi, GAMMA, 10)
@@ -259,7 +262,7 @@ def main() -> None:
         times.append(time.perf_counter() - start)
     results["evaluation_ms"] = 1000 * statistics.median(times)
     print(f"exact evaluation, maze50 ({mdp.n_states} states), horizon 1000: {results['evaluation_ms']:.1f} ms")
-    results["jobs"] = j = jobs_scaling(seeds=4, episodes=max(int(300 * scale), 20))
+    results["jobs"] = j = jobs_scaling(seeds=4, episodes=max(int(30000 * scale), 20))
     print(f"seeds per second: --jobs 1 {j['jobs1_seeds_per_s']:.2f}, --jobs 2 {j['jobs2_seeds_per_s']:.2f} "
           f"({j['speedup']:.2f}x)")
     results["commands"] = c = command_times(repeats)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 import os
 import time
@@ -88,8 +89,6 @@ def _rewrite_rows(path: Path, choose: Any) -> None:
             raise MwurlError(f"{path}:{reader.line_num}: {len(row)} fields where the header has {len(header)}; "
                              "the file was edited or damaged")
         rows.append(row)
-    import io
-
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(header)
@@ -124,8 +123,24 @@ def sort_rows(run_dir: Path, order: dict[tuple[str, str, int], int]) -> None:
     gives byte-identical files however its tasks were scheduled, interrupted or resumed."""
     for name in EPISODE_MEANS:
         path = run_dir / name
-        if path.is_file():
-            _rewrite_rows(path, lambda header, rows: sorted(rows, key=lambda r: order.get((r[0], r[1], int(r[2])), -1)))
+        if not path.is_file():
+            continue
+        text = path.read_text(encoding="utf-8")
+        header, _, body = text.partition("\n")
+        lines = body.splitlines(keepends=True)
+
+        def key(line: str) -> int:
+            if '"' in line:  # a quoted field: let the csv module split it
+                r = next(csv.reader([line]))
+            else:
+                r = line.split(",", 3)
+            return order.get((r[0], r[1], int(r[2])), -1)
+
+        keys = [key(line) for line in lines]
+        if all(a <= b for a, b in zip(keys, keys[1:], strict=False)):
+            continue  # already in plan order (one worker)
+        ranked = sorted(range(len(lines)), key=keys.__getitem__)
+        write_atomic(path, header + "\n" + "".join(lines[i] for i in ranked))
 
 
 def write_config(run_dir: Path, data: dict[str, Any]) -> None:
@@ -157,6 +172,13 @@ def read_manifest(run_dir: Path) -> dict[str, Any]:
         raise MwurlError(f"{path}: corrupt manifest ({e})") from None
 
 
+def format_rows(rows: list[tuple]) -> str:
+    """Rows as CSV text (one line each, as `CsvLog` writes them); done where the rows are made, in the workers."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(rows)
+    return buf.getvalue()
+
+
 class CsvLog:
     """A long-format CSV file with one header; rows are appended and flushed as they are produced."""
 
@@ -169,8 +191,9 @@ class CsvLog:
             self._writer.writerow(columns)
             self._file.flush()
 
-    def append(self, rows: list[tuple]) -> None:
-        self._writer.writerows(rows)
+    def append(self, text: str) -> None:
+        """Append rows already formatted by `format_rows`, and flush them."""
+        self._file.write(text)
         self._file.flush()
 
     def close(self) -> None:
@@ -219,8 +242,6 @@ def read_csv(path: Path, columns: tuple[str, ...] | None = None) -> dict[str, np
 
 def write_summary(run_dir: Path, rows: list[dict[str, Any]]) -> Path:
     """Write summary.csv (one row per maze and method) atomically; returns its path."""
-    import io
-
     buf = io.StringIO()
     if rows:
         writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")

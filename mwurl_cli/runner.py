@@ -35,6 +35,7 @@ from mwurl_cli.results import (
     CsvLog,
     copy_mazes,
     create_run_dir,
+    format_rows,
     read_checkpoint,
     read_manifest,
     sort_rows,
@@ -119,9 +120,10 @@ def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | 
              rater: Rater | None = None) -> None:
     """Run one task, or continue it from a checkpoint `start` = (episodes done, method state).
 
-    Emits, in this order for every stretch of `eval_every` episodes: ("episodes", rows), ("extra", (file, columns,
-    rows)), ("evals", rows) and now and then ("checkpoint", (episodes done, state)); at the end the final policy and
-    ("done", timing). A checkpoint therefore never runs ahead of the rows emitted before it.
+    Emits, in this order for every stretch of `eval_every` episodes: ("episodes", (csv text, episodes)), ("extra",
+    (file, columns, csv text)), ("evals", (csv text, 1)) and now and then ("checkpoint", (episodes done, state)); at
+    the end the final policy and ("done", timing). A checkpoint therefore never runs ahead of the rows emitted before
+    it. Rows are formatted here, so that parallel workers, not the main process, do that work.
     """
     mdp = prepare_mdp(config, task.maze)
     spec = REGISTRY[base_method(task.method)]
@@ -146,22 +148,23 @@ def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | 
             since += time.perf_counter() - t0
             steps += int(out["steps"].sum())
             columns = [out[f].tolist() for f in EPISODE_FIELDS]
-            emit("episodes", [(*key, done + i, *(c[i] for c in columns)) for i in range(point - done)])
+            emit("episodes", (format_rows([(*key, done + i, *(c[i] for c in columns)) for i in range(point - done)]),
+                              point - done))
             drain = getattr(method, "drain_logs", None)
             for name, (cols, rows) in (drain() if drain else {}).items():
                 if rows:
-                    emit("extra", (name, cols, [(*key, *row) for row in rows]))
+                    emit("extra", (name, cols, format_rows([(*key, *row) for row in rows])))
             done = point
         if point in evals:
             policy = method.policy()
             ev = evaluate_policy(mdp, policy, config.gamma, config.max_steps)
-            emit("evals", [(*key, done, ev.value, ev.success_probability, optimal, optimal - ev.value)])
+            emit("evals", (format_rows([(*key, done, ev.value, ev.success_probability, optimal, optimal - ev.value)]), 1))
         due = since >= CHECKPOINT_SECONDS or (point in syncs and getattr(method, "checkpoint_always", False))
         if due and done < config.episodes:
             emit("checkpoint", (done, save_state(method, mdp)))
             since = 0.0
     rows = [(s, int(r), int(c), float(ev.values[s]), *map(float, policy[s])) for s, (r, c) in enumerate(mdp.cells)]
-    emit("extra", ("policies.csv", POLICY_COLUMNS, [(*key, *row) for row in rows]))
+    emit("extra", ("policies.csv", POLICY_COLUMNS, format_rows([(*key, *row) for row in rows])))
     emit("done", {"steps": steps, "seconds": busy})
 
 
@@ -247,14 +250,14 @@ def _execute(config: Config, run_dir: Path, manifest: dict[str, Any], starts: di
         elif kind == "checkpoint":
             write_checkpoint(run_dir / CHECKPOINTS / f"{_slug(task.label)}.pkl", payload)
         elif kind == "extra":
-            name, columns, rows = payload
+            name, columns, text = payload
             if name not in logs:
                 logs[name] = CsvLog(run_dir / name, ("method", "maze", "seed", *columns))
-            logs[name].append(rows)
+            logs[name].append(text)
         else:
-            logs[kind].append(payload)
+            logs[kind].append(payload[0])
         if progress:
-            progress(task, kind, len(payload) if kind == "episodes" else 0)
+            progress(task, kind, payload[1] if kind == "episodes" else 0)
 
     previous = signal.signal(signal.SIGTERM, _raise_interrupt) if _main_thread() else None
     tasks = list(starts)
