@@ -28,7 +28,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from mwurl_cli.maze import load_maze, parse_maze  # noqa: E402
+from mwurl_cli.maze import load_maze  # noqa: E402
 from mwurl_cli.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, uniform_policy  # noqa: E402
 from mwurl_cli.methods import REGISTRY, Setting  # noqa: E402
 
@@ -36,7 +36,9 @@ from mwurl_cli.methods import REGISTRY, Setting  # noqa: E402
 #: epsilon 0.1, 100-step limit. Every method runs with its defaults otherwise.
 ALPHA, GAMMA, EPSILON, LIMIT = 0.1, 0.99, 0.1, 100
 PARAMS = {"q-learning": {"alpha": ALPHA, "epsilon": EPSILON}, "actor-critic": {}, "grid-experts": {},
-          "policy-experts": {"update": "exp", "form": "factored"}, "reward-experts": {}}
+          "policy-experts": {"update": "exp", "form": "factored"}, "reward-experts": {},
+          # The same with one rating per 200 episodes: the simulated person's exact evaluation amortized away.
+          "reward-experts@rare": {"feedback_every": 200}}
 
 
 def mazes() -> dict[str, tuple]:
@@ -103,7 +105,7 @@ def plain_python_loop(mdp, gamma: float, max_steps: int, episodes: int, seed: in
 
 def method_rate(name: str, mdp, gamma: float, max_steps: int, episodes: int, seed: int = 0) -> float:
     """Steps/s of one method's run_episodes (its compiled kernel and its per-round work), after a warm-up."""
-    spec = REGISTRY[name]
+    spec = REGISTRY[name.partition("@")[0]]
     method = spec.build(mdp, spec.params(**PARAMS[name]), Setting(gamma, max_steps, 10 * episodes),
                         np.random.SeedSequence([seed, 0]))
     method.run_episodes(0, 5)
@@ -224,15 +226,15 @@ def main() -> None:
     except ImportError:
         print("gymnasium is not installed (pip install '.[bench]'): no Gymnasium column")
     results["gymnasium_tutorial"] = gym_rate
-    print(f"{'':16s}{'maze':13s}{'M steps/s (median, min-max)':>32s}{'x Gymnasium':>13s}{'x plain Python':>16s}")
+    print(f"{'':20s}{'maze':13s}{'M steps/s (median, min-max)':>32s}{'x Gymnasium':>13s}{'x plain Python':>16s}")
     if gym_rate:
-        print(f"{'gymnasium loop':16s}{'frozenlake8':13s}{gym_rate[0] / 1e6:12.3f} ({gym_rate[1] / 1e6:.3f}-{gym_rate[2] / 1e6:.3f})")
+        print(f"{'gymnasium loop':20s}{'frozenlake8':13s}{gym_rate[0] / 1e6:12.3f} ({gym_rate[1] / 1e6:.3f}-{gym_rate[2] / 1e6:.3f})")
     rows = {}
     for maze, (mdp, gamma, limit) in models.items():
         plain = repeat(lambda mdp=mdp, gamma=gamma, limit=limit: plain_python_loop(mdp, gamma, limit, int(3000 * scale) if limit == LIMIT else int(60 * scale) + 1), repeats)
         rows[(maze, "plain python")] = plain
-        print(f"{'plain python':16s}{maze:13s}{plain[0] / 1e6:12.3f} ({plain[1] / 1e6:.3f}-{plain[2] / 1e6:.3f})")
-        for name in REGISTRY:
+        print(f"{'plain python':20s}{maze:13s}{plain[0] / 1e6:12.3f} ({plain[1] / 1e6:.3f}-{plain[2] / 1e6:.3f})")
+        for name in PARAMS:
             episodes = int((20000 if limit == LIMIT else 400) * scale) + 1
             if name == "policy-experts" and limit != LIMIT:
                 episodes = max(episodes // 4, 2)
@@ -240,7 +242,7 @@ def main() -> None:
                           method_rate(name, mdp, gamma, limit, episodes), repeats)
             rows[(maze, name)] = rate
             vs_gym = f"{rate[0] / gym_rate[0]:13.0f}" if gym_rate and maze == "frozenlake8" else f"{'':>13s}"
-            print(f"{name:16s}{maze:13s}{rate[0] / 1e6:12.3f} ({rate[1] / 1e6:.3f}-{rate[2] / 1e6:.3f}){vs_gym}"
+            print(f"{name:20s}{maze:13s}{rate[0] / 1e6:12.3f} ({rate[1] / 1e6:.3f}-{rate[2] / 1e6:.3f}){vs_gym}"
                   f"{rate[0] / plain[0]:16.1f}")
     results["steps_per_s"] = {f"{maze}/{name}": list(v) for (maze, name), v in rows.items()}
 
@@ -256,12 +258,13 @@ def main() -> None:
     pi = uniform_policy(mdp)
     evaluate_policy(mdp, pi, GAMMA, 10)
     times = []
-    for _ in range(repeats):
+    for _ in range(3 * repeats):
         start = time.perf_counter()
         evaluate_policy(mdp, pi, GAMMA, 1000)
         times.append(time.perf_counter() - start)
-    results["evaluation_ms"] = 1000 * statistics.median(times)
-    print(f"exact evaluation, maze50 ({mdp.n_states} states), horizon 1000: {results['evaluation_ms']:.1f} ms")
+    results["evaluation_ms"] = [1000 * statistics.median(times), 1000 * min(times), 1000 * max(times)]
+    print(f"exact evaluation, maze50 ({mdp.n_states} states), horizon 1000: {results['evaluation_ms'][0]:.1f} ms "
+          f"(median; {results['evaluation_ms'][1]:.1f}-{results['evaluation_ms'][2]:.1f})")
     results["jobs"] = j = jobs_scaling(seeds=4, episodes=max(int(30000 * scale), 20))
     print(f"seeds per second: --jobs 1 {j['jobs1_seeds_per_s']:.2f}, --jobs 2 {j['jobs2_seeds_per_s']:.2f} "
           f"({j['speedup']:.2f}x)")
