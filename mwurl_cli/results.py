@@ -75,6 +75,17 @@ def read_checkpoint(path: Path) -> tuple[int, bytes]:
     return int.from_bytes(data[:8], "little"), data[8:]
 
 
+def _rows_of(reader: Any, header: list[str], path: Path) -> list[list[str]]:
+    """The rows after the header; one with the wrong number of fields raises MwurlError naming its line."""
+    rows = []
+    for row in reader:
+        if len(row) != len(header):
+            raise MwurlError(f"{path}:{reader.line_num}: {len(row)} fields where the header has {len(header)}; "
+                             "the file is truncated or was edited")
+        rows.append(row)
+    return rows
+
+
 def _rewrite_rows(path: Path, choose: Any) -> None:
     """Rewrite a results CSV with `choose(header, rows)` of its complete rows; a last line cut short is dropped."""
     raw = path.read_bytes().decode("utf-8", errors="replace")
@@ -83,12 +94,7 @@ def _rewrite_rows(path: Path, choose: Any) -> None:
     header = next(reader, None)
     if header is None:
         return
-    rows = []
-    for row in reader:
-        if len(row) != len(header):
-            raise MwurlError(f"{path}:{reader.line_num}: {len(row)} fields where the header has {len(header)}; "
-                             "the file was edited or damaged")
-        rows.append(row)
+    rows = _rows_of(reader, header, path)
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(header)
@@ -214,12 +220,7 @@ def read_csv(path: Path, columns: tuple[str, ...] | None = None) -> dict[str, np
             if header is None or (columns is not None and tuple(header[: len(columns)]) != columns):
                 expected = ",".join(columns) if columns else "a header line"
                 raise MwurlError(f"{path}:1: unexpected header {header}; expected {expected}")
-            rows = []
-            for row in reader:
-                if len(row) != len(header):
-                    raise MwurlError(f"{path}:{reader.line_num}: {len(row)} fields where the header has {len(header)}; "
-                                     "the file is truncated or was edited")
-                rows.append(row)
+            rows = _rows_of(reader, header, path)
     except (UnicodeDecodeError, csv.Error) as e:
         raise MwurlError(f"{path}: not a readable CSV file ({e})") from None
     data: dict[str, np.ndarray] = {}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import pytest
@@ -11,6 +12,12 @@ MAZES = sorted((ROOT / "mazes").glob("*.txt"))
 
 CORRIDOR = "S.G\n"
 GRIDWORLD4 = "GS..\n....\n....\n...G\n"
+
+
+def mwurl_command() -> list[str]:
+    """The installed `mwurl` beside this Python, as a user runs it (or `python -m mwurl_cli` without one)."""
+    exe = Path(sys.executable).with_name("mwurl")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "mwurl_cli"]
 
 
 def write(path: Path, text: str) -> Path:

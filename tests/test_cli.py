@@ -6,10 +6,9 @@ import csv
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
-from conftest import ROOT, write
+from conftest import ROOT, mwurl_command, write
 from typer.testing import CliRunner
 
 from mwurl_cli import __version__
@@ -185,9 +184,7 @@ def test_help_imports_neither_numba_nor_matplotlib():
 def test_quickstart_through_the_installed_command(tmp_path):
     """The README's main job as a user types it: every method compared; Q-learning's last gap is below 10% of its
     first, and the figures are written."""
-    exe = Path(sys.executable).with_name("mwurl")
-    command = [str(exe)] if exe.exists() else [sys.executable, "-m", "mwurl_cli"]
-    done = subprocess.run([*command, "compare", "configs/quickstart.yaml", "--out", str(tmp_path)], cwd=ROOT,
+    done = subprocess.run([*mwurl_command(), "compare", "configs/quickstart.yaml", "--out", str(tmp_path)], cwd=ROOT,
                           capture_output=True, text=True, env={**os.environ, "COLUMNS": "120"})
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr

@@ -7,12 +7,11 @@ import os
 import random
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, write
+from conftest import ROOT, mwurl_command, write
 from typer.testing import CliRunner
 
 from mwurl_cli import runner
@@ -38,11 +37,6 @@ methods:
   actor-critic: {{}}
 """
 FILES = ("episodes.csv", "evals.csv", "experts.csv", "feedback.csv", "diagnostics.csv", "policies.csv", "config.yaml")
-
-
-def mwurl_command() -> list[str]:
-    exe = Path(sys.executable).with_name("mwurl")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "mwurl_cli"]
 
 
 def files(run_dir: Path) -> dict[str, bytes]:

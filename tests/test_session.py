@@ -5,22 +5,16 @@ from __future__ import annotations
 import csv
 import os
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pexpect
 import pytest
-from conftest import ROOT, write
+from conftest import ROOT, mwurl_command, write
 
 CONFIG = ROOT / "configs" / "human-feedback.yaml"
 PROMPT = r"rating for round (\d+)/20 \[-1\.\.1, s, q, \?\]: "
 COMPARED = ("episodes.csv", "evals.csv", "diagnostics.csv", "policies.csv")
-
-
-def mwurl_command() -> list[str]:
-    exe = Path(sys.executable).with_name("mwurl")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "mwurl_cli"]
 
 
 def spawn(*args: str) -> pexpect.spawn:
