@@ -6,6 +6,7 @@ import numpy as np
 from rich.text import Text
 
 from mwurl_cli.maze import CLIFF, GOAL, HOLE, START, WALL, Maze
+from mwurl_cli.mdp import EVENT_BUMP, EVENT_CLIFF, EVENT_GOAL, EVENT_HOLE
 
 _CELL_STYLE = {WALL: ("██", "grey50"), START: ("S ", "bold black on green"), GOAL: ("G ", "bold black on yellow"),
                HOLE: ("H ", "bold white on blue"), CLIFF: ("C ", "bold white on red"), ".": ("· ", "grey70")}
@@ -44,14 +45,11 @@ def render_policy(maze: Maze, state_of_cell: np.ndarray, values: np.ndarray, pol
     return text
 
 
-_EVENT_NONE, _EVENT_BUMP, _EVENT_GOAL, _EVENT_HOLE, _EVENT_CLIFF = range(5)  # as mdp.EVENT_*
-
-
 def episode_facts(mdp, trace: np.ndarray) -> dict[str, int]:
     """Counts of what an episode did, from its rows (state, action, outcome): steps, bumps, holes, cliff falls, goal."""
     events = mdp.event[trace[:, 0], trace[:, 1], trace[:, 2]] if len(trace) else np.zeros(0, dtype=np.int8)
-    return {"steps": len(trace), "bumps": int((events == _EVENT_BUMP).sum()), "holes": int((events == _EVENT_HOLE).sum()),
-            "cliff_falls": int((events == _EVENT_CLIFF).sum()), "goal": int((events == _EVENT_GOAL).any())}
+    return {"steps": len(trace), "bumps": int((events == EVENT_BUMP).sum()), "holes": int((events == EVENT_HOLE).sum()),
+            "cliff_falls": int((events == EVENT_CLIFF).sum()), "goal": int((events == EVENT_GOAL).any())}
 
 
 def render_episode(mdp, trace: np.ndarray, width: int) -> Text:
@@ -66,9 +64,9 @@ def render_episode(mdp, trace: np.ndarray, width: int) -> Text:
         cell = tuple(mdp.cells[s])
         arrows[cell] = int(a)
         event = mdp.event[s, a, j]
-        if event == _EVENT_BUMP:
+        if event == EVENT_BUMP:
             bumped.add(cell)
-        elif event in (_EVENT_HOLE, _EVENT_CLIFF, _EVENT_GOAL):
+        elif event in (EVENT_HOLE, EVENT_CLIFF, EVENT_GOAL):
             r, c = cell
             dr, dc = ((-1, 0), (0, 1), (1, 0), (0, -1))[_slipped(int(a), int(j))]
             entered.add((r + dr, c + dc))

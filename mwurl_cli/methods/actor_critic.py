@@ -119,5 +119,4 @@ SPEC = MethodSpec(
     params=ActorCriticParams,
     build=ActorCritic,
     summary="one-step actor-critic with a softmax actor and a V (or the paper's Q) critic (paper §2.4)",
-    section="§2.4",
 )

@@ -47,7 +47,6 @@ class MethodSpec:
     params: type
     build: Callable[[TabularMDP, Any, Setting, np.random.SeedSequence], Method]
     summary: str
-    section: str
     check: Callable[[TabularMDP, Any, Setting, str], None] | None = None
     """Refuse, before anything runs, a maze or setting this method cannot take (raises MwurlError)."""
 

@@ -150,5 +150,4 @@ SPEC = MethodSpec(
     params=GridExpertsParams,
     build=GridExperts,
     summary="one MWU expert per (state, action), believers vs non-believers on n-step reward windows (paper §4.2)",
-    section="§4.2",
 )

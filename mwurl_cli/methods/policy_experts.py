@@ -385,6 +385,5 @@ SPEC = MethodSpec(
     params=PolicyExpertsParams,
     build=PolicyExperts,
     summary="every deterministic policy an MWU expert, rounds of n steps, max-min scaled losses (paper §4.1)",
-    section="§4.1",
     check=check,
 )

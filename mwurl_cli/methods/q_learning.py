@@ -112,5 +112,4 @@ SPEC = MethodSpec(
     params=QLearningParams,
     build=QLearning,
     summary="tabular Q-learning, epsilon-greedy with random tie-breaking (paper §2.3)",
-    section="§2.3",
 )

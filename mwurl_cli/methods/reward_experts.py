@@ -155,10 +155,10 @@ def check(mdp: TabularMDP, params: RewardExpertsParams, setting: Setting, source
     if not params.replay_file:
         raise MwurlError("methods.reward-experts: feedback: replay needs replay_file (a feedback.csv or a list of ratings)")
     rounds = setting.episodes // params.feedback_every
-    for seed_ratings in [read_ratings(Path(params.replay_file), mdp.maze.name, None)]:
-        if len(seed_ratings) < rounds:
-            raise MwurlError(f"{params.replay_file}: holds {len(seed_ratings)} ratings for {mdp.maze.name}, but the run "
-                             f"has {rounds} rounds ({setting.episodes} episodes / feedback_every {params.feedback_every})")
+    ratings = read_ratings(Path(params.replay_file), mdp.maze.name, None)  # the shortest seed's, in a feedback.csv
+    if len(ratings) < rounds:
+        raise MwurlError(f"{params.replay_file}: holds {len(ratings)} ratings for {mdp.maze.name}, but the run "
+                         f"has {rounds} rounds ({setting.episodes} episodes / feedback_every {params.feedback_every})")
 
 
 SPEC = MethodSpec(
@@ -166,6 +166,5 @@ SPEC = MethodSpec(
     params=RewardExpertsParams,
     build=RewardExperts,
     summary="MWU over reward strategies rated by a person (or an oracle), an inner learner on their mix (paper §4.3)",
-    section="§4.3",
     check=check,
 )
