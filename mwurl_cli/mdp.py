@@ -170,6 +170,18 @@ def evaluate_policy(mdp: TabularMDP, policy: np.ndarray, gamma: float, horizon: 
 @njit(cache=True)
 def _evaluate_kernel(next_state, weight, r_pi, terminal, goal, gamma, horizon):  # pragma: no cover - compiled
     n, m = weight.shape
+    # Keep only the outcomes the policy can produce, in their order (a greedy policy has 3 of 12): the same sums.
+    count = np.zeros(n, dtype=np.int64)
+    target = np.zeros((n, m), dtype=np.int64)
+    w = np.zeros((n, m))
+    gw = np.zeros((n, m))
+    for s in range(n):
+        for j in range(m):
+            if weight[s, j] != 0.0:
+                target[s, count[s]] = next_state[s, j]
+                w[s, count[s]] = weight[s, j]
+                gw[s, count[s]] = gamma * weight[s, j]
+                count[s] += 1
     v = np.zeros(n)
     p = np.zeros(n)
     v_new = np.zeros(n)
@@ -183,12 +195,10 @@ def _evaluate_kernel(next_state, weight, r_pi, terminal, goal, gamma, horizon): 
                 continue
             acc_v = r_pi[s]
             acc_p = 0.0
-            for j in range(m):
-                w = weight[s, j]
-                if w != 0.0:
-                    t = next_state[s, j]
-                    acc_v += gamma * w * v[t]
-                    acc_p += w * p[t]
+            for j in range(count[s]):
+                t = target[s, j]
+                acc_v += gw[s, j] * v[t]
+                acc_p += w[s, j] * p[t]
             v_new[s] = acc_v
             p_new[s] = acc_p
         v, v_new = v_new, v

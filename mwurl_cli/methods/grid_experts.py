@@ -37,7 +37,7 @@ class GridExperts:
         self.rng = seed_state(seq)
         #: The last episode's states, actions and rewards (max_steps,), for inspection and tests.
         self.trace = (np.zeros(setting.max_steps, dtype=np.int64), np.zeros(setting.max_steps, dtype=np.int64), np.zeros(setting.max_steps))
-        self._rows: list[tuple] = []
+        self._rows: list[tuple] = []  # (first episode, entropy (n,), share (n,)) per call
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
         m, p = self.mdp, self.params
@@ -48,8 +48,7 @@ class GridExperts:
                          self.signaled, self.rng, p.eta, p.n, RULES[p.update], self.setting.gamma, self.setting.max_steps,
                          count, out["return"], out["discounted_return"], out["steps"], out["goal"], out["train_return"],
                          entropy, share, *self.trace)
-        for i in range(count):
-            self._rows += [(first + i, "entropy", float(entropy[i])), (first + i, "signal_share", float(share[i]))]
+        self._rows.append((first, entropy, share))  # made into rows by drain_logs
         return out
 
     def policy(self) -> np.ndarray:
@@ -57,7 +56,11 @@ class GridExperts:
         return softmax_rows(self.logw)
 
     def drain_logs(self) -> dict[str, tuple[tuple[str, ...], list[tuple]]]:
-        rows, self._rows = self._rows, []
+        rows = []
+        for first, entropy, share in self._rows:
+            for i, (h, f) in enumerate(zip(entropy.tolist(), share.tolist(), strict=True)):
+                rows += [(first + i, "entropy", h), (first + i, "signal_share", f)]
+        self._rows = []
         return {"diagnostics.csv": (DIAGNOSTICS, rows)}
 
 

@@ -97,7 +97,7 @@ class RewardExperts:
     def combined_reward(self) -> np.ndarray:
         """R^t(s, a, s') = sum_k c_k R_k with c = w / sum w (normalized) or c = w (raw), shape (S, A, 3)."""
         c = probabilities(self.logw) if self.params.combine == "normalized" else np.exp(self.logw)
-        return np.tensordot(c, self.R, axes=1)
+        return (c @ self.R.reshape(len(c), -1)).reshape(self.R.shape[1:])
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
         every = self.params.feedback_every
@@ -110,7 +110,7 @@ class RewardExperts:
             if e % every == 0:
                 self._rate(e, parts[-1])
         out = {k: np.concatenate([p[k] for p in parts]) for k in episode_buffers(0)}
-        self._diag_rows += [(first + i, "train_return", float(v)) for i, v in enumerate(out["train_return"])]
+        self._diag_rows.append((first, out["train_return"]))  # made into rows by drain_logs
         return out
 
     def _rate(self, episode: int, last: dict[str, np.ndarray]) -> None:
@@ -134,7 +134,9 @@ class RewardExperts:
         return self.learner.policy()
 
     def drain_logs(self) -> dict[str, tuple[tuple[str, ...], list[tuple]]]:
-        out = {"feedback.csv": (FEEDBACK, self._feedback_rows), "diagnostics.csv": (DIAGNOSTICS, self._diag_rows)}
+        diagnostics = [(first + i, "train_return", v) for first, values in self._diag_rows
+                       for i, v in enumerate(values.tolist())]
+        out = {"feedback.csv": (FEEDBACK, self._feedback_rows), "diagnostics.csv": (DIAGNOSTICS, diagnostics)}
         self._feedback_rows, self._diag_rows = [], []
         return out
 
