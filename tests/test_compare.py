@@ -177,3 +177,13 @@ def test_compare_a_config_runs_then_compares(tmp_path):
     (folder,) = list((tmp_path / "res").iterdir())
     assert (folder / "plots" / "open5-learning.pdf").stat().st_size > 1000
     assert "no interval (1 seed)" in result.output
+
+
+def test_compare_after_run_rewrites_nothing_not_even_the_summary(tmp_path):
+    config = write(tmp_path / "c.yaml", CONFIG.replace("episodes: 60", "episodes: 20"))
+    assert CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "r"), "--jobs", "1"]).exit_code == 0
+    (run_dir,) = list((tmp_path / "r").iterdir())
+    before = {p.name: p.read_bytes() for p in run_dir.glob("*.csv")}
+    assert "summary.csv" in before
+    assert CliRunner().invoke(app, ["compare", str(run_dir)]).exit_code == 0
+    assert {p.name: p.read_bytes() for p in run_dir.glob("*.csv")} == before
