@@ -225,7 +225,13 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
         if "@" in str(name) and not VARIANT.fullmatch(variant):
             raise MwurlError(f"{where.key(('methods', str(name)))}: method variant {name!r} needs a label of letters, "
                              "digits, - or _ after the @, such as policy-experts@q-star")
-        methods.append((str(name), validate_section(REGISTRY[base].params, params, ("methods", str(name)), where)))
+        validated = validate_section(REGISTRY[base].params, params, ("methods", str(name)), where)
+        replay = getattr(validated, "replay_file", None)
+        if replay and not Path(replay).is_absolute():
+            # Like mazes: the working directory first, then the config's folder; kept absolute for a later resume.
+            found = next((c for c in (Path(replay), base_dir / replay) if c.exists()), Path(replay))
+            validated = dataclasses.replace(validated, replay_file=str(found.resolve()))
+        methods.append((str(name), validated))
     if "name" not in raw:
         settings = dataclasses.replace(settings, name=Path(where.source).stem)
     warnings = tuple(

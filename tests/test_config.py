@@ -131,3 +131,10 @@ def test_missing_and_directory_config(tmp_path):
         load_config(tmp_path / "none.yaml")
     with pytest.raises(MwurlError, match="is a directory"):
         load_config(tmp_path)
+
+
+def test_replay_file_is_kept_absolute_for_a_later_resume(tmp_path, monkeypatch):
+    write(tmp_path / "ratings.txt", "0.5\n")
+    monkeypatch.chdir(tmp_path)
+    cfg = parse_config(BASE + "  reward-experts: {feedback: replay, replay_file: ratings.txt}\n")
+    assert cfg.params_of("reward-experts").replay_file == str(tmp_path / "ratings.txt")
