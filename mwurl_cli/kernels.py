@@ -92,6 +92,22 @@ def argmax_random_tie(values, state):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def sample_softmax(logits, state):  # pragma: no cover - compiled
+    """An index drawn with probability proportional to exp(logits) (1-D), without overflow."""
+    m = np.max(logits)
+    total = 0.0
+    for i in range(logits.shape[0]):
+        total += np.exp(logits[i] - m)
+    u = uniform(state) * total
+    acc = 0.0
+    for i in range(logits.shape[0]):
+        acc += np.exp(logits[i] - m)
+        if u < acc:
+            return i
+    return logits.shape[0] - 1
+
+
+@njit(cache=True)
 def softmax_weights(logits, out):  # pragma: no cover - compiled
     """Fill out (A,) with exp(logits - max(logits)) and return their sum: a softmax, left unnormalized."""
     m = logits[0]
