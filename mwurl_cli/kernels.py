@@ -60,12 +60,13 @@ def randint(state, n):  # pragma: no cover - compiled
 def sample_outcome(prob, s, a, state):  # pragma: no cover - compiled
     """Index j of the outcome of (s, a), drawn from prob[s, a, :]."""
     u = uniform(state)
-    last = prob.shape[2] - 1
+    # j = the first index whose running sum exceeds u (else the last), counted without a branch: the running sums
+    # never decrease, so those <= u are a prefix. A random branch here would be mispredicted about every other step.
     j = 0
-    acc = prob[s, a, 0]
-    while u >= acc and j < last:
-        j += 1
-        acc += prob[s, a, j]
+    acc = 0.0
+    for k in range(prob.shape[2] - 1):
+        acc += prob[s, a, k]
+        j += acc <= u
     # Floating sums may leave u >= total; fall back to the last outcome with positive probability.
     while prob[s, a, j] == 0.0 and j > 0:
         j -= 1
@@ -73,13 +74,13 @@ def sample_outcome(prob, s, a, state):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def argmax_random_tie(values, state):  # pragma: no cover - compiled
-    """Index of the largest entry of the 1-D array `values`, ties broken uniformly at random."""
-    best = values[0]
+def argmax_random_tie(table, row, state):  # pragma: no cover - compiled
+    """Index of the largest entry of table[row] (2-D table), ties broken uniformly at random."""
+    best = table[row, 0]
     arg = 0
     ties = 1
-    for i in range(1, values.shape[0]):
-        v = values[i]
+    for i in range(1, table.shape[1]):
+        v = table[row, i]
         if v > best:
             best = v
             arg = i
@@ -89,6 +90,16 @@ def argmax_random_tie(values, state):  # pragma: no cover - compiled
             if randint(state, ties) == 0:
                 arg = i
     return arg
+
+
+@njit(cache=True)
+def max_row(table, row):  # pragma: no cover - compiled
+    """max(table[row]) of a 2-D table, without making a view of the row."""
+    m = table[row, 0]
+    for i in range(1, table.shape[1]):
+        if table[row, i] > m:
+            m = table[row, i]
+    return m
 
 
 @njit(cache=True)
@@ -108,26 +119,26 @@ def sample_softmax(logits, state):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def softmax_weights(logits, out):  # pragma: no cover - compiled
-    """Fill out (A,) with exp(logits - max(logits)) and return their sum: a softmax, left unnormalized."""
-    m = logits[0]
-    for i in range(1, logits.shape[0]):
-        if logits[i] > m:
-            m = logits[i]
+def softmax_row(table, row, scale, out):  # pragma: no cover - compiled
+    """Fill out[row] with exp(scale (table[row] - max)) and return their sum: the softmax of scale * table[row]
+    (scale > 0), left unnormalized. Both tables are (S, A); scale * max(row) is max(scale * row) exactly, as
+    rounding is monotone."""
+    m = scale * max_row(table, row)
     total = 0.0
-    for i in range(logits.shape[0]):
-        out[i] = np.exp(logits[i] - m)
-        total += out[i]
+    for i in range(table.shape[1]):
+        out[row, i] = np.exp(scale * table[row, i] - m)
+        total += out[row, i]
     return total
 
 
 @njit(cache=True)
-def sample_weights(w, total, state):  # pragma: no cover - compiled
-    """An index drawn with probability w[i] / total (w from `softmax_weights`); the same draw as `sample_softmax`."""
+def sample_row(w, row, total, state):  # pragma: no cover - compiled
+    """An index drawn with probability w[row, i] / total (w from `softmax_row`); the same draw as `sample_softmax`."""
     u = uniform(state) * total
+    # The first index whose running sum exceeds u (else the last), without a branch, as in `sample_outcome`.
+    i = 0
     acc = 0.0
-    for i in range(w.shape[0]):
-        acc += w[i]
-        if u < acc:
-            return i
-    return w.shape[0] - 1
+    for k in range(w.shape[1] - 1):
+        acc += w[row, k]
+        i += acc <= u
+    return i

@@ -42,10 +42,10 @@ def test_truncation_is_not_termination():
 
 def test_ties_are_broken_uniformly_at_random():
     rng = seed_state(np.random.SeedSequence(1))
-    picks = np.array([argmax_random_tie(np.array([1.0, 0.0, 1.0, 1.0]), rng) for _ in range(30000)])
+    picks = np.array([argmax_random_tie(np.array([[0.0, 9.0, 0.0, 0.0], [1.0, 0.0, 1.0, 1.0]]), 1, rng) for _ in range(30000)])
     counts = np.bincount(picks, minlength=4) / len(picks)
     np.testing.assert_allclose(counts, [1 / 3, 0, 1 / 3, 1 / 3], atol=0.015)
-    assert argmax_random_tie(np.array([0.0, 2.0, 1.0]), rng) == 1
+    assert argmax_random_tie(np.array([[0.0, 2.0, 1.0]]), 0, rng) == 1
 
 
 def test_generator_is_uniform():

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from mwurl_cli.kernels import sample_outcome, sample_weights, seed_state, softmax_weights
+from mwurl_cli.kernels import sample_outcome, sample_row, seed_state, softmax_row
 from mwurl_cli.mdp import TabularMDP
 from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
 from mwurl_cli.mwu import softmax_rows
@@ -59,27 +59,28 @@ def run_actor_critic(next_state, prob, reward, task_reward, terminal, goal, star
                      out_goal, out_train, trace):  # pragma: no cover - compiled
     """Run `count` episodes, learning from `reward` and logging returns in `task_reward`."""
     n_actions = theta.shape[1]
+    w = np.zeros(theta.shape)   # w[s] = exp(theta[s] - max): the actor at s, unnormalized, filled when s is entered
     pi = np.zeros(n_actions)
-    w = np.zeros(n_actions)   # exp(theta[s] - max): the actor at s, unnormalized
-    w2 = np.zeros(n_actions)  # the same at s'
     for e in range(count):
         s = start
-        total = softmax_weights(theta[s], w)
-        a = sample_weights(w, total, rng)
+        total = softmax_row(theta, s, 1.0, w)
+        a = sample_row(w, s, total, rng)
         ret, disc, scale, train = 0.0, 0.0, 1.0, 0.0
         t = 0
         while t < max_steps:
             j = sample_outcome(prob, s, a, rng)
-            trace[t, 0], trace[t, 1], trace[t, 2] = s, a, j
+            trace[t, 0] = s
+            trace[t, 1] = a
+            trace[t, 2] = j
             s2 = next_state[s, a, j]
             r = reward[s, a, j]
             done = terminal[s2]
-            a2 = 0
+            a2, total2 = 0, 0.0
             if not done:
-                total2 = softmax_weights(theta[s2], w2)
-                a2 = sample_weights(w2, total2, rng)
+                total2 = softmax_row(theta, s2, 1.0, w)  # if s2 is s, w[s] is now the same and pi below still exact
+                a2 = sample_row(w, s2, total2, rng)
             for b in range(n_actions):
-                pi[b] = w[b] / total
+                pi[b] = w[s, b] / total
             if critic == 0:
                 # delta = R + gamma v(S') - v(S); v(S) += alpha_w delta; theta += alpha_theta I delta grad ln pi(A|S).
                 delta = r + (0.0 if done else gamma * v[s2]) - v[s]
@@ -97,19 +98,16 @@ def run_actor_critic(next_state, prob, reward, task_reward, terminal, goal, star
             for b in range(n_actions):
                 theta[s, b] += step * ((1.0 if b == a else 0.0) - pi[b])
             train += r
-            ret += task_reward[s, a, j]
-            disc += scale * task_reward[s, a, j]
+            task = task_reward[s, a, j]
+            ret += task
+            disc += scale * task
             scale *= gamma
             t += 1
             if done:
                 s = s2
                 break
             # The actor at s' was read before theta[s] changed: still exact unless s' is s (a bump).
-            if s2 == s:
-                total = softmax_weights(theta[s2], w)
-            else:
-                w, w2 = w2, w
-                total = total2
+            total = softmax_row(theta, s, 1.0, w) if s2 == s else total2
             s, a = s2, a2
         out_return[e], out_disc[e], out_steps[e], out_goal[e], out_train[e] = ret, disc, t, goal[s], train
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from mwurl_cli.kernels import sample_outcome, sample_weights, seed_state, softmax_weights
+from mwurl_cli.kernels import max_row, sample_outcome, sample_row, seed_state, softmax_row
 from mwurl_cli.mdp import TabularMDP
 from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
 from mwurl_cli.mwu import RULES, log_factor, max_min_loss, softmax_rows
@@ -102,14 +102,18 @@ def run_grid_experts(next_state, prob, reward, terminal, goal, start, logw, r_mi
         t = 0
         while t < max_steps:
             if not cache_ok[s]:
-                cache_total[s] = softmax_weights(logw[s], cache_w[s])
+                cache_total[s] = softmax_row(logw, s, 1.0, cache_w)
                 cache_ok[s] = True
-            a = sample_weights(cache_w[s], cache_total[s], rng)
+            a = sample_row(cache_w, s, cache_total[s], rng)
             j = sample_outcome(prob, s, a, rng)
             r = reward[s, a, j]
             k = t % n
-            win_s[k], win_a[k], win_r[k] = s, a, r
-            trace_s[t], trace_a[t], trace_r[t] = s, a, r
+            win_s[k] = s
+            win_a[k] = a
+            win_r[k] = r
+            trace_s[t] = s
+            trace_a[t] = a
+            trace_r[t] = r
             visited[s] = True
             ret += r
             disc += scale * r
@@ -117,7 +121,10 @@ def run_grid_experts(next_state, prob, reward, terminal, goal, start, logw, r_mi
             t += 1
             if t >= n:  # the window that started at t - n is complete: G = r_{t-n} + ... + r_{t-1}
                 k0 = t % n
-                _apply(logw, r_min, r_max, signaled, win_s[k0], win_a[k0], win_r.sum(), eta, rule)
+                g = 0.0
+                for i in range(n):
+                    g += win_r[i]
+                _apply(logw, r_min, r_max, signaled, win_s[k0], win_a[k0], g, eta, rule)
                 cache_ok[win_s[k0]] = False
             s = next_state[s, a, j]
             if terminal[s]:
@@ -135,10 +142,10 @@ def run_grid_experts(next_state, prob, reward, terminal, goal, start, logw, r_mi
         for v in range(logw.shape[0]):
             if visited[v]:
                 if not cache_ok[v]:
-                    cache_total[v] = softmax_weights(logw[v], cache_w[v])
+                    cache_total[v] = softmax_row(logw, v, 1.0, cache_w)
                     cache_ok[v] = True
                 # H = -sum_b p_b log p_b with p_b = w_b / T and log w_b = logw[v, b] - max: one log per state.
-                m = np.max(logw[v])
+                m = max_row(logw, v)
                 acc = 0.0
                 for b in range(logw.shape[1]):
                     acc += cache_w[v, b] * (logw[v, b] - m)

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.kernels import sample_outcome, sample_softmax, sample_weights, seed_state, softmax_weights, uniform
+from mwurl_cli.kernels import max_row, sample_outcome, sample_row, sample_softmax, seed_state, softmax_row, uniform
 from mwurl_cli.mdp import TabularMDP, evaluate_policy, optimal_values
 from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
 from mwurl_cli.mwu import EXP, RULES, regret_bound, softmax_rows, update
@@ -309,8 +309,7 @@ def run_factored(next_state, prob, reward, terminal, goal, start, G, x, eta, n, 
     visits = np.zeros(n_states, dtype=np.int64)
     order = np.zeros(n, dtype=np.int64)
     q = np.zeros((n, n_actions))
-    w = np.zeros(n_actions)
-    logits = np.zeros(n_actions)
+    w = np.zeros(G.shape)
     rows = 0
     for e in range(count):
         s = start
@@ -321,12 +320,10 @@ def run_factored(next_state, prob, reward, terminal, goal, start, G, x, eta, n, 
             limit = min(n, max_steps - t)
             while steps < limit:
                 if actions[s] < 0:
+                    total = softmax_row(G, s, eta, w)  # q_s = softmax(eta G(s, .))
+                    actions[s] = sample_row(w, s, total, rng)
                     for b in range(n_actions):
-                        logits[b] = eta * G[s, b]
-                    total = softmax_weights(logits, w)
-                    actions[s] = sample_weights(w, total, rng)
-                    for b in range(n_actions):
-                        q[k, b] = w[b] / total
+                        q[k, b] = w[s, b] / total
                     order[k] = s
                     k += 1
                 a = actions[s]
@@ -354,10 +351,10 @@ def run_factored(next_state, prob, reward, terminal, goal, start, G, x, eta, n, 
                     m2 += q[i, b] * x[v, b] * x[v, b]
                 mean += wv * m1
                 var += wv * wv * (m2 - m1 * m1)
-                old = np.max(G[v])
+                old = max_row(G, v)
                 for b in range(n_actions):
                     G[v, b] += 2.0 * wv * x[v, b]
-                stats[3] += np.max(G[v]) - old
+                stats[3] += max_row(G, v) - old
                 actions[v] = -1
                 visits[v] = 0
             expected = 1.0 - 2.0 * mean

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from mwurl_cli.kernels import argmax_random_tie, randint, sample_outcome, seed_state, uniform
+from mwurl_cli.kernels import argmax_random_tie, max_row, randint, sample_outcome, seed_state, uniform
 from mwurl_cli.mdp import TabularMDP, greedy_policy
 from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
 from mwurl_cli.params import Check, param, prob
@@ -78,23 +78,22 @@ def run_q_learning(next_state, prob, reward, task_reward, terminal, goal, start,
             if uniform(rng) < eps:
                 a = randint(rng, n_actions)
             else:
-                a = argmax_random_tie(q[s], rng)
+                a = argmax_random_tie(q, s, rng)
             j = sample_outcome(prob, s, a, rng)
-            trace[t, 0], trace[t, 1], trace[t, 2] = s, a, j
+            trace[t, 0] = s
+            trace[t, 1] = a
+            trace[t, 2] = j
             s2 = next_state[s, a, j]
             r = reward[s, a, j]
             # §2.3: Q(s,a) <- (1-alpha) Q(s,a) + alpha (r + gamma max_a Q(s',a)); no bootstrap from a terminal s'.
             target = r
             if not terminal[s2]:
-                best = q[s2, 0]
-                for b in range(1, n_actions):
-                    if q[s2, b] > best:
-                        best = q[s2, b]
-                target += gamma * best
+                target += gamma * max_row(q, s2)
             q[s, a] += alpha * (target - q[s, a])
             train += r
-            ret += task_reward[s, a, j]
-            disc += scale * task_reward[s, a, j]
+            task = task_reward[s, a, j]
+            ret += task
+            disc += scale * task
             scale *= gamma
             s = s2
             t += 1
