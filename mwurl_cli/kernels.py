@@ -3,6 +3,8 @@
 The generator is xoshiro256** (Blackman and Vigna) on a 4-word uint64 state array that the caller owns, so no
 kernel touches global random state. Its state is seeded from ``np.random.SeedSequence`` (see `seed_state`).
 Everything here also runs, more slowly and with the same numbers, under ``NUMBA_DISABLE_JIT=1``.
+The helpers are inlined into the kernels that call them (``inline="always"``): LLVM does not inline a call into
+another cached module, and passing its array structs costs more than the few operations the helper does.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ def _rotl(x, k):  # pragma: no cover - compiled
     return (x << k) | (x >> (np.uint64(64) - k))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def next_u64(state):  # pragma: no cover - compiled
     """The next 64 random bits; advances `state` (4,) uint64 in place."""
     s0, s1, s2, s3 = state[0], state[1], state[2], state[3]
@@ -44,19 +46,19 @@ def next_u64(state):  # pragma: no cover - compiled
     return result
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def uniform(state):  # pragma: no cover - compiled
     """A uniform double in [0, 1) with 53 random bits."""
     return float(next_u64(state) >> _SHIFT11) * _TO_UNIT
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def randint(state, n):  # pragma: no cover - compiled
     """A uniform integer in [0, n) (n far below 2**53, so the bias is below 2**-40)."""
     return int(uniform(state) * n)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sample_outcome(prob, s, a, state):  # pragma: no cover - compiled
     """Index j of the outcome of (s, a), drawn from prob[s, a, :]."""
     u = uniform(state)
@@ -73,7 +75,7 @@ def sample_outcome(prob, s, a, state):  # pragma: no cover - compiled
     return j
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def argmax_random_tie(table, row, state):  # pragma: no cover - compiled
     """Index of the largest entry of table[row] (2-D table), ties broken uniformly at random."""
     best = table[row, 0]
@@ -92,7 +94,7 @@ def argmax_random_tie(table, row, state):  # pragma: no cover - compiled
     return arg
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def max_row(table, row):  # pragma: no cover - compiled
     """max(table[row]) of a 2-D table, without making a view of the row."""
     m = table[row, 0]
@@ -118,7 +120,7 @@ def sample_softmax(logits, state):  # pragma: no cover - compiled
     return logits.shape[0] - 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def softmax_row(table, row, scale, out):  # pragma: no cover - compiled
     """Fill out[row] with exp(scale (table[row] - max)) and return their sum: the softmax of scale * table[row]
     (scale > 0), left unnormalized. Both tables are (S, A); scale * max(row) is max(scale * row) exactly, as
@@ -131,7 +133,7 @@ def softmax_row(table, row, scale, out):  # pragma: no cover - compiled
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sample_row(w, row, total, state):  # pragma: no cover - compiled
     """An index drawn with probability w[row, i] / total (w from `softmax_row`); the same draw as `sample_softmax`."""
     u = uniform(state) * total

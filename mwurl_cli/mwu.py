@@ -18,7 +18,7 @@ LINEAR, EXP = 0, 1
 RULES = {"linear": LINEAR, "exp": EXP}
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def log_factor(loss, eta, rule):  # pragma: no cover - compiled
     """log of the factor an expert's weight is multiplied by for `loss` in [-1, 1]: log(1 - eta loss) or -eta loss."""
     if rule == LINEAR:
@@ -74,7 +74,7 @@ def weighted_majority(logw, advice, n_options, rng):  # pragma: no cover - compi
     return arg
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def max_min_loss(x, lo, hi):  # pragma: no cover - compiled
     """§4's scaling of a score x in [lo, hi] to a loss in [-1, 1]: 1 - 2 (x - lo) / (hi - lo); 0 when hi == lo."""
     if hi <= lo:

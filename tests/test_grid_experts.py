@@ -23,15 +23,14 @@ def make(text="S..G\n", max_steps=20, seed=0, slip=0.0, **params):
 
 def test_update_by_hand():
     logw, r_min, r_max = np.zeros((1, 4)), np.array([np.inf]), np.array([-np.inf])
-    signaled = np.zeros(1, dtype=np.bool_)
-    _apply(logw, r_min, r_max, signaled, 0, 1, -3.0, 0.5, LINEAR)  # first visit: min = max, loss 0
+    _apply(logw, r_min, r_max, 0, 1, -3.0, 0.5, LINEAR)  # first visit: min = max, loss 0
     np.testing.assert_array_equal(logw, 0.0)
-    assert not signaled[0]
-    _apply(logw, r_min, r_max, signaled, 0, 1, -1.0, 0.5, LINEAR)  # best so far: loss 1 - 2 (2/2) = -1
+    assert not r_max[0] > r_min[0]  # no signal yet
+    _apply(logw, r_min, r_max, 0, 1, -1.0, 0.5, LINEAR)  # best so far: loss 1 - 2 (2/2) = -1
     np.testing.assert_allclose(np.exp(logw[0]), [0.5, 1.5, 0.5, 0.5])  # believer w(1 + 1/2), others w(1 - 1/2)
-    _apply(logw, r_min, r_max, signaled, 0, 2, -2.0, 0.5, LINEAR)  # middle of [-3, -1]: loss 0
+    _apply(logw, r_min, r_max, 0, 2, -2.0, 0.5, LINEAR)  # middle of [-3, -1]: loss 0
     np.testing.assert_allclose(np.exp(logw[0]), [0.5, 1.5, 0.5, 0.5])
-    assert signaled[0] and (r_min[0], r_max[0]) == (-3.0, -1.0)
+    assert (r_min[0], r_max[0]) == (-3.0, -1.0)
 
 
 def reference_episode(logw, r_min, r_max, trace, steps, n, eta):
@@ -59,7 +58,7 @@ def test_windows_step_by_step_on_a_corridor_including_cut_windows():
         np.testing.assert_allclose(agent.logw, logw, rtol=0, atol=1e-12)
         np.testing.assert_array_equal(agent.r_min, r_min)
         np.testing.assert_array_equal(agent.r_max, r_max)
-    assert cut == 40 and agent.signaled.any()
+    assert cut == 40 and (agent.r_max > agent.r_min).any()
 
 
 def test_truncated_episode_flushes_its_windows():

@@ -33,7 +33,6 @@ class GridExperts:
         self.logw = np.zeros((mdp.n_states, mdp.n_actions))
         self.r_min = np.full(mdp.n_states, np.inf)
         self.r_max = np.full(mdp.n_states, -np.inf)
-        self.signaled = np.zeros(mdp.n_states, dtype=np.bool_)
         self.rng = seed_state(seq)
         #: The last episode's states, actions and rewards (max_steps,), for inspection and tests.
         self.trace = (np.zeros(setting.max_steps, dtype=np.int64), np.zeros(setting.max_steps, dtype=np.int64), np.zeros(setting.max_steps))
@@ -45,7 +44,7 @@ class GridExperts:
         entropy = np.zeros(count)
         share = np.zeros(count)
         run_grid_experts(m.next_state, m.prob, m.reward, m.terminal, m.goal, m.start, self.logw, self.r_min, self.r_max,
-                         self.signaled, self.rng, p.eta, p.n, RULES[p.update], self.setting.gamma, self.setting.max_steps,
+                         self.rng, p.eta, p.n, RULES[p.update], self.setting.gamma, self.setting.max_steps,
                          count, out["return"], out["discounted_return"], out["steps"], out["goal"], out["train_return"],
                          entropy, share, *self.trace)
         self._rows.append((first, entropy, share))  # made into rows by drain_logs
@@ -64,14 +63,12 @@ class GridExperts:
         return {"diagnostics.csv": (DIAGNOSTICS, rows)}
 
 
-@njit(cache=True)
-def _apply(logw, r_min, r_max, signaled, s, a, g, eta, rule):  # pragma: no cover - compiled
+@njit(cache=True, inline="always")
+def _apply(logw, r_min, r_max, s, a, g, eta, rule):  # pragma: no cover - compiled
     """§4.2's update of state s's experts for window sum g: R_min, R_max first, then l, believer a and the others."""
     r_min[s] = min(r_min[s], g)
     r_max[s] = max(r_max[s], g)
-    loss = max_min_loss(g, r_min[s], r_max[s])  # 0 while max == min (the first visit)
-    if r_max[s] > r_min[s]:
-        signaled[s] = True
+    loss = max_min_loss(g, r_min[s], r_max[s])  # 0 while max == min (the first visit); R_max > R_min: a signal
     # Believer: w (1 - eta l); non-believers: w (1 + eta l), i.e. the loss -l.
     believer, others = log_factor(loss, eta, rule), log_factor(-loss, eta, rule)
     for b in range(logw.shape[1]):
@@ -79,7 +76,7 @@ def _apply(logw, r_min, r_max, signaled, s, a, g, eta, rule):  # pragma: no cove
 
 
 @njit(cache=True)
-def run_grid_experts(next_state, prob, reward, terminal, goal, start, logw, r_min, r_max, signaled, rng, eta, n, rule,
+def run_grid_experts(next_state, prob, reward, terminal, goal, start, logw, r_min, r_max, rng, eta, n, rule,
                      gamma, max_steps, count, out_return, out_disc, out_steps, out_goal, out_train, out_entropy, out_share,
                      trace_s, trace_a, trace_r):  # pragma: no cover - compiled
     """Run `count` episodes; a window never crosses an episode end (pending updates are flushed with truncated sums)."""
@@ -124,7 +121,7 @@ def run_grid_experts(next_state, prob, reward, terminal, goal, start, logw, r_mi
                 g = 0.0
                 for i in range(n):
                     g += win_r[i]
-                _apply(logw, r_min, r_max, signaled, win_s[k0], win_a[k0], g, eta, rule)
+                _apply(logw, r_min, r_max, win_s[k0], win_a[k0], g, eta, rule)
                 cache_ok[win_s[k0]] = False
             s = next_state[s, a, j]
             if terminal[s]:
@@ -134,7 +131,7 @@ def run_grid_experts(next_state, prob, reward, terminal, goal, start, logw, r_mi
             g = 0.0
             for u in range(i, t):
                 g += win_r[u % n]
-            _apply(logw, r_min, r_max, signaled, win_s[i % n], win_a[i % n], g, eta, rule)
+            _apply(logw, r_min, r_max, win_s[i % n], win_a[i % n], g, eta, rule)
             cache_ok[win_s[i % n]] = False
         out_return[e], out_disc[e], out_steps[e], out_goal[e] = ret, disc, t, goal[s]
         out_train[e] = ret
@@ -152,7 +149,10 @@ def run_grid_experts(next_state, prob, reward, terminal, goal, start, logw, r_mi
                 h += np.log(cache_total[v]) - acc / cache_total[v]
                 cnt += 1
         out_entropy[e] = h / max(cnt, 1)
-        out_share[e] = signaled.sum() / max(live, 1)
+        signaled = 0
+        for v in range(r_min.shape[0]):
+            signaled += r_max[v] > r_min[v]  # never for a terminal state, which is never acted in
+        out_share[e] = signaled / max(live, 1)
 
 
 SPEC = MethodSpec(
