@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -26,16 +27,20 @@ class SessionPaused(Exception):
 class RoundInfo:
     """What a rater sees after a round: its number (of `total`), the episodes so far, the learner's current policy
     (S, A), the round's last episode as rows (state, action, outcome) with its return in the maze's own reward, and
-    the strategies' normalized weights."""
+    the strategies' normalized weights. The policy is made only for a rater that asks for it (`policy`)."""
 
     round: int
     episode: int
-    policy: np.ndarray
+    policy_of: Callable[[], np.ndarray]
     total: int = 0
     mdp: TabularMDP | None = None
     trace: np.ndarray | None = None
     episode_return: float = 0.0
     weights: dict[str, float] | None = None
+
+    @property
+    def policy(self) -> np.ndarray:
+        return self.policy_of()
 
 
 class FeedbackSource(Protocol):
@@ -53,7 +58,7 @@ class Oracle:
         self.best = float(optimal_values(mdp, gamma, horizon)[0][mdp.start])
 
     def rate(self, info: RoundInfo) -> float:
-        value = evaluate_policy(self.mdp, info.policy, self.gamma, self.horizon).value
+        value = evaluate_policy(self.mdp, info.policy, self.gamma, self.horizon, success=False).value
         h = 0.0 if self.best <= self.lo else 2.0 * (value - self.lo) / (self.best - self.lo) - 1.0
         if self.noise > 0:
             h += self.noise * self.rng.standard_normal()

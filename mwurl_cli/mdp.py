@@ -156,19 +156,21 @@ class Evaluation:
         return float(self.success[self.start])
 
 
-def evaluate_policy(mdp: TabularMDP, policy: np.ndarray, gamma: float, horizon: int) -> Evaluation:
-    """Evaluate a stochastic policy (S, A) exactly over `horizon` steps by backward induction."""
+def evaluate_policy(mdp: TabularMDP, policy: np.ndarray, gamma: float, horizon: int, success: bool = True) -> Evaluation:
+    """Evaluate a stochastic policy (S, A) exactly over `horizon` steps by backward induction.
+
+    With success=False the success probabilities are not computed (all 0): the values alone cost about half."""
     s, a, k = mdp.prob.shape
     weight = (policy[:, :, None] * mdp.prob).reshape(s, a * k)
     r_pi = np.einsum("sa,saj,saj->s", policy, mdp.prob, mdp.reward)
-    values, success = _evaluate_kernel(
-        mdp.next_state.reshape(s, a * k), weight, r_pi, mdp.terminal, mdp.goal, float(gamma), int(horizon)
+    values, reached = _evaluate_kernel(
+        mdp.next_state.reshape(s, a * k), weight, r_pi, mdp.terminal, mdp.goal, float(gamma), int(horizon), success
     )
-    return Evaluation(values, success, mdp.start)
+    return Evaluation(values, reached, mdp.start)
 
 
 @njit(cache=True)
-def _evaluate_kernel(next_state, weight, r_pi, terminal, goal, gamma, horizon):  # pragma: no cover - compiled
+def _evaluate_kernel(next_state, weight, r_pi, terminal, goal, gamma, horizon, with_success):  # pragma: no cover - compiled
     n, m = weight.shape
     # Keep only the outcomes the policy can produce, in their order (a greedy policy has 3 of 12): the same sums.
     count = np.zeros(n, dtype=np.int64)
@@ -186,6 +188,17 @@ def _evaluate_kernel(next_state, weight, r_pi, terminal, goal, gamma, horizon): 
     p = np.zeros(n)
     v_new = np.zeros(n)
     p_new = np.zeros(n)
+    if not with_success:  # the values alone: the same sums as below
+        for _ in range(horizon):
+            for s in range(n):
+                if terminal[s]:
+                    continue
+                acc_v = r_pi[s]
+                for j in range(count[s]):
+                    acc_v += gw[s, j] * v[target[s, j]]
+                v_new[s] = acc_v
+            v, v_new = v_new, v
+        return v, p
     for s in range(n):
         p[s] = 1.0 if goal[s] else 0.0
     p_new[:] = p

@@ -115,6 +115,19 @@ def test_monte_carlo_agrees_with_exact_evaluation():
         assert abs(estimate.mean() - truth) < 4 * se
 
 
+@pytest.mark.parametrize("path", MAZES, ids=lambda p: p.stem)
+def test_values_alone_are_the_same_values(path):
+    """The oracle's value-only evaluation gives the full evaluation's values to the last bit."""
+    mdp = build_mdp(load_maze(path), Dynamics(slip=0.2))
+    rng = np.random.default_rng(3)
+    for pi in (uniform_policy(mdp), rng.dirichlet(np.ones(4), size=mdp.n_states),
+               greedy_policy(rng.integers(0, 2, size=(mdp.n_states, 4)).astype(float))):
+        full = evaluate_policy(mdp, pi, 0.97, 60)
+        alone = evaluate_policy(mdp, pi, 0.97, 60, success=False)
+        np.testing.assert_array_equal(alone.values, full.values)
+        assert not alone.success.any() and full.success.any()
+
+
 def test_value_iteration_matches_long_finite_horizon():
     mdp = build_mdp(load_maze(ROOT / "mazes" / "dyna-maze.txt"), Dynamics(slip=0.1))
     v_star, q_star = value_iteration(mdp, 0.9)

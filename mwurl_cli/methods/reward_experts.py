@@ -116,7 +116,7 @@ class RewardExperts:
     def _rate(self, episode: int, last: dict[str, np.ndarray]) -> None:
         before = probabilities(self.logw)
         steps = int(last["steps"][-1])
-        info = RoundInfo(self.round + 1, episode, self.learner.policy(), total=self.rounds, mdp=self.mdp,
+        info = RoundInfo(self.round + 1, episode, self.learner.policy, total=self.rounds, mdp=self.mdp,
                          trace=self.learner.trace[:steps].copy(), episode_return=float(last["return"][-1]),
                          weights=dict(zip(self.names, before.tolist(), strict=True)))
         h = self.feedback.rate(info)
@@ -127,8 +127,8 @@ class RewardExperts:
         after = probabilities(self.logw)
         rating = "" if h is None else h
         stamp = getattr(self.feedback, "stamp", lambda: "")()
-        self._feedback_rows += [(self.round, episode, rating, name, float(loss[k]), float(before[k]), float(after[k]), stamp)
-                                for k, name in enumerate(self.names)]
+        self._feedback_rows += [(self.round, episode, rating, *row, stamp)
+                                for row in zip(self.names, loss.tolist(), before.tolist(), after.tolist(), strict=True)]
 
     def policy(self) -> np.ndarray:
         return self.learner.policy()
