@@ -13,6 +13,7 @@ and the peak memory of policy-experts at the max_experts cap. Nothing here is a 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import random
@@ -35,10 +36,13 @@ from mwurl_cli.methods import REGISTRY, Setting  # noqa: E402
 #: The reference setting of the issue: tabular Q-learning on slippery FrozenLake 8x8, alpha 0.1, gamma 0.99,
 #: epsilon 0.1, 100-step limit. Every method runs with its defaults otherwise.
 ALPHA, GAMMA, EPSILON, LIMIT = 0.1, 0.99, 0.1, 100
+#: reward-experts rates every 10 episodes (its default). Its own row replays the ratings its simulated person gave
+#: in the same run (the same rounds, weights and episodes): the method and its inner learner without the rater, as
+#: with a person, whose time is not the method's. The @oracle row includes the simulated person, who evaluates the
+#: learner's policy exactly once per round.
 PARAMS = {"q-learning": {"alpha": ALPHA, "epsilon": EPSILON}, "actor-critic": {}, "grid-experts": {},
-          "policy-experts": {"update": "exp", "form": "factored"}, "reward-experts": {},
-          # The same with one rating per 200 episodes: the simulated person's exact evaluation amortized away.
-          "reward-experts@rare": {"feedback_every": 200}}
+          "policy-experts": {"update": "exp", "form": "factored"}, "reward-experts": {"feedback": "replay"},
+          "reward-experts@oracle": {}}
 
 
 def mazes() -> dict[str, tuple]:
@@ -103,11 +107,30 @@ def plain_python_loop(mdp, gamma: float, max_steps: int, episodes: int, seed: in
     return steps / (time.perf_counter() - start)
 
 
+def build(name: str, mdp, setting: Setting, seed: int, **extra):
+    spec = REGISTRY[name.partition("@")[0]]
+    return spec.build(mdp, spec.params(**{**PARAMS[name], **extra}), setting, np.random.SeedSequence([seed, 0]))
+
+
+@functools.lru_cache
+def recorded_ratings(mdp, setting: Setting, episodes: int, seed: int) -> str:
+    """The ratings reward-experts' simulated person gives in a run of `episodes` episodes, one per line."""
+    method = build("reward-experts@oracle", mdp, setting, seed)
+    method.run_episodes(0, episodes)
+    rows = method.drain_logs()["feedback.csv"][1]
+    return "".join(f"{row[2]!r}\n" for row in rows if row[3] == rows[0][3])  # one row per strategy and round
+
+
 def method_rate(name: str, mdp, gamma: float, max_steps: int, episodes: int, seed: int = 0) -> float:
     """Steps/s of one method's run_episodes (its compiled kernel and its per-round work), after a warm-up."""
-    spec = REGISTRY[name.partition("@")[0]]
-    method = spec.build(mdp, spec.params(**PARAMS[name]), Setting(gamma, max_steps, 10 * episodes),
-                        np.random.SeedSequence([seed, 0]))
+    setting = Setting(gamma, max_steps, 10 * episodes)
+    if PARAMS[name].get("feedback") == "replay":
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "ratings.txt"
+            path.write_text(recorded_ratings(mdp, setting, 5 + episodes, seed))
+            method = build(name, mdp, setting, seed, replay_file=str(path))  # reads the file now
+    else:
+        method = build(name, mdp, setting, seed)
     method.run_episodes(0, 5)
     start = time.perf_counter()
     out = method.run_episodes(5, episodes)
