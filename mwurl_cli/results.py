@@ -7,6 +7,7 @@ import io
 import json
 import os
 import time
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -133,20 +134,25 @@ def sort_rows(run_dir: Path, order: dict[tuple[str, str, int], int]) -> None:
             continue
         text = path.read_text(encoding="utf-8")
         header, _, body = text.partition("\n")
-        lines = body.splitlines(keepends=True)
-
-        def key(line: str) -> int:
-            if '"' in line:  # a quoted field: let the csv module split it
-                r = next(csv.reader([line]))
-            else:
-                r = line.split(",", 3)
-            return order.get((r[0], r[1], int(r[2])), -1)
-
-        keys = [key(line) for line in lines]
+        # Rows come in blocks of one task each: a task's key is read only where a line's prefix changes.
+        buckets: dict[int, list[str]] = {}
+        keys: list[int] = []
+        prefix, rows = "\0", []
+        for line in body.splitlines(keepends=True):
+            if not line.startswith(prefix):
+                if '"' in line:  # a quoted field: let the csv module split it
+                    r = next(csv.reader([line]))
+                    prefix = "\0"
+                else:
+                    r = line.split(",", 3)
+                    prefix = ",".join(r[:3]) + ","
+                k = order.get((r[0], r[1], int(r[2])), -1)
+                rows = buckets.setdefault(k, [])
+                keys.append(k)
+            rows.append(line)
         if all(a <= b for a, b in zip(keys, keys[1:], strict=False)):
             continue  # already in plan order (one worker)
-        ranked = sorted(range(len(lines)), key=keys.__getitem__)
-        write_atomic(path, header + "\n" + "".join(lines[i] for i in ranked))
+        write_atomic(path, header + "\n" + "".join("".join(buckets[k]) for k in sorted(buckets)))
 
 
 def write_config(run_dir: Path, data: dict[str, Any]) -> None:
@@ -224,21 +230,33 @@ def read_csv(path: Path, columns: tuple[str, ...] | None = None) -> dict[str, np
     except (UnicodeDecodeError, csv.Error) as e:
         raise MwurlError(f"{path}: not a readable CSV file ({e})") from None
     data: dict[str, np.ndarray] = {}
-    for i, name in enumerate(header):
-        column = [r[i] for r in rows]
-        if name in TEXT_COLUMNS:
-            data[name] = np.array(column, dtype=object)
-            continue
-        convert = int if name in INTEGER_COLUMNS else float
-        values = []
-        for j, text in enumerate(column):
-            try:
-                values.append(float("nan") if text == "" and name in OPTIONAL_COLUMNS else convert(text))
-            except ValueError:
-                kind = "an integer" if convert is int else "a number"
-                raise MwurlError(f"{path}:{j + 2}: column {name!r} holds {text!r}, not {kind}") from None
-        data[name] = np.array(values, dtype=np.int64 if convert is int else float)
+    for name, column in zip(header, zip(*rows, strict=True) if rows else [()] * len(header), strict=True):
+        data[name] = _column(path, name, column)
     return data
+
+
+def _column(path: Path, name: str, column: tuple[str, ...]) -> np.ndarray:
+    """One column's values as an array; a value that is not of its column's kind raises MwurlError at its line."""
+    if name in TEXT_COLUMNS:
+        return np.array(column, dtype=object)
+    integer = name in INTEGER_COLUMNS
+    dtype = np.int64 if integer else float
+    text = np.array(column, dtype=str)
+    if name in OPTIONAL_COLUMNS:
+        text[text == ""] = "nan"
+    if not integer or np.char.isdigit(np.char.lstrip(text, "-")).all():
+        try:  # numpy's parser, in C; the loop below only names the line of a bad value
+            return text.astype(dtype) if len(text) else np.zeros(0, dtype)
+        except ValueError:
+            pass
+    convert = int if integer else float
+    for j, value in enumerate(column):
+        try:
+            convert(float("nan") if value == "" and name in OPTIONAL_COLUMNS else value)
+        except ValueError:
+            kind = "an integer" if integer else "a number"
+            raise MwurlError(f"{path}:{j + 2}: column {name!r} holds {value!r}, not {kind}") from None
+    return np.array([convert(v) for v in column], dtype=dtype)
 
 
 def write_summary(run_dir: Path, rows: list[dict[str, Any]]) -> Path:
@@ -253,6 +271,28 @@ def write_summary(run_dir: Path, rows: list[dict[str, Any]]) -> Path:
     return path
 
 
+class LazyCsvs(Mapping):
+    """The method-specific CSVs of a folder by file name, each read (by `read_csv`) when first looked up: a
+    comparison reads only what it draws, not the diagnostics of every episode."""
+
+    def __init__(self, paths: dict[str, Path]):
+        self._paths, self._data = paths, {}
+
+    def __getitem__(self, name: str) -> dict[str, np.ndarray]:
+        if name not in self._data:
+            self._data[name] = read_csv(self._paths[name])
+        return self._data[name]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._paths
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._paths)
+
+    def __len__(self) -> int:
+        return len(self._paths)
+
+
 @dataclass
 class RunData:
     """One results folder loaded back: its resolved config, manifest, and every CSV as column arrays."""
@@ -262,7 +302,7 @@ class RunData:
     manifest: dict[str, Any]
     episodes: dict[str, np.ndarray]
     evals: dict[str, np.ndarray]
-    extras: dict[str, dict[str, np.ndarray]]
+    extras: Mapping[str, dict[str, np.ndarray]]
 
     def maze_text(self, maze: str) -> str | None:
         """The maze grid as run (the copy kept in the folder), or None when the folder has none."""
@@ -285,6 +325,6 @@ def load_run(run_dir: Path) -> RunData:
         raise MwurlError(f"{config_path}: corrupt ({str(e).splitlines()[0]})") from None
     if not isinstance(config, dict):
         raise MwurlError(f"{config_path}: corrupt (not a mapping)")
-    extras = {name: read_csv(run_dir / name) for name in EXTRA_CSVS if (run_dir / name).is_file()}
+    extras = LazyCsvs({name: run_dir / name for name in EXTRA_CSVS if (run_dir / name).is_file()})
     return RunData(run_dir, config, manifest, read_csv(run_dir / EPISODES_CSV, EPISODE_COLUMNS),
                    read_csv(run_dir / EVALS_CSV, EVAL_COLUMNS), extras)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 
+import numpy as np
 import pytest
 import yaml
 
@@ -82,3 +83,33 @@ def test_corrupt_csv_names_file_and_line(small_config, tmp_path):
     path.write_text("\n".join(lines[:3] + [lines[3].replace(",0,", ",x,", 1)]) + "\n")
     with pytest.raises(MwurlError, match=r"episodes.csv:4: column 'seed' holds 'x'"):
         read_csv(path, ("method", "maze", "seed", "episode", "return"))
+
+
+@pytest.mark.parametrize(("column", "value", "words"), [
+    ("return", "1.5.2", "column 'return' holds '1.5.2', not a number"),
+    ("return", "", "column 'return' holds '', not a number"),
+    ("steps", "3.0", "column 'steps' holds '3.0', not an integer"),
+    ("steps", "--3", "column 'steps' holds '--3', not an integer"),
+])
+def test_a_bad_value_is_named_with_its_line(tmp_path, column, value, words):
+    header = "method,maze,seed,episode,return,discounted_return,steps,goal"
+    rows = [f"q-learning,open5,0,{e},-{e}.25,-1e-3,{e + 1},0" for e in range(4)]
+    fields = rows[2].split(",")
+    fields[header.split(",").index(column)] = value
+    rows[2] = ",".join(fields)
+    path = tmp_path / "episodes.csv"
+    path.write_text("\n".join([header, *rows]) + "\n")
+    with pytest.raises(MwurlError, match=f"episodes.csv:4: {words}"):
+        read_csv(path)
+
+
+def test_values_read_back_exactly(tmp_path):
+    values = [0.1, -1e-320, 5e-324, 1.7976931348623157e308, -0.0, 1 / 3]
+    path = tmp_path / "feedback.csv"
+    rating = [repr(v) for v in values]
+    rating[2] = ""  # a skipped round
+    path.write_text("round,rating,loss\n" + "".join(f"{i + 1},{rating[i]},{v!r}\n" for i, v in enumerate(values)))
+    data = read_csv(path)
+    assert data["round"].dtype == np.int64 and data["round"].tolist() == [1, 2, 3, 4, 5, 6]
+    np.testing.assert_array_equal(data["loss"].view(np.int64), np.array(values).view(np.int64))
+    assert np.isnan(data["rating"][2]) and data["rating"][3] == values[3]
