@@ -5,9 +5,10 @@
 For every method: environment steps per second on one seed and one core (median and spread over repeats, after
 compilation), on FrozenLake 8x8 (slippery) and on the 50x50 maze, with its ratio to the Gymnasium tutorial loop
 (FrozenLake-v1) and to a plain-Python loop run in this same process on the same maze; compile and cached-load
-times; enumerated policy-experts' rounds per second at 4^10 policies; seeds per second with --jobs 1 and 2; the time
-of one exact evaluation on the 50x50 maze (horizon 1000); the time of `mwurl --help` and of a cached `mwurl run`;
-and the peak memory of policy-experts at the max_experts cap. Nothing here is a test: it prints figures.
+times; enumerated policy-experts' rounds per second at 4^10 policies; seeds per second of `mwurl run` with --jobs 1
+and 2, for short and long seeds; the time of one exact evaluation on the 50x50 maze (horizon 1000); the time of
+`mwurl --help` and of a cached `mwurl run`; and the peak memory of policy-experts at the max_experts cap. Nothing
+here is a test: it prints figures. About 8 minutes; --quick takes about one.
 """
 
 from __future__ import annotations
@@ -190,13 +191,19 @@ def enumerated(update: str, episodes: int) -> dict[str, float]:
             "peak_rss_mib": float(out[3])}
 
 
-def jobs_scaling(seeds: int, episodes: int) -> dict[str, float]:
-    """Seeds per second of a run (worker start-up, row writing and the final sort included, the printed summary not)
-    with --jobs 1 and --jobs 2: grid-experts on the 50x50 maze, each seed a few seconds of work."""
-    from mwurl_cli.config import parse_config
-    from mwurl_cli.runner import run_experiment
+def mwurl_command() -> list[str]:
+    """The installed `mwurl` next to this Python, else `python -m mwurl_cli`."""
+    exe = Path(sys.executable).with_name("mwurl")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "mwurl_cli"]
 
-    config = parse_config(f"""name: bench
+
+def jobs_scaling(seeds: int, episodes: int, repeats: int) -> dict[str, float]:
+    """Seeds per second of `mwurl run` with --jobs 1 and --jobs 2, as a user runs it (start-up, workers, row writing
+    and the final sort included): grid-experts on the 50x50 maze, each seed a few seconds of work. Best of `repeats`
+    runs each, alternating, since other load on a shared machine only ever slows a run down."""
+    with tempfile.TemporaryDirectory() as tmp:
+        config = Path(tmp) / "jobs.yaml"
+        config.write_text(f"""name: bench
 mazes: [{ROOT / 'mazes' / 'maze50.txt'}]
 dynamics: {{slip: 0.1}}
 gamma: 0.99
@@ -206,20 +213,22 @@ seeds: {seeds}
 eval_every: {episodes}
 methods: {{grid-experts: {{}}}}
 """)
-    rates = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for jobs in (1, 2):
-            start = time.perf_counter()
-            run_experiment(config, Path(tmp), jobs=jobs)
-            rates[f"jobs{jobs}_seeds_per_s"] = seeds / (time.perf_counter() - start)
+        seconds: dict[int, list[float]] = {1: [], 2: []}
+        for _ in range(repeats):
+            for jobs in seconds:
+                start = time.perf_counter()
+                subprocess.run([*mwurl_command(), "run", str(config), "--jobs", str(jobs), "--out", tmp],
+                               capture_output=True, check=True, cwd=ROOT)
+                seconds[jobs].append(time.perf_counter() - start)
+    rates = {f"jobs{jobs}_s": min(times) for jobs, times in seconds.items()}
+    rates |= {f"jobs{jobs}_seeds_per_s": seeds / min(times) for jobs, times in seconds.items()}
     rates["speedup"] = rates["jobs2_seeds_per_s"] / rates["jobs1_seeds_per_s"]
     return rates
 
 
 def command_times(repeats: int) -> dict[str, float]:
     """Median seconds of `mwurl --help` and of a cached `mwurl run` of a small config."""
-    exe = Path(sys.executable).with_name("mwurl")
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "mwurl_cli"]
+    cmd = mwurl_command()
     config = ROOT / "configs" / "grid-experts.yaml"
 
     def timed(args: list[str]) -> float:
@@ -249,14 +258,14 @@ def main() -> None:
     except ImportError:
         print("gymnasium is not installed (pip install '.[bench]'): no Gymnasium column")
     results["gymnasium_tutorial"] = gym_rate
-    print(f"{'':20s}{'maze':13s}{'M steps/s (median, min-max)':>32s}{'x Gymnasium':>13s}{'x plain Python':>16s}")
+    print(f"{'':23s}{'maze':13s}{'M steps/s (median, min-max)':>32s}{'x Gymnasium':>13s}{'x plain Python':>16s}")
     if gym_rate:
-        print(f"{'gymnasium loop':20s}{'frozenlake8':13s}{gym_rate[0] / 1e6:12.3f} ({gym_rate[1] / 1e6:.3f}-{gym_rate[2] / 1e6:.3f})")
+        print(f"{'gymnasium loop':23s}{'frozenlake8':13s}{gym_rate[0] / 1e6:12.3f} ({gym_rate[1] / 1e6:.3f}-{gym_rate[2] / 1e6:.3f})")
     rows = {}
     for maze, (mdp, gamma, limit) in models.items():
         plain = repeat(lambda mdp=mdp, gamma=gamma, limit=limit: plain_python_loop(mdp, gamma, limit, int(3000 * scale) if limit == LIMIT else int(60 * scale) + 1), repeats)
         rows[(maze, "plain python")] = plain
-        print(f"{'plain python':20s}{maze:13s}{plain[0] / 1e6:12.3f} ({plain[1] / 1e6:.3f}-{plain[2] / 1e6:.3f})")
+        print(f"{'plain python':23s}{maze:13s}{plain[0] / 1e6:12.3f} ({plain[1] / 1e6:.3f}-{plain[2] / 1e6:.3f})")
         for name in PARAMS:
             episodes = int((20000 if limit == LIMIT else 400) * scale) + 1
             if name == "policy-experts" and limit != LIMIT:
@@ -265,7 +274,7 @@ def main() -> None:
                           method_rate(name, mdp, gamma, limit, episodes), repeats)
             rows[(maze, name)] = rate
             vs_gym = f"{rate[0] / gym_rate[0]:13.0f}" if gym_rate and maze == "frozenlake8" else f"{'':>13s}"
-            print(f"{name:20s}{maze:13s}{rate[0] / 1e6:12.3f} ({rate[1] / 1e6:.3f}-{rate[2] / 1e6:.3f}){vs_gym}"
+            print(f"{name:23s}{maze:13s}{rate[0] / 1e6:12.3f} ({rate[1] / 1e6:.3f}-{rate[2] / 1e6:.3f}){vs_gym}"
                   f"{rate[0] / plain[0]:16.1f}")
     results["steps_per_s"] = {f"{maze}/{name}": list(v) for (maze, name), v in rows.items()}
 
@@ -288,9 +297,12 @@ def main() -> None:
     results["evaluation_ms"] = [1000 * statistics.median(times), 1000 * min(times), 1000 * max(times)]
     print(f"exact evaluation, maze50 ({mdp.n_states} states), horizon 1000: {results['evaluation_ms'][0]:.1f} ms "
           f"(median; {results['evaluation_ms'][1]:.1f}-{results['evaluation_ms'][2]:.1f})")
-    results["jobs"] = j = jobs_scaling(seeds=4, episodes=max(int(30000 * scale), 20))
-    print(f"seeds per second: --jobs 1 {j['jobs1_seeds_per_s']:.2f}, --jobs 2 {j['jobs2_seeds_per_s']:.2f} "
-          f"({j['speedup']:.2f}x)")
+    # Two run lengths: a run's fixed costs (start-up, workers' imports, the summary) weigh less as its seeds grow.
+    for episodes in (30000, 120000):
+        results[f"jobs_{episodes}"] = j = jobs_scaling(seeds=4, episodes=max(int(episodes * scale), 20), repeats=2)
+        print(f"seeds per second of `mwurl run`, 4 seeds of {max(int(episodes * scale), 20)} episodes of grid-experts "
+              f"on maze50: --jobs 1 {j['jobs1_seeds_per_s']:.3f}, --jobs 2 {j['jobs2_seeds_per_s']:.3f} "
+              f"({j['speedup']:.2f}x; wall {j['jobs1_s']:.1f} s and {j['jobs2_s']:.1f} s)")
     results["commands"] = c = command_times(repeats)
     print(f"mwurl --help {c['help_s']:.3f} s; cached `mwurl run` of a small config {c['small_run_s']:.2f} s")
     if args.json:
