@@ -159,7 +159,7 @@ class Evaluation:
 def evaluate_policy(mdp: TabularMDP, policy: np.ndarray, gamma: float, horizon: int, success: bool = True) -> Evaluation:
     """Evaluate a stochastic policy (S, A) exactly over `horizon` steps by backward induction.
 
-    With success=False the success probabilities are not computed (all 0): the values alone cost about half."""
+    With success=False the success probabilities are not computed (all 0): the values alone take about 70% of the time."""
     s, a, k = mdp.prob.shape
     weight = (policy[:, :, None] * mdp.prob).reshape(s, a * k)
     r_pi = np.einsum("sa,saj,saj->s", policy, mdp.prob, mdp.reward)
