@@ -108,9 +108,12 @@ def eval_points(config: Config) -> list[int]:
 Emit = Callable[[str, Any], None]
 
 
-#: A running task checkpoints its method at an evaluation point at most this often (seconds of its own compute);
-#: MWURL_CHECKPOINT_SECONDS=0 checkpoints at every evaluation point (the resume tests use it).
+#: A running task checkpoints its method at most this often (seconds of its own compute), after the rows of a chunk;
+#: MWURL_CHECKPOINT_SECONDS=0 checkpoints after every chunk and evaluation point (the resume tests use it).
 CHECKPOINT_SECONDS = float(os.environ.get("MWURL_CHECKPOINT_SECONDS", "2.0"))
+#: Episodes between evaluation points run in calls of about this many seconds of compute; 0 runs one episode per
+#: call (a test uses it: the rows must not depend on how a stretch is cut).
+CHUNK_SECONDS = float(os.environ.get("MWURL_CHUNK_SECONDS", "0.5"))
 
 
 Rater = Callable[[Task, TabularMDP], Any]
@@ -120,10 +123,11 @@ def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | 
              rater: Rater | None = None) -> None:
     """Run one task, or continue it from a checkpoint `start` = (episodes done, method state).
 
-    Emits, in this order for every stretch of `eval_every` episodes: ("episodes", (csv text, episodes)), ("extra",
-    (file, columns, csv text)), ("evals", (csv text, 1)) and now and then ("checkpoint", (episodes done, state)); at
-    the end the final policy and ("done", timing). A checkpoint therefore never runs ahead of the rows emitted before
-    it. Rows are formatted here, so that parallel workers, not the main process, do that work.
+    Emits, for every chunk of episodes between two evaluation points, ("episodes", (csv text, episodes)) and
+    ("extra", (file, columns, csv text)); at every evaluation point ("evals", (csv text, 1)); now and then, after
+    those, ("checkpoint", (episodes done, state)); at the end the final policy and ("done", timing). A checkpoint
+    therefore never runs ahead of the rows emitted before it. Rows are formatted here, so that parallel workers, not
+    the main process, do that work.
     """
     mdp = prepare_mdp(config, task.maze)
     spec = REGISTRY[base_method(task.method)]
@@ -140,21 +144,32 @@ def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | 
     steps, busy, since = 0, 0.0, 0.0
     evals = set(eval_points(config))
     syncs = set(getattr(method, "sync_points", list)())
+    chunk = 1  # episodes per call between points, grown to about CHUNK_SECONDS of compute (rows do not depend on it)
     for point in sorted(p for p in evals | syncs if p > done or (p == 0 and start is None)):
-        if point > done:
+        while done < point:
+            # A long stretch between evaluations is run in chunks, so that its rows, the progress bar and the
+            # checkpoints keep coming; a session with sync points (a person rating) runs its rounds whole.
+            count = point - done if syncs else min(point - done, chunk)
             t0 = time.perf_counter()
-            out = method.run_episodes(done, point - done)
-            busy += time.perf_counter() - t0
-            since += time.perf_counter() - t0
+            out = method.run_episodes(done, count)
+            took = time.perf_counter() - t0
+            busy += took
+            since += took
             steps += int(out["steps"].sum())
             columns = [out[f].tolist() for f in EPISODE_FIELDS]
-            emit("episodes", (format_rows([(*key, done + i, *(c[i] for c in columns)) for i in range(point - done)]),
-                              point - done))
+            emit("episodes", (format_rows([(*key, done + i, *(c[i] for c in columns)) for i in range(count)]), count))
             drain = getattr(method, "drain_logs", None)
             for name, (cols, rows) in (drain() if drain else {}).items():
                 if rows:
                     emit("extra", (name, cols, format_rows([(*key, *row) for row in rows])))
-            done = point
+            done += count
+            if took < CHUNK_SECONDS / 2:
+                chunk *= 2
+            elif took > 2 * CHUNK_SECONDS:
+                chunk = max(1, chunk // 2)
+            if done < point and since >= CHECKPOINT_SECONDS:
+                emit("checkpoint", (done, save_state(method, mdp)))
+                since = 0.0
         if point in evals:
             policy = method.policy()
             ev = evaluate_policy(mdp, policy, config.gamma, config.max_steps)

@@ -59,6 +59,27 @@ def test_same_seed_same_rows(name):
     assert outs[0][2] == outs[1][2]
 
 
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_rows_do_not_depend_on_how_a_run_is_cut_into_calls(name):
+    """One call of 40 episodes, or calls of 1, 2, 3, ... episodes (as the runner cuts a long stretch): the same."""
+    spec = REGISTRY[name]
+    results = []
+    for cuts in ([40], [1, 2, 3, 4, 5, 6, 7, 12]):
+        method = spec.build(OPEN5, spec.params(**LEARNING[name]), Setting(1.0, 100, 40), np.random.SeedSequence([4, 1]))
+        outs, logs, first = [], {}, 0
+        for count in cuts:
+            outs.append(method.run_episodes(first, count))
+            first += count
+            for file, (_, rows) in getattr(method, "drain_logs", dict)().items():
+                logs.setdefault(file, []).extend(rows)
+        results.append(({k: np.concatenate([o[k] for o in outs]) for k in outs[0]}, method.policy(), logs))
+    (one, pol1, logs1), (many, pol2, logs2) = results
+    for key in one:
+        np.testing.assert_array_equal(one[key], many[key], err_msg=key)
+    np.testing.assert_array_equal(pol1, pol2)
+    assert logs1 == logs2
+
+
 SCRIPT = """
 import json, sys, numpy as np
 from mwurl_cli.maze import parse_maze

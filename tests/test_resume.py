@@ -120,3 +120,27 @@ def test_resume_errors_through_the_cli(reference, tmp_path):
     assert result.exit_code == 2 and "--resume takes the folder's own config" in result.output
     result = CliRunner().invoke(app, ["run"])
     assert result.exit_code == 2 and "give a CONFIG" in result.output
+
+
+def test_a_long_stretch_between_evaluations_checkpoints_inside_and_resumes_exactly(tmp_path, monkeypatch):
+    """eval_every as long as the run: the stretch is cut into chunks, whose rows and checkpoints keep coming; the
+    files equal those of a run cut differently, and a run stopped inside the stretch resumes to the same files."""
+    config = write(tmp_path / "one-stretch.yaml", CONFIG.replace("eval_every: 50", "eval_every: 2000")
+                   .replace("episodes: 2000", "episodes: 300"))
+    whole = run_experiment(load_config(config), tmp_path / "whole", jobs=1).run_dir
+    monkeypatch.setattr(runner, "CHUNK_SECONDS", 0.0)  # one episode per call
+    monkeypatch.setattr(runner, "CHECKPOINT_SECONDS", 0.0)
+    cut = run_experiment(load_config(config), tmp_path / "cut", jobs=1).run_dir
+    assert files(cut) == files(whole)
+    seen = [0]
+
+    def stop_after(task, kind, n):
+        seen[0] += n
+        if seen[0] > 700:  # inside the third task's only stretch
+            raise KeyboardInterrupt
+
+    with pytest.raises(Interrupted) as e:
+        run_experiment(load_config(config), tmp_path / "stopped", jobs=1, progress=stop_after)
+    result, starts = resume_experiment(e.value.run_dir, jobs=1)
+    assert any(0 < k < 300 for k in starts.values())  # continued from inside the stretch
+    assert files(result.run_dir) == files(whole)
