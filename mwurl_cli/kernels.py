@@ -122,9 +122,8 @@ def sample_softmax(logits, state):  # pragma: no cover - compiled
 
 @njit(cache=True, inline="always")
 def softmax_row(table, row, scale, out):  # pragma: no cover - compiled
-    """Fill out[row] with exp(scale (table[row] - max)) and return their sum: the softmax of scale * table[row]
-    (scale > 0), left unnormalized. Both tables are (S, A); scale * max(row) is max(scale * row) exactly, as
-    rounding is monotone."""
+    """Fill out[row] with exp(x - max(x)) for x = scale * table[row] (scale > 0) and return their sum: the softmax of
+    x, left unnormalized. Both tables are (S, A); scale * max(row) is max(x) exactly, as rounding is monotone."""
     m = scale * max_row(table, row)
     total = 0.0
     for i in range(table.shape[1]):
