@@ -124,7 +124,7 @@ def summarize(comparison: Comparison, seed: int = 0) -> list[dict[str, Any]]:
                      for g in gaps]
             lo, hi = bootstrap_ci(f, rng=rng)
             _, p = mann_whitney(f, finals[best]) if e.label != best else (math.nan, math.nan)
-            steps, seconds = _timing(e)
+            steps, seconds, rate = _timing(e)
             rows.append({
                 "maze": maze, "method": e.label, "seeds": len(e.seeds), "episodes": int(points[-1]),
                 "final_return": float(f.mean()), "final_return_lo": lo, "final_return_hi": hi,
@@ -133,22 +133,29 @@ def summarize(comparison: Comparison, seed: int = 0) -> list[dict[str, Any]]:
                 "gap_vs_first": float(gaps[:, -1].mean() / gaps[:, 0].mean()) if gaps[:, 0].mean() > 0 else 0.0,
                 "success": float(success[:, -1].mean()),
                 "episodes_to_5pct": float(np.median(reach)), "reached_5pct": int(np.isfinite(reach).sum()),
-                "steps_per_second": steps / seconds if seconds > 0 else math.nan, "wall_seconds": seconds,
+                "steps_per_second": rate, "wall_seconds": seconds,
                 "best": e.label == best, "p_vs_best": p,
                 "prob_improvement_vs_best": probability_of_improvement(f, finals[best]) if e.label != best else math.nan,
             })
     return rows
 
 
-def _timing(entry: Entry) -> tuple[float, float]:
-    """Environment steps and compute seconds of an entry's finished seeds, from the manifest."""
+def _timing(entry: Entry) -> tuple[float, float, float]:
+    """Environment steps and compute seconds of an entry's finished seeds, from the manifest, and steps per second.
+
+    The rate leaves out each task's first call, which compiles the kernels (or loads them from the cache), when the
+    later calls ran steps; the seconds are all of them."""
     tasks = entry.run.manifest.get("tasks", {})
-    steps = seconds = 0.0
+    steps = seconds = warm_steps = warm_seconds = 0.0
     for seed in entry.seeds:
         t = tasks.get(f"{entry.method}/{entry.maze}/seed {seed}", {})
         steps += float(t.get("steps", 0))
         seconds += float(t.get("seconds", 0))
-    return steps, seconds
+        warm_steps += float(t.get("steps", 0)) - float(t.get("first_call_steps", 0))
+        warm_seconds += float(t.get("seconds", 0)) - float(t.get("first_call_seconds", 0))
+    if warm_steps > 0 and warm_seconds > 0:
+        return steps, seconds, warm_steps / warm_seconds
+    return steps, seconds, steps / seconds if seconds > 0 else math.nan
 
 
 @dataclass

@@ -145,6 +145,7 @@ def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | 
     evals = set(eval_points(config))
     syncs = set(getattr(method, "sync_points", list)())
     chunk = 1  # episodes per call between points, grown to about CHUNK_SECONDS of compute (rows do not depend on it)
+    first_call: tuple[int, float] | None = None  # steps and seconds of the first call, which compiles or loads kernels
     for point in sorted(p for p in evals | syncs if p > done or (p == 0 and start is None)):
         while done < point:
             # A long stretch between evaluations is run in chunks, so that its rows, the progress bar and the
@@ -156,6 +157,7 @@ def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | 
             busy += took
             since += took
             steps += int(out["steps"].sum())
+            first_call = first_call or (int(out["steps"].sum()), took)
             columns = [out[f].tolist() for f in EPISODE_FIELDS]
             emit("episodes", (format_rows([(*key, done + i, *(c[i] for c in columns)) for i in range(count)]), count))
             drain = getattr(method, "drain_logs", None)
@@ -180,7 +182,8 @@ def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | 
             since = 0.0
     rows = [(s, int(r), int(c), float(ev.values[s]), *map(float, policy[s])) for s, (r, c) in enumerate(mdp.cells)]
     emit("extra", ("policies.csv", POLICY_COLUMNS, format_rows([(*key, *row) for row in rows])))
-    emit("done", {"steps": steps, "seconds": busy})
+    first_steps, first_seconds = first_call or (0, 0.0)
+    emit("done", {"steps": steps, "seconds": busy, "first_call_steps": first_steps, "first_call_seconds": first_seconds})
 
 
 @dataclass

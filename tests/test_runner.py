@@ -55,6 +55,20 @@ def test_seed_rows_do_not_depend_on_other_seeds_order_or_jobs(small_config, tmp_
         assert len(seed1) > 0
 
 
+def test_speed_leaves_out_the_first_call_that_compiles(small_config, tmp_path):
+    from mwurl_cli.compare import compare_runs
+
+    run_dir = run(load_config(small_config), tmp_path / "res", jobs=1)
+    tasks = json.loads((run_dir / "manifest.json").read_text())["tasks"]
+    for t in tasks.values():
+        assert 0 < t["first_call_steps"] < t["steps"] and 0 < t["first_call_seconds"] < t["seconds"]
+    warm = sum(t["steps"] - t["first_call_steps"] for t in tasks.values())
+    seconds = sum(t["seconds"] - t["first_call_seconds"] for t in tasks.values())
+    (row,) = compare_runs([run_dir], tmp_path / "cmp", plots=False).rows
+    assert row["steps_per_second"] == pytest.approx(warm / seconds, rel=1e-12)
+    assert row["wall_seconds"] == pytest.approx(sum(t["seconds"] for t in tasks.values()), rel=1e-12)
+
+
 def test_never_overwrites_a_results_folder(tmp_path):
     first = create_run_dir(tmp_path, "x", now=0)
     second = create_run_dir(tmp_path, "x", now=0)
