@@ -76,6 +76,17 @@ def sample_outcome(prob, s, a, state):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
+def take_step(next_state, prob, reward, s, a, state, trace, t):  # pragma: no cover - compiled
+    """One environment step from (s, a): draws the outcome j, records (s, a, j) as row t of trace (max_steps, 3);
+    returns (j, next state, reward)."""
+    j = sample_outcome(prob, s, a, state)
+    trace[t, 0] = s
+    trace[t, 1] = a
+    trace[t, 2] = j
+    return j, next_state[s, a, j], reward[s, a, j]
+
+
+@njit(cache=True, inline="always")
 def argmax_random_tie(table, row, state):  # pragma: no cover - compiled
     """Index of the largest entry of table[row] (2-D table), ties broken uniformly at random."""
     best = table[row, 0]

@@ -188,7 +188,9 @@ def _evaluate_kernel(next_state, weight, r_pi, terminal, goal, gamma, horizon, w
     p = np.zeros(n)
     v_new = np.zeros(n)
     p_new = np.zeros(n)
-    if not with_success:  # the values alone: the same sums as below
+    # The values alone, the same sums as below, in a loop of their own: one loop with a branch on with_success
+    # is 20% slower on the 50x50 maze (measured), and the simulated rater of reward-experts runs this each round.
+    if not with_success:
         for _ in range(horizon):
             for s in range(n):
                 if terminal[s]:

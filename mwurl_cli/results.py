@@ -239,24 +239,23 @@ def _column(path: Path, name: str, column: tuple[str, ...]) -> np.ndarray:
     """One column's values as an array; a value that is not of its column's kind raises MwurlError at its line."""
     if name in TEXT_COLUMNS:
         return np.array(column, dtype=object)
-    integer = name in INTEGER_COLUMNS
-    dtype = np.int64 if integer else float
+    dtype = np.int64 if name in INTEGER_COLUMNS else np.float64
     text = np.array(column, dtype=str)
     if name in OPTIONAL_COLUMNS:
         text[text == ""] = "nan"
-    if not integer or np.char.isdigit(np.char.lstrip(text, "-")).all():
-        try:  # numpy's parser, in C; the loop below only names the line of a bad value
-            return text.astype(dtype) if len(text) else np.zeros(0, dtype)
-        except ValueError:
-            pass
-    convert = int if integer else float
+    try:  # numpy's parser, in C, takes what int() and float() take; the loop below names the line of a bad value
+        return text.astype(dtype) if len(text) else np.zeros(0, dtype)
+    except (ValueError, OverflowError):
+        pass
+    convert = int if dtype is np.int64 else float
+    values = []
     for j, value in enumerate(column):
         try:
-            convert(float("nan") if value == "" and name in OPTIONAL_COLUMNS else value)
-        except ValueError:
-            kind = "an integer" if integer else "a number"
+            values.append(dtype(convert(float("nan") if value == "" and name in OPTIONAL_COLUMNS else value)))
+        except (ValueError, OverflowError):
+            kind = "an integer" if convert is int else "a number"
             raise MwurlError(f"{path}:{j + 2}: column {name!r} holds {value!r}, not {kind}") from None
-    return np.array([convert(v) for v in column], dtype=dtype)
+    return np.array(values, dtype=dtype)
 
 
 def write_summary(run_dir: Path, rows: list[dict[str, Any]]) -> Path:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from mwurl_cli.kernels import sample_outcome, sample_row, seed_state, softmax_row
+from mwurl_cli.kernels import sample_row, seed_state, softmax_row, take_step
 from mwurl_cli.mdp import TabularMDP
 from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
 from mwurl_cli.mwu import softmax_rows
@@ -68,12 +68,7 @@ def run_actor_critic(next_state, prob, reward, task_reward, terminal, goal, star
         ret, disc, scale, train = 0.0, 0.0, 1.0, 0.0
         t = 0
         while t < max_steps:
-            j = sample_outcome(prob, s, a, rng)
-            trace[t, 0] = s
-            trace[t, 1] = a
-            trace[t, 2] = j
-            s2 = next_state[s, a, j]
-            r = reward[s, a, j]
+            j, s2, r = take_step(next_state, prob, reward, s, a, rng, trace, t)
             done = terminal[s2]
             a2, total2 = 0, 0.0
             if not done:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from mwurl_cli.kernels import argmax_random_tie, max_row, randint, sample_outcome, seed_state, uniform
+from mwurl_cli.kernels import argmax_random_tie, max_row, randint, seed_state, take_step, uniform
 from mwurl_cli.mdp import TabularMDP, greedy_policy
 from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
 from mwurl_cli.params import Check, param, prob
@@ -79,12 +79,7 @@ def run_q_learning(next_state, prob, reward, task_reward, terminal, goal, start,
                 a = randint(rng, n_actions)
             else:
                 a = argmax_random_tie(q, s, rng)
-            j = sample_outcome(prob, s, a, rng)
-            trace[t, 0] = s
-            trace[t, 1] = a
-            trace[t, 2] = j
-            s2 = next_state[s, a, j]
-            r = reward[s, a, j]
+            j, s2, r = take_step(next_state, prob, reward, s, a, rng, trace, t)
             # §2.3: Q(s,a) <- (1-alpha) Q(s,a) + alpha (r + gamma max_a Q(s',a)); no bootstrap from a terminal s'.
             target = r
             if not terminal[s2]:
