@@ -15,6 +15,16 @@ from mwurl_cli.errors import MwurlError
 from mwurl_cli.mdp import Dynamics, Rewards
 from mwurl_cli.params import Check, coerce, fields_of, param
 
+#: Bounds on what a config may ask for, so that `check` refuses a run that could not fit in memory or finish, and
+#: no return can overflow: a config is data, and a typo (1e12 for 1e2) must not take the machine down.
+CONFIG_BYTES_MAX = 1_000_000  # the config file's text
+YAML_NODES_MAX = 100_000  # values after YAML aliases (&a / *a) are expanded
+EPISODES_MAX = 100_000_000  # episodes per task (each a row of episodes.csv)
+MAX_STEPS_MAX = 10_000_000  # the episode length limit, also the horizon of exact evaluation
+SEEDS_MAX = 100_000
+STEPS_MAX = 10**12  # episodes x max_steps: environment steps one task may take
+HORIZON_STATES_MAX = 10**10  # max_steps x states: the work of one exact evaluation
+
 
 @dataclass(frozen=True)
 class Settings:
@@ -22,9 +32,9 @@ class Settings:
 
     name: str = param("run", "name of the run; the results folder is results/<name>-<timestamp>", Check("str"))
     gamma: float = param(1.0, "discount factor in [0, 1]; 1 is the undiscounted return within max_steps", Check("float", 0.0, 1.0))
-    episodes: int = param(500, "episodes per method, maze and seed", Check("int", 1, None))
-    max_steps: int = param(200, "episode length limit H; truncation, not termination; also the horizon of exact evaluation", Check("int", 1, None))
-    seed: int = param(0, "base seed; seed k of the run draws from SeedSequence([seed, k])", Check("int", 0, None))
+    episodes: int = param(500, "episodes per method, maze and seed", Check("int", 1, EPISODES_MAX))
+    max_steps: int = param(200, "episode length limit H; truncation, not termination; also the horizon of exact evaluation", Check("int", 1, MAX_STEPS_MAX))
+    seed: int = param(0, "base seed; seed k of the run draws from SeedSequence([seed, k])", Check("int", 0, 2**63 - 1))
     eval_every: int = param(10, "evaluate the current policy exactly every this many episodes (and at 0 and the end)", Check("int", 1, None))
 
 
@@ -56,6 +66,7 @@ class Config:
 
 
 VARIANT = re.compile(r"[A-Za-z0-9_-]+")
+NAME = re.compile(r"[^/\\\0.][^/\\\0]{0,99}")  # one folder name: no separator, not hidden, not . or ..
 TOP_KEYS = ("name", "mazes", "dynamics", "rewards", "gamma", "episodes", "max_steps", "seeds", "seed", "eval_every", "methods")
 
 
@@ -111,9 +122,14 @@ def load_config(path: str | Path, overrides: list[str] = (), options: dict[str, 
 def parse_config(text: str, source: str = "<config>", overrides: list[str] = (), options: dict[str, Any] | None = None,
                  base_dir: Path = Path(".")) -> Config:
     """Validate config text; every problem raises MwurlError naming the file, line and column or the override."""
+    if len(text) > CONFIG_BYTES_MAX:
+        raise MwurlError(f"{source}: {len(text)} characters; a config holds at most {CONFIG_BYTES_MAX}")
     try:
         node = yaml.compose(text)
+        _bounded(node, source)
         raw = yaml.safe_load(text)
+    except RecursionError:
+        raise MwurlError(f"{source}: nested too deeply to be a config") from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f"{source}:{mark.line + 1}:{mark.column + 1}" if mark else source
@@ -131,6 +147,34 @@ def parse_config(text: str, source: str = "<config>", overrides: list[str] = (),
         if value is not None:
             _assign(raw, tuple(dotted.split(".")), value[0], where, value[1])
     return _validate(raw, where, base_dir)
+
+
+def _bounded(root: yaml.Node | None, source: str) -> None:
+    """Refuse a YAML graph that refers to itself or expands to more than YAML_NODES_MAX values through aliases."""
+    sizes: dict[int, int] = {}
+    open_nodes: set[int] = set()
+
+    def size(node: yaml.Node) -> int:
+        if id(node) in sizes:
+            return sizes[id(node)]
+        if id(node) in open_nodes:
+            mark = node.start_mark
+            raise MwurlError(f"{source}:{mark.line + 1}:{mark.column + 1}: a YAML alias refers to a value that contains it")
+        open_nodes.add(id(node))
+        children = ([n for pair in node.value for n in pair] if isinstance(node, yaml.MappingNode) else
+                    node.value if isinstance(node, yaml.SequenceNode) else [])
+        total = 1
+        for child in children:
+            total += size(child)
+            if total > YAML_NODES_MAX:
+                raise MwurlError(f"{source}: expands to more than {YAML_NODES_MAX} values through YAML aliases "
+                                 "(&name / *name); a config is far smaller")
+        open_nodes.discard(id(node))
+        sizes[id(node)] = total
+        return total
+
+    if root is not None:
+        size(root)
 
 
 def parse_override(expr: str) -> tuple[tuple[str, ...], Any]:
@@ -234,6 +278,12 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
         methods.append((str(name), validated))
     if "name" not in raw:
         settings = dataclasses.replace(settings, name=Path(where.source).stem)
+    if not NAME.fullmatch(settings.name):
+        raise MwurlError(f"{where.value(('name',))}: name {settings.name!r} must be one folder name of at most 100 "
+                         "characters, without / or \\ and not starting with . (it names <name>-<timestamp> under --out)")
+    if settings.episodes * settings.max_steps > STEPS_MAX:
+        raise MwurlError(f"{where.value(('episodes',))}: episodes x max_steps = {settings.episodes * settings.max_steps:.3g} "
+                         f"steps per task; at most {STEPS_MAX:.0e}")
     warnings = tuple(
         f"{where.value(('methods', name, 'eta'))}: methods.{name}.eta = {params.eta:g} is above 1/2, where the regret "
         "bound of the paper's Theorem 1 no longer holds" for name, params in methods if getattr(params, "eta", 0) > 0.5)
@@ -290,10 +340,12 @@ def _seeds(value: Any, where: _Where) -> tuple[int, ...]:
     if isinstance(value, bool):
         raise MwurlError(f"{at}: seeds must be a count (5) or a list of seed indices ([0, 3, 7]); got {value!r}")
     if isinstance(value, int):
-        if value < 1:
-            raise MwurlError(f"{at}: seeds must be a positive count; got {value}")
+        if not 1 <= value <= SEEDS_MAX:
+            raise MwurlError(f"{at}: seeds must be a count from 1 to {SEEDS_MAX}; got {value}")
         return tuple(range(value))
-    if isinstance(value, list) and value and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value):
+    if isinstance(value, list) and len(value) > SEEDS_MAX:
+        raise MwurlError(f"{at}: seeds lists {len(value)} indices; at most {SEEDS_MAX}")
+    if isinstance(value, list) and value and all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**63 for v in value):
         if len(set(value)) != len(value):
             raise MwurlError(f"{at}: seeds lists an index twice: {value}")
         return tuple(value)

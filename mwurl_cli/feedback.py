@@ -85,13 +85,18 @@ def parse_rating(text: str) -> float | None:
     t = text.strip()
     if t.lower() in ("", "s", "skip"):
         return None
+    shown = repr(t) if len(t) <= 24 else repr(t[:20]) + f" (and {len(t) - 20} more characters)"
     try:
-        h = float(t)
+        h = float(t.translate(MINUS_SIGNS))
     except ValueError:
-        raise ValueError(f"{t!r} is not a number") from None
+        raise ValueError(f"{shown} is not a number") from None
     if not math.isfinite(h) or not -1.0 <= h <= 1.0:
-        raise ValueError(f"{t!r} is not in [-1, 1]")
+        raise ValueError(f"{shown} is not in [-1, 1]")
     return h
+
+
+#: Minus signs a keyboard layout or a word processor may type instead of '-': the minus sign, en and em dashes.
+MINUS_SIGNS = str.maketrans({"\u2212": "-", "\u2013": "-", "\u2014": "-", "\ufe63": "-", "\uff0d": "-"})
 
 
 def read_ratings(path: Path, maze: str, seed: int | None) -> list[float | None]:
@@ -100,7 +105,11 @@ def read_ratings(path: Path, maze: str, seed: int | None) -> list[float | None]:
     With seed None, the shortest list over the file's seeds (a check that every seed has enough)."""
     if not path.is_file():
         raise MwurlError(f"{path}: no such replay file")
-    lines = path.read_text(encoding="utf-8").splitlines()
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except UnicodeDecodeError as e:
+        raise MwurlError(f"{path}: not UTF-8 text (byte {e.start}); a replay file is a feedback.csv or one rating "
+                         "per line") from None
     if lines and "rating" in lines[0].split(","):
         by_seed: dict[str, dict[int, float | None]] = {}
         reader = csv.DictReader(lines)

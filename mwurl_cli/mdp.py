@@ -25,15 +25,19 @@ class Dynamics:
     cliff: str = param("teleport", "entering a cliff cell sends the agent back to the start (teleport) or ends the episode (terminate)", Check("str", choices=("teleport", "terminate")))
 
 
+#: The largest reward magnitude: with at most 10^7 steps an episode's return stays far from overflow and exact.
+REWARD_MAX = 1e6
+
+
 @dataclass(frozen=True)
 class Rewards:
     """The reward of a transition, by what it does; exactly one of these applies to each transition."""
 
-    step: float = param(-1.0, "a move that enters no goal, hole or cliff and bumps into no wall", Check("float"))
-    goal: float = param(0.0, "the move into a goal cell (the episode ends)", Check("float"))
-    hole: float = param(-100.0, "the move into a hole (the episode ends)", Check("float"))
-    cliff: float = param(-100.0, "the move into a cliff cell", Check("float"))
-    bump: float | None = param(None, "a move into a wall or the border, the agent stays (null: the same as step)", Check("float", nullable=True))
+    step: float = param(-1.0, "a move that enters no goal, hole or cliff and bumps into no wall", Check("float", -REWARD_MAX, REWARD_MAX))
+    goal: float = param(0.0, "the move into a goal cell (the episode ends)", Check("float", -REWARD_MAX, REWARD_MAX))
+    hole: float = param(-100.0, "the move into a hole (the episode ends)", Check("float", -REWARD_MAX, REWARD_MAX))
+    cliff: float = param(-100.0, "the move into a cliff cell", Check("float", -REWARD_MAX, REWARD_MAX))
+    bump: float | None = param(None, "a move into a wall or the border, the agent stays (null: the same as step)", Check("float", -REWARD_MAX, REWARD_MAX, nullable=True))
 
 
 @dataclass(frozen=True, eq=False)

@@ -28,10 +28,10 @@ class PolicyExpertsParams:
     """Hyperparameters of policy experts."""
 
     eta: float = param(0.1, "MWU learning rate in (0, 1); the linear rule's theorem assumes eta <= 1/2", Check("float", 0.0, 1.0, lo_open=True, hi_open=True))
-    n: int = param(10, "steps per round with one sampled policy (cut short at the end of an episode)", Check("int", 1, None))
+    n: int = param(10, "steps per round with one sampled policy (cut short at the end of an episode)", Check("int", 1, 10_000_000))
     update: str = param("linear", "linear: w(1 - eta l) (Algorithm 2, the paper's); exp: w exp(-eta l) (Hedge)", Check("str", choices=tuple(RULES)))
     form: str = param("auto", "enumerate every policy, or the factored exact form (exp only); auto: enumerate up to max_experts", Check("str", choices=("auto", "enumerate", "factored")))
-    max_experts: int = param(4**10, "largest number of policies to enumerate", Check("int", 1, None))
+    max_experts: int = param(4**10, "largest number of policies to enumerate (at most 4^12)", Check("int", 1, 4**12))
     signal: str = param("immediate", "score x(s, a): immediate expected reward (the paper's), q-star (Q*), or q-pi (Q of the current policy)", Check("str", choices=("immediate", "q-star", "q-pi")))
     scaling: str = param("max-min", "max-min over each state's actions (the paper's), or none: one fixed affine map of the whole signal to [0, 1]", Check("str", choices=("max-min", "none")))
 

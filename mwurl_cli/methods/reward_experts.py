@@ -33,7 +33,7 @@ class RewardExpertsParams:
     update: str = param("linear", "linear: w(1 - eta l) (the paper's); exp: w exp(-eta l)", Check("str", choices=tuple(RULES)))
     init_weights: tuple | None = param(None, "initial weights, one positive number per strategy (null: all 1)", Check("floats", 0.0, None, lo_open=True, nullable=True))
     perturbation: float = param(1e-3, "log-weights start at log(init) + perturbation * U(-1, 1), seeded: equal weights never move (every loss is 0)", Check("float", 0.0, None))
-    feedback_every: int = param(10, "episodes of the inner learner per round; then one rating H", Check("int", 1, None))
+    feedback_every: int = param(10, "episodes of the inner learner per round; then one rating H", Check("int", 1, 100_000_000))
     feedback: str = param("oracle", "who rates: oracle (a simulated person, exact), replay (ratings from replay_file) or human (you, at the terminal)", Check("str", choices=("oracle", "replay", "human")))
     noise: float = prob(0.0, "oracle: standard deviation of Gaussian noise added to H before clipping")
     replay_file: str | None = param(None, "replay: a feedback.csv of an earlier run, or a text file with one rating per line", Check("str", nullable=True))
