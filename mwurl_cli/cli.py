@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import os
 import shlex
 import sys
 from collections.abc import Callable
@@ -80,7 +81,7 @@ def run(
         if feedback is not None:
             cfg = _with_feedback(cfg, feedback)
         run_dir = _execute(cfg, out, jobs)
-    summary = compare_runs([run_dir], run_dir, plots=False)
+    summary = _after_the_run(run_dir, lambda: compare_runs([run_dir], run_dir, plots=False))
     _print_summary(summary.rows, "means over seeds, with 95% percentile-bootstrap intervals")
     typer.echo(f"results: {run_dir}")
 
@@ -108,6 +109,7 @@ def _is_session(cfg: Any) -> bool:
 def _execute(cfg: Any, target: Path, jobs: int | None) -> Path:
     """Run a loaded config into a new folder under `target` (or resume the run in folder `target` when cfg is None)
     with a progress display; on Ctrl-C or SIGTERM say where the kept rows are and how to resume, and exit."""
+    from mwurl_cli import signals
     from mwurl_cli.results import read_manifest
     from mwurl_cli.runner import Interrupted, load_run_config, plan_tasks, resume_experiment, run_experiment
 
@@ -126,21 +128,53 @@ def _execute(cfg: Any, target: Path, jobs: int | None) -> Path:
 
         rater = terminal_rater
     with _progress(len(planned) * loaded.episodes, len(planned), quiet=rater is not None) as progress:
+        def urgent(run_dir: Path, signum: int) -> None:
+            progress.stop()
+            os.write(2, (_interrupted_line(run_dir) + "\n").encode())
+
         try:
             if cfg is None:
-                result, starts = resume_experiment(target, jobs, command, progress, rater)
+                result, starts = resume_experiment(target, jobs, command, progress, rater, urgent)
                 typer.echo(f"resumed {len(starts)} unfinished run(s) of {len(planned)}", err=True)
                 return result.run_dir
-            return run_experiment(cfg, target, jobs, command, progress, rater).run_dir
+            return run_experiment(cfg, target, jobs, command, progress, rater, urgent).run_dir
+        except signals.Stop as e:  # before a folder was made
+            progress.stop()
+            typer.echo("interrupted before the run started; nothing was written", err=True)
+            raise typer.Exit(signals.exit_code(e.signum)) from None
         except Interrupted as e:
             progress.stop()
-            resume = f"mwurl run --resume {shlex.quote(str(e.run_dir))}"
             if e.signum == 0:
+                resume = f"mwurl run --resume {shlex.quote(str(e.run_dir))}"
                 typer.echo(f"session saved in {e.run_dir}; continue it with: {resume}", err=True)
                 raise typer.Exit(0) from None
-            typer.echo(f"interrupted: finished rows are kept in {e.run_dir} (manifest status: interrupted); "
-                       f"resume with: {resume}", err=True)
-            raise typer.Exit(130 if e.signum == 2 else 143) from None
+            typer.echo(_interrupted_line(e.run_dir), err=True)
+            raise typer.Exit(signals.exit_code(e.signum)) from None
+
+
+def _interrupted_line(run_dir: Path) -> str:
+    return (f"interrupted: finished rows are kept in {run_dir} (manifest status: interrupted); "
+            f"resume with: mwurl run --resume {shlex.quote(str(run_dir))}")
+
+
+def _after_the_run(run_dir: Path, work: Callable[[], Any]) -> Any:
+    """The summary and figures of a finished run: plain Python, so a signal stops it at once, with one line."""
+    from mwurl_cli import signals
+
+    def urgent(signum: int) -> None:
+        os.write(2, (_finished_line(run_dir) + "\n").encode())
+
+    try:
+        with signals.on_urgent(urgent), signals.interruptible():
+            return work()
+    except (signals.Stop, KeyboardInterrupt) as e:
+        typer.echo(_finished_line(run_dir), err=True)
+        raise typer.Exit(signals.exit_code(getattr(e, "signum", 2))) from None
+
+
+def _finished_line(run_dir: Path) -> str:
+    return (f"interrupted after the run: its rows are complete in {run_dir}; the summary and figures may be "
+            f"missing: mwurl compare {shlex.quote(str(run_dir))} writes them")
 
 
 @app.command()
@@ -172,11 +206,20 @@ def compare(
             raise MwurlError("--set applies to a config; results folders are compared as they were run")
         dirs = list(targets)
         out_dir = dirs[0] if len(dirs) == 1 and out is None else create_run_dir(out or Path("results"), "compare")
-    try:
-        result = compare_runs(dirs, out_dir, format)
-    except KeyboardInterrupt:
-        typer.echo(f"interrupted: no results folder was changed; summary and figures in {out_dir} may be incomplete", err=True)
-        raise typer.Exit(130) from None
+    if len(targets) == 1 and targets[0].is_file():
+        result = _after_the_run(out_dir, lambda: compare_runs(dirs, out_dir, format))
+    else:
+        from mwurl_cli import signals
+
+        def urgent(signum: int) -> None:
+            os.write(2, (_compare_line(out_dir) + "\n").encode())
+
+        try:
+            with signals.on_urgent(urgent), signals.interruptible():
+                result = compare_runs(dirs, out_dir, format)
+        except (signals.Stop, KeyboardInterrupt) as e:
+            typer.echo(_compare_line(out_dir), err=True)
+            raise typer.Exit(signals.exit_code(getattr(e, "signum", 2))) from None
     for note in result.notes:
         typer.echo(f"note: {note}", err=True)
     _print_summary(result.rows, "means over seeds, with 95% percentile-bootstrap intervals")
@@ -185,20 +228,49 @@ def compare(
         typer.echo(f"figure: {path}")
 
 
+def _compare_line(out_dir: Path) -> str:
+    return f"interrupted: no results folder was changed; summary and figures in {out_dir} may be incomplete"
+
+
 @app.command()
 @_user_errors
-def check(config: Annotated[Path, typer.Argument(help="YAML experiment config.")], set_: SetOption = None) -> None:
-    """Validate CONFIG and its mazes without running anything."""
+def check(target: Annotated[Path, typer.Argument(metavar="CONFIG | RESULTS_DIR", help="A YAML experiment config, or a results folder.")],
+          set_: SetOption = None) -> None:
+    """Validate CONFIG and its mazes without running anything; or check RESULTS_DIR as resume and compare would.
+
+    For a folder the exit code says what it found: 0 sound and complete, 1 unfinished but resumable (the resume
+    command is printed), 2 damaged (the first bad file and line is printed)."""
+    if target.is_dir():
+        if set_:
+            raise MwurlError("--set applies to a config; a results folder is checked as it was run")
+        _check_folder(target)
+        return
     from mwurl_cli.config import load_config
     from mwurl_cli.runner import check_config, plan_tasks
 
-    cfg = load_config(config, set_ or [])
+    cfg = load_config(target, set_ or [])
     mdps = check_config(cfg)
     for warning in cfg.warnings:
         typer.echo(f"warning: {warning}", err=True)
-    typer.echo(f"ok: {config}: {len(cfg.mazes)} maze(s) x {len(cfg.methods)} method(s) x {len(cfg.seeds)} seed(s) = "
+    typer.echo(f"ok: {target}: {len(cfg.mazes)} maze(s) x {len(cfg.methods)} method(s) x {len(cfg.seeds)} seed(s) = "
                f"{len(plan_tasks(cfg))} runs of {cfg.episodes} episodes; mazes: "
                + ", ".join(f"{m.maze.name} ({m.n_states} states)" for m in mdps))
+
+
+def _check_folder(run_dir: Path) -> None:
+    from mwurl_cli.audit import audit_folder
+
+    found = audit_folder(run_dir)
+    for note in found.notes:
+        typer.echo(f"note: {note}", err=True)
+    if found.complete:
+        typer.echo(f"ok: {run_dir}: complete; {found.tasks} runs, every row accounted for")
+        return
+    started = sum(1 for k in found.restarts.values() if k > 0)
+    typer.echo(f"incomplete: {run_dir}: {found.finished} of {found.tasks} runs finished (manifest status: "
+               f"{found.status}); {started} of the others continue from a checkpoint, {len(found.restarts) - started} "
+               f"start again; resume with: mwurl run --resume {shlex.quote(str(run_dir))}")
+    raise typer.Exit(1)
 
 
 @app.command()

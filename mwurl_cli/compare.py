@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from mwurl_cli.integrity import EarlierFolder
 from mwurl_cli.results import RunData, load_run, write_summary
 from mwurl_cli.stats import bootstrap_ci, final_window, iqm, mann_whitney, probability_of_improvement
 
@@ -171,8 +173,23 @@ class CompareResult:
 
 def compare_runs(run_dirs: list[Path], out_dir: Path, fmt: str = "png", plots: bool = True) -> CompareResult:
     """Load results folders, summarize them into out_dir/summary.csv and draw out_dir/plots/; no CSV row changes."""
-    runs = [load_run(Path(d)) for d in run_dirs]
-    comparison = collect(runs)
+    from mwurl_cli.audit import audit_folder
+    from mwurl_cli.integrity import FolderLock
+
+    notes = []
+    for d in run_dirs:
+        try:
+            audit_folder(Path(d), values=False, runnable=False)
+        except EarlierFolder as e:
+            notes.append(str(e))
+    with FolderLock(out_dir) if any(Path(d).resolve() == Path(out_dir).resolve() for d in run_dirs) else nullcontext():
+        runs = [load_run(Path(d)) for d in run_dirs]
+        comparison = collect(runs)
+        comparison.notes[:0] = notes
+        return _summarize_into(comparison, out_dir, fmt, plots)
+
+
+def _summarize_into(comparison: Comparison, out_dir: Path, fmt: str, plots: bool) -> CompareResult:
     rows = summarize(comparison)
     out_dir.mkdir(parents=True, exist_ok=True)
     summary = write_summary(out_dir, rows)

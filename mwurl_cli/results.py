@@ -26,12 +26,7 @@ INTEGER_COLUMNS = ("seed", "episode", "steps", "goal", "round", "state", "row", 
 TEXT_COLUMNS = ("method", "maze", "metric", "strategy", "time")
 OPTIONAL_COLUMNS = ("rating",)  # may be empty: a skipped round
 POLICY_COLUMNS = ("state", "row", "col", "value", "up", "right", "down", "left")
-EXTRA_CSVS = ("experts.csv", "feedback.csv", "diagnostics.csv", "policies.csv")
 CHECKPOINTS = "checkpoints"
-#: How each file's `episode` column counts: an episode's index (rows of episodes < k were made before a checkpoint
-#: at k), or the number of episodes done (rows with episode <= k); policies are written when a task ends.
-EPISODE_MEANS = {EPISODES_CSV: "index", "experts.csv": "index", "diagnostics.csv": "index",
-                 EVALS_CSV: "count", "feedback.csv": "count", "policies.csv": "end"}
 
 
 def create_run_dir(base: Path, name: str, now: float | None = None) -> Path:
@@ -53,27 +48,16 @@ def create_run_dir(base: Path, name: str, now: float | None = None) -> Path:
 
 def write_atomic(path: Path, data: str | bytes) -> None:
     """Write to a temporary file beside `path`, then rename it over `path`: readers see old or new, never half."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "wb") as f:
-        f.write(data.encode("utf-8") if isinstance(data, str) else data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def write_checkpoint(path: Path, checkpoint: tuple[int, bytes]) -> None:
-    """Save (episodes done, method state) of a task atomically."""
-    path.parent.mkdir(exist_ok=True)
-    episodes, state = checkpoint
-    write_atomic(path, episodes.to_bytes(8, "little") + state)
-
-
-def read_checkpoint(path: Path) -> tuple[int, bytes]:
-    """Load a task's checkpoint; a damaged one raises MwurlError."""
-    data = path.read_bytes()
-    if len(data) < 9:
-        raise MwurlError(f"{path}: damaged checkpoint; delete it to rerun that task from its start")
-    return int.from_bytes(data[:8], "little"), data[8:]
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data.encode("utf-8") if isinstance(data, str) else data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # a full disk leaves no partial file behind
+        raise
 
 
 def _rows_of(reader: Any, header: list[str], path: Path) -> list[list[str]]:
@@ -87,48 +71,10 @@ def _rows_of(reader: Any, header: list[str], path: Path) -> list[list[str]]:
     return rows
 
 
-def _rewrite_rows(path: Path, choose: Any) -> None:
-    """Rewrite a results CSV with `choose(header, rows)` of its complete rows; a last line cut short is dropped."""
-    raw = path.read_bytes().decode("utf-8", errors="replace")
-    complete = raw if raw.endswith("\n") or not raw else raw[: raw.rfind("\n") + 1]
-    reader = csv.reader(complete.splitlines())
-    header = next(reader, None)
-    if header is None:
-        return
-    rows = _rows_of(reader, header, path)
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(header)
-    writer.writerows(choose(header, rows))
-    write_atomic(path, buf.getvalue())
-
-
-def truncate_rows(run_dir: Path, keep: dict[tuple[str, str, int], int]) -> None:
-    """Before a resume: drop the rows of unfinished tasks that lie beyond their checkpoint (k episodes done)."""
-    for name, means in EPISODE_MEANS.items():
-        path = run_dir / name
-        if not path.is_file():
-            continue
-
-        def choose(header: list[str], rows: list[list[str]], means: str = means) -> list[list[str]]:
-            out = []
-            for row in rows:
-                k = keep.get((row[0], row[1], int(row[2])))
-                if k is None:
-                    out.append(row)
-                    continue
-                episode = int(row[header.index("episode")]) if means != "end" else 0
-                if (means == "index" and episode < k) or (means == "count" and episode <= k):
-                    out.append(row)
-            return out
-
-        _rewrite_rows(path, choose)
-
-
-def sort_rows(run_dir: Path, order: dict[tuple[str, str, int], int]) -> None:
-    """After a run: put every CSV's rows in plan order (maze, method, seed), each task's rows as produced, so a run
-    gives byte-identical files however its tasks were scheduled, interrupted or resumed."""
-    for name in EPISODE_MEANS:
+def sort_rows(run_dir: Path, order: dict[tuple[str, str, int], int], names: list[str]) -> None:
+    """After a run: put the rows of each named CSV in plan order (maze, method, seed), each task's rows as
+    produced, so a run gives byte-identical files however its tasks were scheduled, interrupted or resumed."""
+    for name in names:
         path = run_dir / name
         if not path.is_file():
             continue
@@ -208,6 +154,11 @@ class CsvLog:
         self._file.write(text)
         self._file.flush()
 
+    def sync(self) -> None:
+        """Put the rows appended so far on the disk (before a checkpoint that counts them)."""
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
     def close(self) -> None:
         self._file.close()
 
@@ -223,7 +174,12 @@ def read_csv(path: Path, columns: tuple[str, ...] | None = None) -> dict[str, np
         with open(path, encoding="utf-8", newline="") as f:
             reader = csv.reader(f)
             header = next(reader, None)
-            if header is None or (columns is not None and tuple(header[: len(columns)]) != columns):
+            if header is None:
+                raise MwurlError(f"{path}: empty (no header line); the file was damaged")
+            twice = sorted({c for c in header if header.count(c) > 1})
+            if twice:
+                raise MwurlError(f"{path}:1: column {twice[0]!r} appears twice in the header; the file was edited")
+            if columns is not None and tuple(header[: len(columns)]) != columns:
                 expected = ",".join(columns) if columns else "a header line"
                 raise MwurlError(f"{path}:1: unexpected header {header}; expected {expected}")
             rows = _rows_of(reader, header, path)
@@ -244,9 +200,17 @@ def _column(path: Path, name: str, column: tuple[str, ...]) -> np.ndarray:
     if name in OPTIONAL_COLUMNS:
         text[text == ""] = "nan"
     try:  # numpy's parser, in C, takes what int() and float() take; the loop below names the line of a bad value
-        return text.astype(dtype) if len(text) else np.zeros(0, dtype)
+        values = text.astype(dtype) if len(text) else np.zeros(0, dtype)
     except (ValueError, OverflowError):
         pass
+    else:
+        if dtype is np.int64 or name in OPTIONAL_COLUMNS:
+            return values
+        bad = np.flatnonzero(~np.isfinite(values))
+        if not len(bad):
+            return values
+        raise MwurlError(f"{path}:{bad[0] + 2}: column {name!r} holds {column[bad[0]]!r}, not a finite number; the "
+                         "file was edited or damaged")
     convert = int if dtype is np.int64 else float
     values = []
     for j, value in enumerate(column):
@@ -324,6 +288,9 @@ def load_run(run_dir: Path) -> RunData:
         raise MwurlError(f"{config_path}: corrupt ({str(e).splitlines()[0]})") from None
     if not isinstance(config, dict):
         raise MwurlError(f"{config_path}: corrupt (not a mapping)")
-    extras = LazyCsvs({name: run_dir / name for name in EXTRA_CSVS if (run_dir / name).is_file()})
+    listed = manifest.get("files") if isinstance(manifest, dict) and isinstance(manifest.get("files"), dict) else None
+    names = list(listed) if listed is not None else sorted(p.name for p in run_dir.glob("*.csv"))
+    extras = LazyCsvs({name: run_dir / name for name in names
+                       if name not in (EPISODES_CSV, EVALS_CSV, SUMMARY_CSV) and (run_dir / name).is_file()})
     return RunData(run_dir, config, manifest, read_csv(run_dir / EPISODES_CSV, EPISODE_COLUMNS),
                    read_csv(run_dir / EVALS_CSV, EVAL_COLUMNS), extras)

@@ -8,6 +8,7 @@ from typing import Any, TextIO
 
 from rich.console import Console
 
+from mwurl_cli import signals
 from mwurl_cli.feedback import RoundInfo, SessionPaused, parse_rating
 from mwurl_cli.render import episode_facts, render_episode, render_weights
 
@@ -69,9 +70,11 @@ class TerminalRater:
         prompt = f"rating for round {info.round}/{info.total} [-1..1, s, q, ?]: "
         try:
             if self.interactive:
-                return self.console.input(prompt)
+                with signals.interruptible():  # waiting for a person: nothing compiled runs, so Ctrl-C acts at once
+                    return self.console.input(prompt)
             print(prompt, end="", flush=True)
-            line = self.stdin.readline()
+            with signals.interruptible():
+                line = self.stdin.readline()
             if line == "":
                 raise EOFError
             print(line.rstrip("\n"))

@@ -1,0 +1,357 @@
+"""A results folder's integrity: one owner at a time, a checked identity, and every row accounted for.
+
+The writer records, per task and file, how many rows it wrote: in a checkpoint for the rows it covers, in the
+manifest for a finished task. `inspect_folder` checks a folder against those counts (and the config and mazes
+against their hashes) before anything trusts it: resume keeps exactly the counted rows, compare reads only
+folders that pass, and `mwurl check DIR` reports the first damage with its file and line.
+"""
+
+from __future__ import annotations
+
+import csv
+import errno
+import fcntl
+import hashlib
+import json
+import os
+import socket
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from mwurl_cli.errors import MwurlError
+from mwurl_cli.results import CHECKPOINTS, CONFIG_YAML, EPISODES_CSV, EVALS_CSV, MANIFEST, write_atomic
+
+LOCK = ".owner.lock"
+FORMAT = 2  # manifests that record identity, headers and row counts
+STATUSES = ("running", "complete", "interrupted", "failed")
+CHECKPOINT_MAGIC = b"mwurl checkpoint 2\n"
+
+TaskKey = tuple[str, str, int]
+
+
+class EarlierFolder(MwurlError):
+    """A folder written by an mwurl that did not record row counts: readable, but not accountable."""
+
+
+# --- one owner ------------------------------------------------------------------------------------------------
+
+
+class FolderLock:
+    """An exclusive, advisory lock on a results folder, held by one mwurl process while it writes there.
+
+    The lock file names its owner (pid, host, command); the lock itself is the kernel's `flock`, so it is released
+    on every exit, SIGKILL included, and a file left by a dead owner is recognised as stale and taken over.
+    """
+
+    def __init__(self, run_dir: Path, command: str = ""):
+        self.path, self.command, self._fd = Path(run_dir) / LOCK, command, None
+
+    def acquire(self) -> FolderLock:
+        while True:
+            try:
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as e:
+                raise MwurlError(f"{self.path.parent}: cannot take the folder ({e.strerror or e})") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as e:
+                os.close(fd)
+                if e.errno not in (errno.EAGAIN, errno.EACCES):
+                    raise MwurlError(f"{self.path.parent}: cannot lock the folder ({e.strerror or e})") from None
+                raise MwurlError(f"{self.path.parent}: in use by {describe_owner(self.path)}; wait for it to end, or "
+                                 "stop it (what it wrote stays resumable)") from None
+            try:
+                same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:  # else the owner removed the file between our open and our lock: try again on the new one
+                break
+            os.close(fd)
+        owner = {"pid": os.getpid(), "host": socket.gethostname(), "command": self.command,
+                 "since": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, (json.dumps(owner) + "\n").encode(), 0)
+        self._fd = fd
+        return self
+
+    def moved_to(self, run_dir: Path) -> None:
+        """The folder was renamed while locked (a new run's folder is made under a temporary name)."""
+        self.path = Path(run_dir) / LOCK
+
+    def release(self) -> None:
+        if self._fd is None:
+            return
+        try:
+            self.path.unlink(missing_ok=True)
+        except OSError:
+            pass
+        os.close(self._fd)
+        self._fd = None
+
+    def __enter__(self) -> FolderLock:
+        return self.acquire() if self._fd is None else self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
+
+def describe_owner(lock_path: Path) -> str:
+    """'mwurl (pid 123 on host, since ...: mwurl run ...)' from a lock file, as well as it can be read."""
+    try:
+        owner = json.loads(lock_path.read_text(encoding="utf-8"))
+        return (f"another mwurl (pid {owner['pid']} on {owner['host']}, since {owner['since']}: "
+                f"{owner.get('command') or 'mwurl'})")
+    except (OSError, ValueError, KeyError, TypeError):
+        return "another mwurl process"
+
+
+def owner_of(run_dir: Path) -> str | None:
+    """Who holds the folder's lock now, or None when no live process does."""
+    path = Path(run_dir) / LOCK
+    if not path.is_file():
+        return None
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        return None
+    except OSError:
+        return describe_owner(path)
+    finally:
+        os.close(fd)
+
+
+# --- identity -------------------------------------------------------------------------------------------------
+
+
+def sha256_of(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def folder_identity(run_dir: Path, config: dict[str, Any]) -> dict[str, Any]:
+    """What a folder's rows were made from: the resolved config (and its file's hash) and every maze copy's hash."""
+    mazes = sorted((run_dir / "mazes").glob("*")) if (run_dir / "mazes").is_dir() else []
+    return {"config": config, "config_sha256": sha256_of(run_dir / CONFIG_YAML),
+            "mazes": {p.name: sha256_of(p) for p in mazes}}
+
+
+def check_identity(run_dir: Path, identity: dict[str, Any]) -> None:
+    """Refuse a folder whose config.yaml or maze copies changed since the run started, saying what changed."""
+    path = run_dir / CONFIG_YAML
+    if not path.is_file():
+        raise MwurlError(f"{path}: missing; the folder cannot be resumed without the config it was run with")
+    if sha256_of(path) != identity.get("config_sha256"):
+        try:
+            now = yaml.safe_load(path.read_text(encoding="utf-8"))
+        except (yaml.YAMLError, UnicodeDecodeError):
+            now = None
+        where = _first_difference(identity.get("config"), now) if isinstance(now, dict) else None
+        what = f"{where} changed" if where else "its text changed"
+        raise MwurlError(f"{path}: {what} since the run started; its rows were made with the recorded config, so "
+                         "resuming would mix two settings: restore the file, or start a new run with the new config")
+    for name, digest in identity.get("mazes", {}).items():
+        maze = run_dir / "mazes" / name
+        if not maze.is_file() or sha256_of(maze) != digest:
+            state = "is missing" if not maze.is_file() else "changed"
+            raise MwurlError(f"{maze}: {state} since the run started; restore it, or start a new run")
+
+
+def _first_difference(a: Any, b: Any, path: str = "") -> str | None:
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in list(a) + [k for k in b if k not in a]:
+            sub = f"{path}.{key}" if path else str(key)
+            if key not in a or key not in b:
+                return f"{sub} ({'added' if key not in a else 'removed'})"
+            found = _first_difference(a[key], b[key], sub)
+            if found:
+                return found
+        return None
+    return None if a == b else f"{path or 'the config'} ({a!r} -> {b!r})"
+
+
+# --- checkpoints ----------------------------------------------------------------------------------------------
+
+
+def checkpoint_path(run_dir: Path, label: str) -> Path:
+    """A task's checkpoint file: named by a hash of the task's label, so no two tasks can share one."""
+    return Path(run_dir) / CHECKPOINTS / f"{hashlib.sha256(label.encode('utf-8')).hexdigest()[:32]}.ckpt"
+
+
+def write_checkpoint(path: Path, label: str, episodes: int, rows: dict[str, int], digests: dict[str, str],
+                     state: bytes) -> None:
+    """Save a task's state after `episodes` episodes, with the rows per file it covers (count and SHA-256),
+    atomically."""
+    path.parent.mkdir(exist_ok=True)
+    header = {"task": label, "episodes": episodes, "rows": rows, "sha256": digests,
+              "state_sha256": hashlib.sha256(state).hexdigest()}
+    write_atomic(path, CHECKPOINT_MAGIC + json.dumps(header).encode() + b"\n" + state)
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """A task's saved state: episodes done, the rows per file written before it and their SHA-256, the state."""
+
+    episodes: int
+    rows: dict[str, int]
+    digests: dict[str, str]
+    state: bytes
+
+
+def read_checkpoint(path: Path, label: str, total_episodes: int) -> Checkpoint:
+    """Load and verify the checkpoint of task `label`; anything wrong is one located MwurlError."""
+    fix = "delete it to rerun that task from its start"
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise MwurlError(f"{path}: unreadable checkpoint ({e.strerror or e}); {fix}") from None
+    head, sep, state = data[len(CHECKPOINT_MAGIC):].partition(b"\n")
+    try:
+        if not data.startswith(CHECKPOINT_MAGIC) or not sep:
+            raise ValueError("not a mwurl checkpoint")
+        header = json.loads(head)
+        episodes, rows, digests = header["episodes"], header["rows"], header["sha256"]
+        if not (isinstance(episodes, int) and _is_counts(rows) and _is_digests(digests)):
+            raise ValueError("its header has the wrong shape")
+    except (ValueError, KeyError, TypeError) as e:
+        raise MwurlError(f"{path}: damaged checkpoint ({e}); {fix}") from None
+    if header.get("task") != label:
+        raise MwurlError(f"{path}: the checkpoint of {header.get('task')!r}, not of {label!r}; {fix}")
+    if not 0 < episodes < total_episodes:
+        raise MwurlError(f"{path}: checkpoint at episode {episodes}, outside the run's 1..{total_episodes - 1}; {fix}")
+    if hashlib.sha256(state).hexdigest() != header.get("state_sha256"):
+        raise MwurlError(f"{path}: damaged checkpoint (its state does not match its checksum); {fix}")
+    return Checkpoint(episodes, rows, digests, state)
+
+
+# --- the manifest ---------------------------------------------------------------------------------------------
+
+
+def check_manifest(path: Path, manifest: Any) -> dict[str, Any]:
+    """The manifest if it has the shape mwurl writes; else one MwurlError saying what is wrong."""
+    def bad(why: str) -> MwurlError:
+        return MwurlError(f"{path}: damaged manifest ({why}); restore it from a copy, or start a new run")
+
+    if not isinstance(manifest, dict):
+        raise bad("not a JSON object")
+    if manifest.get("format") != FORMAT:
+        raise EarlierFolder(f"{path}: written by an earlier mwurl, which did not count rows; this folder can be "
+                            "compared, but not checked or resumed")
+    if manifest.get("status") not in STATUSES:
+        raise bad(f"status {manifest.get('status')!r} is not one of {', '.join(STATUSES)}")
+    tasks, files, identity = manifest.get("tasks"), manifest.get("files"), manifest.get("identity")
+    if not isinstance(tasks, dict) or not all(isinstance(t, dict) and _is_counts(t.get("rows"))
+                                              and _is_digests(t.get("sha256")) for t in tasks.values()):
+        raise bad("'tasks' must map each finished task to its timings, row counts and checksums")
+    if not isinstance(files, dict) or not all(isinstance(c, list) and all(isinstance(x, str) for x in c)
+                                              for c in files.values()):
+        raise bad("'files' must map each CSV file to its columns")
+    if not isinstance(identity, dict) or not isinstance(identity.get("mazes"), dict):
+        raise bad("'identity' must hold the config and maze hashes")
+    return manifest
+
+
+def _is_digests(digests: Any) -> bool:
+    return isinstance(digests, dict) and all(isinstance(k, str) and isinstance(v, str) for k, v in digests.items())
+
+
+def _is_counts(rows: Any) -> bool:
+    return isinstance(rows, dict) and all(isinstance(k, str) and isinstance(v, int) and v >= 0 for k, v in rows.items())
+
+
+# --- rows -----------------------------------------------------------------------------------------------------
+
+
+@dataclass
+class FileRows:
+    """One CSV file as scanned: rows per task key, the SHA-256 of each task's first `limit` rows (as the writer
+    hashed them: each line with its newline; the hash objects go on with the rows a resume appends), and whether
+    its last line was cut short."""
+
+    header: list[str]
+    counts: dict[TaskKey, int] = field(default_factory=dict)
+    hashes: dict[TaskKey, Any] = field(default_factory=dict)
+    partial: bool = False
+
+
+def scan_file(path: Path, columns: list[str], keys: set[TaskKey], points: dict[TaskKey, list[int]] | None,
+              limit: dict[TaskKey, int]) -> FileRows:
+    """Count a CSV file's rows per task, checking its header, that every row belongs to a planned task, and for
+    episodes.csv and evals.csv that the first `limit[key]` rows of a task hold the expected episodes in order
+    (`points[key]`: the evaluation points; None: 0, 1, 2, ...). Raises MwurlError at the first bad line."""
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise MwurlError(f"{path}: not UTF-8 (byte {e.start}); the file was damaged or edited") from None
+    lines = text.split("\n")
+    partial = lines[-1] != ""
+    lines = lines[:-1]  # a last line without its newline was cut short by a kill
+    if not lines:
+        if partial:
+            raise MwurlError(f"{path}:1: the header line is cut short; the file was damaged")
+        raise MwurlError(f"{path}: empty (no header line); the file was damaged")
+    header = lines[0].split(",")
+    if header != columns:
+        raise MwurlError(f"{path}:1: header {lines[0]!r} is not the {','.join(columns)!r} the run wrote")
+    out = FileRows(header, partial=partial)
+    n_fields = len(columns)
+    check_episode = path.name in (EPISODES_CSV, EVALS_CSV)
+    for number, line in enumerate(lines[1:], start=2):
+        fields = next(csv.reader([line])) if '"' in line else line.split(",")
+        if len(fields) != n_fields:
+            raise MwurlError(f"{path}:{number}: {len(fields)} fields where the header has {n_fields}; the file was "
+                             "damaged or edited")
+        try:
+            key = (fields[0], fields[1], int(fields[2]))
+        except ValueError:
+            raise MwurlError(f"{path}:{number}: seed {fields[2]!r} is not an integer") from None
+        if key not in keys:
+            raise MwurlError(f"{path}:{number}: a row of {key[0]}/{key[1]}/seed {key[2]}, which the run's config does "
+                             "not plan")
+        i = out.counts.get(key, 0)
+        out.counts[key] = i + 1
+        if i < limit.get(key, 0):
+            if key not in out.hashes:
+                out.hashes[key] = hashlib.sha256()
+            out.hashes[key].update(line.encode("utf-8") + b"\n")
+        if check_episode and i < limit.get(key, 0):
+            expected = i if points is None else (points[key][i] if i < len(points[key]) else None)
+            if fields[3] != str(expected):
+                what = "episode" if points is None else "evaluation point"
+                raise MwurlError(f"{path}:{number}: {key[0]}/{key[1]}/seed {key[2]}: {what} {fields[3]} where "
+                                 f"{expected} was due (a duplicated, missing or reordered row)")
+    return out
+
+
+def keep_rows(path: Path, keep: dict[TaskKey, int], finished: set[TaskKey]) -> None:
+    """Rewrite a CSV file with the first keep[key] rows of each unfinished task and every row of a finished one
+    (a last line cut short is dropped); nothing is written when that is the file as it is."""
+    text = path.read_text(encoding="utf-8")
+    lines = text.split("\n")
+    body, tail = lines[1:-1], lines[-1]
+    seen: dict[TaskKey, int] = {}
+    kept = [lines[0]]
+    for line in body:
+        fields = next(csv.reader([line])) if '"' in line else line.split(",", 3)
+        key = (fields[0], fields[1], int(fields[2]))
+        seen[key] = seen.get(key, 0) + 1
+        if key in finished or seen[key] <= keep.get(key, 0):
+            kept.append(line)
+    if len(kept) == len(lines) - 1 and tail == "":
+        return
+    write_atomic(path, "\n".join(kept) + "\n")
+
+
+def leftovers(run_dir: Path) -> list[Path]:
+    """Temporary files that an interrupted atomic write left behind."""
+    return [p for folder in (run_dir, run_dir / CHECKPOINTS) if folder.is_dir()
+            for p in folder.iterdir() if p.name.startswith(".") and ".tmp" in p.name]
+
+
+def manifest_path(run_dir: Path) -> Path:
+    return Path(run_dir) / MANIFEST

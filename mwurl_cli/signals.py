@@ -1,0 +1,113 @@
+"""SIGINT and SIGTERM for a whole mwurl command: the first asks the work to stop where it is safe, the second stops now.
+
+No exception may be raised inside a compiled call (numba turns it into a `SystemError`) or inside the compiler (it
+is swallowed by a ctypes callback). So the handler only records the signal; the runner calls `check()` between
+kernel calls (chunks are at most about half a second) and stops there. Where nothing compiled can be running, such
+as a prompt waiting for a person, `interruptible()` lets the handler raise at once.
+
+A second signal does not wait: the callbacks registered with `on_urgent` (the writer marks its manifest
+interrupted and ends its workers; the command prints its one line) run in the handler, and the process exits with
+128 + signum. Everything a folder holds stays resumable: rows are appended whole or cut short at the end of a file
+(dropped on resume), checkpoints and the manifest are replaced atomically.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any
+
+HANDLED = (signal.SIGINT, signal.SIGTERM)
+
+
+class Stop(Exception):
+    """The command was asked to stop by `signum` (SIGINT or SIGTERM); raised by `check()` between kernel calls."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+class _State:
+    signum: int | None = None
+    installed: bool = False
+    immediate: int = 0
+    urgent: list[Callable[[int], None]] = []
+
+
+_state = _State()
+
+
+def install() -> None:
+    """Take over SIGINT and SIGTERM for the rest of the process (the CLI does this first thing)."""
+    for s in HANDLED:
+        signal.signal(s, _handle)
+    _state.installed = True
+
+
+def ignore() -> None:
+    """Ignore SIGINT and SIGTERM from now on (the command has decided how it ends)."""
+    for s in HANDLED:
+        signal.signal(s, signal.SIG_IGN)
+
+
+def requested() -> int | None:
+    """The signal that asked the command to stop, or None."""
+    return _state.signum
+
+
+def check() -> None:
+    """Raise `Stop` if a signal has asked the command to stop; call it only where no compiled code is running."""
+    if _state.signum is not None:
+        raise Stop(_state.signum)
+
+
+@contextmanager
+def interruptible() -> Iterator[None]:
+    """A stretch of plain Python (a prompt, a wait on a queue) where the first signal raises `Stop` at once."""
+    _state.immediate += 1
+    try:
+        check()
+        yield
+    finally:
+        _state.immediate -= 1
+
+
+@contextmanager
+def on_urgent(callback: Callable[[int], None]) -> Iterator[None]:
+    """Run `callback(signum)` if a second signal stops the process while this block runs (latest first)."""
+    _state.urgent.append(callback)
+    try:
+        yield
+    finally:
+        _state.urgent.remove(callback)
+
+
+def exit_code(signum: int) -> int:
+    """What a shell expects of a process stopped by `signum`: 130 for SIGINT, 143 for SIGTERM."""
+    return 128 + int(signum)
+
+
+def _handle(signum: int, frame: Any) -> None:
+    if _state.signum is None:
+        _state.signum = signum
+        if _state.immediate:
+            raise Stop(signum)
+        return
+    for callback in reversed(list(_state.urgent)):
+        try:
+            callback(signum)
+        except BaseException:  # noqa: BLE001 - the process ends now whatever a callback does
+            pass
+    os._exit(exit_code(signum))
+
+
+def reset_for_tests() -> None:
+    """Forget a recorded signal and restore the default handlers (the test suite runs many commands in one process)."""
+    _state.signum, _state.immediate = None, 0
+    if _state.installed:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        _state.installed = False
