@@ -11,9 +11,10 @@ def main() -> None:
     signals.install()
     code: int | str | None = 0
     try:
-        from mwurl_cli.cli import app
+        with signals.on_urgent(lambda signum: signals.say("interrupted")):  # what a second signal says, at least
+            from mwurl_cli.cli import app
 
-        app()  # typer's standalone mode ends in SystemExit, with the command's exit code
+            app()  # typer's standalone mode ends in SystemExit, with the command's exit code
     except SystemExit as e:
         code = e.code
     finally:

@@ -28,9 +28,10 @@ class Audit:
 
 
 def audit_folder(run_dir: Path, values: bool = True, runnable: bool = True) -> Audit:
-    """Check a folder's owner, manifest, config and mazes against their hashes, every row against the counts
-    recorded, checkpoints, (with `values`) every value of every CSV and (with `runnable`, for an unfinished run)
-    that its config can still run; the first damage raises MwurlError with its file and line."""
+    """Check a folder's owner, manifest, config and mazes against their hashes, every row against the counts and
+    checksums recorded, checkpoints, (with `values`, for a complete run) every value of every CSV, and (with
+    `runnable`, for an unfinished run) that its config can still run; the first damage raises MwurlError with its
+    file and line."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise MwurlError(f"{run_dir}: {'not a folder' if run_dir.exists() else 'no such results folder'}")
@@ -42,17 +43,18 @@ def audit_folder(run_dir: Path, values: bool = True, runnable: bool = True) -> A
     config = load_run_config(run_dir)
     if runnable and manifest["status"] != "complete":
         check_config(config)
+    if values and manifest["status"] == "complete":
+        # Values first: a number that is not finite, or a column twice, is named with its line; a row edited in any
+        # other way is found by the row checksums below.
+        for name in manifest["files"]:
+            if (run_dir / name).is_file():
+                read_csv(run_dir / name, {EPISODES_CSV: EPISODE_COLUMNS, EVALS_CSV: EVAL_COLUMNS}.get(name))
     rows = inspect_rows(run_dir, config, manifest)
     plan = plan_tasks(config)
     finished = sum(t.label in manifest["tasks"] for t in plan)
     if manifest["status"] == "complete" and finished < len(plan):
         raise MwurlError(f"{manifest_path(run_dir)}: status complete, but {len(plan) - finished} of {len(plan)} "
                          "tasks are not recorded as finished; the manifest was edited")
-    if values:
-        for name in manifest["files"]:
-            if (run_dir / name).is_file():
-                columns = {EPISODES_CSV: EPISODE_COLUMNS, EVALS_CSV: EVAL_COLUMNS}.get(name)
-                read_csv(run_dir / name, columns)
     notes = [f"{p}: left by an interrupted write; resume removes it" for p in leftovers(run_dir)]
     restarts = {t.label: (c.episodes if c else 0) for t, c in rows.starts.items()}
     return Audit(run_dir, manifest["status"], len(plan), finished, restarts, notes)

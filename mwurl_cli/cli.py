@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import functools
-import os
 import shlex
 import sys
 from collections.abc import Callable
@@ -110,15 +109,12 @@ def _execute(cfg: Any, target: Path, jobs: int | None) -> Path:
     """Run a loaded config into a new folder under `target` (or resume the run in folder `target` when cfg is None)
     with a progress display; on Ctrl-C or SIGTERM say where the kept rows are and how to resume, and exit."""
     from mwurl_cli import signals
-    from mwurl_cli.results import read_manifest
-    from mwurl_cli.runner import Interrupted, load_run_config, plan_tasks, resume_experiment, run_experiment
+    from mwurl_cli.runner import Interrupted, plan_tasks, resumable, resume_experiment, run_experiment
 
     if jobs is not None and jobs < 1:
         raise MwurlError(f"--jobs {jobs}: must be at least 1")
     command = shlex.join(["mwurl", *sys.argv[1:]])
-    if cfg is None:
-        read_manifest(target)
-    loaded = cfg or load_run_config(target)
+    loaded = cfg or resumable(target)[1]
     for warning in loaded.warnings if cfg is not None else ():
         typer.echo(f"warning: {warning}", err=True)
     planned = plan_tasks(loaded)
@@ -127,10 +123,11 @@ def _execute(cfg: Any, target: Path, jobs: int | None) -> Path:
         from mwurl_cli.session import terminal_rater
 
         rater = terminal_rater
-    with _progress(len(planned) * loaded.episodes, len(planned), quiet=rater is not None) as progress:
+    with _progress(len(planned) * loaded.episodes, len(planned), quiet=rater is not None) as progress, \
+            signals.on_urgent(lambda signum: signals.say(_NOTHING_WRITTEN)):
         def urgent(run_dir: Path, signum: int) -> None:
             progress.stop()
-            os.write(2, (_interrupted_line(run_dir) + "\n").encode())
+            signals.say(_interrupted_line(run_dir))
 
         try:
             if cfg is None:
@@ -140,7 +137,7 @@ def _execute(cfg: Any, target: Path, jobs: int | None) -> Path:
             return run_experiment(cfg, target, jobs, command, progress, rater, urgent).run_dir
         except signals.Stop as e:  # before a folder was made
             progress.stop()
-            typer.echo("interrupted before the run started; nothing was written", err=True)
+            typer.echo(_NOTHING_WRITTEN, err=True)
             raise typer.Exit(signals.exit_code(e.signum)) from None
         except Interrupted as e:
             progress.stop()
@@ -152,20 +149,24 @@ def _execute(cfg: Any, target: Path, jobs: int | None) -> Path:
             raise typer.Exit(signals.exit_code(e.signum)) from None
 
 
+_NOTHING_WRITTEN = "interrupted before the run started; nothing was written"
+
+
 def _interrupted_line(run_dir: Path) -> str:
     return (f"interrupted: finished rows are kept in {run_dir} (manifest status: interrupted); "
             f"resume with: mwurl run --resume {shlex.quote(str(run_dir))}")
 
 
 def _after_the_run(run_dir: Path, work: Callable[[], Any]) -> Any:
-    """The summary and figures of a finished run: plain Python, so a signal stops it at once, with one line."""
+    """The summary and figures of a finished run; a signal stops them between steps (per figure), with one line."""
     from mwurl_cli import signals
 
     def urgent(signum: int) -> None:
-        os.write(2, (_finished_line(run_dir) + "\n").encode())
+        signals.say(_finished_line(run_dir))
 
     try:
-        with signals.on_urgent(urgent), signals.interruptible():
+        with signals.on_urgent(urgent):
+            signals.check()
             return work()
     except (signals.Stop, KeyboardInterrupt) as e:
         typer.echo(_finished_line(run_dir), err=True)
@@ -212,10 +213,10 @@ def compare(
         from mwurl_cli import signals
 
         def urgent(signum: int) -> None:
-            os.write(2, (_compare_line(out_dir) + "\n").encode())
+            signals.say(_compare_line(out_dir))
 
         try:
-            with signals.on_urgent(urgent), signals.interruptible():
+            with signals.on_urgent(urgent):
                 result = compare_runs(dirs, out_dir, format)
         except (signals.Stop, KeyboardInterrupt) as e:
             typer.echo(_compare_line(out_dir), err=True)

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from mwurl_cli import signals
 from mwurl_cli.integrity import EarlierFolder
 from mwurl_cli.results import RunData, load_run, write_summary
 from mwurl_cli.stats import bootstrap_ci, final_window, iqm, mann_whitney, probability_of_improvement
@@ -179,13 +180,15 @@ def compare_runs(run_dirs: list[Path], out_dir: Path, fmt: str = "png", plots: b
     notes = []
     for d in run_dirs:
         try:
-            audit_folder(Path(d), values=False, runnable=False)
+            audit_folder(Path(d), runnable=False)
         except EarlierFolder as e:
             notes.append(str(e))
+        signals.check()  # between steps: a Ctrl-C stops the comparison here, never inside a callback
     with FolderLock(out_dir) if any(Path(d).resolve() == Path(out_dir).resolve() for d in run_dirs) else nullcontext():
         runs = [load_run(Path(d)) for d in run_dirs]
         comparison = collect(runs)
         comparison.notes[:0] = notes
+        signals.check()
         return _summarize_into(comparison, out_dir, fmt, plots)
 
 

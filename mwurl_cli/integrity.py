@@ -222,8 +222,8 @@ def read_checkpoint(path: Path, label: str, total_episodes: int) -> Checkpoint:
         raise MwurlError(f"{path}: damaged checkpoint ({e}); {fix}") from None
     if header.get("task") != label:
         raise MwurlError(f"{path}: the checkpoint of {header.get('task')!r}, not of {label!r}; {fix}")
-    if not 0 < episodes < total_episodes:
-        raise MwurlError(f"{path}: checkpoint at episode {episodes}, outside the run's 1..{total_episodes - 1}; {fix}")
+    if not 0 <= episodes < total_episodes:
+        raise MwurlError(f"{path}: checkpoint at episode {episodes}, outside the run's 0..{total_episodes - 1}; {fix}")
     if hashlib.sha256(state).hexdigest() != header.get("state_sha256"):
         raise MwurlError(f"{path}: damaged checkpoint (its state does not match its checksum); {fix}")
     return Checkpoint(episodes, rows, digests, state)

@@ -18,6 +18,7 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from mwurl_cli import signals
 from mwurl_cli.compare import Comparison, Entry, final_returns, seed_curves, seed_evals  # noqa: E402
 from mwurl_cli.config import base_method  # noqa: E402
 from mwurl_cli.maze import CLIFF, GOAL, HOLE, START, WALL, parse_maze  # noqa: E402
@@ -172,9 +173,10 @@ def plot_strategy_weights(feedback: dict[str, np.ndarray], *, ax: Axes | None = 
 
 
 def save_figure(fig: Figure, path: Path) -> Path:
-    """Write a figure; the one place where figures are saved."""
+    """Write a figure; the one place where figures are saved (and where a Ctrl-C stops the drawing)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, bbox_inches="tight", dpi=150)
+    signals.check()
     return path
 
 

@@ -270,12 +270,7 @@ def resume_experiment(run_dir: Path, jobs: int | None = None, command: str = "",
     never interrupted. Returns the result and, per task resumed, the episodes it started from.
     """
     with FolderLock(Path(run_dir), command):
-        manifest = check_manifest(manifest_path(run_dir), read_manifest(run_dir))
-        if manifest["status"] == "complete":
-            raise MwurlError(f"{run_dir}: the run is already complete; nothing to resume")
-        check_identity(run_dir, manifest["identity"])
-        config = load_run_config(run_dir)
-        check_config(config)
+        manifest, config = resumable(run_dir)
         folder = inspect_rows(run_dir, config, manifest)
         for name in folder.files:
             keep_rows(run_dir / name, folder.keep.get(name, {}), folder.finished)
@@ -351,6 +346,18 @@ def inspect_rows(run_dir: Path, config: Config, manifest: dict[str, Any]) -> Fol
                                  "does not match); the file was edited: restore it, or start a new run")
         files[name], keep[name] = scanned, {k: v for k, v in limit.items() if k not in finished}
     return FolderRows(finished, starts, keep, files)
+
+
+def resumable(run_dir: Path) -> tuple[dict[str, Any], Config]:
+    """The manifest and config of a folder that can be resumed: not complete, its manifest of the right shape, its
+    config and mazes as they were when the run started, its config still valid; else one MwurlError."""
+    manifest = check_manifest(manifest_path(run_dir), read_manifest(run_dir))
+    if manifest["status"] == "complete":
+        raise MwurlError(f"{run_dir}: the run is already complete; nothing to resume")
+    check_identity(run_dir, manifest["identity"])
+    config = load_run_config(run_dir)
+    check_config(config)
+    return manifest, config
 
 
 def load_run_config(run_dir: Path) -> Config:

@@ -70,8 +70,9 @@ class TerminalRater:
         prompt = f"rating for round {info.round}/{info.total} [-1..1, s, q, ?]: "
         try:
             if self.interactive:
-                with signals.interruptible():  # waiting for a person: nothing compiled runs, so Ctrl-C acts at once
-                    return self.console.input(prompt)
+                self.console.print(prompt, end="")
+                with signals.interruptible():  # blocked on the person: nothing else runs, so Ctrl-C acts at once
+                    return input()
             print(prompt, end="", flush=True)
             with signals.interruptible():
                 line = self.stdin.readline()

@@ -2,8 +2,8 @@
 
 No exception may be raised inside a compiled call (numba turns it into a `SystemError`) or inside the compiler (it
 is swallowed by a ctypes callback). So the handler only records the signal; the runner calls `check()` between
-kernel calls (chunks are at most about half a second) and stops there. Where nothing compiled can be running, such
-as a prompt waiting for a person, `interruptible()` lets the handler raise at once.
+kernel calls (chunks are at most about half a second) and between figures, and stops there. Around a blocking read
+(a prompt waiting for a person) `interruptible()` lets the handler raise at once.
 
 A second signal does not wait: the callbacks registered with `on_urgent` (the writer marks its manifest
 interrupted and ends its workers; the command prints its one line) run in the handler, and the process exits with
@@ -34,6 +34,7 @@ class _State:
     signum: int | None = None
     installed: bool = False
     immediate: int = 0
+    said: bool = False
     urgent: list[Callable[[int], None]] = []
 
 
@@ -66,7 +67,8 @@ def check() -> None:
 
 @contextmanager
 def interruptible() -> Iterator[None]:
-    """A stretch of plain Python (a prompt, a wait on a queue) where the first signal raises `Stop` at once."""
+    """A blocking read (a prompt waiting for a person) where the first signal raises `Stop` at once. Nothing more:
+    in other Python code the handler may run inside a weakref or GC callback, which swallows the exception."""
     _state.immediate += 1
     try:
         check()
@@ -83,6 +85,13 @@ def on_urgent(callback: Callable[[int], None]) -> Iterator[None]:
         yield
     finally:
         _state.urgent.remove(callback)
+
+
+def say(line: str) -> None:
+    """From an urgent callback: the one line the stopped command prints (the first callback to say wins)."""
+    if not _state.said:
+        _state.said = True
+        os.write(2, (line + "\n").encode("utf-8", "replace"))
 
 
 def exit_code(signum: int) -> int:
@@ -106,7 +115,7 @@ def _handle(signum: int, frame: Any) -> None:
 
 def reset_for_tests() -> None:
     """Forget a recorded signal and restore the default handlers (the test suite runs many commands in one process)."""
-    _state.signum, _state.immediate = None, 0
+    _state.signum, _state.immediate, _state.said = None, 0, False
     if _state.installed:
         signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)

@@ -87,8 +87,8 @@ def test_bad_maze_through_the_cli(tmp_path, maze, words):
     (["--set", "gamma"], "--set gamma: expected KEY=VALUE"),
     (["--set", "dynamics.slip=1"], "dynamics.slip must be a number in [0, 1)"),
     (["--method", "grid-expert"], "--method grid-expert: unknown method"),
-    (["--seeds", "0"], "--seeds: seeds must be a positive count"),
-    (["--episodes", "0"], "--episodes: episodes must be an integer in [1, inf)"),
+    (["--seeds", "0"], "--seeds: seeds must be a count from 1 to 100000"),
+    (["--episodes", "0"], "--episodes: episodes must be an integer in [1, 1e+08]"),
     (["--maze", "nowhere.txt"], "maze file 'nowhere.txt' not found"),
     (["--jobs", "0"], "--jobs 0: must be at least 1"),
 ])
@@ -170,7 +170,7 @@ def test_eta_above_one_half_warns(tmp_path):
 
 def test_missing_files_through_the_cli(tmp_path):
     assert_user_error(mwurl("run", tmp_path / "none.yaml"), "no such config file")
-    assert_user_error(mwurl("check", tmp_path), "is a directory")
+    assert_user_error(mwurl("check", tmp_path), "not a results folder (no manifest.json)")
     assert_user_error(mwurl("show", tmp_path / "none.txt"), "no such maze file")
 
 

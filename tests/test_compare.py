@@ -137,6 +137,7 @@ def test_unfinished_seeds_are_left_out_and_said(run_dir, tmp_path):
     (copy / "episodes.csv").write_text("\n".join(keep) + "\n")
     manifest = json.loads((copy / "manifest.json").read_text())
     manifest["status"] = "interrupted"
+    del manifest["tasks"]["q-learning/open5/seed 2"]  # as a run stopped in that task, before its first checkpoint
     (copy / "manifest.json").write_text(json.dumps(manifest))
     result = compare_runs([copy], copy, plots=False)
     assert any("left out seed 2 of q-learning on open5" in n and "30 of 60 episodes" in n for n in result.notes)

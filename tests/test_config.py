@@ -74,7 +74,7 @@ def test_select_methods():
     ("dynamics: [1]\n", "c.yaml:7:11", "dynamics must be a mapping"),
     ("rewards: {stepp: 1}\n", "c.yaml:7:11", "unknown key 'rewards.stepp'; did you mean 'step'?"),
     ("gama: 0.9\n", "c.yaml:7:1", "unknown key 'gama'; did you mean 'gamma'?"),
-    ("seeds: 0\n", "c.yaml:7:8", "seeds must be a positive count"),
+    ("seeds: 0\n", "c.yaml:7:8", "seeds must be a count from 1 to 100000"),
     ("seeds: [1, 1]\n", "c.yaml:7:8", "twice"),
     ("eval_every: -3\n", "c.yaml:7:13", "eval_every must be"),
 ])
@@ -87,8 +87,8 @@ def test_bad_values_name_the_place(tmp_path, extra, where, words):
 
 
 @pytest.mark.parametrize("text, words", [
-    (BASE.replace("episodes: 20", "episodes: 0"), "episodes must be an integer in [1, inf); got 0"),
-    (BASE.replace("episodes: 20", "episodes: 2.5"), "episodes must be an integer in [1, inf); got 2.5"),
+    (BASE.replace("episodes: 20", "episodes: 0"), "episodes must be an integer in [1, 1e+08]; got 0"),
+    (BASE.replace("episodes: 20", "episodes: 2.5"), "episodes must be an integer in [1, 1e+08]; got 2.5"),
     (BASE.replace("alpha: 0.5", "alpha: 0"), "methods.q-learning.alpha must be a number in (0, 1]"),
     (BASE.replace("alpha: 0.5", "epsilonn: 0.1"), "did you mean 'epsilon'?"),
     (BASE.replace("alpha: 0.5", "epsilon: 1.2"), "methods.q-learning.epsilon must be a number in [0, 1]"),
