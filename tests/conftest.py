@@ -14,6 +14,23 @@ CORRIDOR = "S.G\n"
 GRIDWORLD4 = "GS..\n....\n....\n...G\n"
 
 
+#: Three methods (reward-experts rated by the simulated person), two seeds, a fraction of a second each: the
+#: evaluation at episode 0 comes long before a task's first checkpoint (2 s of compute).
+THREE_METHODS = f"""\
+name: {{name}}
+mazes: [{ROOT}/mazes/open5.txt]
+rewards: {{{{step: -1, goal: 0}}}}
+episodes: 300
+max_steps: 60
+seeds: 2
+eval_every: 20
+methods:
+  q-learning: {{{{alpha: 0.5}}}}
+  grid-experts: {{{{}}}}
+  reward-experts: {{{{feedback_every: 10}}}}
+"""
+
+
 def mwurl_command() -> list[str]:
     """The installed `mwurl` beside this Python, as a user runs it (or `python -m mwurl_cli` without one)."""
     exe = Path(sys.executable).with_name("mwurl")

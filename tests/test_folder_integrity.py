@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, mwurl_command, write
+from conftest import ROOT, THREE_METHODS, mwurl_command, write
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from interruptions import files
@@ -32,19 +32,7 @@ from mwurl_cli.runner import Interrupted, plan_tasks, resume_experiment, run_exp
 
 ENV = {**{k: v for k, v in os.environ.items() if not k.startswith("MWURL_")}, "COLUMNS": "200"}
 
-CONFIG = f"""\
-name: folder
-mazes: [{ROOT}/mazes/open5.txt]
-rewards: {{step: -1, goal: 0}}
-episodes: 300
-max_steps: 60
-seeds: 2
-eval_every: 20
-methods:
-  q-learning: {{alpha: 0.5}}
-  grid-experts: {{}}
-  reward-experts: {{feedback_every: 10}}
-"""
+CONFIG = THREE_METHODS.format(name="folder")
 
 
 def cli(*args: object):

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, mwurl_command, write
+from conftest import ROOT, THREE_METHODS, mwurl_command, write
 from interruptions import _alive_in_session, files, run_schedule
 from typer.testing import CliRunner
 
@@ -35,20 +35,7 @@ methods:
   grid-experts: {{}}
 """
 
-#: Three methods, short; the evaluation at episode 0 comes long before the first checkpoint (2 s of compute).
-SHORT = f"""\
-name: short
-mazes: [{ROOT}/mazes/open5.txt]
-rewards: {{step: -1, goal: 0}}
-episodes: 300
-max_steps: 60
-seeds: 2
-eval_every: 20
-methods:
-  q-learning: {{alpha: 0.5}}
-  grid-experts: {{}}
-  reward-experts: {{feedback_every: 10}}
-"""
+SHORT = THREE_METHODS.format(name="short")
 
 
 def start(*args: str, out: Path) -> subprocess.Popen:
