@@ -109,24 +109,23 @@ def build_mdp(maze: Maze, dynamics: Dynamics | None = None, rewards: Rewards | N
 
 
 def _move(maze: Maze, cell: tuple[int, int], d: int, dynamics: Dynamics) -> tuple[tuple[int, int], int]:
-    """Where a move in direction d from `cell` ends, and its event; wind pushes up after a move into a free cell."""
+    """Where a move in direction d from `cell` ends, and its event.
+
+    With wind, as in Sutton & Barto's Example 6.5: the move, then a push up by the wind of the column the move
+    started in, as one displacement; the border (and, beyond the book, a wall) stops the push where it stands. Only
+    the cell landed on counts: a goal, hole or cliff the move entered or the push passed through does not end the
+    step there, so a move into the goal that the wind blows onward does not reach it."""
     r, c = cell
     nr, nc = r + MOVES[d][0], c + MOVES[d][1]
-    kind = maze.cell(nr, nc)
-    if kind == WALL:
-        nr, nc, ev = r, c, EVENT_BUMP
-    else:
-        ev = {GOAL: EVENT_GOAL, HOLE: EVENT_HOLE, CLIFF: EVENT_CLIFF}.get(kind, EVENT_NONE)
-    if ev in (EVENT_NONE, EVENT_BUMP) and dynamics.wind is not None:
-        for _ in range(dynamics.wind[c]):
-            kind = maze.cell(nr - 1, nc)
-            if kind == WALL:
-                break
-            nr -= 1
-            if kind in (GOAL, HOLE, CLIFF):
-                ev = {GOAL: EVENT_GOAL, HOLE: EVENT_HOLE, CLIFF: EVENT_CLIFF}[kind]
-                break
-    return (nr, nc), ev
+    bumped = maze.cell(nr, nc) == WALL
+    if bumped:
+        nr, nc = r, c
+    for _ in range(dynamics.wind[c] if dynamics.wind is not None else 0):
+        if maze.cell(nr - 1, nc) == WALL:
+            break
+        nr -= 1
+    events = {GOAL: EVENT_GOAL, HOLE: EVENT_HOLE, CLIFF: EVENT_CLIFF}
+    return (nr, nc), events.get(maze.cell(nr, nc), EVENT_BUMP if bumped else EVENT_NONE)
 
 
 def _reward_of(ev: int, rewards: Rewards) -> float:

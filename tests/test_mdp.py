@@ -10,6 +10,8 @@ from mwurl_cli.maze import load_maze, parse_maze
 from mwurl_cli.mdp import (
     EVENT_BUMP,
     EVENT_CLIFF,
+    EVENT_HOLE,
+    EVENT_NONE,
     Dynamics,
     Rewards,
     build_mdp,
@@ -20,7 +22,7 @@ from mwurl_cli.mdp import (
     value_iteration,
 )
 
-RIGHT, DOWN, UP = 1, 2, 0
+UP, RIGHT, DOWN, LEFT = 0, 1, 2, 3
 
 
 @pytest.mark.parametrize("path", MAZES, ids=lambda p: p.stem)
@@ -76,6 +78,37 @@ def test_wind_pushes_up_from_the_starting_column():
     mid = mdp.state_of_cell[2, 1]
     assert tuple(mdp.cells[mdp.next_state[mid, RIGHT, 0]]) == (1, 2)  # column 1 pushes up by one
     assert tuple(mdp.cells[mdp.next_state[mdp.state_of_cell[2, 2], UP, 0]]) == (0, 2)  # stopped by the border
+
+
+WINDY = (0, 0, 0, 1, 1, 1, 2, 2, 1, 0)
+
+
+def test_the_windy_gridworld_is_sutton_and_bartos_example_6_5():
+    """15 steps at best (the book's figure); the epsilon-greedy (0.1) policy of Q* takes 17.05 steps on average
+    (the book: about 17)."""
+    mdp = build_mdp(load_maze(ROOT / "mazes" / "windy.txt"), Dynamics(wind=WINDY), Rewards(step=-1, goal=-1))
+    assert optimal_values(mdp, 1.0, 200)[0][mdp.start] == pytest.approx(-15, abs=1e-12)
+    assert optimal_values(mdp, 0.99, 200)[0][mdp.start] == pytest.approx(-13.994165, abs=1e-6)
+    _, q = optimal_values(mdp, 1.0, 2000)
+    best = np.isclose(q, q.max(axis=1, keepdims=True), atol=1e-9)
+    policy = 0.9 * best / best.sum(axis=1, keepdims=True) + 0.1 / 4
+    assert -evaluate_policy(mdp, policy, 1.0, 100_000).value == pytest.approx(17.05, abs=0.005)
+
+
+def test_wind_blows_past_the_goal_and_only_the_cell_landed_on_counts():
+    """Wind (0, 1, 2, 3) by column, read where the move starts; walls stop a push as the border does."""
+    mdp = build_mdp(parse_maze("....\n..#G\n....\nSHGH\n"), Dynamics(wind=(0, 1, 2, 3)))
+
+    def step(r: int, c: int, a: int) -> tuple[tuple[int, int], int]:
+        s = mdp.state_of_cell[r, c]
+        return tuple(int(x) for x in mdp.cells[mdp.next_state[s, a, 0]]), int(mdp.event[s, a, 0])
+
+    assert step(3, 0, RIGHT) == ((3, 1), EVENT_HOLE)  # no wind in column 0: into the hole
+    assert step(2, 1, DOWN) == ((2, 1), EVENT_NONE)  # into the hole, blown back out of it
+    assert step(2, 2, DOWN) == ((2, 2), EVENT_NONE)  # into the goal, blown onward (the wall above stops the push)
+    assert step(2, 2, UP) == ((2, 2), EVENT_BUMP)  # a bump; the wall stops the push too
+    assert step(2, 3, DOWN) == ((0, 3), EVENT_NONE)  # pushed through the goal at (1, 3) to the border: not reached
+    assert step(2, 1, UP) == ((0, 1), EVENT_NONE)  # the move and the push add up
 
 
 def test_cliff_teleports_or_terminates():
