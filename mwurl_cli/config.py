@@ -286,7 +286,12 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
                          f"steps per task; at most {STEPS_MAX:.0e}")
     warnings = tuple(
         f"{where.value(('methods', name, 'eta'))}: methods.{name}.eta = {params.eta:g} is above 1/2, where the regret "
-        "bound of the paper's Theorem 1 no longer holds" for name, params in methods if getattr(params, "eta", 0) > 0.5)
+        "bound of the linear rule (the paper's Theorem 1) no longer holds; update: exp keeps its bound up to 1"
+        for name, params in methods if getattr(params, "eta", 0) > 0.5 and getattr(params, "update", "") == "linear")
+    if settings.gamma == 1.0 and rewards.step >= 0:
+        warnings += (f"{where.value(('gamma',))}: gamma = 1 with no cost per step (rewards.step = {rewards.step:g}): "
+                     "every action that does not end the episode badly is optimal in the long run, so a learner's "
+                     "greedy policy need not head for the goal; use gamma < 1 (such as 0.99) or a negative step reward",)
     return Config(mazes=mazes, dynamics=dynamics, rewards=rewards, seeds=seeds, methods=tuple(methods),
                   source=where.source, warnings=warnings, **dataclasses.asdict(settings))
 

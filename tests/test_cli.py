@@ -162,10 +162,26 @@ def test_maze_too_large_for_enumerated_policy_experts(tmp_path):
         assert_user_error(mwurl(command, config), "maze10.txt: maze10 has", "4^", "update: exp")
 
 
-def test_eta_above_one_half_warns(tmp_path):
+def test_eta_above_one_half_warns_for_the_linear_rule_only(tmp_path):
     config = write(tmp_path / "c.yaml", f"mazes: [{ROOT}/mazes/tiny.txt]\nmethods: {{grid-experts: {{eta: 0.7}}}}\n")
     result = mwurl("check", config)
     assert result.exit_code == 0 and "warning: " in result.output and "eta = 0.7 is above 1/2" in result.output
+    exp = write(tmp_path / "e.yaml", f"mazes: [{ROOT}/mazes/tiny.txt]\nmethods: {{grid-experts: {{eta: 0.7, update: exp}}}}\n")
+    assert "warning" not in mwurl("check", exp).output
+
+
+@pytest.mark.parametrize("settings, warned", [
+    ("rewards: {step: 0, goal: 1}\n", True),
+    ("rewards: {step: 0, goal: 1}\ngamma: 0.99\n", False),
+    ("rewards: {step: -1, goal: 0}\n", False),
+])
+def test_gamma_one_without_a_step_cost_warns_in_check_and_run(tmp_path, settings, warned):
+    config = write(tmp_path / "c.yaml", f"mazes: [{ROOT}/mazes/open5.txt]\nepisodes: 5\n{settings}"
+                   "methods: {q-learning: {}}\n")
+    for args in (["check", config], ["run", config, "--out", tmp_path / "out"]):
+        result = mwurl(*args)
+        assert result.exit_code == 0, result.output
+        assert ("gamma = 1 with no cost per step" in result.output) == warned, result.output
 
 
 def test_missing_files_through_the_cli(tmp_path):

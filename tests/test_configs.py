@@ -18,3 +18,10 @@ def test_windy_q_learning_finds_the_optimum_in_every_seed_and_returns_about_17(t
     episodes = read_csv(run_dir / "episodes.csv")
     late = (episodes["method"] == "q-learning") & (episodes["episode"] >= 270)
     assert -18.5 < episodes["return"][late].mean() < -16.5  # the epsilon-greedy policy of Q* takes 17.05 steps
+
+
+def test_frozenlake_q_learning_reaches_the_goal_in_every_seed(tmp_path):
+    run_dir = run_experiment(load_config(ROOT / "configs" / "q-learning.yaml"), tmp_path, jobs=2).run_dir
+    evals = read_csv(run_dir / "evals.csv")
+    last = evals["episode"] == 30000
+    assert last.sum() == 4 and np.all(evals["success"][last] > 0.75)
