@@ -23,6 +23,10 @@ SetOption = Annotated[list[str] | None, typer.Option(
     "--set", metavar="KEY=VALUE", help="Override a config value by its dotted key, e.g. --set methods.q-learning.alpha=0.2 (repeatable).")]
 
 
+WideOption = Annotated[bool, typer.Option(
+    "--wide", help="Print every column of the summary table, however wide the terminal (all are in summary.csv).")]
+
+
 def _user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
     """Turn MwurlError into one `error:` line on stderr and exit code 2; anything else is a bug and keeps its traceback."""
     @functools.wraps(fn)
@@ -59,6 +63,7 @@ def run(
     jobs: Annotated[int | None, typer.Option(help="Worker processes (default: all cores); never changes a result.")] = None,
     resume: Annotated[Path | None, typer.Option(help="Finish an interrupted run (or a paused human session) in its results folder, exactly as if it had never stopped.")] = None,
     feedback: Annotated[str | None, typer.Option(help="Who rates reward-experts: human (you, at this terminal), oracle or replay; overrides the config.")] = None,
+    wide: WideOption = False,
 ) -> None:
     """Run every method of CONFIG on its mazes and seeds; write CSV logs to a new results folder and print a summary."""
     from mwurl_cli.compare import compare_runs
@@ -81,7 +86,7 @@ def run(
             cfg = _with_feedback(cfg, feedback)
         run_dir = _execute(cfg, out, jobs)
     summary = _after_the_run(run_dir, lambda: compare_runs([run_dir], run_dir, plots=False))
-    _print_summary(summary.rows, "means over seeds, with 95% percentile-bootstrap intervals")
+    _print_summary(summary.rows, "means over seeds, with 95% percentile-bootstrap intervals", wide)
     typer.echo(f"results: {run_dir}")
 
 
@@ -186,6 +191,7 @@ def compare(
     format: Annotated[str, typer.Option("--format", help="Figure file format: png, svg or pdf.")] = "png",
     jobs: Annotated[int | None, typer.Option(help="Worker processes for a config (default: all cores).")] = None,
     set_: SetOption = None,
+    wide: WideOption = False,
 ) -> None:
     """Run every method of CONFIG on the same mazes and seeds (or load finished RESULTS_DIRs), then write
     summary.csv and plots/ with learning curves, exact values, final performance and per-method figures."""
@@ -223,7 +229,7 @@ def compare(
             raise typer.Exit(signals.exit_code(getattr(e, "signum", 2))) from None
     for note in result.notes:
         typer.echo(f"note: {note}", err=True)
-    _print_summary(result.rows, "means over seeds, with 95% percentile-bootstrap intervals")
+    _print_summary(result.rows, "means over seeds, with 95% percentile-bootstrap intervals", wide)
     typer.echo(f"summary: {result.summary}")
     for path in result.figures:
         typer.echo(f"figure: {path}")
@@ -396,48 +402,72 @@ class _progress:
         self.reporter.stop()
 
 
-def _print_summary(rows: list[dict[str, Any]], title: str) -> None:
-    """The summary table: per maze and method, the best of each column marked with *."""
-    import math
+#: The summary table's columns, most important first: (header, row key marked * where best, higher is better).
+SUMMARY_COLUMNS = (
+    ("maze", None, False), ("method", None, False), ("value", "value", True), ("optimal", None, False),
+    ("gap", "gap", False), ("success", "success", True), ("final return", "final_return", True),
+    ("95% CI", None, False), ("seeds", None, False), ("gap/first", None, False), ("to 5%", "episodes_to_5pct", False),
+    ("IQM", "final_return_iqm", True), ("p vs best", None, False), ("steps/s", "steps_per_second", True),
+    ("time s", None, False),
+)
+
+
+def _print_summary(rows: list[dict[str, Any]], title: str, wide: bool = False) -> None:
+    """The summary table: per maze and method, the best of each column marked with *; on a terminal only the
+    columns that fit its width, most important first (never a cut number), and a line naming the others."""
+    import textwrap
 
     from rich.console import Console
     from rich.table import Table
+    from rich.text import Text
 
-    def best(rows_of_maze: list[dict[str, Any]], key: str, high: bool) -> set[str]:
-        vals = [r[key] for r in rows_of_maze if not math.isnan(r[key]) and not math.isinf(r[key])]
-        if len(rows_of_maze) < 2 or not vals:
-            return set()
-        target = max(vals) if high else min(vals)
-        return {r["method"] for r in rows_of_maze if r[key] == target}
+    cells = _summary_cells(rows)
+    widths = [max([len(h), *(len(r[i][0]) for r in cells)]) for i, (h, _, _) in enumerate(SUMMARY_COLUMNS)]
+    tty = sys.stdout.isatty()
+    width = Console().width if tty else 10_000
+    shown = len(SUMMARY_COLUMNS) if wide or not tty else 2
+    while shown < len(SUMMARY_COLUMNS) and sum(w + 3 for w in widths[: shown + 1]) + 1 <= width:
+        shown += 1
+    table = Table(title=title, title_justify="left")
+    for header, _, _ in SUMMARY_COLUMNS[:shown]:
+        table.add_column(header, justify="left" if header in ("maze", "method") else "right", no_wrap=True)
+    for row in cells:
+        table.add_row(*(Text(text, style="bold" if best else "") for text, best in row[:shown]))
+    console = Console(width=max(width, sum(w + 3 for w in widths[:shown]) + 1)) if tty else Console(width=10_000)
+    console.print(table)
+    wrap = (lambda t: textwrap.fill(t, width)) if tty else (lambda t: t)
+    if shown < len(SUMMARY_COLUMNS):
+        rest = ", ".join(h for h, _, _ in SUMMARY_COLUMNS[shown:])
+        typer.echo(wrap(f"not shown at this width: {rest} (all of them in summary.csv; --wide prints every column)"))
+    typer.echo(wrap("value, gap, success: exact, of the policy evaluated at the last evaluation point; final return: "
+                    "mean over seeds of the last 10% of episodes, with its 95% bootstrap interval; to 5%: median "
+                    "episodes until the gap is within 5% of |optimal|; p vs best: two-sided Mann-Whitney U on the "
+                    "seeds' final returns; * marks the best of a column"))
+
+
+def _summary_cells(rows: list[dict[str, Any]]) -> list[list[tuple[str, bool]]]:
+    """Each row of the summary as (text, best of its maze) per column of SUMMARY_COLUMNS."""
+    import math
 
     def fmt(x: float, digits: int = 4) -> str:
         return "never" if math.isinf(x) else "-" if math.isnan(x) else f"{x:.{digits}g}"
 
-    table = Table(title=title, title_justify="left")
-    columns = ("maze", "method", "seeds", "final return [95% CI]", "IQM", "value", "optimal", "gap", "gap/first",
-               "success", "to 5%", "steps/s", "time s", "p vs best")
-    for col in columns:
-        table.add_column(col, justify="left" if col in ("maze", "method") else "right")
-    marks = {"final_return": True, "final_return_iqm": True, "value": True, "gap": False, "success": True,
-             "episodes_to_5pct": False, "steps_per_second": True}
+    out = []
     for maze in dict.fromkeys(r["maze"] for r in rows):
         group = [r for r in rows if r["maze"] == maze]
-        winners = {key: best(group, key, high) for key, high in marks.items()}
-
-        def cell(r: dict[str, Any], key: str, text: str, winners: dict[str, set[str]] = winners) -> str:
-            return f"[bold]{text}*[/bold]" if r["method"] in winners.get(key, ()) else text
-
+        winners = {}
+        for _, key, high in SUMMARY_COLUMNS:
+            vals = [r[key] for r in group if key and math.isfinite(r[key])]
+            if key and len(group) > 1 and vals:
+                target = max(vals) if high else min(vals)
+                winners[key] = {r["method"] for r in group if r[key] == target}
         for r in group:
-            ci = "no interval (1 seed)" if math.isnan(r["final_return_lo"]) else f"[{fmt(r['final_return_lo'])}, {fmt(r['final_return_hi'])}]"
             reach = fmt(r["episodes_to_5pct"]) + ("" if r["reached_5pct"] == r["seeds"] else f" ({r['reached_5pct']}/{r['seeds']})")
-            p = "best" if r["best"] else fmt(r["p_vs_best"], 2)
-            table.add_row(maze, r["method"], str(r["seeds"]), cell(r, "final_return", f"{fmt(r['final_return'])} {ci}"),
-                          cell(r, "final_return_iqm", fmt(r["final_return_iqm"])), cell(r, "value", fmt(r["value"])),
-                          fmt(r["optimal"]), cell(r, "gap", fmt(r["gap"])), f"{100 * r['gap_vs_first']:.1f}%",
-                          cell(r, "success", f"{r['success']:.3f}"), cell(r, "episodes_to_5pct", reach),
-                          cell(r, "steps_per_second", fmt(r["steps_per_second"], 3)), fmt(r["wall_seconds"], 3), p)
-    console = Console() if sys.stdout.isatty() else Console(width=200)
-    console.print(table)
-    typer.echo("final return: mean over seeds of the last 10% of episodes; value, gap, success: exact, at the last "
-               "evaluation; to 5%: median episodes until the gap is within 5% of |optimal|; p vs best: two-sided "
-               "Mann-Whitney U on the seeds' final returns; * marks the best of a column")
+            ci = "no interval (1 seed)" if math.isnan(r["final_return_lo"]) else f"[{fmt(r['final_return_lo'])}, {fmt(r['final_return_hi'])}]"
+            texts = [maze, r["method"], fmt(r["value"]), fmt(r["optimal"]), fmt(r["gap"]), f"{r['success']:.3f}",
+                     fmt(r["final_return"]), ci, str(r["seeds"]), f"{100 * r['gap_vs_first']:.1f}%", reach,
+                     fmt(r["final_return_iqm"]), "best" if r["best"] else fmt(r["p_vs_best"], 2),
+                     fmt(r["steps_per_second"], 3), fmt(r["wall_seconds"], 3)]
+            best = [bool(key) and r["method"] in winners.get(key, ()) for _, key, _ in SUMMARY_COLUMNS]
+            out.append([(t + ("*" if b else ""), b) for t, b in zip(texts, best, strict=True)])
+    return out

@@ -210,3 +210,40 @@ def test_quickstart_through_the_installed_command(tmp_path):
     assert set(rows) >= {"q-learning", "actor-critic", "policy-experts", "grid-experts", "reward-experts"}
     assert (run_dir / "plots" / "maze10-learning.png").is_file()
     assert "q-learning" in done.stdout and "maze10" in done.stdout and "figure: " in done.stdout
+
+
+@pytest.mark.parametrize("columns", [80, 120])
+def test_the_summary_table_is_readable_in_a_terminal_of_any_width(tmp_path, columns):
+    """In a real terminal: the columns that fit, most important first, never a cut number, and where the rest is."""
+    import re
+
+    import pexpect
+
+    config = write(tmp_path / "c.yaml", f"name: t\nmazes: [{ROOT}/mazes/open5.txt]\nepisodes: 40\nseeds: 3\n"
+                   "methods:\n  q-learning: {}\n  policy-experts@exp: {update: exp}\n")
+    cmd = mwurl_command()
+    env = {**os.environ, "COLUMNS": str(columns), "LINES": "40", "TERM": "xterm"}
+    runs = {}
+    for wide in (False, True):
+        child = pexpect.spawn(cmd[0], [*cmd[1:], "run", str(config), "--out", str(tmp_path / "out"),
+                                       *(["--wide"] if wide else [])], env=env, encoding="utf-8", timeout=120,
+                              dimensions=(40, columns))
+        child.expect(pexpect.EOF)
+        child.close()
+        assert child.exitstatus == 0
+        text = re.sub(r"\x1b\[[0-9;?]*[a-zA-Z]", "", child.before).replace("\r", "")
+        runs[wide] = text[text.index("means over seeds"):]
+    table = [line for line in runs[False].splitlines() if line[:1] in "┏┃┡│└"]
+    assert table and all(len(line) <= columns for line in table)
+    assert "…" not in runs[False] and "…" not in runs[True]
+    header = table[1]
+    for name in ("maze", "method", "value", "optimal", "gap", "success"):
+        assert name in header
+    (run_dir,) = list((tmp_path / "out").iterdir())[:1]
+    summary = list(csv.DictReader(open(run_dir / "summary.csv")))
+    for row in summary:  # every deployed value is printed whole
+        assert f"{float(row['value']):.4g}" in runs[False]
+    every = all(name in header for name in ("IQM", "p vs best", "steps/s", "time s"))
+    assert ("not shown at this width:" in runs[False]) == (not every)
+    assert not every or columns > 80  # at 80 columns some must go
+    assert "not shown" not in runs[True] and "time s" in runs[True]
