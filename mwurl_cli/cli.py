@@ -405,7 +405,8 @@ class _progress:
 #: The summary table's columns, most important first: (header, row key marked * where best, higher is better).
 SUMMARY_COLUMNS = (
     ("maze", None, False), ("method", None, False), ("value", "value", True), ("optimal", None, False),
-    ("gap", "gap", False), ("success", "success", True), ("final return", "final_return", True),
+    ("gap", "gap", False), ("success", "success", True), ("stationary", None, False),
+    ("final return", "final_return", True),
     ("95% CI", None, False), ("seeds", None, False), ("gap/first", None, False), ("to 5%", "episodes_to_5pct", False),
     ("IQM", "final_return_iqm", True), ("p vs best", None, False), ("steps/s", "steps_per_second", True),
     ("time s", None, False),
@@ -439,7 +440,9 @@ def _print_summary(rows: list[dict[str, Any]], title: str, wide: bool = False) -
     if shown < len(SUMMARY_COLUMNS):
         rest = ", ".join(h for h, _, _ in SUMMARY_COLUMNS[shown:])
         typer.echo(wrap(f"not shown at this width: {rest} (all of them in summary.csv; --wide prints every column)"))
-    typer.echo(wrap("value, gap, success: exact, of the policy evaluated at the last evaluation point; final return: "
+    typer.echo(wrap("value, gap, success: exact, of the policy evaluated at the last evaluation point; optimal: the "
+                    "best over all policies, which may act differently as the end nears; stationary: the value of "
+                    "the greedy policy of Q*, what a stationary learner can reach; final return: "
                     "mean over seeds of the last 10% of episodes, with its 95% bootstrap interval; to 5%: median "
                     "episodes until the gap is within 5% of |optimal|; p vs best: two-sided Mann-Whitney U on the "
                     "seeds' final returns; * marks the best of a column"))
@@ -465,6 +468,7 @@ def _summary_cells(rows: list[dict[str, Any]]) -> list[list[tuple[str, bool]]]:
             reach = fmt(r["episodes_to_5pct"]) + ("" if r["reached_5pct"] == r["seeds"] else f" ({r['reached_5pct']}/{r['seeds']})")
             ci = "no interval (1 seed)" if math.isnan(r["final_return_lo"]) else f"[{fmt(r['final_return_lo'])}, {fmt(r['final_return_hi'])}]"
             texts = [maze, r["method"], fmt(r["value"]), fmt(r["optimal"]), fmt(r["gap"]), f"{r['success']:.3f}",
+                     fmt(r["stationary"]),
                      fmt(r["final_return"]), ci, str(r["seeds"]), f"{100 * r['gap_vs_first']:.1f}%", reach,
                      fmt(r["final_return_iqm"]), "best" if r["best"] else fmt(r["p_vs_best"], 2),
                      fmt(r["steps_per_second"], 3), fmt(r["wall_seconds"], 3)]

@@ -122,6 +122,7 @@ def summarize(comparison: Comparison, seed: int = 0) -> list[dict[str, Any]]:
             _, values = seed_evals(e, "value")
             _, success = seed_evals(e, "success")
             _, optimal = seed_evals(e, "optimal")
+            _, stationary = seed_evals(e, "stationary")
             opt = float(optimal[0, -1])
             reach = [points[np.argmax(g <= NEAR * abs(opt) + 1e-12)] if (g <= NEAR * abs(opt) + 1e-12).any() else math.inf
                      for g in gaps]
@@ -132,7 +133,8 @@ def summarize(comparison: Comparison, seed: int = 0) -> list[dict[str, Any]]:
                 "maze": maze, "method": e.label, "seeds": len(e.seeds), "episodes": int(points[-1]),
                 "final_return": float(f.mean()), "final_return_lo": lo, "final_return_hi": hi,
                 "final_return_iqm": float(iqm(f)),
-                "value": float(values[:, -1].mean()), "optimal": opt, "gap": float(gaps[:, -1].mean()),
+                "value": float(values[:, -1].mean()), "optimal": opt, "stationary": float(stationary[0, -1]),
+                "gap": float(gaps[:, -1].mean()),
                 "gap_vs_first": float(gaps[:, -1].mean() / gaps[:, 0].mean()) if gaps[:, 0].mean() > 0 else 0.0,
                 "success": float(success[:, -1].mean()),
                 "episodes_to_5pct": float(np.median(reach)), "reached_5pct": int(np.isfinite(reach).sum()),

@@ -21,7 +21,7 @@ EPISODES_CSV, EVALS_CSV, MANIFEST, CONFIG_YAML, SUMMARY_CSV = (
     "episodes.csv", "evals.csv", "manifest.json", "config.yaml", "summary.csv")
 KEY_COLUMNS = ("method", "maze", "seed", "episode")
 EPISODE_COLUMNS = (*KEY_COLUMNS, "return", "discounted_return", "steps", "goal")
-EVAL_COLUMNS = (*KEY_COLUMNS, "value", "success", "optimal", "gap")
+EVAL_COLUMNS = (*KEY_COLUMNS, "value", "success", "optimal", "gap", "stationary")
 INTEGER_COLUMNS = ("seed", "episode", "steps", "goal", "round", "state", "row", "col")
 TEXT_COLUMNS = ("method", "maze", "metric", "strategy", "time")
 OPTIONAL_COLUMNS = ("rating",)  # may be empty: a skipped round

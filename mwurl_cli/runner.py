@@ -38,7 +38,7 @@ from mwurl_cli.integrity import (
     write_checkpoint,
 )
 from mwurl_cli.maze import load_maze
-from mwurl_cli.mdp import TabularMDP, build_mdp, evaluate_policy, optimal_values
+from mwurl_cli.mdp import TabularMDP, build_mdp, evaluate_policy, optimal_values, stationary_reference
 from mwurl_cli.methods import EPISODE_FIELDS, REGISTRY, Setting
 from mwurl_cli.pool import run_pool
 from mwurl_cli.results import (
@@ -157,6 +157,7 @@ def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | 
         done = start[0]
         restore_state(method, mdp, start[1])
     optimal = float(optimal_values(mdp, config.gamma, config.max_steps)[0][mdp.start])
+    stationary = float(stationary_reference(mdp, config.gamma, config.max_steps))
     key = (task.method, task.maze.stem, task.seed)
     steps, busy, since = 0, 0.0, 0.0
     evals = set(eval_points(config))
@@ -192,7 +193,8 @@ def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | 
         if point in evals:
             policy = method.policy()
             ev = evaluate_policy(mdp, policy, config.gamma, config.max_steps)
-            emit("evals", (format_rows([(*key, done, ev.value, ev.success_probability, optimal, optimal - ev.value)]), 1))
+            row = (*key, done, ev.value, ev.success_probability, optimal, optimal - ev.value, stationary)
+            emit("evals", (format_rows([row]), 1))
         due = since >= CHECKPOINT_SECONDS or (point in syncs and getattr(method, "checkpoint_always", False))
         if due and done < config.episodes:
             emit("checkpoint", (done, save_state(method, mdp)))

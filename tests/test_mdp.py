@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from conftest import CORRIDOR, GRIDWORLD4, MAZES, ROOT
@@ -18,6 +20,7 @@ from mwurl_cli.mdp import (
     evaluate_policy,
     greedy_policy,
     optimal_values,
+    stationary_reference,
     uniform_policy,
     value_iteration,
 )
@@ -159,6 +162,23 @@ def test_values_alone_are_the_same_values(path):
         alone = evaluate_policy(mdp, pi, 0.97, 60, success=False)
         np.testing.assert_array_equal(alone.values, full.values)
         assert not alone.success.any() and full.success.any()
+
+
+def test_the_stationary_reference_is_what_a_stationary_policy_can_reach():
+    """FrozenLake 4x4, 100 steps: the best of the 4^11 stationary deterministic policies reaches the goal with
+    probability 0.740165 (brute force), the non-stationary optimum 0.744190; on the tiny maze, the best of its 256
+    deterministic policies, enumerated here."""
+    lake = build_mdp(load_maze(ROOT / "mazes" / "frozenlake4.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0))
+    assert stationary_reference(lake, 1.0, 100) == pytest.approx(0.740165, abs=5e-7)
+    assert optimal_values(lake, 1.0, 100)[0][lake.start] == pytest.approx(0.744190, abs=5e-7)
+    tiny = build_mdp(load_maze(ROOT / "mazes" / "tiny.txt"), Dynamics(slip=0.2), Rewards(step=-1, goal=0, hole=-10))
+    live = np.flatnonzero(~tiny.terminal)
+    best = -np.inf
+    for actions in itertools.product(range(4), repeat=len(live)):
+        policy = np.full((tiny.n_states, 4), 0.25)
+        policy[live] = np.eye(4)[list(actions)]
+        best = max(best, evaluate_policy(tiny, policy, 0.95, 50).value)
+    assert stationary_reference(tiny, 0.95, 50) == pytest.approx(best, abs=1e-9)
 
 
 def test_value_iteration_matches_long_finite_horizon():

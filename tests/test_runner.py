@@ -33,7 +33,8 @@ def test_results_folder_layout(small_config, tmp_path):
     assert yaml.safe_load((run_dir / "config.yaml").read_text())["episodes"] == 40
     episodes = read_csv(run_dir / "episodes.csv", ("method", "maze", "seed", "episode", "return"))
     assert len(episodes["episode"]) == 3 * 40
-    evals = read_csv(run_dir / "evals.csv", ("method", "maze", "seed", "episode", "value", "success", "optimal", "gap"))
+    evals = read_csv(run_dir / "evals.csv", ("method", "maze", "seed", "episode", "value", "success", "optimal", "gap",
+                                                    "stationary"))
     assert sorted(set(evals["episode"].tolist())) == [0, 10, 20, 30, 40]
     assert (evals["gap"] >= -1e-9).all() and (evals["optimal"] == -7).all()  # 8 moves, the last into the goal pays 0
 
