@@ -85,7 +85,7 @@ def schedule(seed: int, n: int, wall: dict[str, float]) -> list[Trial]:
         total = wall[f"{command}-{jobs}"]
         where = rng.random()
         delay = (rng.uniform(PYTHON_START, 0.4) if where < 0.15 else
-                 rng.uniform(max(0.0, total - 1.2), total + 0.3) if where > 0.75 else rng.uniform(0.4, total))
+                 rng.uniform(max(0.0, total - 1.2), total) if where > 0.75 else rng.uniform(0.4, total))
         trials.append(Trial(sig, round(delay, 3), jobs, command))
     return trials
 

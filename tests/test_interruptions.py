@@ -75,6 +75,25 @@ def test_ctrl_c_during_compiled_calls_with_one_job_stops_cleanly(tmp_path, momen
     assert json.loads((folder_of(tmp_path / "out") / "manifest.json").read_text())["status"] == "interrupted"
 
 
+def test_ctrl_c_while_kernels_compile_from_an_empty_cache_is_not_swallowed(tmp_path):
+    """Defect 6, compilation: the signal is acted on once the kernel being compiled is done (up to about 3 s here);
+    it is neither lost nor a traceback, and the run resumes."""
+    config = write(tmp_path / "short.yaml", SHORT)
+    env = {**ENV, "NUMBA_CACHE_DIR": str(tmp_path / "empty-cache")}
+    proc = subprocess.Popen([*mwurl_command(), "run", str(config), "--out", str(tmp_path / "out"), "--jobs", "1"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    time.sleep(1.5)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Exception ignored" not in err
+    line = one_line(err)
+    if "resume with" in line:
+        done = subprocess.run([*mwurl_command(), "run", "--resume", str(folder_of(tmp_path / "out"))],
+                              capture_output=True, text=True, env=ENV)
+        assert done.returncode == 0, done.stderr
+
+
 def test_resume_before_the_first_checkpoint_writes_no_row_twice(tmp_path):
     """Defect 2: a task stopped after its evaluation at episode 0 but before any checkpoint, at the default period."""
     config = write(tmp_path / "short.yaml", SHORT)
