@@ -191,6 +191,7 @@ def test_resume_refuses_an_edited_config(stopped, old, new, words):
     path.write_text(text.replace(old, new, 1))
     before = snapshot(stopped)
     refused(cli("run", "--resume", stopped), f"{path}: ", words)
+    refused(cli("check", stopped), f"{path}: ", words)
     assert snapshot(stopped) == before
 
 
@@ -199,6 +200,7 @@ def test_resume_refuses_an_edited_maze(stopped):
     maze.write_text(maze.read_text().replace(".", "#", 1))
     before = snapshot(stopped)
     refused(cli("run", "--resume", stopped), f"{maze}: changed since the run started")
+    refused(cli("check", stopped), f"{maze}: changed since the run started")
     assert snapshot(stopped) == before
 
 
@@ -222,6 +224,7 @@ def test_resume_refuses_rows_that_are_not_all_there(stopped, edit, words):
     edit(stopped)
     before = snapshot(stopped)
     refused(cli("run", "--resume", stopped), words)
+    refused(cli("check", stopped), words)
     assert snapshot(stopped) == before
 
 
@@ -270,8 +273,8 @@ def test_damaged_state_is_one_line_and_nothing_is_rewritten(stopped, edit, words
     edit(stopped)
     before = snapshot(stopped)
     refused(cli("run", "--resume", stopped), words)
+    refused(cli("check", stopped), words)
     assert snapshot(stopped) == before
-    assert cli("check", stopped).exit_code == 2
 
 
 # --- 6. a full disk ---------------------------------------------------------------------------------------------
@@ -342,6 +345,7 @@ def test_compare_refuses_an_edited_folder(complete, edit, words):
     edit(complete)
     before = snapshot(complete)
     refused(cli("compare", complete), words)
+    refused(cli("check", complete), words)
     assert snapshot(complete) == before
 
 
