@@ -43,6 +43,15 @@ def snapshot(folder: Path) -> dict[str, bytes]:
     return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
+def assert_refused_untouched(folder: Path, args: list, *words: str) -> None:
+    """`mwurl ARGS` and `mwurl check FOLDER` both refuse with one line holding `words`; no byte of FOLDER changes."""
+    before = snapshot(folder)
+    for command in (args, ["check", folder]):
+        line = refused(cli(*command), *words)
+        assert all(w in line for w in words)
+    assert snapshot(folder) == before
+
+
 def refused(result, *words: str) -> str:
     lines = [line for line in result.output.splitlines() if line.strip() and not line.startswith("[")]  # progress
     assert result.exit_code == 2, result.output
@@ -146,18 +155,22 @@ methods: {{grid-experts: {{}}}}
     labels = [t.label for t in plan_tasks(load_config(config))]
     assert checkpoint_path(tmp_path, labels[0]) != checkpoint_path(tmp_path, labels[1])
     whole = run_experiment(load_config(config), tmp_path / "whole", jobs=1).run_dir
-    monkeypatch.setenv("MWURL_CHECKPOINT_SECONDS", "0")  # read by the spawned workers
+    monkeypatch.setattr(runner, "CHECKPOINT_SECONDS", 0.0)
     seen = [0]
 
-    def stop(task, kind, n):
+    def stop(task, kind, n):  # inside the first maze's task; the second has not started
         seen[0] += n
         if seen[0] > 8000:
             raise KeyboardInterrupt
 
     with pytest.raises(Interrupted) as e:
-        run_experiment(load_config(config), tmp_path / "stopped", jobs=2, progress=stop)
-    assert len(list((e.value.run_dir / "checkpoints").glob("*.ckpt"))) == 2
-    resume_experiment(e.value.run_dir, jobs=2)
+        run_experiment(load_config(config), tmp_path / "stopped", jobs=1, progress=stop)
+    (ckpt,) = list((e.value.run_dir / "checkpoints").glob("*.ckpt"))
+    assert ckpt == checkpoint_path(e.value.run_dir, labels[0])
+    at = json.loads(ckpt.read_bytes().split(b"\n")[1])["episodes"]
+    # Once both names led to one file, and the second maze's task started from the first one's state.
+    _, starts = resume_experiment(e.value.run_dir, jobs=1)
+    assert {t.label: k for t, k in starts.items()} == {labels[0]: at, labels[1]: 0} and 0 < at < 20000
     assert files(e.value.run_dir) == files(whole)
 
 
@@ -189,19 +202,14 @@ def test_resume_refuses_an_edited_config(stopped, old, new, words):
     text = path.read_text()
     assert old in text
     path.write_text(text.replace(old, new, 1))
-    before = snapshot(stopped)
-    refused(cli("run", "--resume", stopped), f"{path}: ", words)
-    refused(cli("check", stopped), f"{path}: ", words)
-    assert snapshot(stopped) == before
+    assert_refused_untouched(stopped, ["run", "--resume", stopped], f"{path}: ", words)
 
 
 def test_resume_refuses_an_edited_maze(stopped):
     maze = stopped / "mazes" / "open5.txt"
     maze.write_text(maze.read_text().replace(".", "#", 1))
-    before = snapshot(stopped)
-    refused(cli("run", "--resume", stopped), f"{maze}: changed since the run started")
-    refused(cli("check", stopped), f"{maze}: changed since the run started")
-    assert snapshot(stopped) == before
+    assert_refused_untouched(stopped, ["run", "--resume", stopped], f"{maze}: changed since the run started")
+    assert list((stopped / "checkpoints").glob("*.ckpt"))  # the refusal kept the checkpoint
 
 
 # --- 4. every kept row accounted for ----------------------------------------------------------------------------
@@ -222,10 +230,7 @@ def _cut_finished(path: Path) -> None:
 ])
 def test_resume_refuses_rows_that_are_not_all_there(stopped, edit, words):
     edit(stopped)
-    before = snapshot(stopped)
-    refused(cli("run", "--resume", stopped), words)
-    refused(cli("check", stopped), words)
-    assert snapshot(stopped) == before
+    assert_refused_untouched(stopped, ["run", "--resume", stopped], words)
 
 
 def test_appends_are_on_disk_before_the_checkpoint_that_counts_them(made):
@@ -271,10 +276,7 @@ def _manifest(d: Path, change) -> None:
 ])
 def test_damaged_state_is_one_line_and_nothing_is_rewritten(stopped, edit, words):
     edit(stopped)
-    before = snapshot(stopped)
-    refused(cli("run", "--resume", stopped), words)
-    refused(cli("check", stopped), words)
-    assert snapshot(stopped) == before
+    assert_refused_untouched(stopped, ["run", "--resume", stopped], words)
 
 
 # --- 6. a full disk ---------------------------------------------------------------------------------------------
@@ -343,10 +345,7 @@ def _replace_field(path: Path, line: int, column: str, value: str) -> None:
 ])
 def test_compare_refuses_an_edited_folder(complete, edit, words):
     edit(complete)
-    before = snapshot(complete)
-    refused(cli("compare", complete), words)
-    refused(cli("check", complete), words)
-    assert snapshot(complete) == before
+    assert_refused_untouched(complete, ["compare", complete], words)
 
 
 # --- 8, 9. bounded input ----------------------------------------------------------------------------------------
@@ -392,7 +391,8 @@ def test_a_replay_file_that_is_not_utf8_is_one_line(tmp_path):
     replay.write_bytes(b"0.5\n\xff\xfe\n")
     config = write(tmp_path / "c.yaml", f"mazes: [{ROOT}/mazes/open5.txt]\nepisodes: 20\nmethods:\n"
                    f"  reward-experts: {{feedback: replay, replay_file: {replay}}}\n")
-    refused(cli("check", config), f"{replay}: not UTF-8 text (byte 4)")
+    line = refused(cli("check", config), f"{replay}: not UTF-8 text (byte 4)")
+    assert "a replay file is a feedback.csv or one rating per line" in line
 
 
 def test_a_typed_minus_sign_is_a_minus_and_a_long_answer_is_not_echoed_whole():

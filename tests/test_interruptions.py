@@ -141,6 +141,7 @@ def test_workers_end_with_a_killed_run(tmp_path):
     proc.kill()
     proc.communicate(timeout=30)
     wait_for(lambda: not _alive_in_session(proc.pid), 2.0)
+    assert proc.returncode == -signal.SIGKILL and not _alive_in_session(proc.pid)
 
 
 def test_stopped_before_the_folder_exists_writes_nothing(tmp_path):
