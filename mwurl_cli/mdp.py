@@ -272,15 +272,18 @@ def value_iteration(mdp: TabularMDP, gamma: float, tol: float = 1e-10, max_iter:
     return v, q
 
 
-def stationary_reference(mdp: TabularMDP, gamma: float, horizon: int) -> float:
+def stationary_reference(mdp: TabularMDP, gamma: float, horizon: int, q_horizon: np.ndarray | None = None) -> float:
     """The value from the start, over `horizon` steps, of the greedy policy (ties split evenly) of the discounted
     Q* (value iteration) for gamma < 1, or of the `horizon`-step Q for gamma = 1: the best first action, always.
 
     A stationary policy, as every learner here deploys, cannot in general reach the finite-horizon optimum (which
     may act differently as the end nears); a learner at this reference has learned what a stationary policy can.
     On FrozenLake 4x4 (slip 2/3, 100 steps) it is 0.740165, the best of all 4^11 stationary deterministic policies
-    (by brute force), against the optimum 0.744190."""
-    q = value_iteration(mdp, gamma)[1] if gamma < 1.0 else optimal_values(mdp, gamma, horizon)[1]
+    (by brute force), against the optimum 0.744190. `q_horizon`: the horizon's Q, where it is already computed."""
+    if gamma < 1.0:
+        q = value_iteration(mdp, gamma)[1]
+    else:
+        q = q_horizon if q_horizon is not None else optimal_values(mdp, gamma, horizon)[1]
     return evaluate_policy(mdp, greedy_policy(q), gamma, horizon, success=False).value
 
 

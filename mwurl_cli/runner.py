@@ -156,8 +156,9 @@ def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | 
     if start is not None:
         done = start[0]
         restore_state(method, mdp, start[1])
-    optimal = float(optimal_values(mdp, config.gamma, config.max_steps)[0][mdp.start])
-    stationary = float(stationary_reference(mdp, config.gamma, config.max_steps))
+    v_star, q_star = optimal_values(mdp, config.gamma, config.max_steps)
+    optimal = float(v_star[mdp.start])
+    stationary = float(stationary_reference(mdp, config.gamma, config.max_steps, q_star))
     key = (task.method, task.maze.stem, task.seed)
     steps, busy, since = 0, 0.0, 0.0
     evals = set(eval_points(config))
