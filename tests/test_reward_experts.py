@@ -91,19 +91,21 @@ def test_strategies_by_hand():
 
 
 def test_oracle_moves_weight_to_the_maze_s_own_reward(tmp_path):
-    """configs/reward-experts.yaml: `task` against a strategy paying +1 per step; the oracle's ratings favour task."""
-    cfg = load_config(ROOT / "configs" / "reward-experts.yaml", ["seeds=4"])
+    """configs/reward-experts.yaml, as its comment promises over its seeds: the oracle's ratings move the weight to
+    `task` (against a strategy paying +1 per step) in every seed."""
+    cfg = load_config(ROOT / "configs" / "reward-experts.yaml")
     run_dir = run_experiment(cfg, tmp_path, jobs=2).run_dir
     rows = list(csv.DictReader(open(run_dir / "feedback.csv")))
     last = max(int(r["round"]) for r in rows)
     final = [float(r["weight_after"]) for r in rows if r["strategy"] == "task" and int(r["round"]) == last]
-    assert len(final) == 4 and sum(w > 0.9 for w in final) >= 3 and np.mean(final) > 0.7, final
+    assert len(final) == 5 and all(w > 0.999 for w in final), final
 
 
 def test_replay_reproduces_an_oracle_run(tmp_path):
-    cfg = load_config(ROOT / "configs" / "reward-experts.yaml", ["seeds=2", "episodes=300", "eval_every=50"])
+    short = ["seeds=2", "episodes=300", "eval_every=50", "methods.reward-experts.feedback_every=50"]
+    cfg = load_config(ROOT / "configs" / "reward-experts.yaml", short)
     first = run_experiment(cfg, tmp_path / "a", jobs=1).run_dir
-    replay = load_config(ROOT / "configs" / "reward-experts.yaml", ["seeds=2", "episodes=300", "eval_every=50",
+    replay = load_config(ROOT / "configs" / "reward-experts.yaml", [*short,
                          "methods.reward-experts.feedback=replay", f"methods.reward-experts.replay_file={first / 'feedback.csv'}"])
     second = run_experiment(replay, tmp_path / "b", jobs=1).run_dir
     for name in ("episodes.csv", "evals.csv", "feedback.csv"):
