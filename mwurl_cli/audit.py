@@ -27,15 +27,15 @@ class Audit:
         return self.status == "complete"
 
 
-def audit_folder(run_dir: Path, values: bool = True, runnable: bool = True) -> Audit:
+def audit_folder(run_dir: Path, values: bool = True, runnable: bool = True, locked_here: bool = False) -> Audit:
     """Check a folder's owner, manifest, config and mazes against their hashes, every row against the counts and
     checksums recorded, checkpoints, (with `values`, for a complete run) every value of every CSV, and (with
     `runnable`, for an unfinished run) that its config can still run; the first damage raises MwurlError with its
-    file and line."""
+    file and line. `locked_here`: this process holds the folder's lock (compare writing into it)."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise MwurlError(f"{run_dir}: {'not a folder' if run_dir.exists() else 'no such results folder'}")
-    owner = owner_of(run_dir)
+    owner = None if locked_here else owner_of(run_dir)
     if owner:
         raise MwurlError(f"{run_dir}: in use by {owner}; check it when that command has ended")
     manifest = check_manifest(manifest_path(run_dir), read_manifest(run_dir))

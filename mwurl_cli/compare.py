@@ -179,15 +179,16 @@ def compare_runs(run_dirs: list[Path], out_dir: Path, fmt: str = "png", plots: b
     from mwurl_cli.audit import audit_folder
     from mwurl_cli.integrity import FolderLock
 
-    notes = []
-    for d in run_dirs:
-        try:
-            audit_folder(Path(d), runnable=False)
-        except EarlierFolder as e:
-            notes.append(str(e))
-        signals.check()  # between steps: a Ctrl-C stops the comparison here, never inside a callback
-    with FolderLock(out_dir) if any(Path(d).resolve() == Path(out_dir).resolve() for d in run_dirs) else nullcontext():
-        runs = [load_run(Path(d)) for d in run_dirs]
+    notes, runs = [], []
+    writes_into = [Path(d) for d in run_dirs if Path(d).resolve() == Path(out_dir).resolve()]
+    with FolderLock(out_dir) if writes_into else nullcontext():
+        for d in run_dirs:
+            runs.append(load_run(Path(d)))  # its values, each bad one named with its line
+            try:  # and every row accounted for
+                audit_folder(Path(d), values=False, runnable=False, locked_here=Path(d) in writes_into)
+            except EarlierFolder as e:
+                notes.append(str(e))
+            signals.check()  # between steps: a Ctrl-C stops the comparison here, never inside a callback
         comparison = collect(runs)
         comparison.notes[:0] = notes
         signals.check()

@@ -299,33 +299,48 @@ def scan_file(path: Path, columns: list[str], keys: set[TaskKey], points: dict[T
     if header != columns:
         raise MwurlError(f"{path}:1: header {lines[0]!r} is not the {','.join(columns)!r} the run wrote")
     out = FileRows(header, partial=partial)
-    n_fields = len(columns)
+    n_commas = len(columns) - 1
     check_episode = path.name in (EPISODES_CSV, EVALS_CSV)
+    known: dict[tuple[str, str, str], TaskKey] = {}  # the key of each task, parsed and checked once
+    kept: dict[TaskKey, list[str]] = {}  # the first limit[key] lines of each task, hashed at the end
     for number, line in enumerate(lines[1:], start=2):
-        fields = next(csv.reader([line])) if '"' in line else line.split(",")
-        if len(fields) != n_fields:
-            raise MwurlError(f"{path}:{number}: {len(fields)} fields where the header has {n_fields}; the file was "
+        if '"' in line:
+            fields = next(csv.reader([line]))
+            n = len(fields) - 1
+        else:
+            fields, n = line.split(",", 4), line.count(",")
+        if n != n_commas:
+            raise MwurlError(f"{path}:{number}: {n + 1} fields where the header has {n_commas + 1}; the file was "
                              "damaged or edited")
-        try:
-            key = (fields[0], fields[1], int(fields[2]))
-        except ValueError:
-            raise MwurlError(f"{path}:{number}: seed {fields[2]!r} is not an integer") from None
-        if key not in keys:
-            raise MwurlError(f"{path}:{number}: a row of {key[0]}/{key[1]}/seed {key[2]}, which the run's config does "
-                             "not plan")
+        key = known.get((fields[0], fields[1], fields[2]))
+        if key is None:
+            key = known[fields[0], fields[1], fields[2]] = _task_key(path, number, fields, keys)
+            kept[key] = []
         i = out.counts.get(key, 0)
         out.counts[key] = i + 1
         if i < limit.get(key, 0):
-            if key not in out.hashes:
-                out.hashes[key] = hashlib.sha256()
-            out.hashes[key].update(line.encode("utf-8") + b"\n")
-        if check_episode and i < limit.get(key, 0):
-            expected = i if points is None else (points[key][i] if i < len(points[key]) else None)
-            if fields[3] != str(expected):
-                what = "episode" if points is None else "evaluation point"
-                raise MwurlError(f"{path}:{number}: {key[0]}/{key[1]}/seed {key[2]}: {what} {fields[3]} where "
-                                 f"{expected} was due (a duplicated, missing or reordered row)")
+            kept[key].append(line)
+            if check_episode:
+                expected = i if points is None else (points[key][i] if i < len(points[key]) else None)
+                if fields[3] != str(expected):
+                    what = "episode" if points is None else "evaluation point"
+                    raise MwurlError(f"{path}:{number}: {key[0]}/{key[1]}/seed {key[2]}: {what} {fields[3]} where "
+                                     f"{expected} was due (a duplicated, missing or reordered row)")
+    for key, rows in kept.items():
+        if rows:
+            out.hashes[key] = hashlib.sha256(("\n".join(rows) + "\n").encode("utf-8"))
     return out
+
+
+def _task_key(path: Path, number: int, fields: list[str], keys: set[TaskKey]) -> TaskKey:
+    try:
+        key = (fields[0], fields[1], int(fields[2]))
+    except ValueError:
+        raise MwurlError(f"{path}:{number}: seed {fields[2]!r} is not an integer") from None
+    if key not in keys:
+        raise MwurlError(f"{path}:{number}: a row of {key[0]}/{key[1]}/seed {key[2]}, which the run's config does "
+                         "not plan")
+    return key
 
 
 def keep_rows(path: Path, keep: dict[TaskKey, int], finished: set[TaskKey]) -> None:
