@@ -245,8 +245,7 @@ def check(target: Annotated[Path, typer.Argument(metavar="CONFIG | RESULTS_DIR",
           set_: SetOption = None) -> None:
     """Validate CONFIG and its mazes without running anything; or check RESULTS_DIR as resume and compare would.
 
-    For a folder the exit code says what it found: 0 sound and complete, 1 unfinished but resumable (the resume
-    command is printed), 2 damaged (the first bad file and line is printed)."""
+    For a folder the exit code says what it found: 0 sound and complete, 1 unfinished but resumable (the resume command is printed), 2 damaged (the first bad file and line is printed)."""  # noqa: E501 - typer keeps a docstring's line breaks
     if target.is_dir():
         if set_:
             raise MwurlError("--set applies to a config; a results folder is checked as it was run")
