@@ -85,7 +85,7 @@ def run(
         if feedback is not None:
             cfg = _with_feedback(cfg, feedback)
         run_dir = _execute(cfg, out, jobs)
-    summary = _after_the_run(run_dir, lambda: compare_runs([run_dir], run_dir, plots=False))
+    summary = _stoppable(_finished_line(run_dir), lambda: compare_runs([run_dir], run_dir, plots=False))
     _print_summary(summary.rows, "means over seeds, with 95% percentile-bootstrap intervals", wide)
     typer.echo(f"results: {run_dir}")
 
@@ -162,19 +162,17 @@ def _interrupted_line(run_dir: Path) -> str:
             f"resume with: mwurl run --resume {shlex.quote(str(run_dir))}")
 
 
-def _after_the_run(run_dir: Path, work: Callable[[], Any]) -> Any:
-    """The summary and figures of a finished run; a signal stops them between steps (per figure), with one line."""
+def _stoppable(line: str, work: Callable[[], Any]) -> Any:
+    """Work that writes no rows (a summary, figures): a signal stops it between steps (per figure), and the command
+    exits with `line` as its one line."""
     from mwurl_cli import signals
 
-    def urgent(signum: int) -> None:
-        signals.say(_finished_line(run_dir))
-
     try:
-        with signals.on_urgent(urgent):
+        with signals.on_urgent(lambda signum: signals.say(line)):
             signals.check()
             return work()
     except (signals.Stop, KeyboardInterrupt) as e:
-        typer.echo(_finished_line(run_dir), err=True)
+        typer.echo(line, err=True)
         raise typer.Exit(signals.exit_code(getattr(e, "signum", 2))) from None
 
 
@@ -213,20 +211,8 @@ def compare(
             raise MwurlError("--set applies to a config; results folders are compared as they were run")
         dirs = list(targets)
         out_dir = dirs[0] if len(dirs) == 1 and out is None else create_run_dir(out or Path("results"), "compare")
-    if len(targets) == 1 and targets[0].is_file():
-        result = _after_the_run(out_dir, lambda: compare_runs(dirs, out_dir, format))
-    else:
-        from mwurl_cli import signals
-
-        def urgent(signum: int) -> None:
-            signals.say(_compare_line(out_dir))
-
-        try:
-            with signals.on_urgent(urgent):
-                result = compare_runs(dirs, out_dir, format)
-        except (signals.Stop, KeyboardInterrupt) as e:
-            typer.echo(_compare_line(out_dir), err=True)
-            raise typer.Exit(signals.exit_code(getattr(e, "signum", 2))) from None
+    line = _finished_line(out_dir) if len(targets) == 1 and targets[0].is_file() else _compare_line(out_dir)
+    result = _stoppable(line, lambda: compare_runs(dirs, out_dir, format))
     for note in result.notes:
         typer.echo(f"note: {note}", err=True)
     _print_summary(result.rows, "means over seeds, with 95% percentile-bootstrap intervals", wide)

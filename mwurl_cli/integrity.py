@@ -279,11 +279,11 @@ class FileRows:
     partial: bool = False
 
 
-def scan_file(path: Path, columns: list[str], keys: set[TaskKey], points: dict[TaskKey, list[int]] | None,
+def scan_file(path: Path, columns: list[str], keys: set[TaskKey], points: list[int] | None,
               limit: dict[TaskKey, int]) -> FileRows:
     """Count a CSV file's rows per task, checking its header, that every row belongs to a planned task, and for
     episodes.csv and evals.csv that the first `limit[key]` rows of a task hold the expected episodes in order
-    (`points[key]`: the evaluation points; None: 0, 1, 2, ...). Raises MwurlError at the first bad line."""
+    (`points`: the evaluation points, the same for every task; None: 0, 1, 2, ...). Raises MwurlError at the first bad line."""
     try:
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as e:
@@ -321,7 +321,7 @@ def scan_file(path: Path, columns: list[str], keys: set[TaskKey], points: dict[T
         if i < limit.get(key, 0):
             kept[key].append(line)
             if check_episode:
-                expected = i if points is None else (points[key][i] if i < len(points[key]) else None)
+                expected = i if points is None else (points[i] if i < len(points) else None)
                 if fields[3] != str(expected):
                     what = "episode" if points is None else "evaluation point"
                     raise MwurlError(f"{path}:{number}: {key[0]}/{key[1]}/seed {key[2]}: {what} {fields[3]} where "

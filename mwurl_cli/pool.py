@@ -25,10 +25,6 @@ from mwurl_cli.errors import MwurlError
 Work = Callable[[Any, Callable[[str, Any], None]], None]
 
 
-class WorkerDied(MwurlError):
-    """A worker process ended without finishing its task (killed from outside, or out of memory)."""
-
-
 def run_pool(work: Work, jobs: list[Any], n_workers: int, handle: Callable[[int, str, Any], None]) -> None:
     """Run `work(jobs[i], emit)` for every i in `n_workers` processes; `handle(i, kind, payload)` gets each event
     in the main process, and a job ends with its ("done", ...) event. Stops between events on a signal."""
@@ -64,7 +60,7 @@ def _serve_events(workers: dict, upcoming: Any, jobs: list[Any], handle: Callabl
                 kind, payload = conn.recv()
             except (EOFError, OSError):
                 process.join(1)
-                raise WorkerDied(f"worker process {process.pid} ended unexpectedly (exit code {process.exitcode}) "
+                raise MwurlError(f"worker process {process.pid} ended unexpectedly (exit code {process.exitcode}) "
                                  "while running a task") from None
             if kind == "error":
                 raise MwurlError(payload)

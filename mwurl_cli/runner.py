@@ -320,7 +320,6 @@ def inspect_rows(run_dir: Path, config: Config, manifest: dict[str, Any]) -> Fol
         starts[task] = read_checkpoint(path, task.label, config.episodes) if path.is_file() else None
         expected[key], digests[key] = (starts[task].rows, starts[task].digests) if starts[task] else ({}, {})
     files, keep = {}, {}
-    points = {key: eval_points(config) for key in plan}
     for name in {n for rows in expected.values() for n in rows} - set(manifest["files"]):
         raise MwurlError(f"{manifest_path(run_dir)}: rows of {name} are counted but the file is not listed; the manifest "
                          "was edited")
@@ -332,7 +331,7 @@ def inspect_rows(run_dir: Path, config: Config, manifest: dict[str, Any]) -> Fol
             if lost:
                 raise MwurlError(f"{path}: missing, but it held {lost} counted rows; restore it, or start a new run")
             continue
-        scanned = scan_file(path, columns, set(plan), points if name == EVALS_CSV else None, limit)
+        scanned = scan_file(path, columns, set(plan), eval_points(config) if name == EVALS_CSV else None, limit)
         if scanned.partial and manifest["status"] == "complete":
             raise MwurlError(f"{path}: its last line is cut short in a complete run; the file was damaged")
         for key, want in limit.items():
@@ -400,16 +399,14 @@ class _Writer:
     def handle(self, task: Task, kind: str, payload: Any) -> None:
         rows, hashes = self.counts[task.label], self.hashes[task.label]
         if kind == "done":
-            digests = {name: h.hexdigest() for name, h in hashes.items()}
-            self.manifest["tasks"][task.label] = {**payload, "rows": rows, "sha256": digests}
+            self.manifest["tasks"][task.label] = {**payload, "rows": rows, "sha256": _digests(hashes)}
             write_manifest(self.run_dir, self.manifest)
             checkpoint_path(self.run_dir, task.label).unlink(missing_ok=True)
         elif kind == "checkpoint":
             for log in self.logs.values():
                 log.sync()
-            digests = {name: h.hexdigest() for name, h in hashes.items()}
-            write_checkpoint(checkpoint_path(self.run_dir, task.label), task.label, payload[0], dict(rows), digests,
-                             payload[1])
+            write_checkpoint(checkpoint_path(self.run_dir, task.label), task.label, payload[0], dict(rows),
+                             _digests(hashes), payload[1])
         else:
             name, columns, text, n = ((EPISODES_CSV, EPISODE_COLUMNS, *payload) if kind == "episodes" else
                                       (EVALS_CSV, EVAL_COLUMNS, *payload) if kind == "evals" else
@@ -428,6 +425,11 @@ class _Writer:
                 log.close()
             except OSError:
                 pass
+
+
+def _digests(hashes: dict[str, Any]) -> dict[str, str]:
+    """The SHA-256 so far of a task's rows in each file (the hash objects go on with later rows)."""
+    return {name: h.hexdigest() for name, h in hashes.items()}
 
 
 def _execute(config: Config, run_dir: Path, manifest: dict[str, Any], starts: dict[Task, tuple[int, bytes] | None],

@@ -32,7 +32,6 @@ class Stop(Exception):
 
 class _State:
     signum: int | None = None
-    installed: bool = False
     immediate: int = 0
     said: bool = False
     urgent: list[Callable[[int], None]] = []
@@ -45,7 +44,6 @@ def install() -> None:
     """Take over SIGINT and SIGTERM for the rest of the process (the CLI does this first thing)."""
     for s in HANDLED:
         signal.signal(s, _handle)
-    _state.installed = True
 
 
 def ignore() -> None:
@@ -111,12 +109,3 @@ def _handle(signum: int, frame: Any) -> None:
         except BaseException:  # noqa: BLE001 - the process ends now whatever a callback does
             pass
     os._exit(exit_code(signum))
-
-
-def reset_for_tests() -> None:
-    """Forget a recorded signal and restore the default handlers (the test suite runs many commands in one process)."""
-    _state.signum, _state.immediate, _state.said = None, 0, False
-    if _state.installed:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-        _state.installed = False
