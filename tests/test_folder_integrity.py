@@ -26,7 +26,7 @@ from mwurl_cli import runner
 from mwurl_cli.cli import app
 from mwurl_cli.config import load_config
 from mwurl_cli.feedback import parse_rating
-from mwurl_cli.integrity import LOCK, checkpoint_path
+from mwurl_cli.integrity import LOCK, FolderLock, checkpoint_path
 from mwurl_cli.results import CsvLog
 from mwurl_cli.runner import Interrupted, plan_tasks, resume_experiment, run_experiment
 
@@ -127,15 +127,19 @@ def test_a_folder_has_one_owner_and_a_killed_owner_leaves_no_claim(tmp_path):
 
 
 def test_two_resumes_at_once_one_runs_the_other_is_refused(made, stopped):
-    procs = []
-    for _ in range(2):
-        procs.append(subprocess.Popen([*mwurl_command(), "run", "--resume", str(stopped), "--jobs", "1"],
-                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV))
-        time.sleep(0.2)
+    before = snapshot(stopped)
+    with FolderLock(stopped, "mwurl run --resume (held by the test)"):
+        other = subprocess.run([*mwurl_command(), "run", "--resume", str(stopped), "--jobs", "1"],
+                               capture_output=True, text=True, env=ENV)
+    assert other.returncode == 2 and f"in use by another mwurl (pid {os.getpid()} on " in other.stderr, other.stderr
+    assert "Traceback" not in other.stderr and snapshot(stopped) == before
+    # Started together, either the second finds the folder owned or (when the first is that quick) complete.
+    procs = [subprocess.Popen([*mwurl_command(), "run", "--resume", str(stopped), "--jobs", "1"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV) for _ in range(2)]
     results = [(p.wait(timeout=120), p.stderr.read()) for p in procs]
-    codes = sorted(code for code, _ in results)
-    assert codes == [0, 2], results
-    assert "in use by another mwurl" in next(err for code, err in results if code == 2)
+    assert sorted(code for code, _ in results) == [0, 2], results
+    loser = next(err for code, err in results if code == 2)
+    assert "in use by another mwurl" in loser or "already complete; nothing to resume" in loser, loser
     assert files(stopped) == files(made[1])
 
 
