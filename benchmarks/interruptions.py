@@ -44,16 +44,21 @@ def main() -> int:
     signals = sorted({s for s, _ in table})
     print(f"\n{'moment':55} " + " ".join(f"{s:>12}" for s in signals) + f" {'all':>6}")
     for m in moments:
-        print(f"{m:55} " + " ".join(f"{table.get((s, m), 0):12d}" for s in signals)
-              + f" {sum(table.get((s, m), 0) for s in signals):6d}")
+        print(
+            f"{m:55} "
+            + " ".join(f"{table.get((s, m), 0):12d}" for s in signals)
+            + f" {sum(table.get((s, m), 0) for s in signals):6d}"
+        )
     by_jobs = Counter(o.trial.jobs for o in outcomes)
     by_command = Counter(o.trial.command for o in outcomes)
     problems = [o for o in outcomes if o.problem]
     stopped = [o for o in outcomes if o.code != 0]
     slowest = max((o.seconds_to_exit for o in stopped), default=0.0)
-    print(f"\n{len(outcomes)} trials ({dict(by_jobs)} by --jobs, {dict(by_command)} by command) in "
-          f"{time.perf_counter() - started:.0f} s; {len(stopped)} stopped by their signal, slowest exit "
-          f"{slowest:.2f} s after it; {len(problems)} problems")
+    print(
+        f"\n{len(outcomes)} trials ({dict(by_jobs)} by --jobs, {dict(by_command)} by command) in "
+        f"{time.perf_counter() - started:.0f} s; {len(stopped)} stopped by their signal, slowest exit "
+        f"{slowest:.2f} s after it; {len(problems)} problems"
+    )
     for o in problems:
         print(f"PROBLEM {o.trial} ({o.moment}): {o.problem}")
     return 1 if problems else 0

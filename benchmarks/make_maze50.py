@@ -18,8 +18,11 @@ def make_maze(cells: int = 25, loops: float = 0.08, seed: int = 50) -> list[str]
     grid[0, 0] = "."
     while stack:
         r, c = stack[-1]
-        options = [(r + dr, c + dc) for dr, dc in ((0, 1), (1, 0), (0, -1), (-1, 0))
-                   if 0 <= r + dr < cells and 0 <= c + dc < cells and not seen[r + dr, c + dc]]
+        options = [
+            (r + dr, c + dc)
+            for dr, dc in ((0, 1), (1, 0), (0, -1), (-1, 0))
+            if 0 <= r + dr < cells and 0 <= c + dc < cells and not seen[r + dr, c + dc]
+        ]
         if not options:
             stack.pop()
             continue

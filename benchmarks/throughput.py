@@ -41,14 +41,21 @@ ALPHA, GAMMA, EPSILON, LIMIT = 0.1, 0.99, 0.1, 100
 #: in the same run (the same rounds, weights and episodes): the method and its inner learner without the rater, as
 #: with a person, whose time is not the method's. The @oracle row includes the simulated person, who evaluates the
 #: learner's policy exactly once per round.
-PARAMS = {"q-learning": {"alpha": ALPHA, "epsilon": EPSILON}, "actor-critic": {}, "grid-experts": {},
-          "policy-experts": {"update": "exp", "form": "factored"}, "reward-experts": {"feedback": "replay"},
-          "reward-experts@oracle": {}}
+PARAMS = {
+    "q-learning": {"alpha": ALPHA, "epsilon": EPSILON},
+    "actor-critic": {},
+    "grid-experts": {},
+    "policy-experts": {"update": "exp", "form": "factored"},
+    "reward-experts": {"feedback": "replay"},
+    "reward-experts@oracle": {},
+}
 
 
 def mazes() -> dict[str, tuple]:
     """(model, gamma, max_steps) of the two benchmark mazes."""
-    lake = build_mdp(load_maze(ROOT / "mazes" / "frozenlake8.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0))
+    lake = build_mdp(
+        load_maze(ROOT / "mazes" / "frozenlake8.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0)
+    )
     big = build_mdp(load_maze(ROOT / "mazes" / "maze50.txt"), Dynamics(slip=0.1), Rewards(step=-1, goal=0))
     return {"frozenlake8": (lake, GAMMA, LIMIT), "maze50": (big, GAMMA, 1000)}
 
@@ -158,8 +165,12 @@ def compile_times() -> dict[str, float]:
     """Seconds to compile every kernel (an empty cache) and to load them from the cache, each in a fresh process."""
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        runs = [subprocess.run([sys.executable, "-c", COMPILE], env=env, capture_output=True, text=True, check=True,
-                               cwd=ROOT).stdout.split() for _ in range(2)]
+        runs = [
+            subprocess.run(
+                [sys.executable, "-c", COMPILE], env=env, capture_output=True, text=True, check=True, cwd=ROOT
+            ).stdout.split()
+            for _ in range(2)
+        ]
     return {"import_s": float(runs[1][0]), "compile_s": float(runs[0][1]), "cached_load_s": float(runs[1][1])}
 
 
@@ -185,10 +196,15 @@ print(len(agent.logw), rate, traced / 2**20, peak / 1024)
 
 def enumerated(update: str, episodes: int) -> dict[str, float]:
     """Rounds per second of enumerated policy-experts at 4^10 policies with 10-step rounds, and its peak memory."""
-    out = subprocess.run([sys.executable, "-c", ENUMERATED, update, str(episodes)], capture_output=True, text=True,
-                         check=True, cwd=ROOT).stdout.split()
-    return {"experts": int(out[0]), "rounds_per_s": float(out[1]), "method_peak_mib": float(out[2]),
-            "peak_rss_mib": float(out[3])}
+    out = subprocess.run(
+        [sys.executable, "-c", ENUMERATED, update, str(episodes)], capture_output=True, text=True, check=True, cwd=ROOT
+    ).stdout.split()
+    return {
+        "experts": int(out[0]),
+        "rounds_per_s": float(out[1]),
+        "method_peak_mib": float(out[2]),
+        "peak_rss_mib": float(out[3]),
+    }
 
 
 def mwurl_command() -> list[str]:
@@ -204,7 +220,7 @@ def jobs_scaling(seeds: int, episodes: int, repeats: int) -> dict[str, float]:
     with tempfile.TemporaryDirectory() as tmp:
         config = Path(tmp) / "jobs.yaml"
         config.write_text(f"""name: bench
-mazes: [{ROOT / 'mazes' / 'maze50.txt'}]
+mazes: [{ROOT / "mazes" / "maze50.txt"}]
 dynamics: {{slip: 0.1}}
 gamma: 0.99
 episodes: {episodes}
@@ -217,8 +233,12 @@ methods: {{grid-experts: {{}}}}
         for _ in range(repeats):
             for jobs in seconds:
                 start = time.perf_counter()
-                subprocess.run([*mwurl_command(), "run", str(config), "--jobs", str(jobs), "--out", tmp],
-                               capture_output=True, check=True, cwd=ROOT)
+                subprocess.run(
+                    [*mwurl_command(), "run", str(config), "--jobs", str(jobs), "--out", tmp],
+                    capture_output=True,
+                    check=True,
+                    cwd=ROOT,
+                )
                 seconds[jobs].append(time.perf_counter() - start)
     rates = {f"jobs{jobs}_s": min(times) for jobs, times in seconds.items()}
     rates |= {f"jobs{jobs}_seeds_per_s": seeds / min(times) for jobs, times in seconds.items()}
@@ -239,8 +259,10 @@ def command_times(repeats: int) -> dict[str, float]:
     with tempfile.TemporaryDirectory() as tmp:
         small = ["run", str(config), "--episodes", "50", "--seeds", "1", "--jobs", "1", "--out", tmp]
         timed(small)  # fill the cache
-        return {"help_s": statistics.median(timed(["--help"]) for _ in range(repeats)),
-                "small_run_s": statistics.median(timed(small) for _ in range(repeats))}
+        return {
+            "help_s": statistics.median(timed(["--help"]) for _ in range(repeats)),
+            "small_run_s": statistics.median(timed(small) for _ in range(repeats)),
+        }
 
 
 def main() -> None:
@@ -260,32 +282,50 @@ def main() -> None:
     results["gymnasium_tutorial"] = gym_rate
     print(f"{'':23s}{'maze':13s}{'M steps/s (median, min-max)':>32s}{'x Gymnasium':>13s}{'x plain Python':>16s}")
     if gym_rate:
-        print(f"{'gymnasium loop':23s}{'frozenlake8':13s}{gym_rate[0] / 1e6:12.3f} ({gym_rate[1] / 1e6:.3f}-{gym_rate[2] / 1e6:.3f})")
+        print(
+            f"{'gymnasium loop':23s}{'frozenlake8':13s}{gym_rate[0] / 1e6:12.3f} "
+            f"({gym_rate[1] / 1e6:.3f}-{gym_rate[2] / 1e6:.3f})"
+        )
     rows = {}
     for maze, (mdp, gamma, limit) in models.items():
-        plain = repeat(lambda mdp=mdp, gamma=gamma, limit=limit: plain_python_loop(mdp, gamma, limit, int(3000 * scale) if limit == LIMIT else int(60 * scale) + 1), repeats)
+        plain = repeat(
+            lambda mdp=mdp, gamma=gamma, limit=limit: plain_python_loop(
+                mdp, gamma, limit, int(3000 * scale) if limit == LIMIT else int(60 * scale) + 1
+            ),
+            repeats,
+        )
         rows[(maze, "plain python")] = plain
         print(f"{'plain python':23s}{maze:13s}{plain[0] / 1e6:12.3f} ({plain[1] / 1e6:.3f}-{plain[2] / 1e6:.3f})")
         for name in PARAMS:
             episodes = int((20000 if limit == LIMIT else 400) * scale) + 1
             if name == "policy-experts" and limit != LIMIT:
                 episodes = max(episodes // 4, 2)
-            rate = repeat(lambda name=name, mdp=mdp, gamma=gamma, limit=limit, episodes=episodes:
-                          method_rate(name, mdp, gamma, limit, episodes), repeats)
+            rate = repeat(
+                lambda name=name, mdp=mdp, gamma=gamma, limit=limit, episodes=episodes: method_rate(
+                    name, mdp, gamma, limit, episodes
+                ),
+                repeats,
+            )
             rows[(maze, name)] = rate
             vs_gym = f"{rate[0] / gym_rate[0]:13.0f}" if gym_rate and maze == "frozenlake8" else f"{'':>13s}"
-            print(f"{name:23s}{maze:13s}{rate[0] / 1e6:12.3f} ({rate[1] / 1e6:.3f}-{rate[2] / 1e6:.3f}){vs_gym}"
-                  f"{rate[0] / plain[0]:16.1f}")
+            print(
+                f"{name:23s}{maze:13s}{rate[0] / 1e6:12.3f} ({rate[1] / 1e6:.3f}-{rate[2] / 1e6:.3f}){vs_gym}"
+                f"{rate[0] / plain[0]:16.1f}"
+            )
     results["steps_per_s"] = {f"{maze}/{name}": list(v) for (maze, name), v in rows.items()}
 
     results["compile"] = compile_times()
-    print("kernels: compile {compile_s:.1f} s from an empty cache, cached load {cached_load_s:.2f} s "
-          "(import {import_s:.2f} s)".format(**results["compile"]))
+    print(
+        "kernels: compile {compile_s:.1f} s from an empty cache, cached load {cached_load_s:.2f} s "
+        "(import {import_s:.2f} s)".format(**results["compile"])
+    )
     for update in ("linear", "exp"):
         results[f"enumerated_{update}"] = e = enumerated(update, max(int(20 * scale), 3))
-        print(f"policy-experts enumerated, {update}: {e['experts']:,} policies, {e['rounds_per_s']:.0f} rounds/s "
-              f"(10-step rounds); peak memory of the method {e['method_peak_mib']:.0f} MiB (traced allocations), "
-              f"of the whole process {e['peak_rss_mib']:.0f} MiB")
+        print(
+            f"policy-experts enumerated, {update}: {e['experts']:,} policies, {e['rounds_per_s']:.0f} rounds/s "
+            f"(10-step rounds); peak memory of the method {e['method_peak_mib']:.0f} MiB (traced allocations), "
+            f"of the whole process {e['peak_rss_mib']:.0f} MiB"
+        )
     mdp = models["maze50"][0]
     pi = uniform_policy(mdp)
     evaluate_policy(mdp, pi, GAMMA, 10)
@@ -295,14 +335,18 @@ def main() -> None:
         evaluate_policy(mdp, pi, GAMMA, 1000)
         times.append(time.perf_counter() - start)
     results["evaluation_ms"] = [1000 * statistics.median(times), 1000 * min(times), 1000 * max(times)]
-    print(f"exact evaluation, maze50 ({mdp.n_states} states), horizon 1000: {results['evaluation_ms'][0]:.1f} ms "
-          f"(median; {results['evaluation_ms'][1]:.1f}-{results['evaluation_ms'][2]:.1f})")
+    print(
+        f"exact evaluation, maze50 ({mdp.n_states} states), horizon 1000: {results['evaluation_ms'][0]:.1f} ms "
+        f"(median; {results['evaluation_ms'][1]:.1f}-{results['evaluation_ms'][2]:.1f})"
+    )
     # Two run lengths: a run's fixed costs (start-up, workers' imports, the summary) weigh less as its seeds grow.
     for episodes in (30000, 120000):
         results[f"jobs_{episodes}"] = j = jobs_scaling(seeds=4, episodes=max(int(episodes * scale), 20), repeats=2)
-        print(f"seeds per second of `mwurl run`, 4 seeds of {max(int(episodes * scale), 20)} episodes of grid-experts "
-              f"on maze50: --jobs 1 {j['jobs1_seeds_per_s']:.3f}, --jobs 2 {j['jobs2_seeds_per_s']:.3f} "
-              f"({j['speedup']:.2f}x; wall {j['jobs1_s']:.1f} s and {j['jobs2_s']:.1f} s)")
+        print(
+            f"seeds per second of `mwurl run`, 4 seeds of {max(int(episodes * scale), 20)} episodes of grid-experts "
+            f"on maze50: --jobs 1 {j['jobs1_seeds_per_s']:.3f}, --jobs 2 {j['jobs2_seeds_per_s']:.3f} "
+            f"({j['speedup']:.2f}x; wall {j['jobs1_s']:.1f} s and {j['jobs2_s']:.1f} s)"
+        )
     results["commands"] = c = command_times(repeats)
     print(f"mwurl --help {c['help_s']:.3f} s; cached `mwurl run` of a small config {c['small_run_s']:.2f} s")
     if args.json:

@@ -53,8 +53,10 @@ def audit_folder(run_dir: Path, values: bool = True, runnable: bool = True, lock
     plan = plan_tasks(config)
     finished = sum(t.label in manifest["tasks"] for t in plan)
     if manifest["status"] == "complete" and finished < len(plan):
-        raise MwurlError(f"{manifest_path(run_dir)}: status complete, but {len(plan) - finished} of {len(plan)} "
-                         "tasks are not recorded as finished; the manifest was edited")
+        raise MwurlError(
+            f"{manifest_path(run_dir)}: status complete, but {len(plan) - finished} of {len(plan)} "
+            "tasks are not recorded as finished; the manifest was edited"
+        )
     notes = [f"{p}: left by an interrupted write; resume removes it" for p in leftovers(run_dir)]
     restarts = {t.label: (c.episodes if c else 0) for t, c in rows.starts.items()}
     return Audit(run_dir, manifest["status"], len(plan), finished, restarts, notes)

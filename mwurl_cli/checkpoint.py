@@ -16,7 +16,10 @@ from mwurl_cli.mdp import TabularMDP
 
 def save_state(method: Any, mdp: TabularMDP) -> bytes:
     """Pickle method.__dict__ without the model or the derived attributes."""
-    shared = {id(mdp): "mdp", **{id(getattr(method, n)): n for n in getattr(method, "derived", ()) if hasattr(method, n)}}
+    shared = {
+        id(mdp): "mdp",
+        **{id(getattr(method, n)): n for n in getattr(method, "derived", ()) if hasattr(method, n)},
+    }
 
     class _Pickler(pickle.Pickler):
         def persistent_id(self, obj: Any) -> str | None:

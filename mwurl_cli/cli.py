@@ -16,19 +16,32 @@ from mwurl_cli.errors import MwurlError
 
 app = typer.Typer(
     help="Run Multiplicative Weight Update methods and RL baselines on mazes, measured exactly against the optimum.",
-    no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False,
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
 )
 
-SetOption = Annotated[list[str] | None, typer.Option(
-    "--set", metavar="KEY=VALUE", help="Override a config value by its dotted key, e.g. --set methods.q-learning.alpha=0.2 (repeatable).")]
+SetOption = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        metavar="KEY=VALUE",
+        help="Override a config value by its dotted key, e.g. --set methods.q-learning.alpha=0.2 (repeatable).",
+    ),
+]
 
 
-WideOption = Annotated[bool, typer.Option(
-    "--wide", help="Print every column of the summary table, however wide the terminal (all are in summary.csv).")]
+WideOption = Annotated[
+    bool,
+    typer.Option(
+        "--wide", help="Print every column of the summary table, however wide the terminal (all are in summary.csv)."
+    ),
+]
 
 
 def _user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """Turn MwurlError into one `error:` line on stderr and exit code 2; anything else is a bug and keeps its traceback."""
+    """Turn MwurlError into one `error:` line on stderr and exit code 2; anything else is a bug (with its traceback)."""
+
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
@@ -36,6 +49,7 @@ def _user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
         except MwurlError as e:
             typer.echo(f"error: {e}", err=True)
             raise typer.Exit(2) from None
+
     return wrapper
 
 
@@ -46,7 +60,11 @@ def _version(value: bool) -> None:
 
 
 @app.callback()
-def main(version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit.")] = False) -> None:
+def main(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit.")
+    ] = False,
+) -> None:
     """Run Multiplicative Weight Update methods and RL baselines on mazes, measured exactly against the optimum."""
 
 
@@ -54,15 +72,42 @@ def main(version: Annotated[bool, typer.Option("--version", callback=_version, i
 @_user_errors
 def run(
     config: Annotated[Path | None, typer.Argument(help="YAML experiment config, e.g. configs/quickstart.yaml.")] = None,
-    method: Annotated[list[str] | None, typer.Option("--method", "-m", help="Run only this method (repeatable): a config key such as policy-experts@q-star, or a registered name (all its variants; its defaults if the config lacks it).")] = None,
-    maze: Annotated[list[str] | None, typer.Option("--maze", help="Run on this maze file instead of the config's (repeatable).")] = None,
+    method: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--method",
+            "-m",
+            help="Run only this method (repeatable): a config key such as policy-experts@q-star, or a registered name "
+            "(all its variants; its defaults if the config lacks it).",
+        ),
+    ] = None,
+    maze: Annotated[
+        list[str] | None, typer.Option("--maze", help="Run on this maze file instead of the config's (repeatable).")
+    ] = None,
     seeds: Annotated[int | None, typer.Option(help="Number of seeds (indices 0..N-1) instead of the config's.")] = None,
-    episodes: Annotated[int | None, typer.Option(help="Episodes per method, maze and seed instead of the config's.")] = None,
+    episodes: Annotated[
+        int | None, typer.Option(help="Episodes per method, maze and seed instead of the config's.")
+    ] = None,
     set_: SetOption = None,
-    out: Annotated[Path, typer.Option(help="Folder under which the results folder <name>-<timestamp> is made.")] = Path("results"),
-    jobs: Annotated[int | None, typer.Option(help="Worker processes (default: all cores); never changes a result.")] = None,
-    resume: Annotated[Path | None, typer.Option(help="Finish an interrupted run (or a paused human session) in its results folder, exactly as if it had never stopped.")] = None,
-    feedback: Annotated[str | None, typer.Option(help="Who rates reward-experts: human (you, at this terminal), oracle or replay; overrides the config.")] = None,
+    out: Annotated[Path, typer.Option(help="Folder under which the results folder <name>-<timestamp> is made.")] = Path(
+        "results"
+    ),
+    jobs: Annotated[
+        int | None, typer.Option(help="Worker processes (default: all cores); never changes a result.")
+    ] = None,
+    resume: Annotated[
+        Path | None,
+        typer.Option(
+            help="Finish an interrupted run (or a paused human session) in its results folder, exactly as if it had "
+            "never stopped."
+        ),
+    ] = None,
+    feedback: Annotated[
+        str | None,
+        typer.Option(
+            help="Who rates reward-experts: human (you, at this terminal), oracle or replay; overrides the config."
+        ),
+    ] = None,
     wide: WideOption = False,
 ) -> None:
     """Run every method of CONFIG on its mazes and seeds; write CSV logs to a new results folder and print a summary."""
@@ -77,8 +122,11 @@ def run(
             raise MwurlError("give a CONFIG to run (e.g. mwurl run configs/quickstart.yaml) or --resume RESULTS_DIR")
         from mwurl_cli.config import load_config, select_methods
 
-        options = {"mazes": (maze, "--maze") if maze else None, "seeds": (seeds, "--seeds") if seeds is not None else None,
-                   "episodes": (episodes, "--episodes") if episodes is not None else None}
+        options = {
+            "mazes": (maze, "--maze") if maze else None,
+            "seeds": (seeds, "--seeds") if seeds is not None else None,
+            "episodes": (episodes, "--episodes") if episodes is not None else None,
+        }
         cfg = load_config(config, set_ or [], options)
         if method:
             cfg = select_methods(cfg, method)
@@ -128,8 +176,11 @@ def _execute(cfg: Any, target: Path, jobs: int | None) -> Path:
         from mwurl_cli.session import terminal_rater
 
         rater = terminal_rater
-    with _progress(len(planned) * loaded.episodes, len(planned), quiet=rater is not None) as progress, \
-            signals.on_urgent(lambda signum: signals.say(_NOTHING_WRITTEN)):
+    with (
+        _progress(len(planned) * loaded.episodes, len(planned), quiet=rater is not None) as progress,
+        signals.on_urgent(lambda signum: signals.say(_NOTHING_WRITTEN)),
+    ):
+
         def urgent(run_dir: Path, signum: int) -> None:
             progress.stop()
             signals.say(_interrupted_line(run_dir))
@@ -158,8 +209,10 @@ _NOTHING_WRITTEN = "interrupted before the run started; nothing was written"
 
 
 def _interrupted_line(run_dir: Path) -> str:
-    return (f"interrupted: finished rows are kept in {run_dir} (manifest status: interrupted); "
-            f"resume with: mwurl run --resume {shlex.quote(str(run_dir))}")
+    return (
+        f"interrupted: finished rows are kept in {run_dir} (manifest status: interrupted); "
+        f"resume with: mwurl run --resume {shlex.quote(str(run_dir))}"
+    )
 
 
 def _stoppable(line: str, work: Callable[[], Any]) -> Any:
@@ -177,15 +230,29 @@ def _stoppable(line: str, work: Callable[[], Any]) -> Any:
 
 
 def _finished_line(run_dir: Path) -> str:
-    return (f"interrupted after the run: its rows are complete in {run_dir}; the summary and figures may be "
-            f"missing: mwurl compare {shlex.quote(str(run_dir))} writes them")
+    return (
+        f"interrupted after the run: its rows are complete in {run_dir}; the summary and figures may be "
+        f"missing: mwurl compare {shlex.quote(str(run_dir))} writes them"
+    )
 
 
 @app.command()
 @_user_errors
 def compare(
-    targets: Annotated[list[Path], typer.Argument(metavar="CONFIG | RESULTS_DIR...", help="A YAML config to run and compare, or results folders to compare without rerunning.")],
-    out: Annotated[Path | None, typer.Option(help="With a config: the folder under which the run is made (default results). With several results folders: where the comparison goes (default results/compare-<timestamp>).")] = None,
+    targets: Annotated[
+        list[Path],
+        typer.Argument(
+            metavar="CONFIG | RESULTS_DIR...",
+            help="A YAML config to run and compare, or results folders to compare without rerunning.",
+        ),
+    ],
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            help="With a config: the folder under which the run is made (default results). With several results "
+            "folders: where the comparison goes (default results/compare-<timestamp>)."
+        ),
+    ] = None,
     format: Annotated[str, typer.Option("--format", help="Figure file format: png, svg or pdf.")] = "png",
     jobs: Annotated[int | None, typer.Option(help="Worker processes for a config (default: all cores).")] = None,
     set_: SetOption = None,
@@ -206,7 +273,10 @@ def compare(
     else:
         for t in targets:
             if not t.is_dir():
-                raise MwurlError(f"{t}: {'no such file or folder' if not t.exists() else 'give one config file, or results folders only'}")
+                raise MwurlError(
+                    f"{t}: "
+                    + ("no such file or folder" if not t.exists() else "give one config file, or results folders only")
+                )
         if set_:
             raise MwurlError("--set applies to a config; results folders are compared as they were run")
         dirs = list(targets)
@@ -227,8 +297,12 @@ def _compare_line(out_dir: Path) -> str:
 
 @app.command()
 @_user_errors
-def check(target: Annotated[Path, typer.Argument(metavar="CONFIG | RESULTS_DIR", help="A YAML experiment config, or a results folder.")],
-          set_: SetOption = None) -> None:
+def check(
+    target: Annotated[
+        Path, typer.Argument(metavar="CONFIG | RESULTS_DIR", help="A YAML experiment config, or a results folder.")
+    ],
+    set_: SetOption = None,
+) -> None:
     """Validate CONFIG and its mazes without running anything; or check RESULTS_DIR as resume and compare would.
 
     For a folder the exit code says what it found: 0 sound and complete, 1 unfinished but resumable (the resume command is printed), 2 damaged (the first bad file and line is printed)."""  # noqa: E501 - typer keeps a docstring's line breaks
@@ -244,9 +318,11 @@ def check(target: Annotated[Path, typer.Argument(metavar="CONFIG | RESULTS_DIR",
     mdps = check_config(cfg)
     for warning in cfg.warnings:
         typer.echo(f"warning: {warning}", err=True)
-    typer.echo(f"ok: {target}: {len(cfg.mazes)} maze(s) x {len(cfg.methods)} method(s) x {len(cfg.seeds)} seed(s) = "
-               f"{len(plan_tasks(cfg))} runs of {cfg.episodes} episodes; mazes: "
-               + ", ".join(f"{m.maze.name} ({m.n_states} states)" for m in mdps))
+    typer.echo(
+        f"ok: {target}: {len(cfg.mazes)} maze(s) x {len(cfg.methods)} method(s) x {len(cfg.seeds)} seed(s) = "
+        f"{len(plan_tasks(cfg))} runs of {cfg.episodes} episodes; mazes: "
+        + ", ".join(f"{m.maze.name} ({m.n_states} states)" for m in mdps)
+    )
 
 
 def _check_folder(run_dir: Path) -> None:
@@ -259,9 +335,11 @@ def _check_folder(run_dir: Path) -> None:
         typer.echo(f"ok: {run_dir}: complete; {found.tasks} runs, every row accounted for")
         return
     started = sum(1 for k in found.restarts.values() if k > 0)
-    typer.echo(f"incomplete: {run_dir}: {found.finished} of {found.tasks} runs finished (manifest status: "
-               f"{found.status}); {started} of the others continue from a checkpoint, {len(found.restarts) - started} "
-               f"start again; resume with: mwurl run --resume {shlex.quote(str(run_dir))}")
+    typer.echo(
+        f"incomplete: {run_dir}: {found.finished} of {found.tasks} runs finished (manifest status: "
+        f"{found.status}); {started} of the others continue from a checkpoint, {len(found.restarts) - started} "
+        f"start again; resume with: mwurl run --resume {shlex.quote(str(run_dir))}"
+    )
     raise typer.Exit(1)
 
 
@@ -269,8 +347,12 @@ def _check_folder(run_dir: Path) -> None:
 @_user_errors
 def show(
     maze: Annotated[Path, typer.Argument(help="Maze text file, e.g. mazes/maze10.txt.")],
-    values: Annotated[bool, typer.Option("--values", help="Shade cells by the optimal value and draw greedy arrows.")] = False,
-    config: Annotated[Path | None, typer.Option(help="Take dynamics, rewards, gamma and max_steps from this config.")] = None,
+    values: Annotated[
+        bool, typer.Option("--values", help="Shade cells by the optimal value and draw greedy arrows.")
+    ] = False,
+    config: Annotated[
+        Path | None, typer.Option(help="Take dynamics, rewards, gamma and max_steps from this config.")
+    ] = None,
 ) -> None:
     """Draw MAZE; with --values also its exact optimal values and an optimal policy."""
     from rich.console import Console
@@ -292,8 +374,10 @@ def show(
     mdp = build_mdp(m, cfg.dynamics if cfg else Dynamics(), cfg.rewards if cfg else Rewards())
     v, q = optimal_values(mdp, gamma, horizon)
     console.print(render_policy(m, mdp.state_of_cell, v, greedy_policy(q)))
-    console.print(f"{m.name}: optimal value from the start {v[mdp.start]:.6g} (gamma {gamma:g}, horizon {horizon}); "
-                  "arrows: a best first action, + where several tie; red = low value, green = high")
+    console.print(
+        f"{m.name}: optimal value from the start {v[mdp.start]:.6g} (gamma {gamma:g}, horizon {horizon}); "
+        "arrows: a best first action, + where several tie; red = low value, green = high"
+    )
 
 
 @app.command()
@@ -308,7 +392,12 @@ def methods() -> None:
     from mwurl_cli.params import fields_of
 
     def shown(value: Any) -> str:
-        return yaml.safe_dump(to_plain(value), default_flow_style=True, width=10_000, sort_keys=False).strip().removesuffix("...").strip()
+        return (
+            yaml.safe_dump(to_plain(value), default_flow_style=True, width=10_000, sort_keys=False)
+            .strip()
+            .removesuffix("...")
+            .strip()
+        )
 
     console = Console()
     for spec in REGISTRY.values():
@@ -349,8 +438,15 @@ class _Bar:
         )
 
         self.n_tasks, self.done = n_tasks, 0
-        self.bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("episodes"),
-                            TimeElapsedColumn(), TimeRemainingColumn(), transient=False)
+        self.bar = Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("episodes"),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+            transient=False,
+        )
         self.id = self.bar.add_task(f"0/{n_tasks} runs", total=total)
 
     def __call__(self, task: Any, kind: str, n: int) -> None:
@@ -375,8 +471,9 @@ class _progress:
     """Context manager choosing a rich bar on a terminal, plain lines otherwise, nothing during a session."""
 
     def __init__(self, total: int, n_tasks: int, quiet: bool = False):
-        self.reporter: _Bar | _Plain = (_Quiet(n_tasks) if quiet else _Bar(total, n_tasks) if sys.stderr.isatty()
-                                        else _Plain(n_tasks))
+        self.reporter: _Bar | _Plain = (
+            _Quiet(n_tasks) if quiet else _Bar(total, n_tasks) if sys.stderr.isatty() else _Plain(n_tasks)
+        )
 
     def __enter__(self) -> _Bar | _Plain:
         if isinstance(self.reporter, _Bar):
@@ -389,11 +486,21 @@ class _progress:
 
 #: The summary table's columns, most important first: (header, row key marked * where best, higher is better).
 SUMMARY_COLUMNS = (
-    ("maze", None, False), ("method", None, False), ("value", "value", True), ("optimal", None, False),
-    ("gap", "gap", False), ("success", "success", True), ("stationary", None, False),
+    ("maze", None, False),
+    ("method", None, False),
+    ("value", "value", True),
+    ("optimal", None, False),
+    ("gap", "gap", False),
+    ("success", "success", True),
+    ("stationary", None, False),
     ("final return", "final_return", True),
-    ("95% CI", None, False), ("seeds", None, False), ("gap/first", None, False), ("to 5%", "episodes_to_5pct", False),
-    ("IQM", "final_return_iqm", True), ("p vs best", None, False), ("steps/s", "steps_per_second", True),
+    ("95% CI", None, False),
+    ("seeds", None, False),
+    ("gap/first", None, False),
+    ("to 5%", "episodes_to_5pct", False),
+    ("IQM", "final_return_iqm", True),
+    ("p vs best", None, False),
+    ("steps/s", "steps_per_second", True),
     ("time s", None, False),
 )
 
@@ -425,12 +532,16 @@ def _print_summary(rows: list[dict[str, Any]], title: str, wide: bool = False) -
     if shown < len(SUMMARY_COLUMNS):
         rest = ", ".join(h for h, _, _ in SUMMARY_COLUMNS[shown:])
         typer.echo(wrap(f"not shown at this width: {rest} (all of them in summary.csv; --wide prints every column)"))
-    typer.echo(wrap("value, gap, success: exact, of the policy evaluated at the last evaluation point; optimal: the "
-                    "best over all policies, which may act differently as the end nears; stationary: the value of "
-                    "the greedy policy of Q*, what a stationary learner can reach; final return: "
-                    "mean over seeds of the last 10% of episodes, with its 95% bootstrap interval; to 5%: median "
-                    "episodes until the gap is within 5% of |optimal|; p vs best: two-sided Mann-Whitney U on the "
-                    "seeds' final returns; * marks the best of a column"))
+    typer.echo(
+        wrap(
+            "value, gap, success: exact, of the policy evaluated at the last evaluation point; optimal: the "
+            "best over all policies, which may act differently as the end nears; stationary: the value of "
+            "the greedy policy of Q*, what a stationary learner can reach; final return: "
+            "mean over seeds of the last 10% of episodes, with its 95% bootstrap interval; to 5%: median "
+            "episodes until the gap is within 5% of |optimal|; p vs best: two-sided Mann-Whitney U on the "
+            "seeds' final returns; * marks the best of a column"
+        )
+    )
 
 
 def _summary_cells(rows: list[dict[str, Any]]) -> list[list[tuple[str, bool]]]:
@@ -450,13 +561,32 @@ def _summary_cells(rows: list[dict[str, Any]]) -> list[list[tuple[str, bool]]]:
                 target = max(vals) if high else min(vals)
                 winners[key] = {r["method"] for r in group if r[key] == target}
         for r in group:
-            reach = fmt(r["episodes_to_5pct"]) + ("" if r["reached_5pct"] == r["seeds"] else f" ({r['reached_5pct']}/{r['seeds']})")
-            ci = "no interval (1 seed)" if math.isnan(r["final_return_lo"]) else f"[{fmt(r['final_return_lo'])}, {fmt(r['final_return_hi'])}]"
-            texts = [maze, r["method"], fmt(r["value"]), fmt(r["optimal"]), fmt(r["gap"]), f"{r['success']:.3f}",
-                     fmt(r["stationary"]),
-                     fmt(r["final_return"]), ci, str(r["seeds"]), f"{100 * r['gap_vs_first']:.1f}%", reach,
-                     fmt(r["final_return_iqm"]), "best" if r["best"] else fmt(r["p_vs_best"], 2),
-                     fmt(r["steps_per_second"], 3), fmt(r["wall_seconds"], 3)]
+            reach = fmt(r["episodes_to_5pct"]) + (
+                "" if r["reached_5pct"] == r["seeds"] else f" ({r['reached_5pct']}/{r['seeds']})"
+            )
+            ci = (
+                "no interval (1 seed)"
+                if math.isnan(r["final_return_lo"])
+                else f"[{fmt(r['final_return_lo'])}, {fmt(r['final_return_hi'])}]"
+            )
+            texts = [
+                maze,
+                r["method"],
+                fmt(r["value"]),
+                fmt(r["optimal"]),
+                fmt(r["gap"]),
+                f"{r['success']:.3f}",
+                fmt(r["stationary"]),
+                fmt(r["final_return"]),
+                ci,
+                str(r["seeds"]),
+                f"{100 * r['gap_vs_first']:.1f}%",
+                reach,
+                fmt(r["final_return_iqm"]),
+                "best" if r["best"] else fmt(r["p_vs_best"], 2),
+                fmt(r["steps_per_second"], 3),
+                fmt(r["wall_seconds"], 3),
+            ]
             best = [bool(key) and r["method"] in winners.get(key, ()) for _, key, _ in SUMMARY_COLUMNS]
             out.append([(t + ("*" if b else ""), b) for t, b in zip(texts, best, strict=True)])
     return out

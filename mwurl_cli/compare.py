@@ -57,17 +57,24 @@ def collect(runs: list[RunData]) -> Comparison:
             first = model.setdefault(maze, (run.path.name, signature))
             if first[1] != signature:
                 differs = [k for k, a, b in zip(MODEL_KEYS, first[1], signature, strict=True) if a != b]
-                notes.append(f"left out {method} on {maze} from {run.path}: its {', '.join(differs)} differ from {first[0]}'s")
+                notes.append(
+                    f"left out {method} on {maze} from {run.path}: its {', '.join(differs)} differ from {first[0]}'s"
+                )
                 continue
             entries = mazes.setdefault(maze, [])
             label = method if all(e.label != method for e in entries) else f"{method} [{run.path.name}]"
             entry = Entry(label, method, maze, run)
             total = int(run.config.get("episodes", 0))
             mask = (run.episodes["maze"] == maze) & (run.episodes["method"] == method)
-            for seed in sorted(set(run.evals["seed"][(run.evals["maze"] == maze) & (run.evals["method"] == method)].tolist())):
+            for seed in sorted(
+                set(run.evals["seed"][(run.evals["maze"] == maze) & (run.evals["method"] == method)].tolist())
+            ):
                 done = int(np.count_nonzero(mask & (run.episodes["seed"] == seed)))
                 if done < total:
-                    notes.append(f"left out seed {seed} of {method} on {maze} from {run.path}: {done} of {total} episodes (unfinished)")
+                    notes.append(
+                        f"left out seed {seed} of {method} on {maze} from {run.path}: {done} of {total} episodes "
+                        "(unfinished)"
+                    )
                 else:
                     entry.seeds.append(seed)
             if entry.seeds:
@@ -105,7 +112,7 @@ def seed_evals(entry: Entry, column: str) -> tuple[np.ndarray, np.ndarray]:
 def final_returns(entry: Entry) -> np.ndarray:
     """Each finished seed's mean return over the last tenth of its episodes, shape (n_seeds,)."""
     curves = seed_curves(entry)
-    return curves[:, -final_window(curves.shape[1]):].mean(axis=1)
+    return curves[:, -final_window(curves.shape[1]) :].mean(axis=1)
 
 
 def summarize(comparison: Comparison, seed: int = 0) -> list[dict[str, Any]]:
@@ -124,24 +131,40 @@ def summarize(comparison: Comparison, seed: int = 0) -> list[dict[str, Any]]:
             _, optimal = seed_evals(e, "optimal")
             _, stationary = seed_evals(e, "stationary")
             opt = float(optimal[0, -1])
-            reach = [points[np.argmax(g <= NEAR * abs(opt) + 1e-12)] if (g <= NEAR * abs(opt) + 1e-12).any() else math.inf
-                     for g in gaps]
+            reach = [
+                points[np.argmax(g <= NEAR * abs(opt) + 1e-12)] if (g <= NEAR * abs(opt) + 1e-12).any() else math.inf
+                for g in gaps
+            ]
             lo, hi = bootstrap_ci(f, rng=rng)
             _, p = mann_whitney(f, finals[best]) if e.label != best else (math.nan, math.nan)
             steps, seconds, rate = _timing(e)
-            rows.append({
-                "maze": maze, "method": e.label, "seeds": len(e.seeds), "episodes": int(points[-1]),
-                "final_return": float(f.mean()), "final_return_lo": lo, "final_return_hi": hi,
-                "final_return_iqm": float(iqm(f)),
-                "value": float(values[:, -1].mean()), "optimal": opt, "stationary": float(stationary[0, -1]),
-                "gap": float(gaps[:, -1].mean()),
-                "gap_vs_first": float(gaps[:, -1].mean() / gaps[:, 0].mean()) if gaps[:, 0].mean() > 0 else 0.0,
-                "success": float(success[:, -1].mean()),
-                "episodes_to_5pct": float(np.median(reach)), "reached_5pct": int(np.isfinite(reach).sum()),
-                "steps_per_second": rate, "wall_seconds": seconds,
-                "best": e.label == best, "p_vs_best": p,
-                "prob_improvement_vs_best": probability_of_improvement(f, finals[best]) if e.label != best else math.nan,
-            })
+            rows.append(
+                {
+                    "maze": maze,
+                    "method": e.label,
+                    "seeds": len(e.seeds),
+                    "episodes": int(points[-1]),
+                    "final_return": float(f.mean()),
+                    "final_return_lo": lo,
+                    "final_return_hi": hi,
+                    "final_return_iqm": float(iqm(f)),
+                    "value": float(values[:, -1].mean()),
+                    "optimal": opt,
+                    "stationary": float(stationary[0, -1]),
+                    "gap": float(gaps[:, -1].mean()),
+                    "gap_vs_first": float(gaps[:, -1].mean() / gaps[:, 0].mean()) if gaps[:, 0].mean() > 0 else 0.0,
+                    "success": float(success[:, -1].mean()),
+                    "episodes_to_5pct": float(np.median(reach)),
+                    "reached_5pct": int(np.isfinite(reach).sum()),
+                    "steps_per_second": rate,
+                    "wall_seconds": seconds,
+                    "best": e.label == best,
+                    "p_vs_best": p,
+                    "prob_improvement_vs_best": probability_of_improvement(f, finals[best])
+                    if e.label != best
+                    else math.nan,
+                }
+            )
     return rows
 
 

@@ -31,11 +31,19 @@ class Settings:
     """The top-level scalars of a config."""
 
     name: str = param("run", "name of the run; the results folder is results/<name>-<timestamp>", Check("str"))
-    gamma: float = param(1.0, "discount factor in [0, 1]; 1 is the undiscounted return within max_steps", Check("float", 0.0, 1.0))
+    gamma: float = param(
+        1.0, "discount factor in [0, 1]; 1 is the undiscounted return within max_steps", Check("float", 0.0, 1.0)
+    )
     episodes: int = param(500, "episodes per method, maze and seed", Check("int", 1, EPISODES_MAX))
-    max_steps: int = param(200, "episode length limit H; truncation, not termination; also the horizon of exact evaluation", Check("int", 1, MAX_STEPS_MAX))
+    max_steps: int = param(
+        200,
+        "episode length limit H; truncation, not termination; also the horizon of exact evaluation",
+        Check("int", 1, MAX_STEPS_MAX),
+    )
     seed: int = param(0, "base seed; seed k of the run draws from SeedSequence([seed, k])", Check("int", 0, 2**63 - 1))
-    eval_every: int = param(10, "evaluate the current policy exactly every this many episodes (and at 0 and the end)", Check("int", 1, None))
+    eval_every: int = param(
+        10, "evaluate the current policy exactly every this many episodes (and at 0 and the end)", Check("int", 1, None)
+    )
 
 
 @dataclass(frozen=True)
@@ -67,7 +75,19 @@ class Config:
 
 VARIANT = re.compile(r"[A-Za-z0-9_-]+")
 NAME = re.compile(r"[^/\\\0.][^/\\\0]{0,99}")  # one folder name: no separator, not hidden, not . or ..
-TOP_KEYS = ("name", "mazes", "dynamics", "rewards", "gamma", "episodes", "max_steps", "seeds", "seed", "eval_every", "methods")
+TOP_KEYS = (
+    "name",
+    "mazes",
+    "dynamics",
+    "rewards",
+    "gamma",
+    "episodes",
+    "max_steps",
+    "seeds",
+    "seed",
+    "eval_every",
+    "methods",
+)
 
 
 class _Where:
@@ -119,8 +139,13 @@ def load_config(path: str | Path, overrides: list[str] = (), options: dict[str, 
     return parse_config(text, str(p), overrides, options, base_dir=p.parent)
 
 
-def parse_config(text: str, source: str = "<config>", overrides: list[str] = (), options: dict[str, Any] | None = None,
-                 base_dir: Path = Path(".")) -> Config:
+def parse_config(
+    text: str,
+    source: str = "<config>",
+    overrides: list[str] = (),
+    options: dict[str, Any] | None = None,
+    base_dir: Path = Path("."),
+) -> Config:
     """Validate config text; every problem raises MwurlError naming the file, line and column or the override."""
     if len(text) > CONFIG_BYTES_MAX:
         raise MwurlError(f"{source}: {len(text)} characters; a config holds at most {CONFIG_BYTES_MAX}")
@@ -139,7 +164,9 @@ def parse_config(text: str, source: str = "<config>", overrides: list[str] = (),
         raise MwurlError(f"{source}: the config is empty; it needs at least `mazes:` and `methods:`")
     where = _Where(source, node)
     if not isinstance(raw, dict):
-        raise MwurlError(f"{source}:1:1: the config must be a mapping of keys ({', '.join(TOP_KEYS)}), not a {type(raw).__name__}")
+        raise MwurlError(
+            f"{source}:1:1: the config must be a mapping of keys ({', '.join(TOP_KEYS)}), not a {type(raw).__name__}"
+        )
     for expr in overrides:
         key, value = parse_override(expr)
         _assign(raw, key, value, where, f"--set {expr}")
@@ -159,16 +186,25 @@ def _bounded(root: yaml.Node | None, source: str) -> None:
             return sizes[id(node)]
         if id(node) in open_nodes:
             mark = node.start_mark
-            raise MwurlError(f"{source}:{mark.line + 1}:{mark.column + 1}: a YAML alias refers to a value that contains it")
+            raise MwurlError(
+                f"{source}:{mark.line + 1}:{mark.column + 1}: a YAML alias refers to a value that contains it"
+            )
         open_nodes.add(id(node))
-        children = ([n for pair in node.value for n in pair] if isinstance(node, yaml.MappingNode) else
-                    node.value if isinstance(node, yaml.SequenceNode) else [])
+        children = (
+            [n for pair in node.value for n in pair]
+            if isinstance(node, yaml.MappingNode)
+            else node.value
+            if isinstance(node, yaml.SequenceNode)
+            else []
+        )
         total = 1
         for child in children:
             total += size(child)
             if total > YAML_NODES_MAX:
-                raise MwurlError(f"{source}: expands to more than {YAML_NODES_MAX} values through YAML aliases "
-                                 "(&name / *name); a config is far smaller")
+                raise MwurlError(
+                    f"{source}: expands to more than {YAML_NODES_MAX} values through YAML aliases "
+                    "(&name / *name); a config is far smaller"
+                )
         open_nodes.discard(id(node))
         sizes[id(node)] = total
         return total
@@ -182,7 +218,9 @@ def parse_override(expr: str) -> tuple[tuple[str, ...], Any]:
     key, sep, text = expr.partition("=")
     parts = tuple(key.strip().split("."))
     if not sep or not all(parts):
-        raise MwurlError(f"--set {expr}: expected KEY=VALUE with a dotted KEY, such as --set methods.q-learning.alpha=0.2")
+        raise MwurlError(
+            f"--set {expr}: expected KEY=VALUE with a dotted KEY, such as --set methods.q-learning.alpha=0.2"
+        )
     try:
         value = yaml.safe_load(text) if text.strip() else None
     except yaml.YAMLError:
@@ -259,16 +297,20 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
     seeds = _seeds(raw.get("seeds", 1), where)
     methods_raw = raw.get("methods")
     if not isinstance(methods_raw, dict) or not methods_raw:
-        raise MwurlError(f"{where.value(('methods',))}: methods must map at least one method name to its parameters "
-                         f"(methods: {{q-learning: {{alpha: 0.1}}}}); available: {', '.join(REGISTRY)}")
+        raise MwurlError(
+            f"{where.value(('methods',))}: methods must map at least one method name to its parameters "
+            f"(methods: {{q-learning: {{alpha: 0.1}}}}); available: {', '.join(REGISTRY)}"
+        )
     methods = []
     for name, params in methods_raw.items():
         base, _, variant = str(name).partition("@")
         if base not in REGISTRY:
             raise _unknown(base, list(REGISTRY), ("methods",), where, what="method")
         if "@" in str(name) and not VARIANT.fullmatch(variant):
-            raise MwurlError(f"{where.key(('methods', str(name)))}: method variant {name!r} needs a label of letters, "
-                             "digits, - or _ after the @, such as policy-experts@q-star")
+            raise MwurlError(
+                f"{where.key(('methods', str(name)))}: method variant {name!r} needs a label of letters, "
+                "digits, - or _ after the @, such as policy-experts@q-star"
+            )
         validated = validate_section(REGISTRY[base].params, params, ("methods", str(name)), where)
         replay = getattr(validated, "replay_file", None)
         if replay and not Path(replay).is_absolute():
@@ -279,21 +321,37 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
     if "name" not in raw:
         settings = dataclasses.replace(settings, name=Path(where.source).stem)
     if not NAME.fullmatch(settings.name):
-        raise MwurlError(f"{where.value(('name',))}: name {settings.name!r} must be one folder name of at most 100 "
-                         "characters, without / or \\ and not starting with . (it names <name>-<timestamp> under --out)")
+        raise MwurlError(
+            f"{where.value(('name',))}: name {settings.name!r} must be one folder name of at most 100 "
+            "characters, without / or \\ and not starting with . (it names <name>-<timestamp> under --out)"
+        )
     if settings.episodes * settings.max_steps > STEPS_MAX:
-        raise MwurlError(f"{where.value(('episodes',))}: episodes x max_steps = {settings.episodes * settings.max_steps:.3g} "
-                         f"steps per task; at most {STEPS_MAX:.0e}")
+        raise MwurlError(
+            f"{where.value(('episodes',))}: episodes x max_steps = {settings.episodes * settings.max_steps:.3g} "
+            f"steps per task; at most {STEPS_MAX:.0e}"
+        )
     warnings = tuple(
         f"{where.value(('methods', name, 'eta'))}: methods.{name}.eta = {params.eta:g} is above 1/2, where the regret "
         "bound of the linear rule (the paper's Theorem 1) no longer holds; update: exp keeps its bound up to 1"
-        for name, params in methods if getattr(params, "eta", 0) > 0.5 and getattr(params, "update", "") == "linear")
+        for name, params in methods
+        if getattr(params, "eta", 0) > 0.5 and getattr(params, "update", "") == "linear"
+    )
     if settings.gamma == 1.0 and rewards.step >= 0:
-        warnings += (f"{where.value(('gamma',))}: gamma = 1 with no cost per step (rewards.step = {rewards.step:g}): "
-                     "every action that does not end the episode badly is optimal in the long run, so a learner's "
-                     "greedy policy need not head for the goal; use gamma < 1 (such as 0.99) or a negative step reward",)
-    return Config(mazes=mazes, dynamics=dynamics, rewards=rewards, seeds=seeds, methods=tuple(methods),
-                  source=where.source, warnings=warnings, **dataclasses.asdict(settings))
+        warnings += (
+            f"{where.value(('gamma',))}: gamma = 1 with no cost per step (rewards.step = {rewards.step:g}): "
+            "every action that does not end the episode badly is optimal in the long run, so a learner's "
+            "greedy policy need not head for the goal; use gamma < 1 (such as 0.99) or a negative step reward",
+        )
+    return Config(
+        mazes=mazes,
+        dynamics=dynamics,
+        rewards=rewards,
+        seeds=seeds,
+        methods=tuple(methods),
+        source=where.source,
+        warnings=warnings,
+        **dataclasses.asdict(settings),
+    )
 
 
 def select_methods(config: Config, names: list[str]) -> Config:
@@ -324,7 +382,9 @@ def _mazes(value: Any, where: _Where, base_dir: Path) -> tuple[Path, ...]:
     if isinstance(value, str):
         value = [value]
     if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
-        raise MwurlError(f"{where.value(('mazes',))}: mazes must be a maze file or a list of them (mazes: [mazes/maze10.txt])")
+        raise MwurlError(
+            f"{where.value(('mazes',))}: mazes must be a maze file or a list of them (mazes: [mazes/maze10.txt])"
+        )
     paths = []
     for text in value:
         candidates = [Path(text)] if Path(text).is_absolute() else [Path(text), base_dir / text, base_dir.parent / text]
@@ -350,18 +410,28 @@ def _seeds(value: Any, where: _Where) -> tuple[int, ...]:
         return tuple(range(value))
     if isinstance(value, list) and len(value) > SEEDS_MAX:
         raise MwurlError(f"{at}: seeds lists {len(value)} indices; at most {SEEDS_MAX}")
-    if isinstance(value, list) and value and all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**63 for v in value):
+    if (
+        isinstance(value, list)
+        and value
+        and all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**63 for v in value)
+    ):
         if len(set(value)) != len(value):
             raise MwurlError(f"{at}: seeds lists an index twice: {value}")
         return tuple(value)
-    raise MwurlError(f"{at}: seeds must be a count (5) or a list of distinct seed indices >= 0 ([0, 3, 7]); got {value!r}")
+    raise MwurlError(
+        f"{at}: seeds must be a count (5) or a list of distinct seed indices >= 0 ([0, 3, 7]); got {value!r}"
+    )
 
 
 def to_plain(obj: Any) -> Any:
     """Parameters as plain YAML data: dataclasses as mappings, strategy weights as a mapping, tuples as lists."""
     if dataclasses.is_dataclass(obj):
         return {f.name: to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
-    if isinstance(obj, tuple) and obj and all(isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], str) for p in obj):
+    if (
+        isinstance(obj, tuple)
+        and obj
+        and all(isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], str) for p in obj)
+    ):
         return {k: v for k, v in obj}
     return list(obj) if isinstance(obj, tuple) else obj
 

@@ -50,7 +50,7 @@ class FeedbackSource(Protocol):
 
 
 class Oracle:
-    """H = clip(2 (value - lo) / (optimal - lo) - 1 + noise, -1, 1), lo = the uniform random policy's value; all exact."""
+    """H = clip(2 (value - lo) / (optimal - lo) - 1 + noise, -1, 1), lo = the uniform random policy's value; exact."""
 
     def __init__(self, mdp: TabularMDP, gamma: float, horizon: int, noise: float, rng: np.random.Generator):
         self.mdp, self.gamma, self.horizon, self.noise, self.rng = mdp, gamma, horizon, noise, rng
@@ -75,8 +75,10 @@ class Replay:
 
     def rate(self, info: RoundInfo) -> float | None:
         if info.round > len(self.ratings):
-            raise MwurlError(f"{self.path}: holds {len(self.ratings)} ratings, but the run asks for round {info.round}; "
-                             "record a longer session or run fewer episodes")
+            raise MwurlError(
+                f"{self.path}: holds {len(self.ratings)} ratings, but the run asks for round {info.round}; "
+                "record a longer session or run fewer episodes"
+            )
         return self.ratings[info.round - 1]
 
 
@@ -108,16 +110,21 @@ def read_ratings(path: Path, maze: str, seed: int | None) -> list[float | None]:
     try:
         lines = path.read_text(encoding="utf-8").splitlines()
     except UnicodeDecodeError as e:
-        raise MwurlError(f"{path}: not UTF-8 text (byte {e.start}); a replay file is a feedback.csv or one rating "
-                         "per line") from None
+        raise MwurlError(
+            f"{path}: not UTF-8 text (byte {e.start}); a replay file is a feedback.csv or one rating per line"
+        ) from None
     if lines and "rating" in lines[0].split(","):
         by_seed: dict[str, dict[int, float | None]] = {}
         reader = csv.DictReader(lines)
         for i, row in enumerate(reader, start=2):
-            if ("maze" in row and row["maze"] != maze) or (seed is not None and "seed" in row and str(row["seed"]) != str(seed)):
+            if ("maze" in row and row["maze"] != maze) or (
+                seed is not None and "seed" in row and str(row["seed"]) != str(seed)
+            ):
                 continue
             try:
-                by_seed.setdefault(str(row.get("seed")), {}).setdefault(int(row["round"]), parse_rating(row["rating"] or ""))
+                by_seed.setdefault(str(row.get("seed")), {}).setdefault(
+                    int(row["round"]), parse_rating(row["rating"] or "")
+                )
             except (ValueError, TypeError, KeyError) as e:
                 raise MwurlError(f"{path}:{i}: bad rating row ({e})") from None
         lists = [[r[k] for k in sorted(r)] for r in by_seed.values()]

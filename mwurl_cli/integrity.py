@@ -62,8 +62,10 @@ class FolderLock:
                 os.close(fd)
                 if e.errno not in (errno.EAGAIN, errno.EACCES):
                     raise MwurlError(f"{self.path.parent}: cannot lock the folder ({e.strerror or e})") from None
-                raise MwurlError(f"{self.path.parent}: in use by {describe_owner(self.path)}; wait for it to end, or "
-                                 "stop it (what it wrote stays resumable)") from None
+                raise MwurlError(
+                    f"{self.path.parent}: in use by {describe_owner(self.path)}; wait for it to end, or "
+                    "stop it (what it wrote stays resumable)"
+                ) from None
             try:
                 same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
             except FileNotFoundError:
@@ -71,8 +73,12 @@ class FolderLock:
             if same:  # else the owner removed the file between our open and our lock: try again on the new one
                 break
             os.close(fd)
-        owner = {"pid": os.getpid(), "host": socket.gethostname(), "command": self.command,
-                 "since": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+        owner = {
+            "pid": os.getpid(),
+            "host": socket.gethostname(),
+            "command": self.command,
+            "since": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        }
         os.ftruncate(fd, 0)
         os.pwrite(fd, (json.dumps(owner) + "\n").encode(), 0)
         self._fd = fd
@@ -103,8 +109,10 @@ def describe_owner(lock_path: Path) -> str:
     """'mwurl (pid 123 on host, since ...: mwurl run ...)' from a lock file, as well as it can be read."""
     try:
         owner = json.loads(lock_path.read_text(encoding="utf-8"))
-        return (f"another mwurl (pid {owner['pid']} on {owner['host']}, since {owner['since']}: "
-                f"{owner.get('command') or 'mwurl'})")
+        return (
+            f"another mwurl (pid {owner['pid']} on {owner['host']}, since {owner['since']}: "
+            f"{owner.get('command') or 'mwurl'})"
+        )
     except (OSError, ValueError, KeyError, TypeError):
         return "another mwurl process"
 
@@ -137,8 +145,11 @@ def sha256_of(path: Path) -> str:
 def folder_identity(run_dir: Path, config: dict[str, Any]) -> dict[str, Any]:
     """What a folder's rows were made from: the resolved config (and its file's hash) and every maze copy's hash."""
     mazes = sorted((run_dir / "mazes").glob("*")) if (run_dir / "mazes").is_dir() else []
-    return {"config": config, "config_sha256": sha256_of(run_dir / CONFIG_YAML),
-            "mazes": {p.name: sha256_of(p) for p in mazes}}
+    return {
+        "config": config,
+        "config_sha256": sha256_of(run_dir / CONFIG_YAML),
+        "mazes": {p.name: sha256_of(p) for p in mazes},
+    }
 
 
 def check_identity(run_dir: Path, identity: dict[str, Any]) -> None:
@@ -153,8 +164,10 @@ def check_identity(run_dir: Path, identity: dict[str, Any]) -> None:
             now = None
         where = _first_difference(identity.get("config"), now) if isinstance(now, dict) else None
         what = f"{where} changed" if where else "its text changed"
-        raise MwurlError(f"{path}: {what} since the run started; its rows were made with the recorded config, so "
-                         "resuming would mix two settings: restore the file, or start a new run with the new config")
+        raise MwurlError(
+            f"{path}: {what} since the run started; its rows were made with the recorded config, so "
+            "resuming would mix two settings: restore the file, or start a new run with the new config"
+        )
     for name, digest in identity.get("mazes", {}).items():
         maze = run_dir / "mazes" / name
         if not maze.is_file() or sha256_of(maze) != digest:
@@ -183,13 +196,19 @@ def checkpoint_path(run_dir: Path, label: str) -> Path:
     return Path(run_dir) / CHECKPOINTS / f"{hashlib.sha256(label.encode('utf-8')).hexdigest()[:32]}.ckpt"
 
 
-def write_checkpoint(path: Path, label: str, episodes: int, rows: dict[str, int], digests: dict[str, str],
-                     state: bytes) -> None:
+def write_checkpoint(
+    path: Path, label: str, episodes: int, rows: dict[str, int], digests: dict[str, str], state: bytes
+) -> None:
     """Save a task's state after `episodes` episodes, with the rows per file it covers (count and SHA-256),
     atomically."""
     path.parent.mkdir(exist_ok=True)
-    header = {"task": label, "episodes": episodes, "rows": rows, "sha256": digests,
-              "state_sha256": hashlib.sha256(state).hexdigest()}
+    header = {
+        "task": label,
+        "episodes": episodes,
+        "rows": rows,
+        "sha256": digests,
+        "state_sha256": hashlib.sha256(state).hexdigest(),
+    }
     write_atomic(path, CHECKPOINT_MAGIC + json.dumps(header).encode() + b"\n" + state)
 
 
@@ -210,7 +229,7 @@ def read_checkpoint(path: Path, label: str, total_episodes: int) -> Checkpoint:
         data = path.read_bytes()
     except OSError as e:
         raise MwurlError(f"{path}: unreadable checkpoint ({e.strerror or e}); {fix}") from None
-    head, sep, state = data[len(CHECKPOINT_MAGIC):].partition(b"\n")
+    head, sep, state = data[len(CHECKPOINT_MAGIC) :].partition(b"\n")
     try:
         if not data.startswith(CHECKPOINT_MAGIC) or not sep:
             raise ValueError("not a mwurl checkpoint")
@@ -234,22 +253,27 @@ def read_checkpoint(path: Path, label: str, total_episodes: int) -> Checkpoint:
 
 def check_manifest(path: Path, manifest: Any) -> dict[str, Any]:
     """The manifest if it has the shape mwurl writes; else one MwurlError saying what is wrong."""
+
     def bad(why: str) -> MwurlError:
         return MwurlError(f"{path}: damaged manifest ({why}); restore it from a copy, or start a new run")
 
     if not isinstance(manifest, dict):
         raise bad("not a JSON object")
     if manifest.get("format") != FORMAT:
-        raise EarlierFolder(f"{path}: written by an earlier mwurl, which did not count rows; this folder can be "
-                            "compared, but not checked or resumed")
+        raise EarlierFolder(
+            f"{path}: written by an earlier mwurl, which did not count rows; this folder can be "
+            "compared, but not checked or resumed"
+        )
     if manifest.get("status") not in STATUSES:
         raise bad(f"status {manifest.get('status')!r} is not one of {', '.join(STATUSES)}")
     tasks, files, identity = manifest.get("tasks"), manifest.get("files"), manifest.get("identity")
-    if not isinstance(tasks, dict) or not all(isinstance(t, dict) and _is_counts(t.get("rows"))
-                                              and _is_digests(t.get("sha256")) for t in tasks.values()):
+    if not isinstance(tasks, dict) or not all(
+        isinstance(t, dict) and _is_counts(t.get("rows")) and _is_digests(t.get("sha256")) for t in tasks.values()
+    ):
         raise bad("'tasks' must map each finished task to its timings, row counts and checksums")
-    if not isinstance(files, dict) or not all(isinstance(c, list) and all(isinstance(x, str) for x in c)
-                                              for c in files.values()):
+    if not isinstance(files, dict) or not all(
+        isinstance(c, list) and all(isinstance(x, str) for x in c) for c in files.values()
+    ):
         raise bad("'files' must map each CSV file to its columns")
     if not isinstance(identity, dict) or not isinstance(identity.get("mazes"), dict):
         raise bad("'identity' must hold the config and maze hashes")
@@ -279,11 +303,13 @@ class FileRows:
     partial: bool = False
 
 
-def scan_file(path: Path, columns: list[str], keys: set[TaskKey], points: list[int] | None,
-              limit: dict[TaskKey, int]) -> FileRows:
+def scan_file(
+    path: Path, columns: list[str], keys: set[TaskKey], points: list[int] | None, limit: dict[TaskKey, int]
+) -> FileRows:
     """Count a CSV file's rows per task, checking its header, that every row belongs to a planned task, and for
     episodes.csv and evals.csv that the first `limit[key]` rows of a task hold the expected episodes in order
-    (`points`: the evaluation points, the same for every task; None: 0, 1, 2, ...). Raises MwurlError at the first bad line."""
+    (`points`: the evaluation points, the same for every task; None: 0, 1, 2, ...). Raises MwurlError at the first
+    bad line."""
     try:
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as e:
@@ -310,8 +336,9 @@ def scan_file(path: Path, columns: list[str], keys: set[TaskKey], points: list[i
         else:
             fields, n = line.split(",", 4), line.count(",")
         if n != n_commas:
-            raise MwurlError(f"{path}:{number}: {n + 1} fields where the header has {n_commas + 1}; the file was "
-                             "damaged or edited")
+            raise MwurlError(
+                f"{path}:{number}: {n + 1} fields where the header has {n_commas + 1}; the file was damaged or edited"
+            )
         key = known.get((fields[0], fields[1], fields[2]))
         if key is None:
             key = known[fields[0], fields[1], fields[2]] = _task_key(path, number, fields, keys)
@@ -324,8 +351,10 @@ def scan_file(path: Path, columns: list[str], keys: set[TaskKey], points: list[i
                 expected = i if points is None else (points[i] if i < len(points) else None)
                 if fields[3] != str(expected):
                     what = "episode" if points is None else "evaluation point"
-                    raise MwurlError(f"{path}:{number}: {key[0]}/{key[1]}/seed {key[2]}: {what} {fields[3]} where "
-                                     f"{expected} was due (a duplicated, missing or reordered row)")
+                    raise MwurlError(
+                        f"{path}:{number}: {key[0]}/{key[1]}/seed {key[2]}: {what} {fields[3]} where "
+                        f"{expected} was due (a duplicated, missing or reordered row)"
+                    )
     for key, rows in kept.items():
         if rows:
             out.hashes[key] = hashlib.sha256(("\n".join(rows) + "\n").encode("utf-8"))
@@ -338,8 +367,9 @@ def _task_key(path: Path, number: int, fields: list[str], keys: set[TaskKey]) ->
     except ValueError:
         raise MwurlError(f"{path}:{number}: seed {fields[2]!r} is not an integer") from None
     if key not in keys:
-        raise MwurlError(f"{path}:{number}: a row of {key[0]}/{key[1]}/seed {key[2]}, which the run's config does "
-                         "not plan")
+        raise MwurlError(
+            f"{path}:{number}: a row of {key[0]}/{key[1]}/seed {key[2]}, which the run's config does not plan"
+        )
     return key
 
 
@@ -364,8 +394,13 @@ def keep_rows(path: Path, keep: dict[TaskKey, int], finished: set[TaskKey]) -> N
 
 def leftovers(run_dir: Path) -> list[Path]:
     """Temporary files that an interrupted atomic write left behind."""
-    return [p for folder in (run_dir, run_dir / CHECKPOINTS) if folder.is_dir()
-            for p in folder.iterdir() if p.name.startswith(".") and ".tmp" in p.name]
+    return [
+        p
+        for folder in (run_dir, run_dir / CHECKPOINTS)
+        if folder.is_dir()
+        for p in folder.iterdir()
+        if p.name.startswith(".") and ".tmp" in p.name
+    ]
 
 
 def manifest_path(run_dir: Path) -> Path:

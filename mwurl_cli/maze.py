@@ -79,14 +79,18 @@ def parse_maze(text: str, source: str = "<maze>") -> Maze:
         raise MwurlError(f"{source}:1:1: no start cell 'S'; mark exactly one")
     if len(starts) > 1:
         (_, c0, line0), (_, c, line) = starts[:2]
-        raise MwurlError(f"{source}:{line}:{c + 1}: a second start cell 'S' (the first is at {line0}:{c0 + 1}); mark exactly one")
+        raise MwurlError(
+            f"{source}:{line}:{c + 1}: a second start cell 'S' (the first is at {line0}:{c0 + 1}); mark exactly one"
+        )
     maze = Maze(name=Path(source).stem, rows=tuple(rows), start=starts[0][:2])
     goals = maze.cells(GOAL)
     if not goals:
         raise MwurlError(f"{source}:1:1: no goal cell 'G'; mark at least one")
     if not _goal_reachable(maze):
         _, c, line = starts[0]
-        raise MwurlError(f"{source}:{line}:{c + 1}: no goal is reachable from the start without crossing a wall, hole or cliff")
+        raise MwurlError(
+            f"{source}:{line}:{c + 1}: no goal is reachable from the start without crossing a wall, hole or cliff"
+        )
     return maze
 
 

@@ -20,9 +20,22 @@ EVENT_NONE, EVENT_BUMP, EVENT_GOAL, EVENT_HOLE, EVENT_CLIFF = 0, 1, 2, 3, 4
 class Dynamics:
     """How the agent moves."""
 
-    slip: float = prob(0.0, "probability of slipping: the intended move happens with 1 - slip, each perpendicular one with slip/2 (FrozenLake: 2/3)", hi_open=True)
-    wind: tuple[int, ...] | None = param(None, "upward push per column, one integer >= 0 per column, read from the column the move starts in (null: no wind)", Check("ints", 0, None, nullable=True))
-    cliff: str = param("teleport", "entering a cliff cell sends the agent back to the start (teleport) or ends the episode (terminate)", Check("str", choices=("teleport", "terminate")))
+    slip: float = prob(
+        0.0,
+        "probability of slipping: the intended move happens with 1 - slip, each perpendicular one with slip/2 "
+        "(FrozenLake: 2/3)",
+        hi_open=True,
+    )
+    wind: tuple[int, ...] | None = param(
+        None,
+        "upward push per column, one integer >= 0 per column, read from the column the move starts in (null: no wind)",
+        Check("ints", 0, None, nullable=True),
+    )
+    cliff: str = param(
+        "teleport",
+        "entering a cliff cell sends the agent back to the start (teleport) or ends the episode (terminate)",
+        Check("str", choices=("teleport", "terminate")),
+    )
 
 
 #: The largest reward magnitude: with at most 10^7 steps an episode's return stays far from overflow and exact.
@@ -33,11 +46,19 @@ REWARD_MAX = 1e6
 class Rewards:
     """The reward of a transition, by what it does; exactly one of these applies to each transition."""
 
-    step: float = param(-1.0, "a move that enters no goal, hole or cliff and bumps into no wall", Check("float", -REWARD_MAX, REWARD_MAX))
+    step: float = param(
+        -1.0,
+        "a move that enters no goal, hole or cliff and bumps into no wall",
+        Check("float", -REWARD_MAX, REWARD_MAX),
+    )
     goal: float = param(0.0, "the move into a goal cell (the episode ends)", Check("float", -REWARD_MAX, REWARD_MAX))
     hole: float = param(-100.0, "the move into a hole (the episode ends)", Check("float", -REWARD_MAX, REWARD_MAX))
     cliff: float = param(-100.0, "the move into a cliff cell", Check("float", -REWARD_MAX, REWARD_MAX))
-    bump: float | None = param(None, "a move into a wall or the border, the agent stays (null: the same as step)", Check("float", -REWARD_MAX, REWARD_MAX, nullable=True))
+    bump: float | None = param(
+        None,
+        "a move into a wall or the border, the agent stays (null: the same as step)",
+        Check("float", -REWARD_MAX, REWARD_MAX, nullable=True),
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,11 +122,15 @@ def build_mdp(maze: Maze, dynamics: Dynamics | None = None, rewards: Rewards | N
             # Intended move, then the two perpendicular slips; never backwards.
             for j, (d, q) in enumerate(((a, 1.0 - p), ((a - 1) % 4, p / 2), ((a + 1) % 4, p / 2))):
                 cell, ev = _move(maze, (int(r), int(c)), d, dynamics)
-                next_state[s, a, j] = start if ev == EVENT_CLIFF and dynamics.cliff == "teleport" else state_of_cell[cell]
+                next_state[s, a, j] = (
+                    start if ev == EVENT_CLIFF and dynamics.cliff == "teleport" else state_of_cell[cell]
+                )
                 prob[s, a, j] = q
                 event[s, a, j] = ev
                 reward[s, a, j] = _reward_of(ev, rewards)
-    return TabularMDP(maze, next_state, prob, reward, event, terminal, goal, start, cells, state_of_cell, dynamics, rewards)
+    return TabularMDP(
+        maze, next_state, prob, reward, event, terminal, goal, start, cells, state_of_cell, dynamics, rewards
+    )
 
 
 def _move(maze: Maze, cell: tuple[int, int], d: int, dynamics: Dynamics) -> tuple[tuple[int, int], int]:
@@ -159,10 +184,13 @@ class Evaluation:
         return float(self.success[self.start])
 
 
-def evaluate_policy(mdp: TabularMDP, policy: np.ndarray, gamma: float, horizon: int, success: bool = True) -> Evaluation:
+def evaluate_policy(
+    mdp: TabularMDP, policy: np.ndarray, gamma: float, horizon: int, success: bool = True
+) -> Evaluation:
     """Evaluate a stochastic policy (S, A) exactly over `horizon` steps by backward induction.
 
-    With success=False the success probabilities are not computed (all 0): the values alone take about 70% of the time."""
+    With success=False the success probabilities are not computed (all 0): the values alone take about 70% of the
+    time."""
     s, a, k = mdp.prob.shape
     weight = (policy[:, :, None] * mdp.prob).reshape(s, a * k)
     r_pi = np.einsum("sa,saj,saj->s", policy, mdp.prob, mdp.reward)
@@ -173,7 +201,9 @@ def evaluate_policy(mdp: TabularMDP, policy: np.ndarray, gamma: float, horizon: 
 
 
 @njit(cache=True)
-def _evaluate_kernel(next_state, weight, r_pi, terminal, goal, gamma, horizon, with_success):  # pragma: no cover - compiled
+def _evaluate_kernel(
+    next_state, weight, r_pi, terminal, goal, gamma, horizon, with_success
+):  # pragma: no cover - compiled
     n, m = weight.shape
     # Keep only the outcomes the policy can produce, in their order (a greedy policy has 3 of 12): the same sums.
     count = np.zeros(n, dtype=np.int64)
@@ -254,7 +284,9 @@ def _optimal_kernel(next_state, prob, reward, terminal, gamma, horizon):  # prag
     return v, q
 
 
-def value_iteration(mdp: TabularMDP, gamma: float, tol: float = 1e-10, max_iter: int = 1_000_000) -> tuple[np.ndarray, np.ndarray]:
+def value_iteration(
+    mdp: TabularMDP, gamma: float, tol: float = 1e-10, max_iter: int = 1_000_000
+) -> tuple[np.ndarray, np.ndarray]:
     """Infinite-horizon V* (S,) and Q* (S, A) for gamma < 1, to within `tol` of the fixed point."""
     if not 0.0 <= gamma < 1.0:
         raise ValueError(f"value iteration needs gamma in [0, 1), got {gamma}")

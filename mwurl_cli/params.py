@@ -33,9 +33,15 @@ class Check:
             hi = "inf" if self.hi is None else f"{self.hi:g}"
             text = f"{'an integer' if self.kind == 'int' else 'a number'} in {left}{lo}, {hi}{right}"
         else:
-            text = {"float": "a number", "int": "an integer", "str": "text", "bool": "true or false",
-                    "floats": "a list of numbers", "ints": "a list of integers",
-                    "section": f"the parameters of the {self.section_of}"}.get(self.kind, "")
+            text = {
+                "float": "a number",
+                "int": "an integer",
+                "str": "text",
+                "bool": "true or false",
+                "floats": "a list of numbers",
+                "ints": "a list of integers",
+                "section": f"the parameters of the {self.section_of}",
+            }.get(self.kind, "")
         if self.kind == "weights":
             text = f"a mapping of {' | '.join(self.choices)} to numbers"
         return text + (" or null" if self.nullable else "")
@@ -67,7 +73,11 @@ def coerce(value: Any, check: Check) -> tuple[Any, str | None]:
         return tuple(out), None
     if check.kind == "weights":
         pairs = list(value.items()) if isinstance(value, dict) else value
-        if not isinstance(pairs, list) or not pairs or not all(isinstance(p, (list, tuple)) and len(p) == 2 for p in pairs):
+        if (
+            not isinstance(pairs, list)
+            or not pairs
+            or not all(isinstance(p, (list, tuple)) and len(p) == 2 for p in pairs)
+        ):
             return None, f"must be {check.describe()}, such as {{{check.choices[0]}: 1.0}}; got {value!r}"
         out = []
         for key, number in pairs:

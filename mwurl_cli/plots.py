@@ -115,8 +115,16 @@ def plot_policy(maze_text: str, policy: dict[str, np.ndarray], *, title: str, ax
             if ch == WALL:
                 ax.add_patch(matplotlib.patches.Rectangle((c - 0.5, r - 0.5), 1, 1, color="#333333"))
             elif ch in (GOAL, HOLE, CLIFF):
-                ax.text(c, r, ch, ha="center", va="center", fontsize=8, weight="bold",
-                        color={GOAL: "#1a9641", HOLE: "#2c7bb6", CLIFF: "#d7191c"}[ch])
+                ax.text(
+                    c,
+                    r,
+                    ch,
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                    weight="bold",
+                    color={GOAL: "#1a9641", HOLE: "#2c7bb6", CLIFF: "#d7191c"}[ch],
+                )
             elif ch == START:
                 ax.text(c - 0.42, r - 0.42, "S", ha="left", va="top", fontsize=6, weight="bold")
     probs = np.stack([policy[k] for k in ("up", "right", "down", "left")], axis=1)
@@ -127,8 +135,12 @@ def plot_policy(maze_text: str, policy: dict[str, np.ndarray], *, title: str, ax
         a = int(np.argmax(probs[i]))
         dx, dy = ARROW[a]
         size = 0.38 * probs[i, a]
-        ax.annotate("", xy=(c + dx * size, r - dy * size), xytext=(c - dx * size, r + dy * size),
-                    arrowprops={"arrowstyle": "->", "lw": 1.0, "color": "black"})
+        ax.annotate(
+            "",
+            xy=(c + dx * size, r - dy * size),
+            xytext=(c - dx * size, r + dy * size),
+            arrowprops={"arrowstyle": "->", "lw": 1.0, "color": "black"},
+        )
     ax.set_xticks([])
     ax.set_yticks([])
     ax.set_title(title)
@@ -143,8 +155,15 @@ def plot_regret(experts: dict[str, np.ndarray], *, ax: Axes | None = None) -> Ax
         sel = experts["seed"] == seed
         rounds = experts["round"][sel]
         ax.plot(rounds, experts["regret"][sel], color=PALETTE[0], lw=1, alpha=0.8, label="regret" if i == 0 else None)
-        ax.plot(rounds, experts["bound"][sel], color=PALETTE[1], lw=1, ls="--", alpha=0.8,
-                label="bound: eta sum|m(i*)| + ln N / eta" if i == 0 else None)
+        ax.plot(
+            rounds,
+            experts["bound"][sel],
+            color=PALETTE[1],
+            lw=1,
+            ls="--",
+            alpha=0.8,
+            label="bound: eta sum|m(i*)| + ln N / eta" if i == 0 else None,
+        )
     ax.set(xlabel="round", ylabel="cumulative loss difference", title="policy-experts: regret vs the theorem's bound")
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left")
@@ -163,8 +182,12 @@ def plot_strategy_weights(feedback: dict[str, np.ndarray], *, ax: Axes | None = 
     first = feedback["strategy"] == feedback["strategy"][0]
     twin.scatter(feedback["round"][first], feedback["rating"][first], s=8, color="grey", alpha=0.6, label="rating H")
     twin.set(ylabel="rating H", ylim=(-1.1, 1.1))
-    ax.set(xlabel="round", ylabel="normalized weight (mean over seeds)", ylim=(-0.02, 1.02),
-           title="reward-experts: strategy weights and ratings")
+    ax.set(
+        xlabel="round",
+        ylabel="normalized weight (mean over seeds)",
+        ylim=(-0.02, 1.02),
+        title="reward-experts: strategy weights and ratings",
+    )
     lines, labels = ax.get_legend_handles_labels()
     more, more_labels = twin.get_legend_handles_labels()
     ax.legend(lines + more, labels + more_labels, loc="center right")
@@ -230,13 +253,15 @@ def _policy_figure(entries: list[Entry], maze: str, folder: Path, fmt: str) -> l
     rows = -(-len(shown) // cols)
     fig = Figure(figsize=(3.8 * cols, 3.4 * rows), layout="constrained")
     axes = np.atleast_1d(fig.subplots(rows, cols)).ravel()
-    for ax in axes[len(shown):]:
+    for ax in axes[len(shown) :]:
         ax.set_axis_off()
     for ax, e in zip(axes, shown, strict=False):
         policies = e.run.extras["policies.csv"]
         seed = e.seeds[0]
         mask = (policies["maze"] == maze) & (policies["method"] == e.method) & (policies["seed"] == seed)
-        plot_policy(e.run.maze_text(maze), {k: v[mask] for k, v in policies.items()}, title=f"{e.label} (seed {seed})", ax=ax)
+        plot_policy(
+            e.run.maze_text(maze), {k: v[mask] for k, v in policies.items()}, title=f"{e.label} (seed {seed})", ax=ax
+        )
     fig.suptitle(f"{maze}: final policies (arrow: most probable action, length: its probability) on exact state values")
     return [save_figure(fig, folder / f"{maze}-policies.{fmt}")]
 

@@ -60,8 +60,10 @@ def _serve_events(workers: dict, upcoming: Any, jobs: list[Any], handle: Callabl
                 kind, payload = conn.recv()
             except (EOFError, OSError):
                 process.join(1)
-                raise MwurlError(f"worker process {process.pid} ended unexpectedly (exit code {process.exitcode}) "
-                                 "while running a task") from None
+                raise MwurlError(
+                    f"worker process {process.pid} ended unexpectedly (exit code {process.exitcode}) "
+                    "while running a task"
+                ) from None
             if kind == "error":
                 raise MwurlError(payload)
             if kind == "crash":

@@ -8,8 +8,14 @@ from rich.text import Text
 from mwurl_cli.maze import CLIFF, GOAL, HOLE, START, WALL, Maze
 from mwurl_cli.mdp import EVENT_BUMP, EVENT_CLIFF, EVENT_GOAL, EVENT_HOLE
 
-_CELL_STYLE = {WALL: ("██", "grey50"), START: ("S ", "bold black on green"), GOAL: ("G ", "bold black on yellow"),
-               HOLE: ("H ", "bold white on blue"), CLIFF: ("C ", "bold white on red"), ".": ("· ", "grey70")}
+_CELL_STYLE = {
+    WALL: ("██", "grey50"),
+    START: ("S ", "bold black on green"),
+    GOAL: ("G ", "bold black on yellow"),
+    HOLE: ("H ", "bold white on blue"),
+    CLIFF: ("C ", "bold white on red"),
+    ".": ("· ", "grey70"),
+}
 ARROWS = "↑→↓←"
 
 
@@ -48,8 +54,13 @@ def render_policy(maze: Maze, state_of_cell: np.ndarray, values: np.ndarray, pol
 def episode_facts(mdp, trace: np.ndarray) -> dict[str, int]:
     """Counts of what an episode did, from its rows (state, action, outcome): steps, bumps, holes, cliff falls, goal."""
     events = mdp.event[trace[:, 0], trace[:, 1], trace[:, 2]] if len(trace) else np.zeros(0, dtype=np.int8)
-    return {"steps": len(trace), "bumps": int((events == EVENT_BUMP).sum()), "holes": int((events == EVENT_HOLE).sum()),
-            "cliff_falls": int((events == EVENT_CLIFF).sum()), "goal": int((events == EVENT_GOAL).any())}
+    return {
+        "steps": len(trace),
+        "bumps": int((events == EVENT_BUMP).sum()),
+        "holes": int((events == EVENT_HOLE).sum()),
+        "cliff_falls": int((events == EVENT_CLIFF).sum()),
+        "goal": int((events == EVENT_GOAL).any()),
+    }
 
 
 def render_episode(mdp, trace: np.ndarray, width: int) -> Text:
@@ -76,7 +87,9 @@ def render_episode(mdp, trace: np.ndarray, width: int) -> Text:
             if ch == WALL:
                 text.append("█" if compact else "██", style="grey50")
             elif ch in (GOAL, HOLE, CLIFF) and (r, c) in entered:
-                text.append(ch if compact else ch + "*", style="bold white on green" if ch == GOAL else "bold white on red")
+                text.append(
+                    ch if compact else ch + "*", style="bold white on green" if ch == GOAL else "bold white on red"
+                )
             elif ch in (GOAL, HOLE, CLIFF):
                 glyph, style = _CELL_STYLE[ch]
                 text.append(glyph[0] if compact else glyph, style=style)

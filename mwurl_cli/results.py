@@ -18,7 +18,12 @@ import yaml
 from mwurl_cli.errors import MwurlError
 
 EPISODES_CSV, EVALS_CSV, MANIFEST, CONFIG_YAML, SUMMARY_CSV = (
-    "episodes.csv", "evals.csv", "manifest.json", "config.yaml", "summary.csv")
+    "episodes.csv",
+    "evals.csv",
+    "manifest.json",
+    "config.yaml",
+    "summary.csv",
+)
 KEY_COLUMNS = ("method", "maze", "seed", "episode")
 EPISODE_COLUMNS = (*KEY_COLUMNS, "return", "discounted_return", "steps", "goal")
 EVAL_COLUMNS = (*KEY_COLUMNS, "value", "success", "optimal", "gap", "stationary")
@@ -65,8 +70,10 @@ def _rows_of(reader: Any, header: list[str], path: Path) -> list[list[str]]:
     rows = []
     for row in reader:
         if len(row) != len(header):
-            raise MwurlError(f"{path}:{reader.line_num}: {len(row)} fields where the header has {len(header)}; "
-                             "the file is truncated or was edited")
+            raise MwurlError(
+                f"{path}:{reader.line_num}: {len(row)} fields where the header has {len(header)}; "
+                "the file is truncated or was edited"
+            )
         rows.append(row)
     return rows
 
@@ -209,8 +216,10 @@ def _column(path: Path, name: str, column: tuple[str, ...]) -> np.ndarray:
         bad = np.flatnonzero(~np.isfinite(values))
         if not len(bad):
             return values
-        raise MwurlError(f"{path}:{bad[0] + 2}: column {name!r} holds {column[bad[0]]!r}, not a finite number; the "
-                         "file was edited or damaged")
+        raise MwurlError(
+            f"{path}:{bad[0] + 2}: column {name!r} holds {column[bad[0]]!r}, not a finite number; the "
+            "file was edited or damaged"
+        )
     convert = int if dtype is np.int64 else float
     values = []
     for j, value in enumerate(column):
@@ -290,7 +299,18 @@ def load_run(run_dir: Path) -> RunData:
         raise MwurlError(f"{config_path}: corrupt (not a mapping)")
     listed = manifest.get("files") if isinstance(manifest, dict) and isinstance(manifest.get("files"), dict) else None
     names = list(listed) if listed is not None else sorted(p.name for p in run_dir.glob("*.csv"))
-    extras = LazyCsvs({name: run_dir / name for name in names
-                       if name not in (EPISODES_CSV, EVALS_CSV, SUMMARY_CSV) and (run_dir / name).is_file()})
-    return RunData(run_dir, config, manifest, read_csv(run_dir / EPISODES_CSV, EPISODE_COLUMNS),
-                   read_csv(run_dir / EVALS_CSV, EVAL_COLUMNS), extras)
+    extras = LazyCsvs(
+        {
+            name: run_dir / name
+            for name in names
+            if name not in (EPISODES_CSV, EVALS_CSV, SUMMARY_CSV) and (run_dir / name).is_file()
+        }
+    )
+    return RunData(
+        run_dir,
+        config,
+        manifest,
+        read_csv(run_dir / EPISODES_CSV, EPISODE_COLUMNS),
+        read_csv(run_dir / EVALS_CSV, EVAL_COLUMNS),
+        extras,
+    )

@@ -91,7 +91,9 @@ def prepare_mdp(config: Config, maze_path: Path) -> TabularMDP:
     maze = load_maze(maze_path)
     wind = config.dynamics.wind
     if wind is not None and len(wind) != maze.width:
-        raise MwurlError(f"{config.source}: dynamics.wind lists {len(wind)} columns but {maze_path} is {maze.width} wide")
+        raise MwurlError(
+            f"{config.source}: dynamics.wind lists {len(wind)} columns but {maze_path} is {maze.width} wide"
+        )
     return build_mdp(maze, config.dynamics, config.rewards)
 
 
@@ -101,9 +103,11 @@ def check_config(config: Config) -> list[TabularMDP]:
     setting = Setting(config.gamma, config.max_steps, config.episodes)
     for mdp, path in zip(mdps, config.mazes, strict=True):
         if config.max_steps * mdp.n_states > HORIZON_STATES_MAX:
-            raise MwurlError(f"{config.source}: max_steps {config.max_steps} x {mdp.n_states} states of {path} = "
-                             f"{config.max_steps * mdp.n_states:.3g} per exact evaluation; at most "
-                             f"{HORIZON_STATES_MAX:.0e}: lower max_steps")
+            raise MwurlError(
+                f"{config.source}: max_steps {config.max_steps} x {mdp.n_states} states of {path} = "
+                f"{config.max_steps * mdp.n_states:.3g} per exact evaluation; at most "
+                f"{HORIZON_STATES_MAX:.0e}: lower max_steps"
+            )
         for name, params in config.methods:
             spec = REGISTRY[base_method(name)]
             if spec.check:
@@ -136,8 +140,9 @@ CHUNK_SECONDS = float(os.environ.get("MWURL_CHUNK_SECONDS", "0.5"))
 Rater = Callable[[Task, TabularMDP], Any]
 
 
-def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | None = None,
-             rater: Rater | None = None) -> None:
+def run_task(
+    config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | None = None, rater: Rater | None = None
+) -> None:
     """Run one task, or continue it from a checkpoint `start` = (episodes done, method state).
 
     Emits, for every chunk of episodes between two evaluation points, ("episodes", (csv text, episodes)) and
@@ -203,7 +208,9 @@ def run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | 
     rows = [(s, int(r), int(c), float(ev.values[s]), *map(float, policy[s])) for s, (r, c) in enumerate(mdp.cells)]
     emit("extra", ("policies.csv", POLICY_COLUMNS, format_rows([(*key, *row) for row in rows]), len(rows)))
     first_steps, first_seconds = first_call or (0, 0.0)
-    emit("done", {"steps": steps, "seconds": busy, "first_call_steps": first_steps, "first_call_seconds": first_seconds})
+    emit(
+        "done", {"steps": steps, "seconds": busy, "first_call_steps": first_steps, "first_call_seconds": first_seconds}
+    )
 
 
 @dataclass
@@ -219,9 +226,15 @@ Progress = Callable[[Task, str, int], None]
 Urgent = Callable[[Path, int], None]
 
 
-def run_experiment(config: Config, out: Path = Path("results"), jobs: int | None = None, command: str = "",
-                   progress: Progress | None = None, rater: Rater | None = None,
-                   urgent: Urgent | None = None) -> RunResult:
+def run_experiment(
+    config: Config,
+    out: Path = Path("results"),
+    jobs: int | None = None,
+    command: str = "",
+    progress: Progress | None = None,
+    rater: Rater | None = None,
+    urgent: Urgent | None = None,
+) -> RunResult:
     """Run every task of the config into a new results folder; returns the folder.
 
     `progress(task, kind, n)` is called with kind "episodes" (n episodes finished) and "done". The folder is made
@@ -239,8 +252,18 @@ def run_experiment(config: Config, out: Path = Path("results"), jobs: int | None
     try:
         counts = {t.label: {} for t in plan_tasks(config)}
         hashes: dict[str, dict[str, Any]] = {t.label: {} for t in plan_tasks(config)}
-        return _execute(config, run_dir, manifest, {t: None for t in plan_tasks(config)}, counts, hashes, jobs,
-                        progress, rater, urgent)
+        return _execute(
+            config,
+            run_dir,
+            manifest,
+            {t: None for t in plan_tasks(config)},
+            counts,
+            hashes,
+            jobs,
+            progress,
+            rater,
+            urgent,
+        )
     finally:
         lock.release()
 
@@ -255,16 +278,28 @@ def _make_folder(tmp: Path, config: Config, data: dict[str, Any], command: str) 
     write_config(tmp, data)
     copy_mazes(tmp, config.mazes)
     manifest: dict[str, Any] = {
-        "format": FORMAT, "version": __version__, "command": command, "seeds": list(config.seeds),
-        "status": "running", "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "identity": folder_identity(tmp, data), "files": {}, "tasks": {},
+        "format": FORMAT,
+        "version": __version__,
+        "command": command,
+        "seeds": list(config.seeds),
+        "status": "running",
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "identity": folder_identity(tmp, data),
+        "files": {},
+        "tasks": {},
     }
     write_manifest(tmp, manifest)
     return lock, manifest
 
 
-def resume_experiment(run_dir: Path, jobs: int | None = None, command: str = "", progress: Progress | None = None,
-                      rater: Rater | None = None, urgent: Urgent | None = None) -> tuple[RunResult, dict[Task, int]]:
+def resume_experiment(
+    run_dir: Path,
+    jobs: int | None = None,
+    command: str = "",
+    progress: Progress | None = None,
+    rater: Rater | None = None,
+    urgent: Urgent | None = None,
+) -> tuple[RunResult, dict[Task, int]]:
     """Finish an interrupted run in its own folder: the tasks not done, each from its last checkpoint.
 
     The folder is checked first (its owner, config and mazes against their hashes, every kept row against the
@@ -321,8 +356,9 @@ def inspect_rows(run_dir: Path, config: Config, manifest: dict[str, Any]) -> Fol
         expected[key], digests[key] = (starts[task].rows, starts[task].digests) if starts[task] else ({}, {})
     files, keep = {}, {}
     for name in {n for rows in expected.values() for n in rows} - set(manifest["files"]):
-        raise MwurlError(f"{manifest_path(run_dir)}: rows of {name} are counted but the file is not listed; the manifest "
-                         "was edited")
+        raise MwurlError(
+            f"{manifest_path(run_dir)}: rows of {name} are counted but the file is not listed; the manifest was edited"
+        )
     for name, columns in manifest["files"].items():
         limit = {key: rows.get(name, 0) for key, rows in expected.items()}
         path = run_dir / name
@@ -339,13 +375,19 @@ def inspect_rows(run_dir: Path, config: Config, manifest: dict[str, Any]) -> Fol
             if have < want or (key in finished and have != want):
                 label = plan[key].label
                 what = "the finished task wrote" if key in finished else "its checkpoint covers"
-                fix = ("restore the file, or start a new run" if key in finished else
-                       f"restore the file, or delete {checkpoint_path(run_dir, label)} to rerun that task")
-                raise MwurlError(f"{path}: {label} has {have} rows where {what} {want} (rows were lost or duplicated); "
-                                 f"{fix}")
+                fix = (
+                    "restore the file, or start a new run"
+                    if key in finished
+                    else f"restore the file, or delete {checkpoint_path(run_dir, label)} to rerun that task"
+                )
+                raise MwurlError(
+                    f"{path}: {label} has {have} rows where {what} {want} (rows were lost or duplicated); {fix}"
+                )
             if want and scanned.hashes[key].hexdigest() != digests[key].get(name):
-                raise MwurlError(f"{path}: the rows of {plan[key].label} differ from those the run wrote (their SHA-256 "
-                                 "does not match); the file was edited: restore it, or start a new run")
+                raise MwurlError(
+                    f"{path}: the rows of {plan[key].label} differ from those the run wrote (their SHA-256 "
+                    "does not match); the file was edited: restore it, or start a new run"
+                )
         files[name], keep[name] = scanned, {k: v for k, v in limit.items() if k not in finished}
     return FolderRows(finished, starts, keep, files)
 
@@ -380,8 +422,14 @@ class _Writer:
     """The one writer of a folder: rows appended and flushed in arrival order and counted per task and file;
     checkpoints after the rows they cover (fsynced first); a finished task's counts in the manifest."""
 
-    def __init__(self, run_dir: Path, manifest: dict[str, Any], counts: dict[str, dict[str, int]],
-                 hashes: dict[str, dict[str, Any]], progress: Progress | None):
+    def __init__(
+        self,
+        run_dir: Path,
+        manifest: dict[str, Any],
+        counts: dict[str, dict[str, int]],
+        hashes: dict[str, dict[str, Any]],
+        progress: Progress | None,
+    ):
         self.run_dir, self.manifest, self.counts, self.progress = run_dir, manifest, counts, progress
         self.hashes = hashes  # task label -> file -> running SHA-256 of the rows written
         self.logs: dict[str, CsvLog] = {}
@@ -405,12 +453,22 @@ class _Writer:
         elif kind == "checkpoint":
             for log in self.logs.values():
                 log.sync()
-            write_checkpoint(checkpoint_path(self.run_dir, task.label), task.label, payload[0], dict(rows),
-                             _digests(hashes), payload[1])
+            write_checkpoint(
+                checkpoint_path(self.run_dir, task.label),
+                task.label,
+                payload[0],
+                dict(rows),
+                _digests(hashes),
+                payload[1],
+            )
         else:
-            name, columns, text, n = ((EPISODES_CSV, EPISODE_COLUMNS, *payload) if kind == "episodes" else
-                                      (EVALS_CSV, EVAL_COLUMNS, *payload) if kind == "evals" else
-                                      (payload[0], ("method", "maze", "seed", *payload[1]), payload[2], payload[3]))
+            name, columns, text, n = (
+                (EPISODES_CSV, EPISODE_COLUMNS, *payload)
+                if kind == "episodes"
+                else (EVALS_CSV, EVAL_COLUMNS, *payload)
+                if kind == "evals"
+                else (payload[0], ("method", "maze", "seed", *payload[1]), payload[2], payload[3])
+            )
             self.open(name, columns).append(text)
             rows[name] = rows.get(name, 0) + n
             if name not in hashes:
@@ -432,9 +490,18 @@ def _digests(hashes: dict[str, Any]) -> dict[str, str]:
     return {name: h.hexdigest() for name, h in hashes.items()}
 
 
-def _execute(config: Config, run_dir: Path, manifest: dict[str, Any], starts: dict[Task, tuple[int, bytes] | None],
-             counts: dict[str, dict[str, int]], hashes: dict[str, dict[str, Any]], jobs: int | None,
-             progress: Progress | None, rater: Rater | None = None, urgent: Urgent | None = None) -> RunResult:
+def _execute(
+    config: Config,
+    run_dir: Path,
+    manifest: dict[str, Any],
+    starts: dict[Task, tuple[int, bytes] | None],
+    counts: dict[str, dict[str, int]],
+    hashes: dict[str, dict[str, Any]],
+    jobs: int | None,
+    progress: Progress | None,
+    rater: Rater | None = None,
+    urgent: Urgent | None = None,
+) -> RunResult:
     """Run the given tasks into run_dir; the rows are written here only, checkpoints after the rows they cover.
 
     A signal stops the work between kernel calls (see `signals`); a second one marks the manifest interrupted,
@@ -456,6 +523,7 @@ def _execute(config: Config, run_dir: Path, manifest: dict[str, Any], starts: di
             n_jobs = 1 if rater else max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
             if n_jobs == 1:
                 for task in tasks:
+
                     def emit(kind: str, payload: Any, task: Task = task) -> None:
                         writer.handle(task, kind, payload)
                         signals.check()  # between kernel calls: the rows of this chunk are written
@@ -463,8 +531,12 @@ def _execute(config: Config, run_dir: Path, manifest: dict[str, Any], starts: di
                     signals.check()
                     run_task(config, task, emit, starts[task], rater)
             else:
-                run_pool(_work, [(config, t, starts[t]) for t in tasks], n_jobs,
-                         lambda i, kind, payload: writer.handle(tasks[i], kind, payload))
+                run_pool(
+                    _work,
+                    [(config, t, starts[t]) for t in tasks],
+                    n_jobs,
+                    lambda i, kind, payload: writer.handle(tasks[i], kind, payload),
+                )
             writer.close()
             order = {_key(t): i for i, t in enumerate(plan_tasks(config))}
             sort_rows(run_dir, order, list(manifest["files"]))
@@ -485,8 +557,10 @@ def _execute(config: Config, run_dir: Path, manifest: dict[str, Any], starts: di
             except OSError:
                 pass
             where = e.filename or run_dir
-            raise MwurlError(f"{where}: cannot write ({e.strerror or e}); the run stopped with its rows kept: make room or "
-                             f"fix the folder, then resume with: mwurl run --resume {shlex.quote(str(run_dir))}") from None
+            raise MwurlError(
+                f"{where}: cannot write ({e.strerror or e}); the run stopped with its rows kept: make room or "
+                f"fix the folder, then resume with: mwurl run --resume {shlex.quote(str(run_dir))}"
+            ) from None
         except BaseException:
             writer.close()
             _finish(manifest, run_dir, "failed", started)
@@ -511,8 +585,11 @@ def place_run_dir(base: Path, name: str, tmp: Path, now: float | None = None) ->
 
 
 def _finish(manifest: dict[str, Any], run_dir: Path, status: str, started: float) -> None:
-    manifest.update(status=status, finished=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-                    wall_seconds=round(time.perf_counter() - started, 3))
+    manifest.update(
+        status=status,
+        finished=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        wall_seconds=round(time.perf_counter() - started, 3),
+    )
     write_manifest(run_dir, manifest)
 
 

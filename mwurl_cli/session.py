@@ -88,7 +88,8 @@ class TerminalRater:
         self.console.rule(f"mwurl: rate the agent ({self.label})")
         self.console.print(
             f"The agent learns the maze from a mix of reward strategies. After every round of episodes you see its "
-            f"latest episode and rate it; {info.total} rounds in all.\n{ACCEPTED}.\n")
+            f"latest episode and rate it; {info.total} rounds in all.\n{ACCEPTED}.\n"
+        )
 
     def _show(self, info: RoundInfo) -> None:
         mdp, trace = info.mdp, info.trace
@@ -97,9 +98,13 @@ class TerminalRater:
         self.console.print(render_episode(mdp, trace, self.console.width), end="")
         hazards = f"{facts['holes']} hole(s), {facts['cliff_falls']} cliff fall(s)"
         goal = "reached the goal" if facts["goal"] else "did not reach the goal"
-        self.console.print(f"latest episode: {facts['steps']} steps, {goal}, hazards: {hazards}, {facts['bumps']} "
-                           f"bump(s) into walls; return {info.episode_return:g} in the maze's own reward")
-        self.console.print("arrows: last move tried in a cell; !: bumped into a wall there; *: entered\nstrategy weights:")
+        self.console.print(
+            f"latest episode: {facts['steps']} steps, {goal}, hazards: {hazards}, {facts['bumps']} "
+            f"bump(s) into walls; return {info.episode_return:g} in the maze's own reward"
+        )
+        self.console.print(
+            "arrows: last move tried in a cell; !: bumped into a wall there; *: entered\nstrategy weights:"
+        )
         self.console.print(render_weights(info.weights or {}), end="")
         self.console.print(QUESTION)
 

@@ -23,8 +23,9 @@ def iqm(x: np.ndarray, axis: int = 0) -> np.ndarray:
     return np.take(x, np.arange(cut, n - cut), axis=axis).mean(axis=axis)
 
 
-def bootstrap_ci(x: np.ndarray, statistic=np.mean, rng: np.random.Generator | None = None, n_boot: int = N_BOOT,
-                 level: float = LEVEL) -> tuple[float, float]:
+def bootstrap_ci(
+    x: np.ndarray, statistic=np.mean, rng: np.random.Generator | None = None, n_boot: int = N_BOOT, level: float = LEVEL
+) -> tuple[float, float]:
     """Percentile bootstrap interval of `statistic` over seeds x (n,); (nan, nan) for one seed (no interval)."""
     x = np.asarray(x, dtype=float)
     if len(x) < 2:
@@ -36,8 +37,9 @@ def bootstrap_ci(x: np.ndarray, statistic=np.mean, rng: np.random.Generator | No
     return float(lo), float(hi)
 
 
-def bootstrap_band(curves: np.ndarray, rng: np.random.Generator, n_boot: int = 1000,
-                   level: float = LEVEL) -> tuple[np.ndarray, np.ndarray]:
+def bootstrap_band(
+    curves: np.ndarray, rng: np.random.Generator, n_boot: int = 1000, level: float = LEVEL
+) -> tuple[np.ndarray, np.ndarray]:
     """Pointwise percentile bootstrap interval of the mean of curves (n_seeds, n_points) over seeds."""
     n = curves.shape[0]
     if n < 2:
@@ -92,7 +94,7 @@ def _u_counts(n1: int, n2: int) -> np.ndarray:
             # The largest value is from x (adds j to U) or from y (adds nothing).
             a, b = table[(i - 1, j)], table[(i, j - 1)]
             out = np.zeros(i * j + 1)
-            out[j: j + len(a)] += a
+            out[j : j + len(a)] += a
             out[: len(b)] += b
             table[(i, j)] = out
     return table[(n1, n2)]

@@ -46,9 +46,11 @@ def write(path: Path, text: str) -> Path:
 @pytest.fixture
 def small_config(tmp_path: Path) -> Path:
     """A config of Q-learning on the 5x5 room: 3 seeds, 40 episodes."""
-    return write(tmp_path / "small.yaml", f"""\
+    return write(
+        tmp_path / "small.yaml",
+        f"""\
 name: small
-mazes: [{ROOT / 'mazes' / 'open5.txt'}]
+mazes: [{ROOT / "mazes" / "open5.txt"}]
 rewards: {{step: -1, goal: 0}}
 gamma: 1.0
 episodes: 40
@@ -57,4 +59,5 @@ seeds: 3
 eval_every: 10
 methods:
   q-learning: {{alpha: 0.5, epsilon: 0.1}}
-""")
+""",
+    )

@@ -37,8 +37,15 @@ methods:
   reward-experts: {{feedback_every: 20, feedback: oracle}}
   actor-critic: {{}}
 """
-COMPARED = ("episodes.csv", "evals.csv", "experts.csv", "feedback.csv", "diagnostics.csv", "policies.csv",
-            "config.yaml")
+COMPARED = (
+    "episodes.csv",
+    "evals.csv",
+    "experts.csv",
+    "feedback.csv",
+    "diagnostics.csv",
+    "policies.csv",
+    "config.yaml",
+)
 SIGNALS = ("SIGINT", "SIGINT-twice", "SIGTERM", "SIGKILL")
 EXPECTED_CODE = {"SIGINT": 130, "SIGINT-twice": 130, "SIGTERM": 143, "SIGKILL": -signal.SIGKILL}
 
@@ -84,8 +91,13 @@ def schedule(seed: int, n: int, wall: dict[str, float]) -> list[Trial]:
         command = "compare" if rng.random() < 0.25 else "run"
         total = wall[f"{command}-{jobs}"]
         where = rng.random()
-        delay = (rng.uniform(PYTHON_START, 0.4) if where < 0.15 else
-                 rng.uniform(max(0.0, total - 1.2), total) if where > 0.75 else rng.uniform(0.4, total))
+        delay = (
+            rng.uniform(PYTHON_START, 0.4)
+            if where < 0.15
+            else rng.uniform(max(0.0, total - 1.2), total)
+            if where > 0.75
+            else rng.uniform(0.4, total)
+        )
         trials.append(Trial(sig, round(delay, 3), jobs, command))
     return trials
 
@@ -97,8 +109,12 @@ def measure_walls(config: Path, base: Path) -> tuple[dict[str, float], Path]:
         for jobs in (1, 2):
             out = base / f"ref-{command}-{jobs}"
             t0 = time.perf_counter()
-            subprocess.run([*mwurl(), command, str(config), "--out", str(out), "--jobs", str(jobs)], check=True,
-                           capture_output=True, env=_env())
+            subprocess.run(
+                [*mwurl(), command, str(config), "--out", str(out), "--jobs", str(jobs)],
+                check=True,
+                capture_output=True,
+                env=_env(),
+            )
             wall[f"{command}-{jobs}"] = time.perf_counter() - t0
             reference = reference or next(out.iterdir())
     return wall, reference
@@ -106,9 +122,14 @@ def measure_walls(config: Path, base: Path) -> tuple[dict[str, float], Path]:
 
 def run_trial(trial: Trial, config: Path, out: Path, reference: dict[str, bytes], index: int = 0) -> Outcome:
     """Start, stop, check the stop, resume, compare."""
-    proc = subprocess.Popen([*mwurl(), trial.command, str(config), "--out", str(out), "--jobs", str(trial.jobs)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-                            env=_env())
+    proc = subprocess.Popen(
+        [*mwurl(), trial.command, str(config), "--out", str(out), "--jobs", str(trial.jobs)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        env=_env(),
+    )
     time.sleep(trial.delay)
     moment = _moment(out, proc)
     sent = time.perf_counter()
@@ -209,8 +230,13 @@ def _resume_and_compare(trial: Trial, out: Path, reference: dict[str, bytes]) ->
     if not manifest.exists():
         return f"{run_dir} has no manifest: neither absent nor resumable"
     if json.loads(manifest.read_text())["status"] != "complete":
-        done = subprocess.run([*mwurl(), "run", "--resume", str(run_dir), "--jobs", str(trial.jobs)],
-                              capture_output=True, text=True, timeout=120, env=_env())
+        done = subprocess.run(
+            [*mwurl(), "run", "--resume", str(run_dir), "--jobs", str(trial.jobs)],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            env=_env(),
+        )
         if done.returncode != 0:
             return f"resume exited {done.returncode}: {done.stderr[-600:]!r}"
     check = subprocess.run([*mwurl(), "check", str(run_dir)], capture_output=True, text=True, env=_env())
@@ -236,9 +262,11 @@ def run_schedule(seed: int, n: int, base: Path, log=print) -> list[Outcome]:
     for i, trial in enumerate(schedule(seed, n, wall)):
         outcome = run_trial(trial, config, base / f"trial-{i}", reference, index=seed * 100_000 + i)
         outcomes.append(outcome)
-        log(f"[{i + 1}/{n}] {trial.signal:12} jobs {trial.jobs} {trial.command:7} at {trial.delay:6.3f} s "
+        log(
+            f"[{i + 1}/{n}] {trial.signal:12} jobs {trial.jobs} {trial.command:7} at {trial.delay:6.3f} s "
             f"({outcome.moment}): exit {outcome.code} in {outcome.seconds_to_exit:.2f} s: "
-            f"{outcome.problem or 'ok'}  (replay: seed {seed}, trial {i})")
+            f"{outcome.problem or 'ok'}  (replay: seed {seed}, trial {i})"
+        )
     return outcomes
 
 

@@ -20,7 +20,9 @@ def test_learns_the_dyna_maze(critic):
     lo = evaluate_policy(MDP, uniform_policy(MDP), 1.0, 200).value
     best = optimal_values(MDP, 1.0, 200)[0][MDP.start]
     for seed in range(2):
-        agent = ActorCritic(MDP, ActorCriticParams(critic=critic), Setting(1.0, 200, 400), np.random.SeedSequence([seed, 0]))
+        agent = ActorCritic(
+            MDP, ActorCriticParams(critic=critic), Setting(1.0, 200, 400), np.random.SeedSequence([seed, 0])
+        )
         agent.run_episodes(0, 400)
         value = evaluate_policy(MDP, agent.policy(), 1.0, 200).value
         assert best - value < 0.1 * (best - lo), (critic, value)
@@ -28,7 +30,11 @@ def test_learns_the_dyna_maze(critic):
 
 
 def test_same_seed_same_episodes():
-    runs = [ActorCritic(MDP, ActorCriticParams(), Setting(0.95, 100, 20), np.random.SeedSequence([1, 0])).run_episodes(0, 20)
-            for _ in range(2)]
+    runs = [
+        ActorCritic(MDP, ActorCriticParams(), Setting(0.95, 100, 20), np.random.SeedSequence([1, 0])).run_episodes(
+            0, 20
+        )
+        for _ in range(2)
+    ]
     for key in runs[0]:
         np.testing.assert_array_equal(runs[0][key], runs[1][key])

@@ -47,8 +47,20 @@ def test_run_prints_summary_and_writes_results(small_config, tmp_path):
 
 
 def test_run_with_method_and_maze_options(small_config, tmp_path):
-    result = mwurl("run", small_config, "--out", tmp_path, "--jobs", "1", "--method", "q-learning",
-                   "--maze", ROOT / "mazes" / "tiny.txt", "--seeds", "1")
+    result = mwurl(
+        "run",
+        small_config,
+        "--out",
+        tmp_path,
+        "--jobs",
+        "1",
+        "--method",
+        "q-learning",
+        "--maze",
+        ROOT / "mazes" / "tiny.txt",
+        "--seeds",
+        "1",
+    )
     assert result.exit_code == 0, result.output
     assert "tiny" in result.output and "open5" not in result.output
 
@@ -64,15 +76,18 @@ def test_check_show_methods(small_config):
     assert listing.exit_code == 0 and "q-learning" in listing.output and "epsilon_final" in listing.output
 
 
-@pytest.mark.parametrize("maze, words", [
-    ("S.X\n..G\n", ":1:3: unknown cell 'X'"),
-    ("S..\n.G\n", ":2:3: ragged row"),
-    ("", "empty"),
-    ("S..\n.SG\n", ":2:2: a second start"),
-    ("S..\n...\n", "no goal cell"),
-    ("S#.\n##G\n", ":1:1: no goal is reachable"),
-    ("S.\tG\n", ":1:3: a tab"),
-])
+@pytest.mark.parametrize(
+    "maze, words",
+    [
+        ("S.X\n..G\n", ":1:3: unknown cell 'X'"),
+        ("S..\n.G\n", ":2:3: ragged row"),
+        ("", "empty"),
+        ("S..\n.SG\n", ":2:2: a second start"),
+        ("S..\n...\n", "no goal cell"),
+        ("S#.\n##G\n", ":1:1: no goal is reachable"),
+        ("S.\tG\n", ":1:3: a tab"),
+    ],
+)
 def test_bad_maze_through_the_cli(tmp_path, maze, words):
     path = write(tmp_path / "bad.txt", maze)
     assert_user_error(mwurl("show", path), str(path), words)
@@ -81,28 +96,40 @@ def test_bad_maze_through_the_cli(tmp_path, maze, words):
     assert not (tmp_path / "res").exists() or not any((tmp_path / "res").iterdir())
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--set", "gamma=1.5"], "--set gamma=1.5: gamma must be a number in [0, 1]"),
-    (["--set", "methods.q-learning.epsilon=2"], "methods.q-learning.epsilon must be a number in [0, 1]"),
-    (["--set", "gamma"], "--set gamma: expected KEY=VALUE"),
-    (["--set", "dynamics.slip=1"], "dynamics.slip must be a number in [0, 1)"),
-    (["--method", "grid-expert"], "--method grid-expert: unknown method"),
-    (["--seeds", "0"], "--seeds: seeds must be a count from 1 to 100000"),
-    (["--episodes", "0"], "--episodes: episodes must be an integer in [1, 1e+08]"),
-    (["--maze", "nowhere.txt"], "maze file 'nowhere.txt' not found"),
-    (["--jobs", "0"], "--jobs 0: must be at least 1"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--set", "gamma=1.5"], "--set gamma=1.5: gamma must be a number in [0, 1]"),
+        (["--set", "methods.q-learning.epsilon=2"], "methods.q-learning.epsilon must be a number in [0, 1]"),
+        (["--set", "gamma"], "--set gamma: expected KEY=VALUE"),
+        (["--set", "dynamics.slip=1"], "dynamics.slip must be a number in [0, 1)"),
+        (["--method", "grid-expert"], "--method grid-expert: unknown method"),
+        (["--seeds", "0"], "--seeds: seeds must be a count from 1 to 100000"),
+        (["--episodes", "0"], "--episodes: episodes must be an integer in [1, 1e+08]"),
+        (["--maze", "nowhere.txt"], "maze file 'nowhere.txt' not found"),
+        (["--jobs", "0"], "--jobs 0: must be at least 1"),
+    ],
+)
 def test_bad_options_through_the_cli(small_config, tmp_path, args, words):
     assert_user_error(mwurl("run", small_config, "--out", tmp_path, *args), words)
 
 
-@pytest.mark.parametrize("text, words", [
-    ("name: [x\n", ":2:1: YAML syntax error"),
-    ("", "the config is empty"),
-    ("- 1\n", ":1:1: the config must be a mapping"),
-    (f"mazes: [{ROOT}/mazes/open5.txt]\nmethods: {{q-learning: {{alpah: 1}}}}\n", ":2:24: unknown key 'methods.q-learning.alpah'; did you mean 'alpha'?"),
-    (f"mazes: [{ROOT}/mazes/open5.txt]\ngamma: -1\nmethods: {{q-learning: }}\n", ":2:8: gamma must be a number in [0, 1]"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("name: [x\n", ":2:1: YAML syntax error"),
+        ("", "the config is empty"),
+        ("- 1\n", ":1:1: the config must be a mapping"),
+        (
+            f"mazes: [{ROOT}/mazes/open5.txt]\nmethods: {{q-learning: {{alpah: 1}}}}\n",
+            ":2:24: unknown key 'methods.q-learning.alpah'; did you mean 'alpha'?",
+        ),
+        (
+            f"mazes: [{ROOT}/mazes/open5.txt]\ngamma: -1\nmethods: {{q-learning: }}\n",
+            ":2:8: gamma must be a number in [0, 1]",
+        ),
+    ],
+)
 def test_bad_config_through_the_cli(tmp_path, text, words):
     path = write(tmp_path / "c.yaml", text)
     for command in ("run", "check"):
@@ -112,34 +139,49 @@ def test_bad_config_through_the_cli(tmp_path, text, words):
 TINY = f"{ROOT}/mazes/tiny.txt"
 
 
-@pytest.mark.parametrize("methods, words", [
-    ("{grid-experts: {eta: 1}}", ":2:31: methods.grid-experts.eta must be a number in (0, 1); got 1"),
-    ("{policy-experts: {eta: 0}}", ":2:33: methods.policy-experts.eta must be a number in (0, 1); got 0"),
-    ("{q-learning: [1, 2]}", ":2:23: methods.q-learning must be a mapping of keys"),
-    ("[q-learning]", ":2:10: methods must map at least one method name"),
-    ("{reward-experts: {strategies: {task: 1, speed: 2}}}", "methods.reward-experts.strategies names unknown strategy 'speed'"),
-    ("{reward-experts: {strategies: {task: one}}}", "scale of 'task' must be a number"),
-    ("{reward-experts: {feedback: telepathy}}", "methods.reward-experts.feedback must be one of oracle | replay | human; got 'telepathy'"),
-    ("{reward-experts: {feedback: replay}}", "feedback: replay needs replay_file"),
-    ("{reward-experts: {feedback: replay, replay_file: nowhere.txt}}", "nowhere.txt: no such replay file"),
-    ("{reward-experts: {init_weights: [1, 2]}}", "init_weights lists 2 weights for 3 strategies"),
-    ("{actor-critic: {critic: w}}", "methods.actor-critic.critic must be one of v | q; got 'w'"),
-])
+@pytest.mark.parametrize(
+    "methods, words",
+    [
+        ("{grid-experts: {eta: 1}}", ":2:31: methods.grid-experts.eta must be a number in (0, 1); got 1"),
+        ("{policy-experts: {eta: 0}}", ":2:33: methods.policy-experts.eta must be a number in (0, 1); got 0"),
+        ("{q-learning: [1, 2]}", ":2:23: methods.q-learning must be a mapping of keys"),
+        ("[q-learning]", ":2:10: methods must map at least one method name"),
+        (
+            "{reward-experts: {strategies: {task: 1, speed: 2}}}",
+            "methods.reward-experts.strategies names unknown strategy 'speed'",
+        ),
+        ("{reward-experts: {strategies: {task: one}}}", "scale of 'task' must be a number"),
+        (
+            "{reward-experts: {feedback: telepathy}}",
+            "methods.reward-experts.feedback must be one of oracle | replay | human; got 'telepathy'",
+        ),
+        ("{reward-experts: {feedback: replay}}", "feedback: replay needs replay_file"),
+        ("{reward-experts: {feedback: replay, replay_file: nowhere.txt}}", "nowhere.txt: no such replay file"),
+        ("{reward-experts: {init_weights: [1, 2]}}", "init_weights lists 2 weights for 3 strategies"),
+        ("{actor-critic: {critic: w}}", "methods.actor-critic.critic must be one of v | q; got 'w'"),
+    ],
+)
 def test_bad_method_settings_through_the_cli(tmp_path, methods, words):
     config = write(tmp_path / "c.yaml", f"mazes: [{TINY}]\nmethods: {methods}\n")
     assert_user_error(mwurl("run", config, "--out", tmp_path / "res"), words)
     assert not (tmp_path / "res").exists()
 
 
-@pytest.mark.parametrize("ratings, words", [
-    ("0.5\nabc\n", "r.txt:2: 'abc' is not a number; a rating is a number in [-1, 1] or s to skip"),
-    ("0.5\n1.5\n", "r.txt:2: '1.5' is not in [-1, 1]"),
-    ("0.5\n0.1\n", "r.txt: holds 2 ratings for tiny, but the run has 5 rounds"),
-])
+@pytest.mark.parametrize(
+    "ratings, words",
+    [
+        ("0.5\nabc\n", "r.txt:2: 'abc' is not a number; a rating is a number in [-1, 1] or s to skip"),
+        ("0.5\n1.5\n", "r.txt:2: '1.5' is not in [-1, 1]"),
+        ("0.5\n0.1\n", "r.txt: holds 2 ratings for tiny, but the run has 5 rounds"),
+    ],
+)
 def test_bad_replay_files_through_the_cli(tmp_path, ratings, words):
     replay = write(tmp_path / "r.txt", ratings)
-    config = write(tmp_path / "c.yaml", f"mazes: [{TINY}]\nepisodes: 50\nmethods: {{reward-experts: "
-                   f"{{feedback: replay, replay_file: {replay}, feedback_every: 10}}}}\n")
+    config = write(
+        tmp_path / "c.yaml",
+        f"mazes: [{TINY}]\nepisodes: 50\nmethods: {{reward-experts: "
+        f"{{feedback: replay, replay_file: {replay}, feedback_every: 10}}}}\n",
+    )
     assert_user_error(mwurl("run", config, "--out", tmp_path / "res"), words)
 
 
@@ -147,7 +189,11 @@ def test_bad_maze_files_and_output_through_the_cli(tmp_path):
     (tmp_path / "bin.txt").write_bytes(b"S\x00G\n")
     (tmp_path / "latin.txt").write_bytes(b"S.G\n\xe9..\n")
     (tmp_path / "adir").mkdir()
-    for name, words in [("bin.txt", "is a binary file"), ("latin.txt", "latin.txt:2:1: not UTF-8"), ("adir", "is a directory")]:
+    for name, words in [
+        ("bin.txt", "is a binary file"),
+        ("latin.txt", "latin.txt:2:1: not UTF-8"),
+        ("adir", "is a directory"),
+    ]:
         config = write(tmp_path / f"{name}.yaml", f"mazes: [{tmp_path / name}]\nmethods: {{q-learning: {{}}}}\n")
         assert_user_error(mwurl("run", config, "--out", tmp_path / "res"), words)
         assert_user_error(mwurl("show", tmp_path / name), words)
@@ -157,7 +203,9 @@ def test_bad_maze_files_and_output_through_the_cli(tmp_path):
 
 
 def test_maze_too_large_for_enumerated_policy_experts(tmp_path):
-    config = write(tmp_path / "c.yaml", f"mazes: [{ROOT}/mazes/maze10.txt]\nmethods: {{policy-experts: {{update: linear}}}}\n")
+    config = write(
+        tmp_path / "c.yaml", f"mazes: [{ROOT}/mazes/maze10.txt]\nmethods: {{policy-experts: {{update: linear}}}}\n"
+    )
     for command in ("run", "check"):
         assert_user_error(mwurl(command, config), "maze10.txt: maze10 has", "4^", "update: exp")
 
@@ -166,18 +214,24 @@ def test_eta_above_one_half_warns_for_the_linear_rule_only(tmp_path):
     config = write(tmp_path / "c.yaml", f"mazes: [{ROOT}/mazes/tiny.txt]\nmethods: {{grid-experts: {{eta: 0.7}}}}\n")
     result = mwurl("check", config)
     assert result.exit_code == 0 and "warning: " in result.output and "eta = 0.7 is above 1/2" in result.output
-    exp = write(tmp_path / "e.yaml", f"mazes: [{ROOT}/mazes/tiny.txt]\nmethods: {{grid-experts: {{eta: 0.7, update: exp}}}}\n")
+    exp = write(
+        tmp_path / "e.yaml", f"mazes: [{ROOT}/mazes/tiny.txt]\nmethods: {{grid-experts: {{eta: 0.7, update: exp}}}}\n"
+    )
     assert "warning" not in mwurl("check", exp).output
 
 
-@pytest.mark.parametrize("settings, warned", [
-    ("rewards: {step: 0, goal: 1}\n", True),
-    ("rewards: {step: 0, goal: 1}\ngamma: 0.99\n", False),
-    ("rewards: {step: -1, goal: 0}\n", False),
-])
+@pytest.mark.parametrize(
+    "settings, warned",
+    [
+        ("rewards: {step: 0, goal: 1}\n", True),
+        ("rewards: {step: 0, goal: 1}\ngamma: 0.99\n", False),
+        ("rewards: {step: -1, goal: 0}\n", False),
+    ],
+)
 def test_gamma_one_without_a_step_cost_warns_in_check_and_run(tmp_path, settings, warned):
-    config = write(tmp_path / "c.yaml", f"mazes: [{ROOT}/mazes/open5.txt]\nepisodes: 5\n{settings}"
-                   "methods: {q-learning: {}}\n")
+    config = write(
+        tmp_path / "c.yaml", f"mazes: [{ROOT}/mazes/open5.txt]\nepisodes: 5\n{settings}methods: {{q-learning: {{}}}}\n"
+    )
     for args in (["check", config], ["run", config, "--out", tmp_path / "out"]):
         result = mwurl(*args)
         assert result.exit_code == 0, result.output
@@ -191,8 +245,11 @@ def test_missing_files_through_the_cli(tmp_path):
 
 
 def test_help_imports_neither_numba_nor_matplotlib():
-    code = ("import sys\nfrom mwurl_cli.cli import app\nsys.argv = ['mwurl', '--help']\ntry:\n    app()\nexcept SystemExit:\n"
-            "    pass\nprint('heavy:', sorted(m for m in ('numba', 'matplotlib') if m in sys.modules))")
+    code = (
+        "import sys\nfrom mwurl_cli.cli import app\nsys.argv = ['mwurl', '--help']\n"
+        "try:\n    app()\nexcept SystemExit:\n"
+        "    pass\nprint('heavy:', sorted(m for m in ('numba', 'matplotlib') if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert "heavy: []" in out
 
@@ -200,8 +257,13 @@ def test_help_imports_neither_numba_nor_matplotlib():
 def test_quickstart_through_the_installed_command(tmp_path):
     """The README's main job as a user types it: every method compared; Q-learning's last gap is below 10% of its
     first, and the figures are written."""
-    done = subprocess.run([*mwurl_command(), "compare", "configs/quickstart.yaml", "--out", str(tmp_path)], cwd=ROOT,
-                          capture_output=True, text=True, env={**os.environ, "COLUMNS": "120"})
+    done = subprocess.run(
+        [*mwurl_command(), "compare", "configs/quickstart.yaml", "--out", str(tmp_path)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "COLUMNS": "120"},
+    )
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr
     run_dir = next(tmp_path.iterdir())
@@ -219,20 +281,28 @@ def test_the_summary_table_is_readable_in_a_terminal_of_any_width(tmp_path, colu
 
     import pexpect
 
-    config = write(tmp_path / "c.yaml", f"name: t\nmazes: [{ROOT}/mazes/open5.txt]\nepisodes: 40\nseeds: 3\n"
-                   "methods:\n  q-learning: {}\n  policy-experts@exp: {update: exp}\n")
+    config = write(
+        tmp_path / "c.yaml",
+        f"name: t\nmazes: [{ROOT}/mazes/open5.txt]\nepisodes: 40\nseeds: 3\n"
+        "methods:\n  q-learning: {}\n  policy-experts@exp: {update: exp}\n",
+    )
     cmd = mwurl_command()
     env = {**os.environ, "COLUMNS": str(columns), "LINES": "40", "TERM": "xterm"}
     runs = {}
     for wide in (False, True):
-        child = pexpect.spawn(cmd[0], [*cmd[1:], "run", str(config), "--out", str(tmp_path / "out"),
-                                       *(["--wide"] if wide else [])], env=env, encoding="utf-8", timeout=120,
-                              dimensions=(40, columns))
+        child = pexpect.spawn(
+            cmd[0],
+            [*cmd[1:], "run", str(config), "--out", str(tmp_path / "out"), *(["--wide"] if wide else [])],
+            env=env,
+            encoding="utf-8",
+            timeout=120,
+            dimensions=(40, columns),
+        )
         child.expect(pexpect.EOF)
         child.close()
         assert child.exitstatus == 0
         text = re.sub(r"\x1b\[[0-9;?]*[a-zA-Z]", "", child.before).replace("\r", "")
-        runs[wide] = text[text.index("means over seeds"):]
+        runs[wide] = text[text.index("means over seeds") :]
     table = [line for line in runs[False].splitlines() if line[:1] in "┏┃┡│└"]
     assert table and all(len(line) <= columns for line in table)
     assert "…" not in runs[False] and "…" not in runs[True]

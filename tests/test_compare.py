@@ -69,7 +69,9 @@ def test_summary_equals_a_recomputation_from_the_csvs(run_dir):
         finals = [np.mean([v for e, v in sorted(eps) if e >= 54]) for eps in returns[key].values()]
         assert float(row["final_return"]) == pytest.approx(np.mean(finals), abs=1e-12)
         for column in ("value", "gap", "success", "optimal"):
-            assert float(row[column]) == pytest.approx(np.mean([float(r[column]) for r in last[key].values()]), abs=1e-12)
+            assert float(row[column]) == pytest.approx(
+                np.mean([float(r[column]) for r in last[key].values()]), abs=1e-12
+            )
         first_gap = np.mean([float(r["gap"]) for r in first[key].values()])
         assert float(row["gap_vs_first"]) == pytest.approx(float(row["gap"]) / first_gap, abs=1e-12)
         assert float(row["final_return_lo"]) <= float(row["final_return"]) <= float(row["final_return_hi"])
@@ -88,8 +90,16 @@ def test_plotted_lines_are_the_csv_means(run_dir):
     for line, entry in zip(ax.get_lines(), entries, strict=False):
         assert line.get_label() == entry.label
         points = sorted({int(r["episode"]) for r in evals})
-        means = [np.mean([float(r["value"]) for r in evals if r["maze"] == "open5" and r["method"] == entry.method
-                          and int(r["episode"]) == p]) for p in points]
+        means = [
+            np.mean(
+                [
+                    float(r["value"])
+                    for r in evals
+                    if r["maze"] == "open5" and r["method"] == entry.method and int(r["episode"]) == p
+                ]
+            )
+            for p in points
+        ]
         np.testing.assert_allclose(line.get_xdata(), points)
         np.testing.assert_allclose(line.get_ydata(), means, atol=1e-12)
     ax = plot_learning_curves(entries, colours(comparison), window=1, ax=Figure().subplots())
@@ -105,18 +115,28 @@ def test_compare_a_folder_writes_figures_and_changes_no_row(run_dir):
     assert result.exit_code == 0, result.output
     assert digest(run_dir) == before
     figures = sorted(p.name for p in (run_dir / "plots").iterdir())
-    for name in ("open5-learning.svg", "open5-policies.svg", "open5-policy-experts-regret.svg",
-                 "open5-reward-experts-weights.svg", "tiny-learning.svg"):
+    for name in (
+        "open5-learning.svg",
+        "open5-policies.svg",
+        "open5-policy-experts-regret.svg",
+        "open5-reward-experts-weights.svg",
+        "tiny-learning.svg",
+    ):
         assert name in figures
     assert f"summary: {run_dir / 'summary.csv'}" in result.output and "figure: " in result.output
 
 
 def test_two_folders_with_different_methods_and_what_is_left_out(run_dir, tmp_path):
-    methods = CONFIG[CONFIG.index("methods:"):]
+    methods = CONFIG[CONFIG.index("methods:") :]
     other_config = CONFIG.replace(methods, "methods:\n  actor-critic: {}\n  q-learning: {alpha: 0.2}\n")
-    other = run_experiment(load_config(write(tmp_path / "o.yaml", other_config), ["seeds=2"]), tmp_path / "r", jobs=1).run_dir
-    changed = run_experiment(load_config(write(tmp_path / "m.yaml", CONFIG.replace("max_steps: 40", "max_steps: 30")),
-                                         ["seeds=1"]), tmp_path / "r", jobs=1).run_dir
+    other = run_experiment(
+        load_config(write(tmp_path / "o.yaml", other_config), ["seeds=2"]), tmp_path / "r", jobs=1
+    ).run_dir
+    changed = run_experiment(
+        load_config(write(tmp_path / "m.yaml", CONFIG.replace("max_steps: 40", "max_steps: 30")), ["seeds=1"]),
+        tmp_path / "r",
+        jobs=1,
+    ).run_dir
     out = tmp_path / "cmp"
     result = CliRunner().invoke(app, ["compare", str(run_dir), str(other), str(changed), "--out", str(out)])
     assert result.exit_code == 0, result.output
@@ -145,13 +165,20 @@ def test_unfinished_seeds_are_left_out_and_said(run_dir, tmp_path):
     assert row["seeds"] == 2
 
 
-@pytest.mark.parametrize("damage, words", [
-    (lambda d: (d / "evals.csv").write_text((d / "evals.csv").read_text()[:-20]), "evals.csv:"),
-    (lambda d: (d / "episodes.csv").write_text("method,maze,seed,episode,return,discounted_return,steps,goal\nq,m,x,0,1,1,1,1\n"),
-     "episodes.csv:2: column 'seed' holds 'x'"),
-    (lambda d: (d / "manifest.json").write_text("{broken"), "manifest.json: corrupt manifest"),
-    (lambda d: (d / "episodes.csv").unlink(), "episodes.csv: missing"),
-])
+@pytest.mark.parametrize(
+    "damage, words",
+    [
+        (lambda d: (d / "evals.csv").write_text((d / "evals.csv").read_text()[:-20]), "evals.csv:"),
+        (
+            lambda d: (d / "episodes.csv").write_text(
+                "method,maze,seed,episode,return,discounted_return,steps,goal\nq,m,x,0,1,1,1,1\n"
+            ),
+            "episodes.csv:2: column 'seed' holds 'x'",
+        ),
+        (lambda d: (d / "manifest.json").write_text("{broken"), "manifest.json: corrupt manifest"),
+        (lambda d: (d / "episodes.csv").unlink(), "episodes.csv: missing"),
+    ],
+)
 def test_corrupt_folders_give_one_clear_line(run_dir, tmp_path, damage, words):
     import shutil
 
@@ -173,7 +200,9 @@ def test_not_a_results_folder_and_bad_format(tmp_path):
 
 def test_compare_a_config_runs_then_compares(tmp_path):
     config = write(tmp_path / "c.yaml", CONFIG.replace("episodes: 60", "episodes: 20").replace("seeds: 3", "seeds: 1"))
-    result = CliRunner().invoke(app, ["compare", str(config), "--out", str(tmp_path / "res"), "--format", "pdf", "--jobs", "1"])
+    result = CliRunner().invoke(
+        app, ["compare", str(config), "--out", str(tmp_path / "res"), "--format", "pdf", "--jobs", "1"]
+    )
     assert result.exit_code == 0, result.output
     (folder,) = list((tmp_path / "res").iterdir())
     assert (folder / "plots" / "open5-learning.pdf").stat().st_size > 1000

@@ -11,7 +11,7 @@ from mwurl_cli.errors import MwurlError
 
 BASE = f"""\
 name: t
-mazes: [{ROOT / 'mazes' / 'open5.txt'}]
+mazes: [{ROOT / "mazes" / "open5.txt"}]
 episodes: 20
 methods:
   q-learning:
@@ -21,7 +21,9 @@ methods:
 
 def test_quickstart_loads():
     cfg = load_config(ROOT / "configs" / "quickstart.yaml")
-    assert cfg.name == "quickstart" and cfg.method_names[0] == "q-learning" and "policy-experts@q-star" in cfg.method_names
+    assert (
+        cfg.name == "quickstart" and cfg.method_names[0] == "q-learning" and "policy-experts@q-star" in cfg.method_names
+    )
     assert cfg.seeds == (0, 1, 2, 3, 4) and cfg.params_of("q-learning").alpha == 0.5
 
 
@@ -32,8 +34,15 @@ def test_defaults_and_fractions():
 
 
 def test_overrides_are_yaml_scalars_and_win():
-    cfg = parse_config(BASE, overrides=["methods.q-learning.epsilon=0.05", "gamma=0.9", "dynamics.wind=[0, 1, 1, 0, 0]",
-                                        "dynamics.slip=1/3"])
+    cfg = parse_config(
+        BASE,
+        overrides=[
+            "methods.q-learning.epsilon=0.05",
+            "gamma=0.9",
+            "dynamics.wind=[0, 1, 1, 0, 0]",
+            "dynamics.slip=1/3",
+        ],
+    )
     assert cfg.params_of("q-learning").epsilon == 0.05 and cfg.gamma == 0.9
     assert cfg.dynamics.wind == (0, 1, 1, 0, 0) and cfg.dynamics.slip == pytest.approx(1 / 3)
     assert parse_override("a.b=yes") == (("a", "b"), True)
@@ -64,20 +73,23 @@ def test_select_methods():
         select_methods(cfg, ["q-learnin"])
 
 
-@pytest.mark.parametrize("extra, where, words", [
-    ("gamma: 1.5\n", "c.yaml:7:8", "gamma must be a number in [0, 1]"),
-    ("episodes: 0\n", "c.yaml:7:1", "duplicate key 'episodes' (first at"),
-    ("max_steps: true\n", "c.yaml:7:12", "max_steps must be an integer"),
-    ("dynamics: {slip: 1}\n", "c.yaml:7:18", "dynamics.slip must be a number in [0, 1)"),
-    ("dynamics: {slip: 3/0}\n", "c.yaml:7:18", "dynamics.slip must be"),
-    ("dynamics: {cliff: fall}\n", "c.yaml:7:19", "teleport | terminate"),
-    ("dynamics: [1]\n", "c.yaml:7:11", "dynamics must be a mapping"),
-    ("rewards: {stepp: 1}\n", "c.yaml:7:11", "unknown key 'rewards.stepp'; did you mean 'step'?"),
-    ("gama: 0.9\n", "c.yaml:7:1", "unknown key 'gama'; did you mean 'gamma'?"),
-    ("seeds: 0\n", "c.yaml:7:8", "seeds must be a count from 1 to 100000"),
-    ("seeds: [1, 1]\n", "c.yaml:7:8", "twice"),
-    ("eval_every: -3\n", "c.yaml:7:13", "eval_every must be"),
-])
+@pytest.mark.parametrize(
+    "extra, where, words",
+    [
+        ("gamma: 1.5\n", "c.yaml:7:8", "gamma must be a number in [0, 1]"),
+        ("episodes: 0\n", "c.yaml:7:1", "duplicate key 'episodes' (first at"),
+        ("max_steps: true\n", "c.yaml:7:12", "max_steps must be an integer"),
+        ("dynamics: {slip: 1}\n", "c.yaml:7:18", "dynamics.slip must be a number in [0, 1)"),
+        ("dynamics: {slip: 3/0}\n", "c.yaml:7:18", "dynamics.slip must be"),
+        ("dynamics: {cliff: fall}\n", "c.yaml:7:19", "teleport | terminate"),
+        ("dynamics: [1]\n", "c.yaml:7:11", "dynamics must be a mapping"),
+        ("rewards: {stepp: 1}\n", "c.yaml:7:11", "unknown key 'rewards.stepp'; did you mean 'step'?"),
+        ("gama: 0.9\n", "c.yaml:7:1", "unknown key 'gama'; did you mean 'gamma'?"),
+        ("seeds: 0\n", "c.yaml:7:8", "seeds must be a count from 1 to 100000"),
+        ("seeds: [1, 1]\n", "c.yaml:7:8", "twice"),
+        ("eval_every: -3\n", "c.yaml:7:13", "eval_every must be"),
+    ],
+)
 def test_bad_values_name_the_place(tmp_path, extra, where, words):
     with pytest.raises(MwurlError) as e:
         load_config(write(tmp_path / "c.yaml", BASE + extra))
@@ -86,20 +98,23 @@ def test_bad_values_name_the_place(tmp_path, extra, where, words):
     assert words in message
 
 
-@pytest.mark.parametrize("text, words", [
-    (BASE.replace("episodes: 20", "episodes: 0"), "episodes must be an integer in [1, 1e+08]; got 0"),
-    (BASE.replace("episodes: 20", "episodes: 2.5"), "episodes must be an integer in [1, 1e+08]; got 2.5"),
-    (BASE.replace("alpha: 0.5", "alpha: 0"), "methods.q-learning.alpha must be a number in (0, 1]"),
-    (BASE.replace("alpha: 0.5", "epsilonn: 0.1"), "did you mean 'epsilon'?"),
-    (BASE.replace("alpha: 0.5", "epsilon: 1.2"), "methods.q-learning.epsilon must be a number in [0, 1]"),
-    (BASE.replace("q-learning:", "q-lerning:"), "unknown method 'methods.q-lerning'; did you mean 'q-learning'?"),
-    (BASE.replace("mazes: [", "mazes: [nowhere.txt, "), "maze file 'nowhere.txt' not found"),
-    (BASE.replace("mazes: [", "mazes: 3 #"), "mazes must be a maze file or a list"),
-    (BASE.split("methods:")[0] + "methods: {}\n", "methods must map at least one method"),
-    ("name: [unclosed\n", "YAML syntax error"),
-    ("", "the config is empty"),
-    ("- a\n- b\n", "must be a mapping"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        (BASE.replace("episodes: 20", "episodes: 0"), "episodes must be an integer in [1, 1e+08]; got 0"),
+        (BASE.replace("episodes: 20", "episodes: 2.5"), "episodes must be an integer in [1, 1e+08]; got 2.5"),
+        (BASE.replace("alpha: 0.5", "alpha: 0"), "methods.q-learning.alpha must be a number in (0, 1]"),
+        (BASE.replace("alpha: 0.5", "epsilonn: 0.1"), "did you mean 'epsilon'?"),
+        (BASE.replace("alpha: 0.5", "epsilon: 1.2"), "methods.q-learning.epsilon must be a number in [0, 1]"),
+        (BASE.replace("q-learning:", "q-lerning:"), "unknown method 'methods.q-lerning'; did you mean 'q-learning'?"),
+        (BASE.replace("mazes: [", "mazes: [nowhere.txt, "), "maze file 'nowhere.txt' not found"),
+        (BASE.replace("mazes: [", "mazes: 3 #"), "mazes must be a maze file or a list"),
+        (BASE.split("methods:")[0] + "methods: {}\n", "methods must map at least one method"),
+        ("name: [unclosed\n", "YAML syntax error"),
+        ("", "the config is empty"),
+        ("- a\n- b\n", "must be a mapping"),
+    ],
+)
 def test_bad_configs(text, words):
     with pytest.raises(MwurlError, match=None) as e:
         parse_config(text, "c.yaml")
@@ -111,15 +126,21 @@ def test_yaml_syntax_error_has_line_and_column():
         parse_config("name: a\nmazes: [x]\nmethods: {a: [}\n", "c.yaml")
 
 
-@pytest.mark.parametrize("expr, words", [
-    ("gamma", "expected KEY=VALUE"),
-    ("=3", "expected KEY=VALUE"),
-    ("a..b=3", "expected KEY=VALUE"),
-    ("gamma=[1,", "not a YAML scalar"),
-    ("gamma=2", "--set gamma=2: gamma must be a number in [0, 1]"),
-    ("episodes.x=2", "--set episodes.x=2: episodes is not a mapping"),
-    ("methods.q-learning.alpah=0.2", "--set methods.q-learning.alpah=0.2: unknown key 'methods.q-learning.alpah'; did you mean 'alpha'?"),
-])
+@pytest.mark.parametrize(
+    "expr, words",
+    [
+        ("gamma", "expected KEY=VALUE"),
+        ("=3", "expected KEY=VALUE"),
+        ("a..b=3", "expected KEY=VALUE"),
+        ("gamma=[1,", "not a YAML scalar"),
+        ("gamma=2", "--set gamma=2: gamma must be a number in [0, 1]"),
+        ("episodes.x=2", "--set episodes.x=2: episodes is not a mapping"),
+        (
+            "methods.q-learning.alpah=0.2",
+            "--set methods.q-learning.alpah=0.2: unknown key 'methods.q-learning.alpah'; did you mean 'alpha'?",
+        ),
+    ],
+)
 def test_bad_overrides_name_the_override(expr, words):
     with pytest.raises(MwurlError) as e:
         parse_config(BASE, "c.yaml", overrides=[expr])

@@ -104,10 +104,19 @@ def test_the_stopped_fixture_resumes_exactly(made, stopped):
 
 
 def test_a_folder_has_one_owner_and_a_killed_owner_leaves_no_claim(tmp_path):
-    config = write(tmp_path / "long.yaml", CONFIG.replace("episodes: 300", "episodes: 100000")
-                   .replace("eval_every: 20", "eval_every: 10").replace("open5", "four-rooms"))
-    proc = subprocess.Popen([*mwurl_command(), "run", str(config), "--out", str(tmp_path / "out"), "--jobs", "1"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=ENV, start_new_session=True)
+    config = write(
+        tmp_path / "long.yaml",
+        CONFIG.replace("episodes: 300", "episodes: 100000")
+        .replace("eval_every: 20", "eval_every: 10")
+        .replace("open5", "four-rooms"),
+    )
+    proc = subprocess.Popen(
+        [*mwurl_command(), "run", str(config), "--out", str(tmp_path / "out"), "--jobs", "1"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=ENV,
+        start_new_session=True,
+    )
     deadline = time.time() + 60
     while not list((tmp_path / "out").glob("folder-*/episodes.csv")):
         assert time.time() < deadline
@@ -129,13 +138,22 @@ def test_a_folder_has_one_owner_and_a_killed_owner_leaves_no_claim(tmp_path):
 def test_two_resumes_at_once_one_runs_the_other_is_refused(made, stopped):
     before = snapshot(stopped)
     with FolderLock(stopped, "mwurl run --resume (held by the test)"):
-        other = subprocess.run([*mwurl_command(), "run", "--resume", str(stopped), "--jobs", "1"],
-                               capture_output=True, text=True, env=ENV)
+        other = subprocess.run(
+            [*mwurl_command(), "run", "--resume", str(stopped), "--jobs", "1"], capture_output=True, text=True, env=ENV
+        )
     assert other.returncode == 2 and f"in use by another mwurl (pid {os.getpid()} on " in other.stderr, other.stderr
     assert "Traceback" not in other.stderr and snapshot(stopped) == before
     # Started together, either the second finds the folder owned or (when the first is that quick) complete.
-    procs = [subprocess.Popen([*mwurl_command(), "run", "--resume", str(stopped), "--jobs", "1"],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV) for _ in range(2)]
+    procs = [
+        subprocess.Popen(
+            [*mwurl_command(), "run", "--resume", str(stopped), "--jobs", "1"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=ENV,
+        )
+        for _ in range(2)
+    ]
     results = [(p.wait(timeout=120), p.stderr.read()) for p in procs]
     assert sorted(code for code, _ in results) == [0, 2], results
     loser = next(err for code, err in results if code == 2)
@@ -149,13 +167,16 @@ def test_two_resumes_at_once_one_runs_the_other_is_refused(made, stopped):
 def test_mazes_whose_names_once_shared_a_checkpoint_resume_exactly(tmp_path, monkeypatch):
     for name in ("s 1", "s-1"):
         shutil.copy(ROOT / "mazes" / "open5.txt", tmp_path / f"{name}.txt")
-    config = write(tmp_path / "two.yaml", f"""\
+    config = write(
+        tmp_path / "two.yaml",
+        f"""\
 mazes: ["{tmp_path}/s 1.txt", "{tmp_path}/s-1.txt"]
 episodes: 20000
 max_steps: 60
 eval_every: 1000
 methods: {{grid-experts: {{}}}}
-""")
+""",
+    )
     labels = [t.label for t in plan_tasks(load_config(config))]
     assert checkpoint_path(tmp_path, labels[0]) != checkpoint_path(tmp_path, labels[1])
     whole = run_experiment(load_config(config), tmp_path / "whole", jobs=1).run_dir
@@ -193,14 +214,17 @@ def test_a_checkpoint_copied_from_another_task_is_refused(made, stopped):
 # --- 3. resume trusts no edited config or maze ------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("old, new, words", [
-    ("episodes: 300", "episodes: 100", "episodes (300 -> 100) changed since the run started"),
-    ("eval_every: 20", "eval_every: 50", "eval_every (20 -> 50) changed"),
-    ("alpha: 0.5", "alpha: 0.3", "methods.q-learning.alpha (0.5 -> 0.3) changed"),
-    ("seed: 0", "seed: 4", "seed (0 -> 4) changed"),
-    ("max_steps: 60", "max_steps: 61", "max_steps (60 -> 61) changed"),
-    ("  q-learning:", "  q-learning@b:", "methods.q-learning (removed) changed"),
-])
+@pytest.mark.parametrize(
+    "old, new, words",
+    [
+        ("episodes: 300", "episodes: 100", "episodes (300 -> 100) changed since the run started"),
+        ("eval_every: 20", "eval_every: 50", "eval_every (20 -> 50) changed"),
+        ("alpha: 0.5", "alpha: 0.3", "methods.q-learning.alpha (0.5 -> 0.3) changed"),
+        ("seed: 0", "seed: 4", "seed (0 -> 4) changed"),
+        ("max_steps: 60", "max_steps: 61", "max_steps (60 -> 61) changed"),
+        ("  q-learning:", "  q-learning@b:", "methods.q-learning (removed) changed"),
+    ],
+)
 def test_resume_refuses_an_edited_config(stopped, old, new, words):
     path = stopped / "config.yaml"
     text = path.read_text()
@@ -224,14 +248,20 @@ def _cut_finished(path: Path) -> None:
     path.write_text("".join(lines[:100]))  # the first task (finished) loses rows
 
 
-@pytest.mark.parametrize("edit, words", [
-    (lambda d: _cut_finished(d / "episodes.csv"), "q-learning/open5/seed 0 has 99 rows where the finished task wrote 300"),
-    (lambda d: (d / "episodes.csv").write_text(""), "episodes.csv: empty (no header line)"),
-    (lambda d: (d / "episodes.csv").unlink(), "episodes.csv: missing, but it held"),
-    (lambda d: (d / "evals.csv").unlink(), "evals.csv: missing, but it held"),
-    (lambda d: (d / "episodes.csv").write_text("method,ma"), "episodes.csv:1: the header line is cut short"),
-    (lambda d: (d / "diagnostics.csv").write_text("method,maze,seed,episode\n"), "diagnostics.csv:1: header"),
-])
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (
+            lambda d: _cut_finished(d / "episodes.csv"),
+            "q-learning/open5/seed 0 has 99 rows where the finished task wrote 300",
+        ),
+        (lambda d: (d / "episodes.csv").write_text(""), "episodes.csv: empty (no header line)"),
+        (lambda d: (d / "episodes.csv").unlink(), "episodes.csv: missing, but it held"),
+        (lambda d: (d / "evals.csv").unlink(), "evals.csv: missing, but it held"),
+        (lambda d: (d / "episodes.csv").write_text("method,ma"), "episodes.csv:1: the header line is cut short"),
+        (lambda d: (d / "diagnostics.csv").write_text("method,maze,seed,episode\n"), "diagnostics.csv:1: header"),
+    ],
+)
 def test_resume_refuses_rows_that_are_not_all_there(stopped, edit, words):
     edit(stopped)
     assert_refused_untouched(stopped, ["run", "--resume", stopped], words)
@@ -262,22 +292,34 @@ def _manifest(d: Path, change) -> None:
     (d / "manifest.json").write_text(json.dumps(change(data)))
 
 
-@pytest.mark.parametrize("edit, words", [
-    (lambda d: _ckpt(d).write_bytes(_ckpt(d).read_bytes()[:10]), "damaged checkpoint (not a mwurl checkpoint)"),
-    (lambda d: _ckpt(d).write_bytes(_ckpt(d).read_bytes()[:-1] + b"\x00"), "its state does not match its checksum"),
-    (lambda d: _rewrite_header(d, episodes=10**9), "checkpoint at episode 1000000000, outside the run's 0..299"),
-    (lambda d: _rewrite_header(d, rows=[]), "damaged checkpoint (its header has the wrong shape)"),
-    (lambda d: (d / "manifest.json").write_text("[]"), "damaged manifest (not a JSON object)"),
-    (lambda d: (d / "manifest.json").write_text("{"), "corrupt manifest"),
-    (lambda d: _manifest(d, lambda m: {**m, "tasks": []}), "'tasks' must map each finished task"),
-    (lambda d: _manifest(d, lambda m: {**m, "status": "done"}), "status 'done' is not one of"),
-    (lambda d: _manifest(d, lambda m: {k: v for k, v in m.items() if k != "identity"}), "'identity' must hold"),
-    (lambda d: _manifest(d, lambda m: {k: v for k, v in m.items() if k != "format"}), "written by an earlier mwurl"),
-    (lambda d: (d / "episodes.csv").write_text((d / "episodes.csv").read_text().replace(",0,", ",x,", 1)),
-     "episodes.csv:2: seed 'x' is not an integer"),
-    (lambda d: (d / "episodes.csv").write_bytes((d / "episodes.csv").read_bytes().replace(b"open5", b"open\xff", 1)),
-     "episodes.csv: not UTF-8"),
-])
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (lambda d: _ckpt(d).write_bytes(_ckpt(d).read_bytes()[:10]), "damaged checkpoint (not a mwurl checkpoint)"),
+        (lambda d: _ckpt(d).write_bytes(_ckpt(d).read_bytes()[:-1] + b"\x00"), "its state does not match its checksum"),
+        (lambda d: _rewrite_header(d, episodes=10**9), "checkpoint at episode 1000000000, outside the run's 0..299"),
+        (lambda d: _rewrite_header(d, rows=[]), "damaged checkpoint (its header has the wrong shape)"),
+        (lambda d: (d / "manifest.json").write_text("[]"), "damaged manifest (not a JSON object)"),
+        (lambda d: (d / "manifest.json").write_text("{"), "corrupt manifest"),
+        (lambda d: _manifest(d, lambda m: {**m, "tasks": []}), "'tasks' must map each finished task"),
+        (lambda d: _manifest(d, lambda m: {**m, "status": "done"}), "status 'done' is not one of"),
+        (lambda d: _manifest(d, lambda m: {k: v for k, v in m.items() if k != "identity"}), "'identity' must hold"),
+        (
+            lambda d: _manifest(d, lambda m: {k: v for k, v in m.items() if k != "format"}),
+            "written by an earlier mwurl",
+        ),
+        (
+            lambda d: (d / "episodes.csv").write_text((d / "episodes.csv").read_text().replace(",0,", ",x,", 1)),
+            "episodes.csv:2: seed 'x' is not an integer",
+        ),
+        (
+            lambda d: (d / "episodes.csv").write_bytes(
+                (d / "episodes.csv").read_bytes().replace(b"open5", b"open\xff", 1)
+            ),
+            "episodes.csv: not UTF-8",
+        ),
+    ],
+)
 def test_damaged_state_is_one_line_and_nothing_is_rewritten(stopped, edit, words):
     edit(stopped)
     assert_refused_untouched(stopped, ["run", "--resume", stopped], words)
@@ -336,17 +378,28 @@ def _replace_field(path: Path, line: int, column: str, value: str) -> None:
     path.write_text("".join(lines))
 
 
-@pytest.mark.parametrize("edit, words", [
-    (lambda d: _replace_field(d / "episodes.csv", 5, "return", "nan"),
-     "episodes.csv:5: column 'return' holds 'nan', not a finite number"),
-    (lambda d: _replace_field(d / "evals.csv", 3, "value", "inf"), "evals.csv:3: column 'value' holds 'inf'"),
-    (lambda d: (d / "evals.csv").write_text((d / "evals.csv").read_text().replace("optimal,gap", "gap,gap", 1)),
-     "evals.csv:1: column 'gap' appears twice"),
-    (lambda d: (d / "feedback.csv").write_text((lambda t: t + t.splitlines(keepends=True)[-1])(
-        (d / "feedback.csv").read_text())), "feedback.csv: reward-experts/open5/seed 1 has"),
-    (lambda d: (d / "diagnostics.csv").write_text(""), "diagnostics.csv: empty (no header line)"),
-    (lambda d: _replace_field(d / "episodes.csv", 7, "steps", "59"), "the rows of q-learning/open5/seed 0 differ"),
-])
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (
+            lambda d: _replace_field(d / "episodes.csv", 5, "return", "nan"),
+            "episodes.csv:5: column 'return' holds 'nan', not a finite number",
+        ),
+        (lambda d: _replace_field(d / "evals.csv", 3, "value", "inf"), "evals.csv:3: column 'value' holds 'inf'"),
+        (
+            lambda d: (d / "evals.csv").write_text((d / "evals.csv").read_text().replace("optimal,gap", "gap,gap", 1)),
+            "evals.csv:1: column 'gap' appears twice",
+        ),
+        (
+            lambda d: (d / "feedback.csv").write_text(
+                (lambda t: t + t.splitlines(keepends=True)[-1])((d / "feedback.csv").read_text())
+            ),
+            "feedback.csv: reward-experts/open5/seed 1 has",
+        ),
+        (lambda d: (d / "diagnostics.csv").write_text(""), "diagnostics.csv: empty (no header line)"),
+        (lambda d: _replace_field(d / "episodes.csv", 7, "steps", "59"), "the rows of q-learning/open5/seed 0 differ"),
+    ],
+)
 def test_compare_refuses_an_edited_folder(complete, edit, words):
     edit(complete)
     assert_refused_untouched(complete, ["compare", complete], words)
@@ -366,21 +419,30 @@ def _bomb() -> str:
 BASE = f"mazes: [{ROOT}/mazes/open5.txt]\nmethods: {{q-learning: {{}}}}\n"
 
 
-@pytest.mark.parametrize("text, words", [
-    (_bomb() + BASE, "expands to more than 100000 values through YAML aliases"),
-    (f"mazes: &x [{ROOT}/mazes/open5.txt, *x]\nmethods: {{q-learning: {{}}}}\n", "a YAML alias refers to a value that contains it"),
-    ("mazes: " + "[" * 3000 + "]" * 3000 + "\n", "nested too deeply"),
-    ("# " + "x" * 1_000_001 + "\n" + BASE, "characters; a config holds at most 1000000"),
-    (BASE + "episodes: 1e12\n", "episodes must be an integer in [1, 1e+08]"),
-    (BASE + "episodes: 1e22\n", "episodes must be an integer in [1, 1e+08]"),
-    (BASE + "max_steps: 1e12\n", "max_steps must be an integer in [1, 1e+07]"),
-    (BASE + "episodes: 100000000\nmax_steps: 100000\n", "episodes x max_steps = 1e+13 steps per task; at most 1e+12"),
-    (f"mazes: [{ROOT}/mazes/maze50.txt]\nmethods: {{q-learning: {{}}}}\nmax_steps: 9000000\n", "lower max_steps"),
-    (BASE + "rewards: {step: -1e308}\n", "rewards.step must be a number in [-1e+06, 1e+06]"),
-    (BASE + "seeds: 1000000000\n", "seeds must be a count from 1 to 100000"),
-    (BASE + "name: ../../x\n", "name '../../x' must be one folder name"),
-    (BASE + "name: /tmp/elsewhere\n", "must be one folder name"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        (_bomb() + BASE, "expands to more than 100000 values through YAML aliases"),
+        (
+            f"mazes: &x [{ROOT}/mazes/open5.txt, *x]\nmethods: {{q-learning: {{}}}}\n",
+            "a YAML alias refers to a value that contains it",
+        ),
+        ("mazes: " + "[" * 3000 + "]" * 3000 + "\n", "nested too deeply"),
+        ("# " + "x" * 1_000_001 + "\n" + BASE, "characters; a config holds at most 1000000"),
+        (BASE + "episodes: 1e12\n", "episodes must be an integer in [1, 1e+08]"),
+        (BASE + "episodes: 1e22\n", "episodes must be an integer in [1, 1e+08]"),
+        (BASE + "max_steps: 1e12\n", "max_steps must be an integer in [1, 1e+07]"),
+        (
+            BASE + "episodes: 100000000\nmax_steps: 100000\n",
+            "episodes x max_steps = 1e+13 steps per task; at most 1e+12",
+        ),
+        (f"mazes: [{ROOT}/mazes/maze50.txt]\nmethods: {{q-learning: {{}}}}\nmax_steps: 9000000\n", "lower max_steps"),
+        (BASE + "rewards: {step: -1e308}\n", "rewards.step must be a number in [-1e+06, 1e+06]"),
+        (BASE + "seeds: 1000000000\n", "seeds must be a count from 1 to 100000"),
+        (BASE + "name: ../../x\n", "name '../../x' must be one folder name"),
+        (BASE + "name: /tmp/elsewhere\n", "must be one folder name"),
+    ],
+)
 def test_bounded_input_through_check_and_run(tmp_path, text, words):
     config = write(tmp_path / "c.yaml", text)
     started = time.perf_counter()
@@ -393,8 +455,11 @@ def test_bounded_input_through_check_and_run(tmp_path, text, words):
 def test_a_replay_file_that_is_not_utf8_is_one_line(tmp_path):
     replay = tmp_path / "ratings.txt"
     replay.write_bytes(b"0.5\n\xff\xfe\n")
-    config = write(tmp_path / "c.yaml", f"mazes: [{ROOT}/mazes/open5.txt]\nepisodes: 20\nmethods:\n"
-                   f"  reward-experts: {{feedback: replay, replay_file: {replay}}}\n")
+    config = write(
+        tmp_path / "c.yaml",
+        f"mazes: [{ROOT}/mazes/open5.txt]\nepisodes: 20\nmethods:\n"
+        f"  reward-experts: {{feedback: replay, replay_file: {replay}}}\n",
+    )
     line = refused(cli("check", config), f"{replay}: not UTF-8 text (byte 4)")
     assert "a replay file is a feedback.csv or one rating per line" in line
 
@@ -418,8 +483,15 @@ def test_leftover_temporary_files_are_noted_by_check_and_removed_by_resume(made,
 
 # --- the property: no edit ends in exit 0 with other rows -------------------------------------------------------
 
-EDITABLE = ("episodes.csv", "evals.csv", "feedback.csv", "diagnostics.csv", "policies.csv", "config.yaml",
-            "manifest.json")
+EDITABLE = (
+    "episodes.csv",
+    "evals.csv",
+    "feedback.csv",
+    "diagnostics.csv",
+    "policies.csv",
+    "config.yaml",
+    "manifest.json",
+)
 
 
 def _edit(folder: Path, kind: str, name: str, a: float, b: float) -> None:
@@ -434,7 +506,7 @@ def _edit(folder: Path, kind: str, name: str, a: float, b: float) -> None:
     elif kind == "delete":
         path.unlink()
     elif kind == "duplicate":
-        path.write_bytes(b"".join([*lines[: i + 1], lines[i], *lines[i + 1:]]))
+        path.write_bytes(b"".join([*lines[: i + 1], lines[i], *lines[i + 1 :]]))
     elif kind == "swap":
         lines[i], lines[j] = lines[j], lines[i]
         path.write_bytes(b"".join(lines))
@@ -442,11 +514,15 @@ def _edit(folder: Path, kind: str, name: str, a: float, b: float) -> None:
         digits = [k for k, c in enumerate(data) if chr(c).isdigit()]
         if digits:
             k = digits[int(a * len(digits)) % len(digits)]
-            path.write_bytes(data[:k] + str((int(chr(data[k])) + 1 + int(b * 8)) % 10).encode() + data[k + 1:])
+            path.write_bytes(data[:k] + str((int(chr(data[k])) + 1 + int(b * 8)) % 10).encode() + data[k + 1 :])
 
 
-EDITS = st.tuples(st.sampled_from(["truncate", "delete", "duplicate", "swap", "digit"]), st.sampled_from(EDITABLE),
-                  st.floats(0, 1), st.floats(0, 1))
+EDITS = st.tuples(
+    st.sampled_from(["truncate", "delete", "duplicate", "swap", "digit"]),
+    st.sampled_from(EDITABLE),
+    st.floats(0, 1),
+    st.floats(0, 1),
+)
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -37,7 +37,7 @@ def reference_episode(logw, r_min, r_max, trace, steps, n, eta):
     """§4.2 written out plainly: window i sums r_i .. r_{i+n-1}, cut at the episode end, applied in order."""
     s, a, r = (t[:steps] for t in trace)
     for i in range(steps):
-        g = float(sum(r[i:i + n]))
+        g = float(sum(r[i : i + n]))
         r_min[s[i]] = min(r_min[s[i]], g)
         r_max[s[i]] = max(r_max[s[i]], g)
         span = r_max[s[i]] - r_min[s[i]]
@@ -81,11 +81,13 @@ def test_weights_stay_finite_and_positive(eta, n, seed, rule):
 
 
 def test_learns_the_open_room():
-    """Over the uniform random policy's exact value (-69.9 within 100 steps), at least 80% of the way to optimal (-7)."""
+    """Over the uniform random policy's exact value (-69.9 within 100 steps), 80% or more of the way to optimal (-7)."""
     mdp = build_mdp(load_maze(ROOT / "mazes" / "open5.txt"), rewards=Rewards(step=-1, goal=0))
     lo = evaluate_policy(mdp, uniform_policy(mdp), 1.0, 100).value
     for seed in range(3):
-        agent = GridExperts(mdp, GridExpertsParams(eta=0.1, n=5), Setting(1.0, 100, 500), np.random.SeedSequence([seed, 0]))
+        agent = GridExperts(
+            mdp, GridExpertsParams(eta=0.1, n=5), Setting(1.0, 100, 500), np.random.SeedSequence([seed, 0])
+        )
         agent.run_episodes(0, 500)
         value = evaluate_policy(mdp, agent.policy(), 1.0, 100).value
         assert value > lo + 0.8 * (-7 - lo), value

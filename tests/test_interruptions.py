@@ -39,8 +39,14 @@ SHORT = THREE_METHODS.format(name="short")
 
 
 def start(*args: str, out: Path) -> subprocess.Popen:
-    return subprocess.Popen([*mwurl_command(), *args, "--out", str(out)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True, env=ENV)
+    return subprocess.Popen(
+        [*mwurl_command(), *args, "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        env=ENV,
+    )
 
 
 def wait_for(predicate, seconds: float = 60.0) -> None:
@@ -80,8 +86,13 @@ def test_ctrl_c_while_kernels_compile_from_an_empty_cache_is_not_swallowed(tmp_p
     it is neither lost nor a traceback, and the run resumes."""
     config = write(tmp_path / "short.yaml", SHORT)
     env = {**ENV, "NUMBA_CACHE_DIR": str(tmp_path / "empty-cache")}
-    proc = subprocess.Popen([*mwurl_command(), "run", str(config), "--out", str(tmp_path / "out"), "--jobs", "1"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    proc = subprocess.Popen(
+        [*mwurl_command(), "run", str(config), "--out", str(tmp_path / "out"), "--jobs", "1"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     time.sleep(1.5)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
@@ -89,8 +100,12 @@ def test_ctrl_c_while_kernels_compile_from_an_empty_cache_is_not_swallowed(tmp_p
     assert "Exception ignored" not in err
     line = one_line(err)
     if "resume with" in line:
-        done = subprocess.run([*mwurl_command(), "run", "--resume", str(folder_of(tmp_path / "out"))],
-                              capture_output=True, text=True, env=ENV)
+        done = subprocess.run(
+            [*mwurl_command(), "run", "--resume", str(folder_of(tmp_path / "out"))],
+            capture_output=True,
+            text=True,
+            env=ENV,
+        )
         assert done.returncode == 0, done.stderr
 
 
@@ -198,13 +213,19 @@ def test_check_a_sound_an_interrupted_and_a_damaged_folder(tmp_path):
         run_experiment(load_config(config), tmp_path / "b", jobs=1, progress=stop)
     result = CliRunner().invoke(app, ["check", str(e.value.run_dir)])
     assert result.exit_code == 1, result.output
-    assert "3 of 6 runs finished" in result.output and f"resume with: mwurl run --resume {e.value.run_dir}" in result.output
+    assert (
+        "3 of 6 runs finished" in result.output
+        and f"resume with: mwurl run --resume {e.value.run_dir}" in result.output
+    )
 
     lines = (sound / "evals.csv").read_text().splitlines(keepends=True)
     (sound / "evals.csv").write_text("".join([*lines[:5], lines[4], *lines[5:]]))  # one row twice
     result = CliRunner().invoke(app, ["check", str(sound)])
     assert result.exit_code == 2
-    assert f"error: {sound / 'evals.csv'}:6: q-learning/open5/seed 0: evaluation point 60 where 80 was due" in result.output
+    assert (
+        f"error: {sound / 'evals.csv'}:6: q-learning/open5/seed 0: evaluation point 60 where 80 was due"
+        in result.output
+    )
 
 
 def test_a_damaged_folder_is_refused_by_compare_with_its_line(tmp_path):
@@ -220,7 +241,10 @@ def test_a_damaged_folder_is_refused_by_compare_with_its_line(tmp_path):
     evals = (run_dir / "evals.csv").read_text().splitlines(keepends=True)
     (run_dir / "evals.csv").write_text("".join([*evals[:3], *evals[4:]]))  # seed 0 loses one point
     result = CliRunner().invoke(app, ["compare", str(run_dir)])
-    assert result.exit_code == 2 and "evals.csv:4: q-learning/open5/seed 0: evaluation point 60 where 40 was due" in result.output
+    assert (
+        result.exit_code == 2
+        and "evals.csv:4: q-learning/open5/seed 0: evaluation point 60 where 40 was due" in result.output
+    )
 
 
 def test_a_small_seeded_schedule_of_interruptions_resumes_exactly(tmp_path):

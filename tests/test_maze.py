@@ -23,7 +23,10 @@ def test_bundled_mazes_are_the_ones_promised():
     names = {p.stem for p in MAZES}
     assert {"open5", "maze10", "four-rooms", "cliff", "dyna-maze", "frozenlake4", "frozenlake8", "tiny"} <= names
     assert (load_maze(MAZES[0].parent / "cliff.txt").height, load_maze(MAZES[0].parent / "cliff.txt").width) == (4, 12)
-    assert (load_maze(MAZES[0].parent / "dyna-maze.txt").height, load_maze(MAZES[0].parent / "dyna-maze.txt").width) == (6, 9)
+    assert (
+        load_maze(MAZES[0].parent / "dyna-maze.txt").height,
+        load_maze(MAZES[0].parent / "dyna-maze.txt").width,
+    ) == (6, 9)
     tiny = load_maze(MAZES[0].parent / "tiny.txt")
     assert sum(ch in ".S" for row in tiny.rows for ch in row) <= 4
 
@@ -34,19 +37,22 @@ def test_frozenlake_letters_and_outside_is_wall():
     assert maze.cell(-1, 0) == "#" and maze.cell(0, 2) == "#"
 
 
-@pytest.mark.parametrize("text, where, words", [
-    ("S.X\n..G\n", "m.txt:1:3", "unknown cell 'X'"),
-    ("S.\t\n..G\n", "m.txt:1:3", "tab"),
-    ("S..\n.G\n", "m.txt:2:3", "ragged row"),
-    ("", "m.txt", "empty"),
-    ("\n\n  \n", "m.txt", "empty"),
-    ("...\n..G\n", "m.txt:1:1", "no start"),
-    ("S..\n.SG\n", "m.txt:2:2", "second start"),
-    ("S..\n...\n", "m.txt:1:1", "no goal"),
-    ("S#.\n##G\n", "m.txt:1:1", "no goal is reachable"),
-    ("SH.\nHHG\n", "m.txt:1:1", "no goal is reachable"),
-    ("S..\n\n..G\n", "m.txt:2:1", "empty row"),
-])
+@pytest.mark.parametrize(
+    "text, where, words",
+    [
+        ("S.X\n..G\n", "m.txt:1:3", "unknown cell 'X'"),
+        ("S.\t\n..G\n", "m.txt:1:3", "tab"),
+        ("S..\n.G\n", "m.txt:2:3", "ragged row"),
+        ("", "m.txt", "empty"),
+        ("\n\n  \n", "m.txt", "empty"),
+        ("...\n..G\n", "m.txt:1:1", "no start"),
+        ("S..\n.SG\n", "m.txt:2:2", "second start"),
+        ("S..\n...\n", "m.txt:1:1", "no goal"),
+        ("S#.\n##G\n", "m.txt:1:1", "no goal is reachable"),
+        ("SH.\nHHG\n", "m.txt:1:1", "no goal is reachable"),
+        ("S..\n\n..G\n", "m.txt:2:1", "empty row"),
+    ],
+)
 def test_bad_maze_names_the_place(text, where, words):
     with pytest.raises(MwurlError) as e:
         parse_maze(text, "m.txt")
@@ -57,7 +63,11 @@ def test_bad_maze_names_the_place(text, where, words):
 def test_bad_files(tmp_path):
     (tmp_path / "bin.txt").write_bytes(b"S\x00G\n")
     (tmp_path / "latin.txt").write_bytes(b"S.G\n.\xe9.\n")
-    for name, words in [("bin.txt", "binary"), ("latin.txt", "latin.txt:2:2: not UTF-8"), ("none.txt", "no such maze file")]:
+    for name, words in [
+        ("bin.txt", "binary"),
+        ("latin.txt", "latin.txt:2:2: not UTF-8"),
+        ("none.txt", "no such maze file"),
+    ]:
         with pytest.raises(MwurlError, match=words):
             load_maze(tmp_path / name)
     with pytest.raises(MwurlError, match="is a directory"):

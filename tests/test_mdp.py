@@ -129,7 +129,9 @@ def test_cliff_teleports_or_terminates():
 
 
 def test_monte_carlo_agrees_with_exact_evaluation():
-    mdp = build_mdp(load_maze(ROOT / "mazes" / "frozenlake4.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0))
+    mdp = build_mdp(
+        load_maze(ROOT / "mazes" / "frozenlake4.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0)
+    )
     rng = np.random.default_rng(12345)
     pi = rng.dirichlet(np.ones(4), size=mdp.n_states)
     gamma, horizon, n = 0.95, 40, 20000
@@ -156,8 +158,11 @@ def test_values_alone_are_the_same_values(path):
     """The oracle's value-only evaluation gives the full evaluation's values to the last bit."""
     mdp = build_mdp(load_maze(path), Dynamics(slip=0.2))
     rng = np.random.default_rng(3)
-    for pi in (uniform_policy(mdp), rng.dirichlet(np.ones(4), size=mdp.n_states),
-               greedy_policy(rng.integers(0, 2, size=(mdp.n_states, 4)).astype(float))):
+    for pi in (
+        uniform_policy(mdp),
+        rng.dirichlet(np.ones(4), size=mdp.n_states),
+        greedy_policy(rng.integers(0, 2, size=(mdp.n_states, 4)).astype(float)),
+    ):
         full = evaluate_policy(mdp, pi, 0.97, 60)
         alone = evaluate_policy(mdp, pi, 0.97, 60, success=False)
         np.testing.assert_array_equal(alone.values, full.values)
@@ -168,7 +173,9 @@ def test_the_stationary_reference_is_what_a_stationary_policy_can_reach():
     """FrozenLake 4x4, 100 steps: the best of the 4^11 stationary deterministic policies reaches the goal with
     probability 0.740165 (brute force), the non-stationary optimum 0.744190; on the tiny maze, the best of its 256
     deterministic policies, enumerated here."""
-    lake = build_mdp(load_maze(ROOT / "mazes" / "frozenlake4.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0))
+    lake = build_mdp(
+        load_maze(ROOT / "mazes" / "frozenlake4.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0)
+    )
     assert stationary_reference(lake, 1.0, 100) == pytest.approx(0.740165, abs=5e-7)
     assert optimal_values(lake, 1.0, 100)[0][lake.start] == pytest.approx(0.744190, abs=5e-7)
     tiny = build_mdp(load_maze(ROOT / "mazes" / "tiny.txt"), Dynamics(slip=0.2), Rewards(step=-1, goal=0, hole=-10))
@@ -225,5 +232,7 @@ def test_frozenlake8_optimum_matches_an_independent_model():
 
 def test_frozenlake4_optimum_is_the_known_14_over_17():
     """With gamma 1 and a long horizon, the best success probability on slippery FrozenLake 4x4 is 14/17."""
-    mdp = build_mdp(load_maze(ROOT / "mazes" / "frozenlake4.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0))
+    mdp = build_mdp(
+        load_maze(ROOT / "mazes" / "frozenlake4.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0)
+    )
     np.testing.assert_allclose(optimal_values(mdp, 1.0, 100_000)[0][mdp.start], 14 / 17, atol=1e-12)

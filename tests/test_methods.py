@@ -30,7 +30,11 @@ OPEN5 = build_mdp(load_maze(ROOT / "mazes" / "open5.txt"), rewards=Rewards(step=
 
 
 def test_every_method_has_a_learning_case():
-    assert set(LEARNING) == set(REGISTRY) == {"q-learning", "actor-critic", "policy-experts", "grid-experts", "reward-experts"}
+    assert (
+        set(LEARNING)
+        == set(REGISTRY)
+        == {"q-learning", "actor-critic", "policy-experts", "grid-experts", "reward-experts"}
+    )
 
 
 @pytest.mark.parametrize("name", sorted(REGISTRY))
@@ -40,7 +44,9 @@ def test_learns_the_open_room(name):
     lo = evaluate_policy(OPEN5, uniform_policy(OPEN5), 1.0, 100).value
     best = optimal_values(OPEN5, 1.0, 100)[0][OPEN5.start]
     for seed in (0, 1):
-        method = spec.build(OPEN5, spec.params(**LEARNING[name]), Setting(1.0, 100, 300), np.random.SeedSequence([seed, 0]))
+        method = spec.build(
+            OPEN5, spec.params(**LEARNING[name]), Setting(1.0, 100, 300), np.random.SeedSequence([seed, 0])
+        )
         method.run_episodes(0, 300)
         value = evaluate_policy(OPEN5, method.policy(), 1.0, 100).value
         assert value >= lo + 0.75 * (best - lo), (name, seed, value)
@@ -112,7 +118,9 @@ def test_every_kernel_runs_without_jit_and_gives_the_same_numbers():
 @pytest.mark.parametrize("name", sorted(REGISTRY))
 def test_config_of_each_method_runs_through_the_cli(name, tmp_path):
     config = ROOT / "configs" / f"{name}.yaml"
-    result = CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path), "--seeds", "2", "--episodes", "60", "--jobs", "1"])
+    result = CliRunner().invoke(
+        app, ["run", str(config), "--out", str(tmp_path), "--seeds", "2", "--episodes", "60", "--jobs", "1"]
+    )
     assert result.exit_code == 0, result.output
     run_dir = next(tmp_path.iterdir())
     (row,) = list(csv.DictReader(open(run_dir / "summary.csv")))
@@ -120,8 +128,10 @@ def test_config_of_each_method_runs_through_the_cli(name, tmp_path):
 
 
 def test_all_five_methods_into_one_results_folder(tmp_path):
-    result = CliRunner().invoke(app, ["run", str(ROOT / "configs" / "all-methods.yaml"), "--out", str(tmp_path),
-                                      "--episodes", "40", "--seeds", "2"])
+    result = CliRunner().invoke(
+        app,
+        ["run", str(ROOT / "configs" / "all-methods.yaml"), "--out", str(tmp_path), "--episodes", "40", "--seeds", "2"],
+    )
     assert result.exit_code == 0, result.output
     (run_dir,) = list(tmp_path.iterdir())
     rows = list(csv.DictReader(open(run_dir / "summary.csv")))

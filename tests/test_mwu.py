@@ -66,8 +66,9 @@ def test_max_min_loss():
     assert mwu.max_min_loss(2.0, 2.0, 2.0) == 0.0  # degenerate: no information, neutral
 
 
-losses = st.integers(2, 6).flatmap(lambda n: st.lists(
-    st.lists(st.floats(-1, 1, allow_nan=False), min_size=n, max_size=n), min_size=1, max_size=120))
+losses = st.integers(2, 6).flatmap(
+    lambda n: st.lists(st.lists(st.floats(-1, 1, allow_nan=False), min_size=n, max_size=n), min_size=1, max_size=120)
+)
 
 
 @settings(max_examples=200, deadline=None)

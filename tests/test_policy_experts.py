@@ -19,7 +19,9 @@ TINY = build_mdp(load_maze(ROOT / "mazes" / "tiny.txt"), rewards=Rewards(step=-1
 
 
 def make(mdp=TINY, max_steps=30, seed=0, **params):
-    return PolicyExperts(mdp, PolicyExpertsParams(**params), Setting(1.0, max_steps, 100), np.random.SeedSequence([seed, 0]))
+    return PolicyExperts(
+        mdp, PolicyExpertsParams(**params), Setting(1.0, max_steps, 100), np.random.SeedSequence([seed, 0])
+    )
 
 
 def test_enumerated_exponential_weights_factorize_exactly():
@@ -29,10 +31,17 @@ def test_enumerated_exponential_weights_factorize_exactly():
     np.testing.assert_allclose(agent.policy(), softmax_rows(agent.params.eta * agent.G), rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("update, form, signal", [
-    ("linear", "enumerate", "immediate"), ("linear", "enumerate", "q-star"), ("exp", "enumerate", "q-pi"),
-    ("exp", "factored", "immediate"), ("exp", "factored", "q-star"), ("exp", "factored", "q-pi"),
-])
+@pytest.mark.parametrize(
+    "update, form, signal",
+    [
+        ("linear", "enumerate", "immediate"),
+        ("linear", "enumerate", "q-star"),
+        ("exp", "enumerate", "q-pi"),
+        ("exp", "factored", "immediate"),
+        ("exp", "factored", "q-star"),
+        ("exp", "factored", "q-pi"),
+    ],
+)
 def test_regret_never_exceeds_the_bound(update, form, signal):
     agent = make(update=update, form=form, signal=signal, eta=0.4, n=3)
     agent.run_episodes(0, 80)
@@ -82,7 +91,10 @@ def test_q_star_signal_converges_to_an_optimal_policy():
 
 def test_linear_update_above_the_cap_is_refused_with_the_count():
     mdp = build_mdp(parse_maze(GRIDWORLD4))
-    with pytest.raises(MwurlError, match=r"14 non-terminal cells, so policy-experts would enumerate 4\^14 = 2.68e\+08 policies.*update: exp"):
+    with pytest.raises(
+        MwurlError,
+        match=r"14 non-terminal cells, so policy-experts would enumerate 4\^14 = 2.68e\+08 policies.*update: exp",
+    ):
         make(mdp, update="linear")
     assert make(mdp, update="exp").form == "factored"
     with pytest.raises(MwurlError, match="form: factored needs update: exp"):
@@ -102,7 +114,9 @@ def test_factored_form_runs_on_a_maze_with_far_more_policies_than_floats():
 
 @pytest.mark.parametrize("signal", ["immediate", "q-star"])
 def test_compiled_factored_kernel_equals_the_general_round_loop(signal):
-    mdp = build_mdp(load_maze(ROOT / "mazes" / "frozenlake4.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0))
+    mdp = build_mdp(
+        load_maze(ROOT / "mazes" / "frozenlake4.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0)
+    )
     runs = []
     for compiled in (True, False):
         agent = make(mdp, max_steps=60, update="exp", form="factored", signal=signal, eta=0.4, n=4)
@@ -125,8 +139,13 @@ def test_same_seed_same_rounds():
 
 
 @settings(max_examples=15, deadline=None)
-@given(st.floats(0.01, 0.99), st.integers(1, 12), st.integers(0, 10**6), st.sampled_from(["linear", "exp"]),
-       st.sampled_from(["immediate", "q-star", "q-pi"]))
+@given(
+    st.floats(0.01, 0.99),
+    st.integers(1, 12),
+    st.integers(0, 10**6),
+    st.sampled_from(["linear", "exp"]),
+    st.sampled_from(["immediate", "q-star", "q-pi"]),
+)
 def test_long_runs_keep_weights_finite_and_losses_in_range(eta, n, seed, rule, signal):
     agent = make(update=rule, form="enumerate", eta=eta, n=n, signal=signal, seed=seed)
     agent.run_episodes(0, 60)

@@ -21,7 +21,7 @@ def mazes(draw):
     cells = draw(st.lists(st.sampled_from("..#HC"), min_size=h * w, max_size=h * w))
     s, g = draw(st.lists(st.integers(0, h * w - 1), min_size=2, max_size=2, unique=True))
     cells[s], cells[g] = "S", "G"
-    return "\n".join("".join(cells[r * w:(r + 1) * w]) for r in range(h)) + "\n"
+    return "\n".join("".join(cells[r * w : (r + 1) * w]) for r in range(h)) + "\n"
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -53,13 +53,42 @@ def test_random_mazes_give_valid_models_that_match_monte_carlo(text, slip, cliff
     assert abs(returns.mean() - exact) < 5 * se + 1e-9
 
 
-KEYS = ["name", "mazes", "dynamics", "rewards", "gamma", "episodes", "max_steps", "seeds", "seed", "eval_every",
-        "methods", "slip", "alpha", "eta", "q-learning", "grid-experts", "policy-experts", "reward-experts", "bogus"]
-leaves = st.one_of(st.none(), st.booleans(), st.integers(-5, 500), st.floats(allow_nan=True), st.text(max_size=8),
-                   st.just(f"{ROOT}/mazes/tiny.txt"), st.just("2/3"), st.just("1/0"))
-values = st.recursive(leaves, lambda inner: st.one_of(st.lists(inner, max_size=3),
-                                                       st.dictionaries(st.sampled_from(KEYS), inner, max_size=4)),
-                      max_leaves=12)
+KEYS = [
+    "name",
+    "mazes",
+    "dynamics",
+    "rewards",
+    "gamma",
+    "episodes",
+    "max_steps",
+    "seeds",
+    "seed",
+    "eval_every",
+    "methods",
+    "slip",
+    "alpha",
+    "eta",
+    "q-learning",
+    "grid-experts",
+    "policy-experts",
+    "reward-experts",
+    "bogus",
+]
+leaves = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-5, 500),
+    st.floats(allow_nan=True),
+    st.text(max_size=8),
+    st.just(f"{ROOT}/mazes/tiny.txt"),
+    st.just("2/3"),
+    st.just("1/0"),
+)
+values = st.recursive(
+    leaves,
+    lambda inner: st.one_of(st.lists(inner, max_size=3), st.dictionaries(st.sampled_from(KEYS), inner, max_size=4)),
+    max_leaves=12,
+)
 
 
 @settings(max_examples=300, deadline=None)

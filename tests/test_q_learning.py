@@ -20,7 +20,9 @@ from mwurl_cli.methods.q_learning import QLearning, QLearningParams, epsilon_at
 
 def make(text=CORRIDOR, max_steps=50, episodes=10, seed=0, **params):
     mdp = build_mdp(parse_maze(text), rewards=Rewards(step=-1, goal=0))
-    return mdp, QLearning(mdp, QLearningParams(**params), Setting(1.0, max_steps, episodes), np.random.SeedSequence([seed, 0]))
+    return mdp, QLearning(
+        mdp, QLearningParams(**params), Setting(1.0, max_steps, episodes), np.random.SeedSequence([seed, 0])
+    )
 
 
 def test_no_bootstrap_from_a_terminal_state():
@@ -42,7 +44,9 @@ def test_truncation_is_not_termination():
 
 def test_ties_are_broken_uniformly_at_random():
     rng = seed_state(np.random.SeedSequence(1))
-    picks = np.array([argmax_random_tie(np.array([[0.0, 9.0, 0.0, 0.0], [1.0, 0.0, 1.0, 1.0]]), 1, rng) for _ in range(30000)])
+    picks = np.array(
+        [argmax_random_tie(np.array([[0.0, 9.0, 0.0, 0.0], [1.0, 0.0, 1.0, 1.0]]), 1, rng) for _ in range(30000)]
+    )
     counts = np.bincount(picks, minlength=4) / len(picks)
     np.testing.assert_allclose(counts, [1 / 3, 0, 1 / 3, 1 / 3], atol=0.015)
     assert argmax_random_tie(np.array([[0.0, 2.0, 1.0]]), 0, rng) == 1

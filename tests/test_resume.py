@@ -84,8 +84,14 @@ def test_in_process_interrupt_then_resume_is_exact(reference, tmp_path, monkeypa
 def test_stopped_subprocess_resumes_to_the_uninterrupted_rows(reference, tmp_path, how):
     config, ref = reference
     env = {**os.environ, "MWURL_CHECKPOINT_SECONDS": "0", "COLUMNS": "150"}
-    proc = subprocess.Popen([*mwurl_command(), "run", str(config), "--out", str(tmp_path), "--jobs", "2"], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        [*mwurl_command(), "run", str(config), "--out", str(tmp_path), "--jobs", "2"],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     # Stop it at a random moment while policy-experts (the slow part, 41 evaluations per seed) is running.
     target = 2 * 41 + random.Random().randint(5, 70)
     deadline = time.time() + 60
@@ -104,8 +110,13 @@ def test_stopped_subprocess_resumes_to_the_uninterrupted_rows(reference, tmp_pat
         assert json.loads((run_dir / "manifest.json").read_text())["status"] == "interrupted"
     else:
         assert proc.returncode == -signal.SIGKILL
-    done = subprocess.run([*mwurl_command(), "run", "--resume", str(run_dir), "--jobs", "2"], env=env,
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [*mwurl_command(), "run", "--resume", str(run_dir), "--jobs", "2"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stderr
     assert files(run_dir) == files(ref)
 
@@ -125,8 +136,10 @@ def test_resume_errors_through_the_cli(reference, tmp_path):
 def test_a_long_stretch_between_evaluations_checkpoints_inside_and_resumes_exactly(tmp_path, monkeypatch):
     """eval_every as long as the run: the stretch is cut into chunks, whose rows and checkpoints keep coming; the
     files equal those of a run cut differently, and a run stopped inside the stretch resumes to the same files."""
-    config = write(tmp_path / "one-stretch.yaml", CONFIG.replace("eval_every: 50", "eval_every: 2000")
-                   .replace("episodes: 2000", "episodes: 300"))
+    config = write(
+        tmp_path / "one-stretch.yaml",
+        CONFIG.replace("eval_every: 50", "eval_every: 2000").replace("episodes: 2000", "episodes: 300"),
+    )
     whole = run_experiment(load_config(config), tmp_path / "whole", jobs=1).run_dir
     monkeypatch.setattr(runner, "CHUNK_SECONDS", 0.0)  # one episode per call
     monkeypatch.setattr(runner, "CHECKPOINT_SECONDS", 0.0)

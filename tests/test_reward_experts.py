@@ -105,8 +105,14 @@ def test_replay_reproduces_an_oracle_run(tmp_path):
     short = ["seeds=2", "episodes=300", "eval_every=50", "methods.reward-experts.feedback_every=50"]
     cfg = load_config(ROOT / "configs" / "reward-experts.yaml", short)
     first = run_experiment(cfg, tmp_path / "a", jobs=1).run_dir
-    replay = load_config(ROOT / "configs" / "reward-experts.yaml", [*short,
-                         "methods.reward-experts.feedback=replay", f"methods.reward-experts.replay_file={first / 'feedback.csv'}"])
+    replay = load_config(
+        ROOT / "configs" / "reward-experts.yaml",
+        [
+            *short,
+            "methods.reward-experts.feedback=replay",
+            f"methods.reward-experts.replay_file={first / 'feedback.csv'}",
+        ],
+    )
     second = run_experiment(replay, tmp_path / "b", jobs=1).run_dir
     for name in ("episodes.csv", "evals.csv", "feedback.csv"):
         assert sorted(open(first / name)) == sorted(open(second / name))
@@ -130,8 +136,11 @@ def test_replay_files(tmp_path):
 
 
 @settings(max_examples=20, deadline=None)
-@given(st.floats(0.01, 0.99), st.lists(st.floats(-1, 1, allow_nan=False), min_size=1, max_size=40),
-       st.sampled_from(["linear", "exp"]))
+@given(
+    st.floats(0.01, 0.99),
+    st.lists(st.floats(-1, 1, allow_nan=False), min_size=1, max_size=40),
+    st.sampled_from(["linear", "exp"]),
+)
 def test_long_runs_keep_weights_finite_and_losses_in_range(eta, ratings, rule):
     class Scripted:
         def rate(self, info):

@@ -33,8 +33,9 @@ def test_results_folder_layout(small_config, tmp_path):
     assert yaml.safe_load((run_dir / "config.yaml").read_text())["episodes"] == 40
     episodes = read_csv(run_dir / "episodes.csv", ("method", "maze", "seed", "episode", "return"))
     assert len(episodes["episode"]) == 3 * 40
-    evals = read_csv(run_dir / "evals.csv", ("method", "maze", "seed", "episode", "value", "success", "optimal", "gap",
-                                                    "stationary"))
+    evals = read_csv(
+        run_dir / "evals.csv", ("method", "maze", "seed", "episode", "value", "success", "optimal", "gap", "stationary")
+    )
     assert sorted(set(evals["episode"].tolist())) == [0, 10, 20, 30, 40]
     assert (evals["gap"] >= -1e-9).all() and (evals["optimal"] == -7).all()  # 8 moves, the last into the goal pays 0
 
@@ -100,12 +101,15 @@ def test_corrupt_csv_names_file_and_line(small_config, tmp_path):
         read_csv(path, ("method", "maze", "seed", "episode", "return"))
 
 
-@pytest.mark.parametrize(("column", "value", "words"), [
-    ("return", "1.5.2", "column 'return' holds '1.5.2', not a number"),
-    ("return", "", "column 'return' holds '', not a number"),
-    ("steps", "3.0", "column 'steps' holds '3.0', not an integer"),
-    ("steps", "--3", "column 'steps' holds '--3', not an integer"),
-])
+@pytest.mark.parametrize(
+    ("column", "value", "words"),
+    [
+        ("return", "1.5.2", "column 'return' holds '1.5.2', not a number"),
+        ("return", "", "column 'return' holds '', not a number"),
+        ("steps", "3.0", "column 'steps' holds '3.0', not an integer"),
+        ("steps", "--3", "column 'steps' holds '--3', not an integer"),
+    ],
+)
 def test_a_bad_value_is_named_with_its_line(tmp_path, column, value, words):
     header = "method,maze,seed,episode,return,discounted_return,steps,goal"
     rows = [f"q-learning,open5,0,{e},-{e}.25,-1e-3,{e + 1},0" for e in range(4)]

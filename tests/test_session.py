@@ -96,16 +96,35 @@ def test_a_person_rates_quits_resumes_and_the_session_replays(tmp_path):
 
     # The same ratings typed without interruption (a pipe: one per line, no drawing) give the same results.
     typed = "\n".join("s" if a == "" else a for a in accepted) + "\n"
-    done = subprocess.run([*mwurl_command(), "run", str(CONFIG), "--out", str(tmp_path / "straight")], input=typed,
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [*mwurl_command(), "run", str(CONFIG), "--out", str(tmp_path / "straight")],
+        input=typed,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stderr
     (straight,) = list((tmp_path / "straight").iterdir())
     same_results(run_dir, straight)
 
     # And its replay, without a person.
-    done = subprocess.run([*mwurl_command(), "run", str(CONFIG), "--out", str(tmp_path / "replay"), "--feedback", "replay",
-                           "--set", f"methods.reward-experts.replay_file={run_dir / 'feedback.csv'}"],
-                          capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
+    done = subprocess.run(
+        [
+            *mwurl_command(),
+            "run",
+            str(CONFIG),
+            "--out",
+            str(tmp_path / "replay"),
+            "--feedback",
+            "replay",
+            "--set",
+            f"methods.reward-experts.replay_file={run_dir / 'feedback.csv'}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        stdin=subprocess.DEVNULL,
+    )
     assert done.returncode == 0, done.stderr
     (replay,) = list((tmp_path / "replay").iterdir())
     same_results(run_dir, replay)
@@ -113,10 +132,16 @@ def test_a_person_rates_quits_resumes_and_the_session_replays(tmp_path):
 
 def test_ctrl_c_in_the_middle_of_a_round_and_at_the_prompt_leave_a_resumable_session(tmp_path):
     """A round long enough to be interrupted while the agent learns (20,000 episodes of a random walk)."""
-    config = write(tmp_path / "long.yaml", CONFIG.read_text().replace("feedback_every: 5", "feedback_every: 20000")
-                   .replace("episodes: 100", "episodes: 40000").replace("eval_every: 5", "eval_every: 20000")
-                   .replace("epsilon: 0.1", "epsilon: 1.0").replace("mazes/cliff.txt", str(ROOT / "mazes" / "four-rooms.txt"))
-                   .replace("max_steps: 100", "max_steps: 500"))
+    config = write(
+        tmp_path / "long.yaml",
+        CONFIG.read_text()
+        .replace("feedback_every: 5", "feedback_every: 20000")
+        .replace("episodes: 100", "episodes: 40000")
+        .replace("eval_every: 5", "eval_every: 20000")
+        .replace("epsilon: 0.1", "epsilon: 1.0")
+        .replace("mazes/cliff.txt", str(ROOT / "mazes" / "four-rooms.txt"))
+        .replace("max_steps: 100", "max_steps: 500"),
+    )
     out = tmp_path / "out"
     child = spawn("run", str(config), "--out", str(out))
     deadline = time.time() + 60
@@ -149,9 +174,14 @@ def test_ctrl_c_in_the_middle_of_a_round_and_at_the_prompt_leave_a_resumable_ses
     assert ratings_of(run_dir) == ["1.0", "-1.0"]
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--feedback", "telepathy"], "--feedback telepathy: must be human, oracle or replay"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--feedback", "telepathy"], "--feedback telepathy: must be human, oracle or replay"),
+    ],
+)
 def test_bad_feedback_option(args, words, tmp_path):
-    done = subprocess.run([*mwurl_command(), "run", str(CONFIG), "--out", str(tmp_path), *args], capture_output=True, text=True)
+    done = subprocess.run(
+        [*mwurl_command(), "run", str(CONFIG), "--out", str(tmp_path), *args], capture_output=True, text=True
+    )
     assert done.returncode == 2 and words in done.stderr and "Traceback" not in done.stderr

@@ -1,4 +1,4 @@
-"""§2.4 actor-critic: Sutton & Barto's one-step actor-critic (§13.5), softmax actor, V critic or the paper's Q critic."""
+"""§2.4 actor-critic: Sutton & Barto's one-step actor-critic (§13.5), softmax actor, V or the paper's Q critic."""
 
 from __future__ import annotations
 
@@ -20,10 +20,21 @@ CRITICS = {"v": 0, "q": 1}
 class ActorCriticParams:
     """Hyperparameters of tabular one-step actor-critic."""
 
-    alpha_actor: float = param(0.1, "step size of the softmax preferences theta(s, a)", Check("float", 0.0, None, lo_open=True))
-    alpha_critic: float = param(0.2, "step size of the critic V(s) (or Q(s, a))", Check("float", 0.0, 1.0, lo_open=True))
-    critic: str = param("v", "v: TD error delta = r + gamma V(s') - V(s) drives the actor; q: the paper's Q critic (SARSA) with advantage Q - sum_a pi Q", Check("str", choices=tuple(CRITICS)))
-    discount_actor: bool = param(True, "scale the actor's step by gamma^t, as in Sutton & Barto's pseudo-code", Check("bool"))
+    alpha_actor: float = param(
+        0.1, "step size of the softmax preferences theta(s, a)", Check("float", 0.0, None, lo_open=True)
+    )
+    alpha_critic: float = param(
+        0.2, "step size of the critic V(s) (or Q(s, a))", Check("float", 0.0, 1.0, lo_open=True)
+    )
+    critic: str = param(
+        "v",
+        "v: TD error delta = r + gamma V(s') - V(s) drives the actor; q: the paper's Q critic (SARSA) with advantage "
+        "Q - sum_a pi Q",
+        Check("str", choices=tuple(CRITICS)),
+    )
+    discount_actor: bool = param(
+        True, "scale the actor's step by gamma^t, as in Sutton & Barto's pseudo-code", Check("bool")
+    )
 
 
 class ActorCritic:
@@ -42,10 +53,32 @@ class ActorCritic:
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
         m, p = self.mdp, self.params
         out = episode_buffers(count)
-        run_actor_critic(m.next_state, m.prob, self.train_reward, m.reward, m.terminal, m.goal, m.start, self.theta,
-                         self.v, self.q, self.rng, p.alpha_actor, p.alpha_critic, CRITICS[p.critic], p.discount_actor,
-                         self.setting.gamma, self.setting.max_steps, count, out["return"], out["discounted_return"],
-                         out["steps"], out["goal"], out["train_return"], self.trace)
+        run_actor_critic(
+            m.next_state,
+            m.prob,
+            self.train_reward,
+            m.reward,
+            m.terminal,
+            m.goal,
+            m.start,
+            self.theta,
+            self.v,
+            self.q,
+            self.rng,
+            p.alpha_actor,
+            p.alpha_critic,
+            CRITICS[p.critic],
+            p.discount_actor,
+            self.setting.gamma,
+            self.setting.max_steps,
+            count,
+            out["return"],
+            out["discounted_return"],
+            out["steps"],
+            out["goal"],
+            out["train_return"],
+            self.trace,
+        )
         return out
 
     def policy(self) -> np.ndarray:
@@ -54,12 +87,35 @@ class ActorCritic:
 
 
 @njit(cache=True)
-def run_actor_critic(next_state, prob, reward, task_reward, terminal, goal, start, theta, v, q, rng, alpha_actor,
-                     alpha_critic, critic, discount_actor, gamma, max_steps, count, out_return, out_disc, out_steps,
-                     out_goal, out_train, trace):  # pragma: no cover - compiled
+def run_actor_critic(
+    next_state,
+    prob,
+    reward,
+    task_reward,
+    terminal,
+    goal,
+    start,
+    theta,
+    v,
+    q,
+    rng,
+    alpha_actor,
+    alpha_critic,
+    critic,
+    discount_actor,
+    gamma,
+    max_steps,
+    count,
+    out_return,
+    out_disc,
+    out_steps,
+    out_goal,
+    out_train,
+    trace,
+):  # pragma: no cover - compiled
     """Run `count` episodes, learning from `reward` and logging returns in `task_reward`."""
     n_actions = theta.shape[1]
-    w = np.zeros(theta.shape)   # w[s] = exp(theta[s] - max): the actor at s, unnormalized, filled when s is entered
+    w = np.zeros(theta.shape)  # w[s] = exp(theta[s] - max): the actor at s, unnormalized, filled when s is entered
     pi = np.zeros(n_actions)
     for e in range(count):
         s = start
@@ -82,7 +138,8 @@ def run_actor_critic(next_state, prob, reward, task_reward, terminal, goal, star
                 v[s] += alpha_critic * delta
                 signal = delta
             else:
-                # The paper's Q critic: SARSA's TD error on Q; the actor follows the advantage Q(S,A) - sum_b pi(b|S) Q(S,b).
+                # The paper's Q critic: SARSA's TD error on Q; the actor follows the advantage
+                # Q(S,A) - sum_b pi(b|S) Q(S,b).
                 delta = r + (0.0 if done else gamma * q[s2, a2]) - q[s, a]
                 q[s, a] += alpha_critic * delta
                 baseline = 0.0

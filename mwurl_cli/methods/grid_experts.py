@@ -20,9 +20,19 @@ DIAGNOSTICS = ("episode", "metric", "value")
 class GridExpertsParams:
     """Hyperparameters of grid-based experts."""
 
-    eta: float = param(0.1, "MWU learning rate in (0, 1); the theorem of §3 assumes eta <= 1/2", Check("float", 0.0, 1.0, lo_open=True, hi_open=True))
-    n: int = param(5, "window: the loss of (s_t, a_t) uses G = r_t + ... + r_{t+n-1}, applied n steps later", Check("int", 1, 10_000_000))
-    update: str = param("linear", "linear: w(1 -/+ eta l) as in the paper; exp: w exp(-/+ eta l)", Check("str", choices=tuple(RULES)))
+    eta: float = param(
+        0.1,
+        "MWU learning rate in (0, 1); the theorem of §3 assumes eta <= 1/2",
+        Check("float", 0.0, 1.0, lo_open=True, hi_open=True),
+    )
+    n: int = param(
+        5,
+        "window: the loss of (s_t, a_t) uses G = r_t + ... + r_{t+n-1}, applied n steps later",
+        Check("int", 1, 10_000_000),
+    )
+    update: str = param(
+        "linear", "linear: w(1 -/+ eta l) as in the paper; exp: w exp(-/+ eta l)", Check("str", choices=tuple(RULES))
+    )
 
 
 class GridExperts:
@@ -35,7 +45,11 @@ class GridExperts:
         self.r_max = np.full(mdp.n_states, -np.inf)
         self.rng = seed_state(seq)
         #: The last episode's states, actions and rewards (max_steps,), for inspection and tests.
-        self.trace = (np.zeros(setting.max_steps, dtype=np.int64), np.zeros(setting.max_steps, dtype=np.int64), np.zeros(setting.max_steps))
+        self.trace = (
+            np.zeros(setting.max_steps, dtype=np.int64),
+            np.zeros(setting.max_steps, dtype=np.int64),
+            np.zeros(setting.max_steps),
+        )
         self._rows: list[tuple] = []  # (first episode, entropy (n,), share (n,)) per call
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
@@ -43,10 +57,32 @@ class GridExperts:
         out = episode_buffers(count)
         entropy = np.zeros(count)
         share = np.zeros(count)
-        run_grid_experts(m.next_state, m.prob, m.reward, m.terminal, m.goal, m.start, self.logw, self.r_min, self.r_max,
-                         self.rng, p.eta, p.n, RULES[p.update], self.setting.gamma, self.setting.max_steps,
-                         count, out["return"], out["discounted_return"], out["steps"], out["goal"], out["train_return"],
-                         entropy, share, *self.trace)
+        run_grid_experts(
+            m.next_state,
+            m.prob,
+            m.reward,
+            m.terminal,
+            m.goal,
+            m.start,
+            self.logw,
+            self.r_min,
+            self.r_max,
+            self.rng,
+            p.eta,
+            p.n,
+            RULES[p.update],
+            self.setting.gamma,
+            self.setting.max_steps,
+            count,
+            out["return"],
+            out["discounted_return"],
+            out["steps"],
+            out["goal"],
+            out["train_return"],
+            entropy,
+            share,
+            *self.trace,
+        )
         self._rows.append((first, entropy, share))  # made into rows by drain_logs
         return out
 
@@ -76,9 +112,34 @@ def _apply(logw, r_min, r_max, s, a, g, eta, rule):  # pragma: no cover - compil
 
 
 @njit(cache=True)
-def run_grid_experts(next_state, prob, reward, terminal, goal, start, logw, r_min, r_max, rng, eta, n, rule,
-                     gamma, max_steps, count, out_return, out_disc, out_steps, out_goal, out_train, out_entropy, out_share,
-                     trace_s, trace_a, trace_r):  # pragma: no cover - compiled
+def run_grid_experts(
+    next_state,
+    prob,
+    reward,
+    terminal,
+    goal,
+    start,
+    logw,
+    r_min,
+    r_max,
+    rng,
+    eta,
+    n,
+    rule,
+    gamma,
+    max_steps,
+    count,
+    out_return,
+    out_disc,
+    out_steps,
+    out_goal,
+    out_train,
+    out_entropy,
+    out_share,
+    trace_s,
+    trace_a,
+    trace_r,
+):  # pragma: no cover - compiled
     """Run `count` episodes; a window never crosses an episode end (pending updates are flushed with truncated sums)."""
     win_s = np.zeros(n, dtype=np.int64)
     win_a = np.zeros(n, dtype=np.int64)

@@ -27,13 +27,35 @@ EXPERTS = ("round", "episode", "steps", "sampled_loss", "expected_loss", "regret
 class PolicyExpertsParams:
     """Hyperparameters of policy experts."""
 
-    eta: float = param(0.1, "MWU learning rate in (0, 1); the linear rule's theorem assumes eta <= 1/2", Check("float", 0.0, 1.0, lo_open=True, hi_open=True))
-    n: int = param(10, "steps per round with one sampled policy (cut short at the end of an episode)", Check("int", 1, 10_000_000))
-    update: str = param("linear", "linear: w(1 - eta l) (Algorithm 2, the paper's); exp: w exp(-eta l) (Hedge)", Check("str", choices=tuple(RULES)))
-    form: str = param("auto", "enumerate every policy, or the factored exact form (exp only); auto: enumerate up to max_experts", Check("str", choices=("auto", "enumerate", "factored")))
+    eta: float = param(
+        0.1,
+        "MWU learning rate in (0, 1); the linear rule's theorem assumes eta <= 1/2",
+        Check("float", 0.0, 1.0, lo_open=True, hi_open=True),
+    )
+    n: int = param(
+        10, "steps per round with one sampled policy (cut short at the end of an episode)", Check("int", 1, 10_000_000)
+    )
+    update: str = param(
+        "linear",
+        "linear: w(1 - eta l) (Algorithm 2, the paper's); exp: w exp(-eta l) (Hedge)",
+        Check("str", choices=tuple(RULES)),
+    )
+    form: str = param(
+        "auto",
+        "enumerate every policy, or the factored exact form (exp only); auto: enumerate up to max_experts",
+        Check("str", choices=("auto", "enumerate", "factored")),
+    )
     max_experts: int = param(4**10, "largest number of policies to enumerate (at most 4^12)", Check("int", 1, 4**12))
-    signal: str = param("immediate", "score x(s, a): immediate expected reward (the paper's), q-star (Q*), or q-pi (Q of the current policy)", Check("str", choices=("immediate", "q-star", "q-pi")))
-    scaling: str = param("max-min", "max-min over each state's actions (the paper's), or none: one fixed affine map of the whole signal to [0, 1]", Check("str", choices=("max-min", "none")))
+    signal: str = param(
+        "immediate",
+        "score x(s, a): immediate expected reward (the paper's), q-star (Q*), or q-pi (Q of the current policy)",
+        Check("str", choices=("immediate", "q-star", "q-pi")),
+    )
+    scaling: str = param(
+        "max-min",
+        "max-min over each state's actions (the paper's), or none: one fixed affine map of the whole signal to [0, 1]",
+        Check("str", choices=("max-min", "none")),
+    )
 
 
 def choose_form(mdp: TabularMDP, params: PolicyExpertsParams, source: str = "") -> str:
@@ -41,14 +63,18 @@ def choose_form(mdp: TabularMDP, params: PolicyExpertsParams, source: str = "") 
     live = int((~mdp.terminal).sum())
     big = live * math.log(mdp.n_actions) > math.log(params.max_experts) + 1e-9
     if params.form == "factored" and params.update != "exp":
-        raise MwurlError(f"{source}methods.policy-experts: form: factored needs update: exp (the linear update does not factorize)")
+        raise MwurlError(
+            f"{source}methods.policy-experts: form: factored needs update: exp (the linear update does not factorize)"
+        )
     if params.form == "factored" or (params.form == "auto" and big and params.update == "exp"):
         return "factored"
     if big:
         raise MwurlError(
             f"{source}{mdp.maze.name} has {live} non-terminal cells, so policy-experts would enumerate "
-            f"{mdp.n_actions}^{live} = {_power(mdp.n_actions, live)} policies, above max_experts = {params.max_experts}; "
-            "use update: exp (the factored form is exact on any maze), a smaller maze, or a larger max_experts")
+            f"{mdp.n_actions}^{live} = {_power(mdp.n_actions, live)} policies, above max_experts = "
+            f"{params.max_experts}; "
+            "use update: exp (the factored form is exact on any maze), a smaller maze, or a larger max_experts"
+        )
     return "enumerate"
 
 
@@ -61,7 +87,6 @@ def _power(base: int, exponent: int) -> str:
 class PolicyExperts:
     """MWU over deterministic policies; the per-step loop of a round is compiled, the round's update is numpy."""
 
-
     def __init__(self, mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, seq: np.random.SeedSequence):
         self.mdp, self.params, self.setting = mdp, params, setting
         self.form = choose_form(mdp, params)
@@ -69,7 +94,9 @@ class PolicyExperts:
         self.live = np.flatnonzero(~mdp.terminal)
         self.log_n_experts = len(self.live) * math.log(mdp.n_actions)  # ln N, N = |A|^L
         self.rng = seed_state(seq)
-        self.G = np.zeros((mdp.n_states, mdp.n_actions))  # cumulative 2 (N_t(s)/n_t) x_t(s, a): L(i) = T - sum_s G(s, pi_i(s))
+        self.G = np.zeros(
+            (mdp.n_states, mdp.n_actions)
+        )  # cumulative 2 (N_t(s)/n_t) x_t(s, a): L(i) = T - sum_s G(s, pi_i(s))
         if self.form == "enumerate":
             # Policy i plays action (i // A^k) % A in live state k: the log-weights as a tensor of shape (A,) * L
             # have live state k on axis L - 1 - k, so each round's work is whole-array numpy on views.
@@ -78,9 +105,9 @@ class PolicyExperts:
             self.w = np.ones(len(self.logw))
             self.cumulative = np.cumsum(self.w)
         self.rounds = 0
-        self.sum_max = 0.0       # sum over states of max_a G(s, a), kept by the compiled factored kernel
-        self.alg_loss = 0.0      # sum_t p_t . l_t
-        self.abs_sum = 0.0       # the bound's sum: |l_t(leader)| (linear) or p_t . l_t^2 (exp)
+        self.sum_max = 0.0  # sum over states of max_a G(s, a), kept by the compiled factored kernel
+        self.alg_loss = 0.0  # sum_t p_t . l_t
+        self.abs_sum = 0.0  # the bound's sum: |l_t(leader)| (linear) or p_t . l_t^2 (exp)
         self.leader = np.zeros(mdp.n_states, dtype=np.int64)
         self.history = _History(mdp.n_actions)
         self.fixed_x = None if params.signal == "q-pi" else self._scores(self._signal(None))
@@ -110,7 +137,7 @@ class PolicyExperts:
         # A state where every action scores the same is uninformative: the neutral 1/2 (loss 0).
         return np.where(span > 0, (y - lo) / np.where(span > 0, span, 1.0), 0.5)
 
-    # -- the runner's interface -----------------------------------------------------------------------------------------
+    # -- the runner's interface ----------------------------------------------------------------------------------------
     def policy(self) -> np.ndarray:
         """The marginal policy of the current distribution over policies: q_s(a) = P_{i ~ p}(pi_i(s) = a)."""
         m = self.mdp
@@ -150,8 +177,20 @@ class PolicyExperts:
                     actions[:] = -1  # sampled at first visit: the same law as sampling the whole product policy now
                     logits = self.params.eta * self.G
                 visits[:] = 0
-                state, steps, done = play_round(m.next_state, m.prob, m.reward, m.terminal, state, actions, logits,
-                                                min(self.params.n, s.max_steps - t), s.gamma, self.rng, visits, acc)
+                state, steps, done = play_round(
+                    m.next_state,
+                    m.prob,
+                    m.reward,
+                    m.terminal,
+                    state,
+                    actions,
+                    logits,
+                    min(self.params.n, s.max_steps - t),
+                    s.gamma,
+                    self.rng,
+                    visits,
+                    acc,
+                )
                 t += steps
                 self._update(x, visits, steps, actions, before, first + e)
                 if done or t >= s.max_steps:
@@ -168,9 +207,30 @@ class PolicyExperts:
         capacity = count * -(-s.max_steps // self.params.n)
         log = np.zeros((capacity, len(EXPERTS)))
         stats = np.array([self.rounds, self.alg_loss, self.abs_sum, self.sum_max])
-        rows = run_factored(m.next_state, m.prob, m.reward, m.terminal, m.goal, m.start, self.G, self.fixed_x,
-                            self.params.eta, self.params.n, s.gamma, s.max_steps, first, count, self.log_n_experts,
-                            self.rng, stats, out["return"], out["discounted_return"], out["steps"], out["goal"], log)
+        rows = run_factored(
+            m.next_state,
+            m.prob,
+            m.reward,
+            m.terminal,
+            m.goal,
+            m.start,
+            self.G,
+            self.fixed_x,
+            self.params.eta,
+            self.params.n,
+            s.gamma,
+            s.max_steps,
+            first,
+            count,
+            self.log_n_experts,
+            self.rng,
+            stats,
+            out["return"],
+            out["discounted_return"],
+            out["steps"],
+            out["goal"],
+            log,
+        )
         self.rounds, self.alg_loss, self.abs_sum, self.sum_max = int(stats[0]), *map(float, stats[1:])
         out["train_return"][:] = out["return"]
         self._rows.append(log[:rows])
@@ -186,17 +246,19 @@ class PolicyExperts:
                 rows += [(int(r[0]), int(r[1]), int(r[2]), *map(float, r[3:])) for r in chunk.tolist()]
         return {"experts.csv": (EXPERTS, rows)}
 
-    # -- one MWU round --------------------------------------------------------------------------------------------------
+    # -- one MWU round -------------------------------------------------------------------------------------------------
     def _distribution(self) -> np.ndarray:
         """p_t before the round: weights over policies (N,) when enumerated (p = w / W), per-state marginals (S, A)
         when factored."""
         return self.w if self.form == "enumerate" else softmax_rows(self.params.eta * self.G)
 
-    def _update(self, x: np.ndarray, visits: np.ndarray, steps: int, actions: np.ndarray, before: np.ndarray, episode: int) -> None:
+    def _update(
+        self, x: np.ndarray, visits: np.ndarray, steps: int, actions: np.ndarray, before: np.ndarray, episode: int
+    ) -> None:
         eta = self.params.eta
         states = np.flatnonzero(visits)
-        weight = visits[states] / steps                     # N_t(s) / n_t
-        xs = x[states]                                       # (k, A)
+        weight = visits[states] / steps  # N_t(s) / n_t
+        xs = x[states]  # (k, A)
         sampled = 1.0 - 2.0 * float(weight @ xs[np.arange(len(states)), actions[states]])
         if self.form == "enumerate":
             # l_t(i) = 1 - 2 sum_k w_k x_k(pi_i(s_k)) depends only on the actions in the visited states: compute it
@@ -207,7 +269,7 @@ class PolicyExperts:
                 shape = [1] * n_live
                 shape[axis] = self.mdp.n_actions
                 contrib = contrib + w * row.reshape(shape)
-            loss = 1.0 - 2.0 * contrib                       # eq. of §4.1, for every combination of visited actions
+            loss = 1.0 - 2.0 * contrib  # eq. of §4.1, for every combination of visited actions
             others = tuple(j for j in range(n_live) if j not in axes)
             p_visited = self._tensor(before).sum(axis=others, keepdims=True) / self.cumulative[-1]
             expected = float((p_visited * loss).sum())
@@ -220,7 +282,7 @@ class PolicyExperts:
             np.exp(self.w, out=self.w)
             np.cumsum(self.w, out=self.cumulative)
         else:
-            q = before[states]                               # independent per-state choices under the product law
+            q = before[states]  # independent per-state choices under the product law
             mean = weight @ np.einsum("ka,ka->k", q, xs)
             var = (weight**2) @ (np.einsum("ka,ka->k", q, xs**2) - np.einsum("ka,ka->k", q, xs) ** 2)
             expected = 1.0 - 2.0 * float(mean)
@@ -229,11 +291,11 @@ class PolicyExperts:
         self.rounds += 1
         self.alg_loss += expected
         self.history.append(states, weight, xs)
-        best = self.rounds - float(self.G.max(axis=1)[self.live].sum())   # min_i L_T(i) = T - sum_s max_a G(s, a)
+        best = self.rounds - float(self.G.max(axis=1)[self.live].sum())  # min_i L_T(i) = T - sum_s max_a G(s, a)
         if self.rule == EXP:
-            self.abs_sum += second                           # AHK Theorem 2.3: eta sum_t p_t . m_t^2 + ln N / eta
+            self.abs_sum += second  # AHK Theorem 2.3: eta sum_t p_t . m_t^2 + ln N / eta
         else:
-            leader = self.G.argmax(axis=1)                   # AHK Theorem 2.1 for the leader: eta sum_t |m_t(i*)| + ln N / eta
+            leader = self.G.argmax(axis=1)  # AHK Theorem 2.1 for the leader: eta sum_t |m_t(i*)| + ln N / eta
             if np.array_equal(leader, self.leader):
                 self.abs_sum += abs(1.0 - 2.0 * float(weight @ xs[np.arange(len(states)), leader[states]]))
             else:
@@ -244,7 +306,7 @@ class PolicyExperts:
 
 
 class _History:
-    """Every round's visited states, weights N_t(s)/n_t and scores x_t(s, .): to re-score past rounds for a new leader."""
+    """Every round's visited states, weights N_t(s)/n_t and scores x_t(s, .): to re-score past rounds for a leader."""
 
     def __init__(self, n_actions: int):
         self.size, self.rounds = 0, 0
@@ -256,8 +318,9 @@ class _History:
     def append(self, states: np.ndarray, weight: np.ndarray, xs: np.ndarray) -> None:
         k = len(states)
         while self.size + k > len(self.round):
-            self.round, self.state, self.weight, self.x = (np.concatenate([a, np.zeros_like(a)]) for a in
-                                                           (self.round, self.state, self.weight, self.x))
+            self.round, self.state, self.weight, self.x = (
+                np.concatenate([a, np.zeros_like(a)]) for a in (self.round, self.state, self.weight, self.x)
+            )
         sl = slice(self.size, self.size + k)
         self.round[sl], self.state[sl], self.weight[sl], self.x[sl] = self.rounds, states, weight, xs
         self.size += k
@@ -272,7 +335,9 @@ class _History:
 
 
 @njit(cache=True)
-def play_round(next_state, prob, reward, terminal, s, actions, logits, n, gamma, rng, visits, acc):  # pragma: no cover - compiled
+def play_round(
+    next_state, prob, reward, terminal, s, actions, logits, n, gamma, rng, visits, acc
+):  # pragma: no cover - compiled
     """Follow one deterministic policy for up to n steps from s; actions[s] == -1 is drawn from softmax(logits[s]).
 
     Counts visits (S,) of the states acted in, adds to acc = (return, discounted return, scale, -); returns
@@ -297,8 +362,30 @@ def play_round(next_state, prob, reward, terminal, s, actions, logits, n, gamma,
 
 
 @njit(cache=True)
-def run_factored(next_state, prob, reward, terminal, goal, start, G, x, eta, n, gamma, max_steps, first, count, log_n,
-                 rng, stats, out_return, out_disc, out_steps, out_goal, log):  # pragma: no cover - compiled
+def run_factored(
+    next_state,
+    prob,
+    reward,
+    terminal,
+    goal,
+    start,
+    G,
+    x,
+    eta,
+    n,
+    gamma,
+    max_steps,
+    first,
+    count,
+    log_n,
+    rng,
+    stats,
+    out_return,
+    out_disc,
+    out_steps,
+    out_goal,
+    log,
+):  # pragma: no cover - compiled
     """Episodes of factored policy experts with fixed scores x (S, A); one row per round into log; returns the rows.
 
     stats = (rounds, sum_t p_t.l_t, sum_t p_t.l_t^2, sum_s max_a G(s, a)) is carried across calls. The law of each
@@ -363,8 +450,8 @@ def run_factored(next_state, prob, reward, terminal, goal, start, G, x, eta, n, 
             stats[2] += expected * expected + 4.0 * var  # E_p[l^2]: the states' choices are independent
             log[rows, 0], log[rows, 1], log[rows, 2] = stats[0], first + e, steps
             log[rows, 3], log[rows, 4] = 1.0 - 2.0 * sampled, expected
-            log[rows, 5] = stats[1] - (stats[0] - stats[3])       # regret against min_i L(i) = T - sum_s max_a G
-            log[rows, 6] = eta * stats[2] + log_n / eta           # AHK Theorem 2.3
+            log[rows, 5] = stats[1] - (stats[0] - stats[3])  # regret against min_i L(i) = T - sum_s max_a G
+            log[rows, 6] = eta * stats[2] + log_n / eta  # AHK Theorem 2.3
             rows += 1
             if done or t >= max_steps:
                 break

@@ -17,11 +17,21 @@ from mwurl_cli.params import Check, param, prob
 class QLearningParams:
     """Hyperparameters of tabular Q-learning."""
 
-    alpha: float = param(0.1, "learning rate of Q(s,a) <- (1-alpha) Q(s,a) + alpha (r + gamma max_a' Q(s',a'))", Check("float", 0.0, 1.0, lo_open=True))
+    alpha: float = param(
+        0.1,
+        "learning rate of Q(s,a) <- (1-alpha) Q(s,a) + alpha (r + gamma max_a' Q(s',a'))",
+        Check("float", 0.0, 1.0, lo_open=True),
+    )
     epsilon: float = prob(0.1, "exploration: a uniformly random action with this probability, else a greedy one")
-    epsilon_final: float | None = prob(None, "if set, epsilon decays linearly to this value over epsilon_decay episodes", nullable=True)
-    epsilon_decay: int | None = param(None, "episodes over which epsilon decays (null: the whole run)", Check("int", 1, 100_000_000, nullable=True))
-    q_init: float = param(0.0, "initial Q for every (s, a); above the best return it explores optimistically", Check("float", -1e9, 1e9))
+    epsilon_final: float | None = prob(
+        None, "if set, epsilon decays linearly to this value over epsilon_decay episodes", nullable=True
+    )
+    epsilon_decay: int | None = param(
+        None, "episodes over which epsilon decays (null: the whole run)", Check("int", 1, 100_000_000, nullable=True)
+    )
+    q_init: float = param(
+        0.0, "initial Q for every (s, a); above the best return it explores optimistically", Check("float", -1e9, 1e9)
+    )
 
 
 class QLearning:
@@ -42,9 +52,29 @@ class QLearning:
         decay = p.epsilon_decay or self.setting.episodes
         out = episode_buffers(count)
         run_q_learning(
-            m.next_state, m.prob, self.train_reward, m.reward, m.terminal, m.goal, m.start, self.q, self.rng,
-            p.alpha, self.setting.gamma, p.epsilon, eps_final, decay, self.setting.max_steps, first, count,
-            out["return"], out["discounted_return"], out["steps"], out["goal"], out["train_return"], self.trace,
+            m.next_state,
+            m.prob,
+            self.train_reward,
+            m.reward,
+            m.terminal,
+            m.goal,
+            m.start,
+            self.q,
+            self.rng,
+            p.alpha,
+            self.setting.gamma,
+            p.epsilon,
+            eps_final,
+            decay,
+            self.setting.max_steps,
+            first,
+            count,
+            out["return"],
+            out["discounted_return"],
+            out["steps"],
+            out["goal"],
+            out["train_return"],
+            self.trace,
         )
         return out
 
@@ -61,9 +91,31 @@ def epsilon_at(episode, eps0, eps1, decay):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def run_q_learning(next_state, prob, reward, task_reward, terminal, goal, start, q, rng, alpha, gamma, eps0, eps1, decay,
-                   max_steps, first, count, out_return, out_disc, out_steps, out_goal, out_train,
-                   trace):  # pragma: no cover - compiled
+def run_q_learning(
+    next_state,
+    prob,
+    reward,
+    task_reward,
+    terminal,
+    goal,
+    start,
+    q,
+    rng,
+    alpha,
+    gamma,
+    eps0,
+    eps1,
+    decay,
+    max_steps,
+    first,
+    count,
+    out_return,
+    out_disc,
+    out_steps,
+    out_goal,
+    out_train,
+    trace,
+):  # pragma: no cover - compiled
     """Run `count` episodes of epsilon-greedy Q-learning on `reward`, updating q (S, A) and rng (4,) in place.
 
     Returns are logged in the maze's own `task_reward`, and in the training reward in out_train.

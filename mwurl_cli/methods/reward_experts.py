@@ -28,17 +28,52 @@ class RewardExpertsParams:
     """Hyperparameters of reward-strategy experts."""
 
     eta: float = param(0.1, "MWU learning rate in (0, 1)", Check("float", 0.0, 1.0, lo_open=True, hi_open=True))
-    strategies: tuple = param((("task", 1.0), ("progress", 1.0), ("safety", 1.0)), "the strategies R_k and their scales: " + "; ".join(f"{k}: {v}" for k, v in STRATEGIES.items()), Check("weights", choices=tuple(STRATEGIES)))
-    combine: str = param("normalized", "R = sum_k (w_k / sum_j w_j) R_k (normalized), or the paper's raw sum_k w_k R_k", Check("str", choices=("normalized", "raw")))
-    update: str = param("linear", "linear: w(1 - eta l) (the paper's); exp: w exp(-eta l)", Check("str", choices=tuple(RULES)))
-    init_weights: tuple | None = param(None, "initial weights, one positive number per strategy (null: all 1)", Check("floats", 0.0, None, lo_open=True, nullable=True))
-    perturbation: float = param(1e-3, "log-weights start at log(init) + perturbation * U(-1, 1), seeded: equal weights never move (every loss is 0)", Check("float", 0.0, None))
-    feedback_every: int = param(10, "episodes of the inner learner per round; then one rating H", Check("int", 1, 100_000_000))
-    feedback: str = param("oracle", "who rates: oracle (a simulated person, exact), replay (ratings from replay_file) or human (you, at the terminal)", Check("str", choices=("oracle", "replay", "human")))
+    strategies: tuple = param(
+        (("task", 1.0), ("progress", 1.0), ("safety", 1.0)),
+        "the strategies R_k and their scales: " + "; ".join(f"{k}: {v}" for k, v in STRATEGIES.items()),
+        Check("weights", choices=tuple(STRATEGIES)),
+    )
+    combine: str = param(
+        "normalized",
+        "R = sum_k (w_k / sum_j w_j) R_k (normalized), or the paper's raw sum_k w_k R_k",
+        Check("str", choices=("normalized", "raw")),
+    )
+    update: str = param(
+        "linear", "linear: w(1 - eta l) (the paper's); exp: w exp(-eta l)", Check("str", choices=tuple(RULES))
+    )
+    init_weights: tuple | None = param(
+        None,
+        "initial weights, one positive number per strategy (null: all 1)",
+        Check("floats", 0.0, None, lo_open=True, nullable=True),
+    )
+    perturbation: float = param(
+        1e-3,
+        "log-weights start at log(init) + perturbation * U(-1, 1), seeded: equal weights never move (every loss is 0)",
+        Check("float", 0.0, None),
+    )
+    feedback_every: int = param(
+        10, "episodes of the inner learner per round; then one rating H", Check("int", 1, 100_000_000)
+    )
+    feedback: str = param(
+        "oracle",
+        "who rates: oracle (a simulated person, exact), replay (ratings from replay_file) or human (you, at the "
+        "terminal)",
+        Check("str", choices=("oracle", "replay", "human")),
+    )
     noise: float = prob(0.0, "oracle: standard deviation of Gaussian noise added to H before clipping")
-    replay_file: str | None = param(None, "replay: a feedback.csv of an earlier run, or a text file with one rating per line", Check("str", nullable=True))
-    learner: str = param("q-learning", "the inner learner trained on the combined reward", Check("str", choices=("q-learning", "actor-critic")))
-    learner_params: Any = param(QLearningParams(), "parameters of the inner learner (see its own entry)", Check("section", section_of="learner"))
+    replay_file: str | None = param(
+        None,
+        "replay: a feedback.csv of an earlier run, or a text file with one rating per line",
+        Check("str", nullable=True),
+    )
+    learner: str = param(
+        "q-learning",
+        "the inner learner trained on the combined reward",
+        Check("str", choices=("q-learning", "actor-critic")),
+    )
+    learner_params: Any = param(
+        QLearningParams(), "parameters of the inner learner (see its own entry)", Check("section", section_of="learner")
+    )
 
 
 def strategy_losses(p: np.ndarray, h: float) -> np.ndarray:
@@ -51,8 +86,14 @@ def strategy_losses(p: np.ndarray, h: float) -> np.ndarray:
 class RewardExperts:
     """Strategy log-weights logw (K,), their reward arrays (K, S, A, 3), the inner learner and the rater."""
 
-    def __init__(self, mdp: TabularMDP, params: RewardExpertsParams, setting: Setting, seq: np.random.SeedSequence,
-                 feedback: FeedbackSource | None = None):
+    def __init__(
+        self,
+        mdp: TabularMDP,
+        params: RewardExpertsParams,
+        setting: Setting,
+        seq: np.random.SeedSequence,
+        feedback: FeedbackSource | None = None,
+    ):
         from mwurl_cli.methods import REGISTRY
 
         self.mdp, self.params, self.setting = mdp, params, setting
@@ -69,7 +110,9 @@ class RewardExperts:
         if feedback is not None:
             self.feedback = feedback
         elif params.feedback == "human":
-            raise MwurlError("methods.reward-experts: feedback: human needs a person at a terminal; start it with mwurl run")
+            raise MwurlError(
+                "methods.reward-experts: feedback: human needs a person at a terminal; start it with mwurl run"
+            )
         elif params.feedback == "replay":
             self.feedback = Replay(Path(params.replay_file or ""), mdp.maze.name, _seed_index(seq))
         else:
@@ -116,9 +159,16 @@ class RewardExperts:
     def _rate(self, episode: int, last: dict[str, np.ndarray]) -> None:
         before = probabilities(self.logw)
         steps = int(last["steps"][-1])
-        info = RoundInfo(self.round + 1, episode, self.learner.policy, total=self.rounds, mdp=self.mdp,
-                         trace=self.learner.trace[:steps].copy(), episode_return=float(last["return"][-1]),
-                         weights=dict(zip(self.names, before.tolist(), strict=True)))
+        info = RoundInfo(
+            self.round + 1,
+            episode,
+            self.learner.policy,
+            total=self.rounds,
+            mdp=self.mdp,
+            trace=self.learner.trace[:steps].copy(),
+            episode_return=float(last["return"][-1]),
+            weights=dict(zip(self.names, before.tolist(), strict=True)),
+        )
         h = self.feedback.rate(info)
         self.round += 1
         loss = np.zeros(len(before)) if h is None else strategy_losses(before, h)
@@ -127,15 +177,18 @@ class RewardExperts:
         after = probabilities(self.logw)
         rating = "" if h is None else h
         stamp = getattr(self.feedback, "stamp", lambda: "")()
-        self._feedback_rows += [(self.round, episode, rating, *row, stamp)
-                                for row in zip(self.names, loss.tolist(), before.tolist(), after.tolist(), strict=True)]
+        self._feedback_rows += [
+            (self.round, episode, rating, *row, stamp)
+            for row in zip(self.names, loss.tolist(), before.tolist(), after.tolist(), strict=True)
+        ]
 
     def policy(self) -> np.ndarray:
         return self.learner.policy()
 
     def drain_logs(self) -> dict[str, tuple[tuple[str, ...], list[tuple]]]:
-        diagnostics = [(first + i, "train_return", v) for first, values in self._diag_rows
-                       for i, v in enumerate(values.tolist())]
+        diagnostics = [
+            (first + i, "train_return", v) for first, values in self._diag_rows for i, v in enumerate(values.tolist())
+        ]
         out = {"feedback.csv": (FEEDBACK, self._feedback_rows), "diagnostics.csv": (DIAGNOSTICS, diagnostics)}
         self._feedback_rows, self._diag_rows = [], []
         return out
@@ -150,17 +203,23 @@ def _seed_index(seq: np.random.SeedSequence) -> int:
 def check(mdp: TabularMDP, params: RewardExpertsParams, setting: Setting, source: str) -> None:
     """A replay needs a readable ratings file with a rating for every round of the run; weights must fit."""
     if params.init_weights is not None and len(params.init_weights) != len(params.strategies):
-        raise MwurlError(f"methods.reward-experts.init_weights lists {len(params.init_weights)} weights for "
-                         f"{len(params.strategies)} strategies")
+        raise MwurlError(
+            f"methods.reward-experts.init_weights lists {len(params.init_weights)} weights for "
+            f"{len(params.strategies)} strategies"
+        )
     if params.feedback != "replay":
         return
     if not params.replay_file:
-        raise MwurlError("methods.reward-experts: feedback: replay needs replay_file (a feedback.csv or a list of ratings)")
+        raise MwurlError(
+            "methods.reward-experts: feedback: replay needs replay_file (a feedback.csv or a list of ratings)"
+        )
     rounds = setting.episodes // params.feedback_every
     ratings = read_ratings(Path(params.replay_file), mdp.maze.name, None)  # the shortest seed's, in a feedback.csv
     if len(ratings) < rounds:
-        raise MwurlError(f"{params.replay_file}: holds {len(ratings)} ratings for {mdp.maze.name}, but the run "
-                         f"has {rounds} rounds ({setting.episodes} episodes / feedback_every {params.feedback_every})")
+        raise MwurlError(
+            f"{params.replay_file}: holds {len(ratings)} ratings for {mdp.maze.name}, but the run "
+            f"has {rounds} rounds ({setting.episodes} episodes / feedback_every {params.feedback_every})"
+        )
 
 
 SPEC = MethodSpec(
