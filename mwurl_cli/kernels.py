@@ -1,4 +1,10 @@
-"""Compiled building blocks of every method kernel: the generator, the environment step, random tie-breaking.
+"""Compiled building blocks of every method kernel: the generator, the environment step, the episode's bookkeeping,
+categorical draws and random tie-breaking.
+
+The kernel convention: a kernel takes the model as one `Model`, what it writes per episode as one `EpisodeLog`, its
+hyperparameters as one NamedTuple of numbers (its module defines it), its own state arrays and the generator state,
+at most 10 parameters in all; it steps with `step`, keeps the episode's returns with `tally` (from `NEW_EPISODE`)
+and writes them with `end_episode`, so that its body is its method's loop and nothing else.
 
 The generator is xoshiro256** (Blackman and Vigna) on a 4-word uint64 state array that the caller owns, so no
 kernel touches global random state. Its state is seeded from ``np.random.SeedSequence`` (see `seed_state`).
@@ -8,6 +14,8 @@ another cached module, and passing its array structs costs more than the few ope
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -75,15 +83,64 @@ def sample_outcome(prob, s, a, state):  # pragma: no cover - compiled
     return j
 
 
+class Model(NamedTuple):
+    """The model as the kernels read it (see `mdp.TabularMDP`): outcomes j of each (s, a) with their next state,
+    probability and the maze's own reward (returns are logged in it); terminal and goal flags; the start state."""
+
+    next_state: np.ndarray  # (S, A, K) int64
+    prob: np.ndarray  # (S, A, K)
+    reward: np.ndarray  # (S, A, K)
+    terminal: np.ndarray  # (S,) bool
+    goal: np.ndarray  # (S,) bool
+    start: int
+
+
+class EpisodeLog(NamedTuple):
+    """What a kernel writes for episode e of its call (arrays of the call's length), and the last episode's trace
+    (max_steps, 3): rows (state, action, outcome), its first steps[-1] rows; a person's session replays it."""
+
+    ret: np.ndarray  # return in the maze's reward
+    disc: np.ndarray  # discounted return
+    steps: np.ndarray  # int64
+    goal: np.ndarray  # int8: the episode ended at a goal
+    train: np.ndarray  # return in the reward the method learns from
+    trace: np.ndarray  # (max_steps, 3) int64
+
+
+#: The bookkeeping of an episode as it starts: (return, discounted return, discount scale, training return).
+NEW_EPISODE = (0.0, 0.0, 1.0, 0.0)
+
+
 @njit(cache=True, inline="always")
-def take_step(next_state, prob, reward, s, a, state, trace, t):  # pragma: no cover - compiled
-    """One environment step from (s, a): draws the outcome j, records (s, a, j) as row t of trace (max_steps, 3);
-    returns (j, next state, reward)."""
-    j = sample_outcome(prob, s, a, state)
-    trace[t, 0] = s
-    trace[t, 1] = a
-    trace[t, 2] = j
-    return j, next_state[s, a, j], reward[s, a, j]
+def step(model, s, a, state):  # pragma: no cover - compiled
+    """One environment step from (s, a): the outcome j drawn from the model; returns (j, next state)."""
+    j = sample_outcome(model.prob, s, a, state)
+    return j, model.next_state[s, a, j]
+
+
+@njit(cache=True, inline="always")
+def record(log, t, s, a, j):  # pragma: no cover - compiled
+    """Row t of the episode's trace: (state, action, outcome)."""
+    log.trace[t, 0] = s
+    log.trace[t, 1] = a
+    log.trace[t, 2] = j
+
+
+@njit(cache=True, inline="always")
+def tally(acc, task, train, gamma):  # pragma: no cover - compiled
+    """The bookkeeping `acc` (see NEW_EPISODE) after a step with reward `task` (the maze's) and `train` (learnt)."""
+    ret, disc, scale, learnt = acc
+    return ret + task, disc + scale * task, scale * gamma, learnt + train
+
+
+@njit(cache=True, inline="always")
+def end_episode(log, e, acc, t, model, s):  # pragma: no cover - compiled
+    """Write episode e's returns, its t steps and whether it ended (in state s) at a goal."""
+    log.ret[e] = acc[0]
+    log.disc[e] = acc[1]
+    log.steps[e] = t
+    log.goal[e] = model.goal[s]
+    log.train[e] = acc[3]
 
 
 @njit(cache=True, inline="always")
@@ -106,6 +163,14 @@ def argmax_random_tie(table, row, state):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
+def epsilon_greedy(q, s, eps, state):  # pragma: no cover - compiled
+    """With probability eps a uniformly random action, else a greedy one of q[s] (ties at random)."""
+    if uniform(state) < eps:
+        return randint(state, q.shape[1])
+    return argmax_random_tie(q, s, state)
+
+
+@njit(cache=True, inline="always")
 def max_row(table, row):  # pragma: no cover - compiled
     """max(table[row]) of a 2-D table, without making a view of the row."""
     m = table[row, 0]
@@ -113,22 +178,6 @@ def max_row(table, row):  # pragma: no cover - compiled
         if table[row, i] > m:
             m = table[row, i]
     return m
-
-
-@njit(cache=True)
-def sample_softmax(logits, state):  # pragma: no cover - compiled
-    """An index drawn with probability proportional to exp(logits) (1-D), without overflow."""
-    m = np.max(logits)
-    total = 0.0
-    for i in range(logits.shape[0]):
-        total += np.exp(logits[i] - m)
-    u = uniform(state) * total
-    acc = 0.0
-    for i in range(logits.shape[0]):
-        acc += np.exp(logits[i] - m)
-        if u < acc:
-            return i
-    return logits.shape[0] - 1
 
 
 @njit(cache=True, inline="always")
@@ -145,7 +194,7 @@ def softmax_row(table, row, scale, out):  # pragma: no cover - compiled
 
 @njit(cache=True, inline="always")
 def sample_row(w, row, total, state):  # pragma: no cover - compiled
-    """An index drawn with probability w[row, i] / total (w from `softmax_row`); the same draw as `sample_softmax`."""
+    """An index drawn with probability w[row, i] / total (w from `softmax_row`, or any non-negative weights)."""
     u = uniform(state) * total
     # The first index whose running sum exceeds u (else the last), without a branch, as in `sample_outcome`.
     i = 0

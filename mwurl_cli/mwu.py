@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from mwurl_cli.kernels import sample_softmax, uniform
+from mwurl_cli.kernels import argmax_random_tie, sample_row, softmax_row
 
 LINEAR, EXP = 0, 1
 RULES = {"linear": LINEAR, "exp": EXP}
@@ -50,7 +50,9 @@ def probabilities(logw):  # pragma: no cover - compiled
 @njit(cache=True)
 def sample(logw, rng):  # pragma: no cover - compiled
     """An expert drawn with probability w(i) / sum_j w(j) (the paper's 'uniformly, i.e. with probability p_t(i)')."""
-    return sample_softmax(logw, rng)
+    table = logw.reshape(1, logw.shape[0])
+    w = np.zeros(table.shape)
+    return sample_row(w, 0, softmax_row(table, 0, 1.0, w), rng)
 
 
 @njit(cache=True)
@@ -60,18 +62,10 @@ def weighted_majority(logw, advice, n_options, rng):  # pragma: no cover - compi
     Ties between options are broken uniformly at random.
     """
     m = np.max(logw)
-    votes = np.zeros(n_options)
+    votes = np.zeros((1, n_options))
     for i in range(logw.shape[0]):
-        votes[advice[i]] += math.exp(logw[i] - m)
-    best, arg, ties = -1.0, 0, 0
-    for a in range(n_options):
-        if votes[a] > best:
-            best, arg, ties = votes[a], a, 1
-        elif votes[a] == best:
-            ties += 1
-            if int(uniform(rng) * ties) == 0:
-                arg = a
-    return arg
+        votes[0, advice[i]] += math.exp(logw[i] - m)
+    return argmax_random_tie(votes, 0, rng)
 
 
 @njit(cache=True, inline="always")

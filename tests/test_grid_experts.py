@@ -33,9 +33,10 @@ def test_update_by_hand():
     assert (r_min[0], r_max[0]) == (-3.0, -1.0)
 
 
-def reference_episode(logw, r_min, r_max, trace, steps, n, eta):
+def reference_episode(logw, r_min, r_max, agent, steps, n, eta):
     """§4.2 written out plainly: window i sums r_i .. r_{i+n-1}, cut at the episode end, applied in order."""
-    s, a, r = (t[:steps] for t in trace)
+    s, a, j = agent.trace[:steps].T
+    r = agent.mdp.reward[s, a, j]
     for i in range(steps):
         g = float(sum(r[i : i + n]))
         r_min[s[i]] = min(r_min[s[i]], g)
@@ -49,16 +50,16 @@ def reference_episode(logw, r_min, r_max, trace, steps, n, eta):
 def test_windows_step_by_step_on_a_corridor_including_cut_windows():
     agent = make(n=3, eta=0.3)
     logw, r_min, r_max = agent.logw.copy(), agent.r_min.copy(), agent.r_max.copy()
-    cut = 0
+    longer = 0  # episodes with windows completed before the end as well as the n - 1 cut at it
     for e in range(40):
         out = agent.run_episodes(e, 1)
         steps = int(out["steps"][0])
-        cut += steps >= 1
-        reference_episode(logw, r_min, r_max, agent.trace, steps, 3, 0.3)
+        longer += steps > 3
+        reference_episode(logw, r_min, r_max, agent, steps, 3, 0.3)
         np.testing.assert_allclose(agent.logw, logw, rtol=0, atol=1e-12)
         np.testing.assert_array_equal(agent.r_min, r_min)
         np.testing.assert_array_equal(agent.r_max, r_max)
-    assert cut == 40 and (agent.r_max > agent.r_min).any()
+    assert 0 < longer < 40 and (agent.r_max > agent.r_min).any()
 
 
 def test_truncated_episode_flushes_its_windows():
@@ -66,7 +67,7 @@ def test_truncated_episode_flushes_its_windows():
     logw, r_min, r_max = agent.logw.copy(), agent.r_min.copy(), agent.r_max.copy()
     for e in range(10):
         agent.run_episodes(e, 1)
-        reference_episode(logw, r_min, r_max, agent.trace, 4, 3, 0.3)
+        reference_episode(logw, r_min, r_max, agent, 4, 3, 0.3)
     np.testing.assert_allclose(agent.logw, logw, atol=1e-12)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -39,7 +40,10 @@ def test_weights_never_underflow():
     logw = np.zeros(2)
     for _ in range(5000):
         mwu.update(logw, np.array([1.0, 0.0]), 0.5, mwu.LINEAR)
-    assert np.isfinite(logw).all() and 0.5**5000 == 0.0  # plain weights would be exactly 0
+    # The loser's weight is 0.5^5000: stored as a plain float it would be exactly 0 (and the two weights' ratio
+    # lost); as a log-weight it is exact.
+    assert np.isfinite(logw).all() and logw[0] == pytest.approx(5000 * np.log(0.5), rel=1e-12) and logw[1] == 0.0
+    assert np.exp(logw[0]) == 0.0
     p = mwu.probabilities(logw)
     assert p[1] == 1.0 and p.sum() == 1.0
 

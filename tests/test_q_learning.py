@@ -15,7 +15,7 @@ from mwurl_cli.kernels import argmax_random_tie, seed_state, uniform
 from mwurl_cli.maze import load_maze, parse_maze
 from mwurl_cli.mdp import Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
 from mwurl_cli.methods import Setting
-from mwurl_cli.methods.q_learning import QLearning, QLearningParams, epsilon_at
+from mwurl_cli.methods.q_learning import QHyper, QLearning, QLearningParams, epsilon_at
 
 
 def make(text=CORRIDOR, max_steps=50, episodes=10, seed=0, **params):
@@ -27,11 +27,23 @@ def make(text=CORRIDOR, max_steps=50, episodes=10, seed=0, **params):
 
 def test_no_bootstrap_from_a_terminal_state():
     mdp, agent = make("SG\n", alpha=1.0, epsilon=0.0, q_init=10.0)
-    agent.run_episodes(0, 1)
-    # Every bump was updated to -1 + 10; the move into the goal to 0 + nothing, not 0 + 10.
+    steps = int(agent.run_episodes(0, 1)["steps"][0])
+    tried = {int(a) for a in agent.trace[: steps - 1, 1]}  # the bumps taken before the move into the goal
+    assert agent.trace[steps - 1, 1] == 1 and tried <= {0, 2, 3}
     q = agent.q[mdp.start]
+    # The move into the goal: 0 + nothing, not 0 + 10. Each bump taken: -1 + 10 (the move right still at 10);
+    # each bump not taken keeps its initial 10.
     assert q[1] == 0.0
-    assert set(q[[0, 2, 3]]) <= {9.0, 10.0}
+    assert all(q[b] == (9.0 if b in tried else 10.0) for b in (0, 2, 3))
+
+
+def test_every_bump_is_taken_in_some_seed():
+    seen = set()
+    for seed in range(20):
+        mdp, agent = make("SG\n", seed=seed, alpha=1.0, epsilon=0.0, q_init=10.0)
+        steps = int(agent.run_episodes(0, 1)["steps"][0])
+        seen |= {int(a) for a in agent.trace[: steps - 1, 1]}
+    assert seen == {0, 2, 3}  # so the test above checks the bootstrapping update of every bump somewhere
 
 
 def test_truncation_is_not_termination():
@@ -60,9 +72,10 @@ def test_generator_is_uniform():
 
 
 def test_epsilon_decays_linearly():
-    assert epsilon_at(0, 1.0, 0.1, 100) == 1.0
-    assert epsilon_at(50, 1.0, 0.1, 100) == pytest.approx(0.55)
-    assert epsilon_at(500, 1.0, 0.1, 100) == pytest.approx(0.1)
+    h = QHyper(alpha=0.1, gamma=1.0, eps0=1.0, eps1=0.1, decay=100, max_steps=10)
+    assert epsilon_at(0, h) == 1.0
+    assert epsilon_at(50, h) == pytest.approx(0.55)
+    assert epsilon_at(500, h) == pytest.approx(0.1)
 
 
 def test_same_seed_same_episodes_and_different_seed_differs():

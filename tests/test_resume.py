@@ -93,7 +93,7 @@ def test_stopped_subprocess_resumes_to_the_uninterrupted_rows(reference, tmp_pat
         start_new_session=True,
     )
     # Stop it at a random moment while policy-experts (the slow part, 41 evaluations per seed) is running.
-    target = 2 * 41 + random.Random().randint(5, 70)
+    target = 2 * 41 + random.Random(how).randint(5, 70)  # seeded: a failure repeats
     deadline = time.time() + 60
     while time.time() < deadline and proc.poll() is None:
         evals = list(tmp_path.glob("*/evals.csv"))

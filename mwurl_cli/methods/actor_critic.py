@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from mwurl_cli.kernels import sample_row, seed_state, softmax_row, take_step
+from mwurl_cli.kernels import NEW_EPISODE, end_episode, record, sample_row, seed_state, softmax_row, step, tally
 from mwurl_cli.mdp import TabularMDP
-from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
+from mwurl_cli.methods.base import MethodSpec, Setting, episode_log, model_of
 from mwurl_cli.mwu import softmax_rows
 from mwurl_cli.params import Check, param
 
@@ -51,34 +52,12 @@ class ActorCritic:
         self.trace = np.zeros((setting.max_steps, 3), dtype=np.int64)
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
-        m, p = self.mdp, self.params
-        out = episode_buffers(count)
-        run_actor_critic(
-            m.next_state,
-            m.prob,
-            self.train_reward,
-            m.reward,
-            m.terminal,
-            m.goal,
-            m.start,
-            self.theta,
-            self.v,
-            self.q,
-            self.rng,
-            p.alpha_actor,
-            p.alpha_critic,
-            CRITICS[p.critic],
-            p.discount_actor,
-            self.setting.gamma,
-            self.setting.max_steps,
-            count,
-            out["return"],
-            out["discounted_return"],
-            out["steps"],
-            out["goal"],
-            out["train_return"],
-            self.trace,
+        p, setting = self.params, self.setting
+        h = ACHyper(
+            p.alpha_actor, p.alpha_critic, CRITICS[p.critic], p.discount_actor, setting.gamma, setting.max_steps
         )
+        out, log = episode_log(count, self.trace)
+        run_actor_critic(model_of(self.mdp), self.train_reward, self.theta, self.v, self.q, self.rng, h, log)
         return out
 
     def policy(self) -> np.ndarray:
@@ -86,74 +65,55 @@ class ActorCritic:
         return softmax_rows(self.theta)
 
 
+class ACHyper(NamedTuple):
+    """Actor-critic's numbers as its kernel takes them (critic: 0 for V, 1 for Q)."""
+
+    alpha_actor: float
+    alpha_critic: float
+    critic: int
+    discount_actor: bool
+    gamma: float
+    max_steps: int
+
+
 @njit(cache=True)
-def run_actor_critic(
-    next_state,
-    prob,
-    reward,
-    task_reward,
-    terminal,
-    goal,
-    start,
-    theta,
-    v,
-    q,
-    rng,
-    alpha_actor,
-    alpha_critic,
-    critic,
-    discount_actor,
-    gamma,
-    max_steps,
-    count,
-    out_return,
-    out_disc,
-    out_steps,
-    out_goal,
-    out_train,
-    trace,
-):  # pragma: no cover - compiled
-    """Run `count` episodes, learning from `reward` and logging returns in `task_reward`."""
+def run_actor_critic(model, reward, theta, v, q, rng, h, log):  # pragma: no cover - compiled
+    """One episode per entry of log, learning from `reward` and logging returns in the maze's own reward."""
     n_actions = theta.shape[1]
     w = np.zeros(theta.shape)  # w[s] = exp(theta[s] - max): the actor at s, unnormalized, filled when s is entered
     pi = np.zeros(n_actions)
-    for e in range(count):
-        s = start
+    for e in range(log.ret.shape[0]):
+        s, t, acc = model.start, 0, NEW_EPISODE
         total = softmax_row(theta, s, 1.0, w)
         a = sample_row(w, s, total, rng)
-        ret, disc, scale, train = 0.0, 0.0, 1.0, 0.0
-        t = 0
-        while t < max_steps:
-            j, s2, r = take_step(next_state, prob, reward, s, a, rng, trace, t)
-            done = terminal[s2]
+        while t < h.max_steps:
+            j, s2 = step(model, s, a, rng)
+            record(log, t, s, a, j)
+            r, done = reward[s, a, j], model.terminal[s2]
             a2, total2 = 0, 0.0
             if not done:
                 total2 = softmax_row(theta, s2, 1.0, w)  # if s2 is s, w[s] is now the same and pi below still exact
                 a2 = sample_row(w, s2, total2, rng)
             for b in range(n_actions):
                 pi[b] = w[s, b] / total
-            if critic == 0:
+            if h.critic == 0:
                 # delta = R + gamma v(S') - v(S); v(S) += alpha_w delta; theta += alpha_theta I delta grad ln pi(A|S).
-                delta = r + (0.0 if done else gamma * v[s2]) - v[s]
-                v[s] += alpha_critic * delta
+                delta = r + (0.0 if done else h.gamma * v[s2]) - v[s]
+                v[s] += h.alpha_critic * delta
                 signal = delta
             else:
                 # The paper's Q critic: SARSA's TD error on Q; the actor follows the advantage
                 # Q(S,A) - sum_b pi(b|S) Q(S,b).
-                delta = r + (0.0 if done else gamma * q[s2, a2]) - q[s, a]
-                q[s, a] += alpha_critic * delta
+                delta = r + (0.0 if done else h.gamma * q[s2, a2]) - q[s, a]
+                q[s, a] += h.alpha_critic * delta
                 baseline = 0.0
                 for b in range(n_actions):
                     baseline += pi[b] * q[s, b]
                 signal = q[s, a] - baseline
-            step = alpha_actor * signal * (scale if discount_actor else 1.0)
+            grow = h.alpha_actor * signal * (acc[2] if h.discount_actor else 1.0)  # acc[2] = gamma^t
             for b in range(n_actions):
-                theta[s, b] += step * ((1.0 if b == a else 0.0) - pi[b])
-            train += r
-            task = task_reward[s, a, j]
-            ret += task
-            disc += scale * task
-            scale *= gamma
+                theta[s, b] += grow * ((1.0 if b == a else 0.0) - pi[b])
+            acc = tally(acc, model.reward[s, a, j], r, h.gamma)
             t += 1
             if done:
                 s = s2
@@ -161,7 +121,7 @@ def run_actor_critic(
             # The actor at s' was read before theta[s] changed: still exact unless s' is s (a bump).
             total = softmax_row(theta, s, 1.0, w) if s2 == s else total2
             s, a = s2, a2
-        out_return[e], out_disc[e], out_steps[e], out_goal[e], out_train[e] = ret, disc, t, goal[s], train
+        end_episode(log, e, acc, t, model, s)
 
 
 SPEC = MethodSpec(

@@ -8,6 +8,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from mwurl_cli.kernels import EpisodeLog, Model
 from mwurl_cli.mdp import TabularMDP
 
 #: Per-episode arrays every method returns from `run_episodes`, in this column order.
@@ -60,3 +61,15 @@ def episode_buffers(count: int) -> dict[str, np.ndarray]:
         "goal": np.zeros(count, dtype=np.int8),
         "train_return": np.zeros(count),
     }
+
+
+def model_of(mdp: TabularMDP) -> Model:
+    """The model as a kernel takes it."""
+    return Model(mdp.next_state, mdp.prob, mdp.reward, mdp.terminal, mdp.goal, mdp.start)
+
+
+def episode_log(count: int, trace: np.ndarray) -> tuple[dict[str, np.ndarray], EpisodeLog]:
+    """Fresh per-episode buffers (see `episode_buffers`) and the same arrays, with `trace`, as a kernel's log."""
+    out = episode_buffers(count)
+    log = EpisodeLog(out["return"], out["discounted_return"], out["steps"], out["goal"], out["train_return"], trace)
+    return out, log

@@ -3,13 +3,24 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from mwurl_cli.kernels import max_row, sample_outcome, sample_row, seed_state, softmax_row
+from mwurl_cli.kernels import (
+    NEW_EPISODE,
+    end_episode,
+    max_row,
+    record,
+    sample_row,
+    seed_state,
+    softmax_row,
+    step,
+    tally,
+)
 from mwurl_cli.mdp import TabularMDP
-from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
+from mwurl_cli.methods.base import MethodSpec, Setting, episode_log, model_of
 from mwurl_cli.mwu import RULES, log_factor, max_min_loss, softmax_rows
 from mwurl_cli.params import Check, param
 
@@ -44,45 +55,16 @@ class GridExperts:
         self.r_min = np.full(mdp.n_states, np.inf)
         self.r_max = np.full(mdp.n_states, -np.inf)
         self.rng = seed_state(seq)
-        #: The last episode's states, actions and rewards (max_steps,), for inspection and tests.
-        self.trace = (
-            np.zeros(setting.max_steps, dtype=np.int64),
-            np.zeros(setting.max_steps, dtype=np.int64),
-            np.zeros(setting.max_steps),
-        )
+        #: The last episode as rows (state, action, outcome), its first out["steps"][-1] rows.
+        self.trace = np.zeros((setting.max_steps, 3), dtype=np.int64)
         self._rows: list[tuple] = []  # (first episode, entropy (n,), share (n,)) per call
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
-        m, p = self.mdp, self.params
-        out = episode_buffers(count)
-        entropy = np.zeros(count)
-        share = np.zeros(count)
-        run_grid_experts(
-            m.next_state,
-            m.prob,
-            m.reward,
-            m.terminal,
-            m.goal,
-            m.start,
-            self.logw,
-            self.r_min,
-            self.r_max,
-            self.rng,
-            p.eta,
-            p.n,
-            RULES[p.update],
-            self.setting.gamma,
-            self.setting.max_steps,
-            count,
-            out["return"],
-            out["discounted_return"],
-            out["steps"],
-            out["goal"],
-            out["train_return"],
-            entropy,
-            share,
-            *self.trace,
-        )
+        p, setting = self.params, self.setting
+        h = GridHyper(p.eta, p.n, RULES[p.update], setting.gamma, setting.max_steps)
+        out, log = episode_log(count, self.trace)
+        entropy, share = np.zeros(count), np.zeros(count)
+        run_grid_experts(model_of(self.mdp), self.logw, self.r_min, self.r_max, self.rng, h, log, entropy, share)
         self._rows.append((first, entropy, share))  # made into rows by drain_logs
         return out
 
@@ -111,109 +93,90 @@ def _apply(logw, r_min, r_max, s, a, g, eta, rule):  # pragma: no cover - compil
         logw[s, b] += believer if b == a else others
 
 
+class GridHyper(NamedTuple):
+    """Grid experts' numbers as the kernel takes them (rule: mwu.LINEAR or mwu.EXP)."""
+
+    eta: float
+    n: int
+    rule: int
+    gamma: float
+    max_steps: int
+
+
 @njit(cache=True)
-def run_grid_experts(
-    next_state,
-    prob,
-    reward,
-    terminal,
-    goal,
-    start,
-    logw,
-    r_min,
-    r_max,
-    rng,
-    eta,
-    n,
-    rule,
-    gamma,
-    max_steps,
-    count,
-    out_return,
-    out_disc,
-    out_steps,
-    out_goal,
-    out_train,
-    out_entropy,
-    out_share,
-    trace_s,
-    trace_a,
-    trace_r,
-):  # pragma: no cover - compiled
-    """Run `count` episodes; a window never crosses an episode end (pending updates are flushed with truncated sums)."""
-    win_s = np.zeros(n, dtype=np.int64)
-    win_a = np.zeros(n, dtype=np.int64)
-    win_r = np.zeros(n)
+def run_grid_experts(model, logw, r_min, r_max, rng, h, log, out_entropy, out_share):  # pragma: no cover - compiled
+    """One episode per entry of log; a window never crosses an episode end (pending updates are flushed with
+    truncated sums). Per episode: the mean entropy of the visited states' experts and the share of states that
+    have had a signal (R_max > R_min)."""
+    n = h.n
+    win_s, win_a, win_r = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64), np.zeros(n)
     visited = np.zeros(logw.shape[0], dtype=np.bool_)
     # exp(logw[s] - max) and its sum, kept until state s's experts are next updated.
-    cache_w = np.zeros(logw.shape)
-    cache_total = np.zeros(logw.shape[0])
+    cache_w, cache_total = np.zeros(logw.shape), np.zeros(logw.shape[0])
     cache_ok = np.zeros(logw.shape[0], dtype=np.bool_)
-    live = 0
-    for s in range(logw.shape[0]):
-        if not terminal[s]:
-            live += 1
-    for e in range(count):
-        s = start
-        ret, disc, scale = 0.0, 0.0, 1.0
+    for e in range(log.ret.shape[0]):
+        s, t, acc = model.start, 0, NEW_EPISODE
         visited[:] = False
-        t = 0
-        while t < max_steps:
+        while t < h.max_steps:
             if not cache_ok[s]:
                 cache_total[s] = softmax_row(logw, s, 1.0, cache_w)
                 cache_ok[s] = True
             a = sample_row(cache_w, s, cache_total[s], rng)
-            j = sample_outcome(prob, s, a, rng)
-            r = reward[s, a, j]
-            k = t % n
-            win_s[k] = s
-            win_a[k] = a
-            win_r[k] = r
-            trace_s[t] = s
-            trace_a[t] = a
-            trace_r[t] = r
+            j, s2 = step(model, s, a, rng)
+            record(log, t, s, a, j)
+            r = model.reward[s, a, j]
+            win_s[t % n], win_a[t % n], win_r[t % n] = s, a, r
             visited[s] = True
-            ret += r
-            disc += scale * r
-            scale *= gamma
+            acc = tally(acc, r, r, h.gamma)
             t += 1
             if t >= n:  # the window that started at t - n is complete: G = r_{t-n} + ... + r_{t-1}
-                k0 = t % n
-                g = 0.0
+                k0, g = t % n, 0.0
                 for i in range(n):
                     g += win_r[i]
-                _apply(logw, r_min, r_max, win_s[k0], win_a[k0], g, eta, rule)
+                _apply(logw, r_min, r_max, win_s[k0], win_a[k0], g, h.eta, h.rule)
                 cache_ok[win_s[k0]] = False
-            s = next_state[s, a, j]
-            if terminal[s]:
+            s = s2
+            if model.terminal[s]:
                 break
         # Flush the windows still open, oldest first, each with the rewards it saw before the episode ended.
         for i in range(max(0, t - n + 1), t):
             g = 0.0
             for u in range(i, t):
                 g += win_r[u % n]
-            _apply(logw, r_min, r_max, win_s[i % n], win_a[i % n], g, eta, rule)
+            _apply(logw, r_min, r_max, win_s[i % n], win_a[i % n], g, h.eta, h.rule)
             cache_ok[win_s[i % n]] = False
-        out_return[e], out_disc[e], out_steps[e], out_goal[e] = ret, disc, t, goal[s]
-        out_train[e] = ret
-        h, cnt = 0.0, 0
-        for v in range(logw.shape[0]):
-            if visited[v]:
-                if not cache_ok[v]:
-                    cache_total[v] = softmax_row(logw, v, 1.0, cache_w)
-                    cache_ok[v] = True
-                # H = -sum_b p_b log p_b with p_b = w_b / T and log w_b = logw[v, b] - max: one log per state.
-                m = max_row(logw, v)
-                acc = 0.0
-                for b in range(logw.shape[1]):
-                    acc += cache_w[v, b] * (logw[v, b] - m)
-                h += np.log(cache_total[v]) - acc / cache_total[v]
-                cnt += 1
-        out_entropy[e] = h / max(cnt, 1)
-        signaled = 0
-        for v in range(r_min.shape[0]):
-            signaled += r_max[v] > r_min[v]  # never for a terminal state, which is never acted in
-        out_share[e] = signaled / max(live, 1)
+        end_episode(log, e, acc, t, model, s)
+        out_entropy[e] = _mean_entropy(logw, visited, cache_w, cache_total, cache_ok)
+        out_share[e] = _signal_share(r_min, r_max, model.terminal)
+
+
+@njit(cache=True, inline="always")
+def _mean_entropy(logw, visited, cache_w, cache_total, cache_ok):  # pragma: no cover - compiled
+    """Mean over the visited states of the entropy of their experts' distribution (the cache filled as it goes)."""
+    h, cnt = 0.0, 0
+    for v in range(logw.shape[0]):
+        if visited[v]:
+            if not cache_ok[v]:
+                cache_total[v] = softmax_row(logw, v, 1.0, cache_w)
+                cache_ok[v] = True
+            # H = -sum_b p_b log p_b with p_b = w_b / T and log w_b = logw[v, b] - max: one log per state.
+            m = max_row(logw, v)
+            acc = 0.0
+            for b in range(logw.shape[1]):
+                acc += cache_w[v, b] * (logw[v, b] - m)
+            h += np.log(cache_total[v]) - acc / cache_total[v]
+            cnt += 1
+    return h / max(cnt, 1)
+
+
+@njit(cache=True, inline="always")
+def _signal_share(r_min, r_max, terminal):  # pragma: no cover - compiled
+    """The share of non-terminal states whose experts have had a signal (R_max > R_min; never a terminal state)."""
+    signaled, live = 0, 0
+    for v in range(r_min.shape[0]):
+        signaled += r_max[v] > r_min[v]
+        live += not terminal[v]
+    return signaled / max(live, 1)
 
 
 SPEC = MethodSpec(

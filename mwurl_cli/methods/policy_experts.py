@@ -9,14 +9,25 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.kernels import max_row, sample_outcome, sample_row, sample_softmax, seed_state, softmax_row, uniform
+from mwurl_cli.kernels import (
+    NEW_EPISODE,
+    end_episode,
+    max_row,
+    sample_row,
+    seed_state,
+    softmax_row,
+    step,
+    tally,
+    uniform,
+)
 from mwurl_cli.mdp import TabularMDP, evaluate_policy, optimal_values
-from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
+from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers, episode_log, model_of
 from mwurl_cli.mwu import EXP, RULES, regret_bound, softmax_rows, update
 from mwurl_cli.params import Check, param
 
@@ -156,7 +167,7 @@ class PolicyExperts:
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
         if self.form == "factored" and self.fixed_x is not None and self.compiled:
             return self._run_compiled(first, count)
-        m, s = self.mdp, self.setting
+        m, s, model = self.mdp, self.setting, model_of(self.mdp)
         out = episode_buffers(count)
         actions = np.zeros(m.n_states, dtype=np.int64)
         visits = np.zeros(m.n_states, dtype=np.int64)
@@ -172,24 +183,12 @@ class PolicyExperts:
                     c = self.cumulative
                     expert = min(int(np.searchsorted(c, uniform(self.rng) * c[-1], side="right")), len(c) - 1)
                     actions[self.live] = (expert // m.n_actions ** np.arange(len(self.live))) % m.n_actions
-                    logits = self.G  # unused by the kernel in this form
                 else:
                     actions[:] = -1  # sampled at first visit: the same law as sampling the whole product policy now
-                    logits = self.params.eta * self.G
                 visits[:] = 0
+                n = min(self.params.n, s.max_steps - t)
                 state, steps, done = play_round(
-                    m.next_state,
-                    m.prob,
-                    m.reward,
-                    m.terminal,
-                    state,
-                    actions,
-                    logits,
-                    min(self.params.n, s.max_steps - t),
-                    s.gamma,
-                    self.rng,
-                    visits,
-                    acc,
+                    model, state, actions, self.G, self.params.eta, n, s.gamma, self.rng, visits, acc
                 )
                 t += steps
                 self._update(x, visits, steps, actions, before, first + e)
@@ -203,36 +202,13 @@ class PolicyExperts:
     def _run_compiled(self, first: int, count: int) -> dict[str, np.ndarray]:
         """The factored form with a fixed signal: whole episodes, rounds and their updates in one compiled kernel."""
         m, s = self.mdp, self.setting
-        out = episode_buffers(count)
         capacity = count * -(-s.max_steps // self.params.n)
         log = np.zeros((capacity, len(EXPERTS)))
         stats = np.array([self.rounds, self.alg_loss, self.abs_sum, self.sum_max])
-        rows = run_factored(
-            m.next_state,
-            m.prob,
-            m.reward,
-            m.terminal,
-            m.goal,
-            m.start,
-            self.G,
-            self.fixed_x,
-            self.params.eta,
-            self.params.n,
-            s.gamma,
-            s.max_steps,
-            first,
-            count,
-            self.log_n_experts,
-            self.rng,
-            stats,
-            out["return"],
-            out["discounted_return"],
-            out["steps"],
-            out["goal"],
-            log,
-        )
+        h = FactoredHyper(self.params.eta, self.params.n, s.gamma, s.max_steps, self.log_n_experts)
+        out, episodes = episode_log(count, np.zeros((0, 3), dtype=np.int64))
+        rows = run_factored(model_of(m), self.G, self.fixed_x, h, first, self.rng, stats, episodes, log)
         self.rounds, self.alg_loss, self.abs_sum, self.sum_max = int(stats[0]), *map(float, stats[1:])
-        out["train_return"][:] = out["return"]
         self._rows.append(log[:rows])
         return out
 
@@ -335,58 +311,44 @@ class _History:
 
 
 @njit(cache=True)
-def play_round(
-    next_state, prob, reward, terminal, s, actions, logits, n, gamma, rng, visits, acc
-):  # pragma: no cover - compiled
-    """Follow one deterministic policy for up to n steps from s; actions[s] == -1 is drawn from softmax(logits[s]).
+def play_round(model, s, actions, G, eta, n, gamma, rng, visits, acc):  # pragma: no cover - compiled
+    """Follow one deterministic policy for up to n steps from s; actions[s] == -1 is drawn from softmax(eta G[s]).
 
-    Counts visits (S,) of the states acted in, adds to acc = (return, discounted return, scale, -); returns
-    (state, steps, episode ended).
+    Counts visits (S,) of the states acted in, adds to acc = (return, discounted return, scale) of the episode;
+    returns (state, steps, episode ended).
     """
-    t = 0
+    w = np.zeros(G.shape)
+    t, tallied = 0, (acc[0], acc[1], acc[2], 0.0)
     while t < n:
         if actions[s] < 0:
-            actions[s] = sample_softmax(logits[s], rng)
+            actions[s] = sample_row(w, s, softmax_row(G, s, eta, w), rng)
         a = actions[s]
-        j = sample_outcome(prob, s, a, rng)
-        r = reward[s, a, j]
-        acc[0] += r
-        acc[1] += acc[2] * r
-        acc[2] *= gamma
+        j, s2 = step(model, s, a, rng)
+        r = model.reward[s, a, j]
+        tallied = tally(tallied, r, r, gamma)
         visits[s] += 1
-        s = next_state[s, a, j]
+        s = s2
         t += 1
-        if terminal[s]:
-            return s, t, True
-    return s, t, False
+        if model.terminal[s]:
+            break
+    acc[0], acc[1], acc[2] = tallied[0], tallied[1], tallied[2]
+    return s, t, bool(model.terminal[s])
+
+
+class FactoredHyper(NamedTuple):
+    """The factored kernel's numbers (log_n: ln N of the bound, N = |A|^L)."""
+
+    eta: float
+    n: int
+    gamma: float
+    max_steps: int
+    log_n: float
 
 
 @njit(cache=True)
-def run_factored(
-    next_state,
-    prob,
-    reward,
-    terminal,
-    goal,
-    start,
-    G,
-    x,
-    eta,
-    n,
-    gamma,
-    max_steps,
-    first,
-    count,
-    log_n,
-    rng,
-    stats,
-    out_return,
-    out_disc,
-    out_steps,
-    out_goal,
-    log,
-):  # pragma: no cover - compiled
-    """Episodes of factored policy experts with fixed scores x (S, A); one row per round into log; returns the rows.
+def run_factored(model, G, x, h, first, rng, stats, episodes, log):  # pragma: no cover - compiled
+    """Episodes of factored policy experts with fixed scores x (S, A), one per entry of `episodes` (the episode
+    log); one row per round into log; returns the rows.
 
     stats = (rounds, sum_t p_t.l_t, sum_t p_t.l_t^2, sum_s max_a G(s, a)) is carried across calls. The law of each
     round is the product of the per-state softmaxes of eta G, drawn state by state at first visit.
@@ -394,69 +356,71 @@ def run_factored(
     n_states, n_actions = G.shape
     actions = np.full(n_states, -1, dtype=np.int64)
     visits = np.zeros(n_states, dtype=np.int64)
-    order = np.zeros(n, dtype=np.int64)
-    q = np.zeros((n, n_actions))
+    order = np.zeros(h.n, dtype=np.int64)  # the states acted in this round, in order of first visit
+    q = np.zeros((h.n, n_actions))  # and their q_s before the round
     w = np.zeros(G.shape)
     rows = 0
-    for e in range(count):
-        s = start
-        t = 0
-        ret, disc, scale = 0.0, 0.0, 1.0
+    for e in range(episodes.ret.shape[0]):
+        s, t, acc = model.start, 0, NEW_EPISODE
         while True:
             k, steps, done = 0, 0, False
-            limit = min(n, max_steps - t)
-            while steps < limit:
+            while steps < min(h.n, h.max_steps - t):
                 if actions[s] < 0:
-                    total = softmax_row(G, s, eta, w)  # q_s = softmax(eta G(s, .))
+                    total = softmax_row(G, s, h.eta, w)  # q_s = softmax(eta G(s, .))
                     actions[s] = sample_row(w, s, total, rng)
                     for b in range(n_actions):
                         q[k, b] = w[s, b] / total
                     order[k] = s
                     k += 1
                 a = actions[s]
-                j = sample_outcome(prob, s, a, rng)
-                r = reward[s, a, j]
-                ret += r
-                disc += scale * r
-                scale *= gamma
+                j, s2 = step(model, s, a, rng)
+                acc = tally(acc, model.reward[s, a, j], model.reward[s, a, j], h.gamma)
                 visits[s] += 1
-                s = next_state[s, a, j]
+                s = s2
                 steps += 1
-                if terminal[s]:
+                if model.terminal[s]:
                     done = True
                     break
             t += steps
-            # eq. of §4.1: l_t(i) = 1 - 2 sum_s (N_t(s)/n_t) x_t(s, pi_i(s)); G(s, .) += 2 (N_t(s)/n_t) x_t(s, .).
-            sampled, mean, var = 0.0, 0.0, 0.0
-            for i in range(k):
-                v = order[i]
-                wv = visits[v] / steps
-                sampled += wv * x[v, actions[v]]
-                m1, m2 = 0.0, 0.0
-                for b in range(n_actions):
-                    m1 += q[i, b] * x[v, b]
-                    m2 += q[i, b] * x[v, b] * x[v, b]
-                mean += wv * m1
-                var += wv * wv * (m2 - m1 * m1)
-                old = max_row(G, v)
-                for b in range(n_actions):
-                    G[v, b] += 2.0 * wv * x[v, b]
-                stats[3] += max_row(G, v) - old
-                actions[v] = -1
-                visits[v] = 0
-            expected = 1.0 - 2.0 * mean
-            stats[0] += 1.0
-            stats[1] += expected
-            stats[2] += expected * expected + 4.0 * var  # E_p[l^2]: the states' choices are independent
-            log[rows, 0], log[rows, 1], log[rows, 2] = stats[0], first + e, steps
-            log[rows, 3], log[rows, 4] = 1.0 - 2.0 * sampled, expected
-            log[rows, 5] = stats[1] - (stats[0] - stats[3])  # regret against min_i L(i) = T - sum_s max_a G
-            log[rows, 6] = eta * stats[2] + log_n / eta  # AHK Theorem 2.3
+            _score_round(G, x, h, stats, (order, q, k), actions, visits, steps, log, rows)
+            log[rows, 1] = first + e
             rows += 1
-            if done or t >= max_steps:
+            if done or t >= h.max_steps:
                 break
-        out_return[e], out_disc[e], out_steps[e], out_goal[e] = ret, disc, t, goal[s]
+        end_episode(episodes, e, acc, t, model, s)
     return rows
+
+
+@njit(cache=True, inline="always")
+def _score_round(G, x, h, stats, picked, actions, visits, steps, log, row):  # pragma: no cover - compiled
+    """A round's losses and update: l_t(i) = 1 - 2 sum_s (N_t(s)/n_t) x_t(s, pi_i(s)), G(s, .) += 2 (N_t(s)/n_t)
+    x_t(s, .) for the k states of picked = (order, q, k), acted in (first visit first) with q_s before the round;
+    the round's row of experts.csv (but its episode) into log[row]."""
+    order, q, k = picked
+    sampled, mean, var = 0.0, 0.0, 0.0
+    for i in range(k):
+        v = order[i]
+        wv = visits[v] / steps
+        sampled += wv * x[v, actions[v]]
+        m1, m2 = 0.0, 0.0
+        for b in range(G.shape[1]):
+            m1 += q[i, b] * x[v, b]
+            m2 += q[i, b] * x[v, b] * x[v, b]
+        mean += wv * m1
+        var += wv * wv * (m2 - m1 * m1)
+        old = max_row(G, v)
+        for b in range(G.shape[1]):
+            G[v, b] += 2.0 * wv * x[v, b]
+        stats[3] += max_row(G, v) - old
+        actions[v] = -1
+        visits[v] = 0
+    expected = 1.0 - 2.0 * mean
+    stats[0] += 1.0
+    stats[1] += expected
+    stats[2] += expected * expected + 4.0 * var  # E_p[l^2]: the states' choices are independent
+    log[row, 0], log[row, 2], log[row, 3], log[row, 4] = stats[0], steps, 1.0 - 2.0 * sampled, expected
+    log[row, 5] = stats[1] - (stats[0] - stats[3])  # regret against min_i L(i) = T - sum_s max_a G
+    log[row, 6] = h.eta * stats[2] + h.log_n / h.eta  # AHK Theorem 2.3
 
 
 def check(mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, source: str) -> None:

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from mwurl_cli.kernels import argmax_random_tie, max_row, randint, seed_state, take_step, uniform
+from mwurl_cli.kernels import NEW_EPISODE, end_episode, epsilon_greedy, max_row, record, seed_state, step, tally
 from mwurl_cli.mdp import TabularMDP, greedy_policy
-from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
+from mwurl_cli.methods.base import MethodSpec, Setting, episode_log, model_of
 from mwurl_cli.params import Check, param, prob
 
 
@@ -47,35 +48,8 @@ class QLearning:
         self.trace = np.zeros((setting.max_steps, 3), dtype=np.int64)
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
-        p, m = self.params, self.mdp
-        eps_final = p.epsilon if p.epsilon_final is None else p.epsilon_final
-        decay = p.epsilon_decay or self.setting.episodes
-        out = episode_buffers(count)
-        run_q_learning(
-            m.next_state,
-            m.prob,
-            self.train_reward,
-            m.reward,
-            m.terminal,
-            m.goal,
-            m.start,
-            self.q,
-            self.rng,
-            p.alpha,
-            self.setting.gamma,
-            p.epsilon,
-            eps_final,
-            decay,
-            self.setting.max_steps,
-            first,
-            count,
-            out["return"],
-            out["discounted_return"],
-            out["steps"],
-            out["goal"],
-            out["train_return"],
-            self.trace,
-        )
+        out, log = episode_log(count, self.trace)
+        run_q_learning(model_of(self.mdp), self.train_reward, self.q, self.rng, q_hyper(self), first, log)
         return out
 
     def policy(self) -> np.ndarray:
@@ -83,74 +57,53 @@ class QLearning:
         return greedy_policy(self.q)
 
 
-@njit(cache=True)
-def epsilon_at(episode, eps0, eps1, decay):  # pragma: no cover - compiled
-    """Linear decay from eps0 to eps1 over `decay` episodes, then eps1."""
-    frac = min(1.0, episode / decay)
-    return eps0 + (eps1 - eps0) * frac
+class QHyper(NamedTuple):
+    """Q-learning's numbers as its kernel takes them (epsilon from eps0 to eps1 over `decay` episodes)."""
+
+    alpha: float
+    gamma: float
+    eps0: float
+    eps1: float
+    decay: int
+    max_steps: int
+
+
+def q_hyper(method: QLearning) -> QHyper:
+    """The kernel's numbers of a Q-learning-like method (its params have alpha and the epsilon schedule)."""
+    p, setting = method.params, method.setting
+    eps1 = p.epsilon if p.epsilon_final is None else p.epsilon_final
+    return QHyper(p.alpha, setting.gamma, p.epsilon, eps1, p.epsilon_decay or setting.episodes, setting.max_steps)
+
+
+@njit(cache=True, inline="always")
+def epsilon_at(episode, h):  # pragma: no cover - compiled
+    """Linear decay from h.eps0 to h.eps1 over h.decay episodes, then h.eps1."""
+    frac = min(1.0, episode / h.decay)
+    return h.eps0 + (h.eps1 - h.eps0) * frac
 
 
 @njit(cache=True)
-def run_q_learning(
-    next_state,
-    prob,
-    reward,
-    task_reward,
-    terminal,
-    goal,
-    start,
-    q,
-    rng,
-    alpha,
-    gamma,
-    eps0,
-    eps1,
-    decay,
-    max_steps,
-    first,
-    count,
-    out_return,
-    out_disc,
-    out_steps,
-    out_goal,
-    out_train,
-    trace,
-):  # pragma: no cover - compiled
-    """Run `count` episodes of epsilon-greedy Q-learning on `reward`, updating q (S, A) and rng (4,) in place.
-
-    Returns are logged in the maze's own `task_reward`, and in the training reward in out_train.
-    """
-    n_actions = q.shape[1]
-    for e in range(count):
-        eps = epsilon_at(first + e, eps0, eps1, decay)
-        s = start
-        ret, disc, scale, train = 0.0, 0.0, 1.0, 0.0
-        t = 0
-        while t < max_steps:
-            if uniform(rng) < eps:
-                a = randint(rng, n_actions)
-            else:
-                a = argmax_random_tie(q, s, rng)
-            j, s2, r = take_step(next_state, prob, reward, s, a, rng, trace, t)
+def run_q_learning(model, reward, q, rng, h, first, log):  # pragma: no cover - compiled
+    """Episodes first, first + 1, ... of epsilon-greedy Q-learning on `reward` (one per entry of log), updating
+    q (S, A) and rng (4,) in place; returns are logged in the maze's own reward and in `reward`."""
+    for e in range(log.ret.shape[0]):
+        eps = epsilon_at(first + e, h)
+        s, t, acc = model.start, 0, NEW_EPISODE
+        while t < h.max_steps:
+            a = epsilon_greedy(q, s, eps, rng)
+            j, s2 = step(model, s, a, rng)
+            record(log, t, s, a, j)
             # §2.3: Q(s,a) <- (1-alpha) Q(s,a) + alpha (r + gamma max_a Q(s',a)); no bootstrap from a terminal s'.
-            target = r
-            if not terminal[s2]:
-                target += gamma * max_row(q, s2)
-            q[s, a] += alpha * (target - q[s, a])
-            train += r
-            task = task_reward[s, a, j]
-            ret += task
-            disc += scale * task
-            scale *= gamma
+            target = reward[s, a, j]
+            if not model.terminal[s2]:
+                target += h.gamma * max_row(q, s2)
+            q[s, a] += h.alpha * (target - q[s, a])
+            acc = tally(acc, model.reward[s, a, j], reward[s, a, j], h.gamma)
             s = s2
             t += 1
-            if terminal[s]:
+            if model.terminal[s]:
                 break
-        out_return[e] = ret
-        out_disc[e] = disc
-        out_steps[e] = t
-        out_goal[e] = goal[s]
-        out_train[e] = train
+        end_episode(log, e, acc, t, model, s)
 
 
 SPEC = MethodSpec(
