@@ -125,7 +125,7 @@ def recorded_ratings(mdp, setting: Setting, episodes: int, seed: int) -> str:
     """The ratings reward-experts' simulated person gives in a run of `episodes` episodes, one per line."""
     method = build("reward-experts@oracle", mdp, setting, seed)
     method.run_episodes(0, episodes)
-    rows = method.drain_logs()["feedback.csv"][1]
+    rows = method.drain_logs()["feedback.csv"]
     return "".join(f"{row[2]!r}\n" for row in rows if row[3] == rows[0][3])  # one row per strategy and round
 
 

@@ -6,9 +6,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.integrity import check_identity, check_manifest, leftovers, manifest_path, owner_of
+from mwurl_cli.integrity import check_identity, check_manifest, inspect_rows, leftovers, manifest_path, owner_of
+from mwurl_cli.methods import column_kinds
+from mwurl_cli.plan import check_config, load_run_config, plan_tasks
 from mwurl_cli.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, read_csv, read_manifest
-from mwurl_cli.runner import check_config, inspect_rows, load_run_config, plan_tasks
 
 
 @dataclass
@@ -46,9 +47,11 @@ def audit_folder(run_dir: Path, values: bool = True, runnable: bool = True, lock
     if values and manifest["status"] == "complete":
         # Values first: a number that is not finite, or a column twice, is named with its line; a row edited in any
         # other way is found by the row checksums below.
+        kinds = column_kinds()
         for name in manifest["files"]:
             if (run_dir / name).is_file():
-                read_csv(run_dir / name, {EPISODES_CSV: EPISODE_COLUMNS, EVALS_CSV: EVAL_COLUMNS}.get(name))
+                columns = {EPISODES_CSV: EPISODE_COLUMNS, EVALS_CSV: EVAL_COLUMNS}.get(name)
+                read_csv(run_dir / name, columns, kinds.get(name))
     rows = inspect_rows(run_dir, config, manifest)
     plan = plan_tasks(config)
     finished = sum(t.label in manifest["tasks"] for t in plan)

@@ -18,7 +18,7 @@ def save_state(method: Any, mdp: TabularMDP) -> bytes:
     """Pickle method.__dict__ without the model or the derived attributes."""
     shared = {
         id(mdp): "mdp",
-        **{id(getattr(method, n)): n for n in getattr(method, "derived", ()) if hasattr(method, n)},
+        **{id(getattr(method, n)): n for n in method.derived if hasattr(method, n)},
     }
 
     class _Pickler(pickle.Pickler):
@@ -32,7 +32,7 @@ def save_state(method: Any, mdp: TabularMDP) -> bytes:
 
 def restore_state(method: Any, mdp: TabularMDP, data: bytes) -> None:
     """Put a saved state into a freshly built method of the same config, task and model."""
-    lookup = {"mdp": mdp, **{n: getattr(method, n) for n in getattr(method, "derived", ()) if hasattr(method, n)}}
+    lookup = {"mdp": mdp, **{n: getattr(method, n) for n in method.derived if hasattr(method, n)}}
 
     class _Unpickler(pickle.Unpickler):
         def persistent_load(self, pid: str) -> Any:

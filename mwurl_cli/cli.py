@@ -105,14 +105,13 @@ def run(
     feedback: Annotated[
         str | None,
         typer.Option(
-            help="Who rates reward-experts: human (you, at this terminal), oracle or replay; overrides the config."
+            help="Who rates the methods that take ratings (see mwurl methods): human (you, at this terminal), "
+            "oracle or replay; overrides the config."
         ),
     ] = None,
     wide: WideOption = False,
 ) -> None:
     """Run every method of CONFIG on its mazes and seeds; write CSV logs to a new results folder and print a summary."""
-    from mwurl_cli.compare import compare_runs
-
     if resume is not None:
         if config is not None or method or maze or seeds is not None or episodes is not None or set_ or feedback:
             raise MwurlError("--resume takes the folder's own config; give no CONFIG and no options that change it")
@@ -120,42 +119,71 @@ def run(
     else:
         if config is None:
             raise MwurlError("give a CONFIG to run (e.g. mwurl run configs/quickstart.yaml) or --resume RESULTS_DIR")
-        from mwurl_cli.config import load_config, select_methods
-
         options = {
             "mazes": (maze, "--maze") if maze else None,
             "seeds": (seeds, "--seeds") if seeds is not None else None,
             "episodes": (episodes, "--episodes") if episodes is not None else None,
         }
-        cfg = load_config(config, set_ or [], options)
-        if method:
-            cfg = select_methods(cfg, method)
-        if feedback is not None:
-            cfg = _with_feedback(cfg, feedback)
-        run_dir = _execute(cfg, out, jobs)
+        run_dir = _execute(_load(config, set_ or [], options, method, feedback), out, jobs)
+    _summarize_run(run_dir, wide)
+
+
+def _load(path: Path, sets: list[str], options: dict[str, Any], methods: list[str] | None, feedback: str | None) -> Any:
+    """The config of `mwurl run CONFIG` with its command-line changes."""
+    from mwurl_cli.config import load_config, select_methods
+
+    cfg = load_config(path, sets, options)
+    if methods:
+        cfg = select_methods(cfg, methods)
+    return cfg if feedback is None else _with_feedback(cfg, feedback)
+
+
+@app.command()
+@_user_errors
+def resume(
+    folder: Annotated[Path, typer.Argument(help="The results folder of an interrupted run or a paused session.")],
+    jobs: Annotated[
+        int | None, typer.Option(help="Worker processes (default: all cores); never changes a result.")
+    ] = None,
+    wide: WideOption = False,
+) -> None:
+    """Finish an interrupted run (or a paused human session) in its own folder, exactly as if it had never stopped.
+
+    The folder is checked first, as mwurl check does (its owner, its config and mazes, every row); each unfinished
+    run continues from its last checkpoint. The same as mwurl run --resume FOLDER.
+    """
+    _summarize_run(_execute(None, folder, jobs), wide)
+
+
+def _summarize_run(run_dir: Path, wide: bool) -> None:
+    from mwurl_cli.compare import compare_runs
+
     summary = _stoppable(_finished_line(run_dir), lambda: compare_runs([run_dir], run_dir, plots=False))
     _print_summary(summary.rows, "means over seeds, with 95% percentile-bootstrap intervals", wide)
     typer.echo(f"results: {run_dir}")
 
 
 def _with_feedback(cfg: Any, source: str) -> Any:
-    """The config with every reward-experts entry rated by `source` (--feedback)."""
+    """The config with every method that takes ratings rated by `source` (--feedback)."""
     import dataclasses
 
-    from mwurl_cli.config import base_method
+    from mwurl_cli.methods import REGISTRY, spec_of
 
     if source not in ("human", "oracle", "replay"):
         raise MwurlError(f"--feedback {source}: must be human, oracle or replay")
-    names = [n for n in cfg.method_names if base_method(n) == "reward-experts"]
-    if not names:
-        raise MwurlError(f"--feedback {source}: the config has no reward-experts method to rate")
-    methods = tuple((n, dataclasses.replace(p, feedback=source) if n in names else p) for n, p in cfg.methods)
+    rated = [n for n in cfg.method_names if spec_of(n).rate_with]
+    if not rated:
+        takes = ", ".join(name for name, spec in REGISTRY.items() if spec.rate_with)
+        raise MwurlError(f"--feedback {source}: the config has no method that takes ratings ({takes})")
+    methods = tuple((n, spec_of(n).rate_with(p, source) if n in rated else p) for n, p in cfg.methods)
     return dataclasses.replace(cfg, methods=methods)
 
 
 def _is_session(cfg: Any) -> bool:
     """Whether a person rates some method of the config at this terminal."""
-    return any(getattr(p, "feedback", None) == "human" for _, p in cfg.methods)
+    from mwurl_cli.methods import spec_of
+
+    return any(spec_of(name).person(params) for name, params in cfg.methods)
 
 
 def _execute(cfg: Any, target: Path, jobs: int | None) -> Path:
@@ -197,8 +225,8 @@ def _execute(cfg: Any, target: Path, jobs: int | None) -> Path:
             raise typer.Exit(signals.exit_code(e.signum)) from None
         except Interrupted as e:
             progress.stop()
-            if e.signum == 0:
-                resume = f"mwurl run --resume {shlex.quote(str(e.run_dir))}"
+            if e.paused:
+                resume = f"mwurl resume {shlex.quote(str(e.run_dir))}"
                 typer.echo(f"session saved in {e.run_dir}; continue it with: {resume}", err=True)
                 raise typer.Exit(0) from None
             typer.echo(_interrupted_line(e.run_dir), err=True)
@@ -211,7 +239,7 @@ _NOTHING_WRITTEN = "interrupted before the run started; nothing was written"
 def _interrupted_line(run_dir: Path) -> str:
     return (
         f"interrupted: finished rows are kept in {run_dir} (manifest status: interrupted); "
-        f"resume with: mwurl run --resume {shlex.quote(str(run_dir))}"
+        f"resume with: mwurl resume {shlex.quote(str(run_dir))}"
     )
 
 
@@ -338,7 +366,7 @@ def _check_folder(run_dir: Path) -> None:
     typer.echo(
         f"incomplete: {run_dir}: {found.finished} of {found.tasks} runs finished (manifest status: "
         f"{found.status}); {started} of the others continue from a checkpoint, {len(found.restarts) - started} "
-        f"start again; resume with: mwurl run --resume {shlex.quote(str(run_dir))}"
+        f"start again; resume with: mwurl resume {shlex.quote(str(run_dir))}"
     )
     raise typer.Exit(1)
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from mwurl_cli import signals
 from mwurl_cli.integrity import EarlierFolder
+from mwurl_cli.methods import column_kinds, spec_of
 from mwurl_cli.results import RunData, load_run, write_summary
 from mwurl_cli.stats import bootstrap_ci, final_window, iqm, mann_whitney, probability_of_improvement
 
@@ -187,6 +188,70 @@ def _timing(entry: Entry) -> tuple[float, float, float]:
 
 
 @dataclass
+class Curve:
+    """One method label on one maze as the figures draw it: plain arrays over its finished seeds."""
+
+    label: str
+    returns: np.ndarray  # (seeds, episodes): the maze's own return per episode
+    points: np.ndarray  # (points,): the evaluation points
+    value: np.ndarray  # (seeds, points): the exact value of the policy
+    success: np.ndarray  # (seeds, points): its exact success probability
+    finals: np.ndarray  # (seeds,): the mean return over the last tenth of the episodes
+    policy: dict[str, np.ndarray] | None  # policies.csv rows of its first seed (None: the folder has none)
+    policy_seed: int
+    figures: list[tuple[Any, dict[str, np.ndarray]]]  # the method's own figures (FigureSpec) with their rows
+
+
+@dataclass
+class MazeFigures:
+    """What the figures of one maze show."""
+
+    maze: str
+    maze_text: str | None
+    optimal: float
+    seeds: str  # "5 seeds", or "3-5 seeds"
+    curves: list[Curve]
+
+
+def figure_data(comparison: Comparison) -> list[MazeFigures]:
+    """The comparison as plain data for `plots`, one entry per maze."""
+    out = []
+    for maze, entries in comparison.mazes.items():
+        n = sorted({len(e.seeds) for e in entries})
+        seeds = f"{n[0]} seeds" if len(n) == 1 else f"{n[0]}-{n[-1]} seeds"
+        optimal = float(seed_evals(entries[0], "optimal")[1][0, -1])
+        text = next((t for e in entries if (t := e.run.maze_text(maze))), None)
+        out.append(MazeFigures(maze, text, optimal, seeds, [_curve(e) for e in entries]))
+    return out
+
+
+def _curve(e: Entry) -> Curve:
+    points, value = seed_evals(e, "value")
+    policy = None
+    if "policies.csv" in e.run.extras and e.run.maze_text(e.maze):
+        policy = _rows_of(e.run.extras["policies.csv"], e, [e.seeds[0]])
+    figures = [
+        (f, _rows_of(e.run.extras[f.log], e, e.seeds)) for f in spec_of(e.method).figures if f.log in e.run.extras
+    ]
+    return Curve(
+        e.label,
+        seed_curves(e),
+        points,
+        value,
+        seed_evals(e, "success")[1],
+        final_returns(e),
+        policy,
+        e.seeds[0],
+        figures,
+    )
+
+
+def _rows_of(table: dict[str, np.ndarray], entry: Entry, seeds: list[int]) -> dict[str, np.ndarray]:
+    mask = (table["maze"] == entry.maze) & (table["method"] == entry.method) & np.isin(table["seed"], seeds)
+    return {k: v[mask] for k, v in table.items()}
+
+
+@dataclass
 class CompareResult:
     """Where `compare` wrote its summary and figures, the rows it summarized, and what it left out."""
 
@@ -206,7 +271,7 @@ def compare_runs(run_dirs: list[Path], out_dir: Path, fmt: str = "png", plots: b
     writes_into = [Path(d) for d in run_dirs if Path(d).resolve() == Path(out_dir).resolve()]
     with FolderLock(out_dir) if writes_into else nullcontext():
         for d in run_dirs:
-            runs.append(load_run(Path(d)))  # its values, each bad one named with its line
+            runs.append(load_run(Path(d), column_kinds()))  # its values, each bad one named with its line
             try:  # and every row accounted for
                 audit_folder(Path(d), values=False, runnable=False, locked_here=Path(d) in writes_into)
             except EarlierFolder as e:
@@ -226,5 +291,5 @@ def _summarize_into(comparison: Comparison, out_dir: Path, fmt: str, plots: bool
     if plots:
         from mwurl_cli.plots import draw_comparison
 
-        figures = draw_comparison(comparison, rows, out_dir / "plots", fmt)
+        figures = draw_comparison(figure_data(comparison), out_dir / "plots", fmt)
     return CompareResult(out_dir, summary, figures, rows, comparison.notes)

@@ -301,23 +301,7 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
             f"{where.value(('methods',))}: methods must map at least one method name to its parameters "
             f"(methods: {{q-learning: {{alpha: 0.1}}}}); available: {', '.join(REGISTRY)}"
         )
-    methods = []
-    for name, params in methods_raw.items():
-        base, _, variant = str(name).partition("@")
-        if base not in REGISTRY:
-            raise _unknown(base, list(REGISTRY), ("methods",), where, what="method")
-        if "@" in str(name) and not VARIANT.fullmatch(variant):
-            raise MwurlError(
-                f"{where.key(('methods', str(name)))}: method variant {name!r} needs a label of letters, "
-                "digits, - or _ after the @, such as policy-experts@q-star"
-            )
-        validated = validate_section(REGISTRY[base].params, params, ("methods", str(name)), where)
-        replay = getattr(validated, "replay_file", None)
-        if replay and not Path(replay).is_absolute():
-            # Like mazes: the working directory first, then the config's folder; kept absolute for a later resume.
-            found = next((c for c in (Path(replay), base_dir / replay) if c.exists()), Path(replay))
-            validated = dataclasses.replace(validated, replay_file=str(found.resolve()))
-        methods.append((str(name), validated))
+    methods = _methods(methods_raw, where, base_dir)
     if "name" not in raw:
         settings = dataclasses.replace(settings, name=Path(where.source).stem)
     if not NAME.fullmatch(settings.name):
@@ -331,10 +315,9 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
             f"steps per task; at most {STEPS_MAX:.0e}"
         )
     warnings = tuple(
-        f"{where.value(('methods', name, 'eta'))}: methods.{name}.eta = {params.eta:g} is above 1/2, where the regret "
-        "bound of the linear rule (the paper's Theorem 1) no longer holds; update: exp keeps its bound up to 1"
+        f"{where.value(('methods', name, field))}: methods.{name}.{field} {message}"
         for name, params in methods
-        if getattr(params, "eta", 0) > 0.5 and getattr(params, "update", "") == "linear"
+        for field, message in REGISTRY[base_method(name)].warnings(params)
     )
     if settings.gamma == 1.0 and rewards.step >= 0:
         warnings += (
@@ -371,6 +354,37 @@ def select_methods(config: Config, names: list[str]) -> Config:
             raise MwurlError(f"--method {name}: unknown method{hint} (valid: {', '.join(valid)})")
         chosen.update(matches)
     return dataclasses.replace(config, methods=tuple(chosen.items()))
+
+
+def _methods(methods_raw: dict, where: _Where, base_dir: Path) -> list[tuple[str, Any]]:
+    """The config's methods, each key a registered name (or name@variant) with its validated parameters."""
+    from mwurl_cli.methods import REGISTRY
+
+    methods = []
+    for name, params in methods_raw.items():
+        base, _, variant = str(name).partition("@")
+        if base not in REGISTRY:
+            raise _unknown(base, list(REGISTRY), ("methods",), where, what="method")
+        if "@" in str(name) and not VARIANT.fullmatch(variant):
+            raise MwurlError(
+                f"{where.key(('methods', str(name)))}: method variant {name!r} needs a label of letters, "
+                "digits, - or _ after the @, such as policy-experts@q-star"
+            )
+        validated = validate_section(REGISTRY[base].params, params, ("methods", str(name)), where)
+        methods.append((str(name), _resolve_paths(validated, base_dir)))
+    return methods
+
+
+def _resolve_paths(params: Any, base_dir: Path) -> Any:
+    """A method's file parameters (Check path=True) found like mazes: the working directory first, then the config's
+    folder; kept absolute, so that a later resume finds them."""
+    changes = {}
+    for f in dataclasses.fields(params):
+        value = getattr(params, f.name)
+        if f.metadata["check"].path and value and not Path(value).is_absolute():
+            found = next((c for c in (Path(value), base_dir / value) if c.exists()), Path(value))
+            changes[f.name] = str(found.resolve())
+    return dataclasses.replace(params, **changes) if changes else params
 
 
 def base_method(name: str) -> str:

@@ -22,7 +22,9 @@ from typing import Any
 
 import yaml
 
+from mwurl_cli.config import Config
 from mwurl_cli.errors import MwurlError
+from mwurl_cli.plan import Task, eval_points, plan_tasks, task_key
 from mwurl_cli.results import CHECKPOINTS, CONFIG_YAML, EPISODES_CSV, EVALS_CSV, MANIFEST, write_atomic
 
 LOCK = ".owner.lock"
@@ -405,3 +407,71 @@ def leftovers(run_dir: Path) -> list[Path]:
 
 def manifest_path(run_dir: Path) -> Path:
     return Path(run_dir) / MANIFEST
+
+
+@dataclass
+class FolderRows:
+    """A results folder checked against its config: finished tasks, where each unfinished one restarts, and per
+    file the rows to keep of each unfinished task."""
+
+    finished: set[tuple[str, str, int]]
+    starts: dict[Task, Checkpoint | None]
+    keep: dict[str, dict[tuple[str, str, int], int]]
+    files: dict[str, FileRows]
+
+    def hashes_of(self, task: Task) -> dict[str, Any]:
+        """The running SHA-256 of each file's kept rows of an unfinished task, for the writer to go on with."""
+        return {name: rows.hashes[task_key(task)] for name, rows in self.files.items() if task_key(task) in rows.hashes}
+
+
+def inspect_rows(run_dir: Path, config: Config, manifest: dict[str, Any]) -> FolderRows:
+    """Account for every row of the folder: a finished task's rows must be exactly those the manifest counts, an
+    unfinished one's at least those its checkpoint covers (none without one). The first discrepancy raises
+    MwurlError naming the file, the line or the task, and what to do."""
+    plan = {task_key(t): t for t in plan_tasks(config)}
+    finished, starts, expected, digests = set(), {}, {}, {}
+    for key, task in plan.items():
+        done = manifest["tasks"].get(task.label)
+        if done is not None:
+            finished.add(key)
+            expected[key], digests[key] = done["rows"], done["sha256"]
+            continue
+        path = checkpoint_path(run_dir, task.label)
+        starts[task] = read_checkpoint(path, task.label, config.episodes) if path.is_file() else None
+        expected[key], digests[key] = (starts[task].rows, starts[task].digests) if starts[task] else ({}, {})
+    files, keep = {}, {}
+    for name in {n for rows in expected.values() for n in rows} - set(manifest["files"]):
+        raise MwurlError(
+            f"{manifest_path(run_dir)}: rows of {name} are counted but the file is not listed; the manifest was edited"
+        )
+    for name, columns in manifest["files"].items():
+        limit = {key: rows.get(name, 0) for key, rows in expected.items()}
+        path = run_dir / name
+        if not path.is_file():
+            lost = sum(limit.values())
+            if lost:
+                raise MwurlError(f"{path}: missing, but it held {lost} counted rows; restore it, or start a new run")
+            continue
+        scanned = scan_file(path, columns, set(plan), eval_points(config) if name == EVALS_CSV else None, limit)
+        if scanned.partial and manifest["status"] == "complete":
+            raise MwurlError(f"{path}: its last line is cut short in a complete run; the file was damaged")
+        for key, want in limit.items():
+            have = scanned.counts.get(key, 0)
+            if have < want or (key in finished and have != want):
+                label = plan[key].label
+                what = "the finished task wrote" if key in finished else "its checkpoint covers"
+                fix = (
+                    "restore the file, or start a new run"
+                    if key in finished
+                    else f"restore the file, or delete {checkpoint_path(run_dir, label)} to rerun that task"
+                )
+                raise MwurlError(
+                    f"{path}: {label} has {have} rows where {what} {want} (rows were lost or duplicated); {fix}"
+                )
+            if want and scanned.hashes[key].hexdigest() != digests[key].get(name):
+                raise MwurlError(
+                    f"{path}: the rows of {plan[key].label} differ from those the run wrote (their SHA-256 "
+                    "does not match); the file was edited: restore it, or start a new run"
+                )
+        files[name], keep[name] = scanned, {k: v for k, v in limit.items() if k not in finished}
+    return FolderRows(finished, starts, keep, files)

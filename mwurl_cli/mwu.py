@@ -8,6 +8,7 @@ rounds. Every function here is compiled with numba and callable from numpy code 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -81,6 +82,19 @@ def regret_bound(abs_loss_sum: float, eta: float, log_n_experts: float) -> float
 
     Takes ln N, since N = |A|^L overflows a float for mazes of a few hundred cells."""
     return eta * abs_loss_sum + log_n_experts / eta
+
+
+def eta_warnings(params: Any) -> list[tuple[str, str]]:
+    """The linear rule's theorem needs eta <= 1/2: a warning (parameter, message) for a method's params past it."""
+    if params.eta > 0.5 and params.update == "linear":
+        return [
+            (
+                "eta",
+                f"= {params.eta:g} is above 1/2, where the regret bound of the linear rule (the paper's "
+                "Theorem 1) no longer holds; update: exp keeps its bound up to 1",
+            )
+        ]
+    return []
 
 
 def softmax_rows(logw: np.ndarray) -> np.ndarray:

@@ -21,6 +21,7 @@ class Check:
     choices: tuple[str, ...] = ()
     nullable: bool = False
     section_of: str = ""  # kind "section": the sibling field naming the method whose parameters this holds
+    path: bool = False  # a file name: resolved like a maze (working directory, then the config's folder), kept absolute
 
     def describe(self) -> str:
         """The accepted values, as a phrase for messages and `mwurl methods`."""

@@ -1,7 +1,9 @@
 """matplotlib figures of a comparison; each `plot_*` draws on one Axes (ax=None makes one) and returns it.
 
-Only `mwurl compare` imports this module. It uses the non-interactive Agg backend, keeps no pyplot state between
-calls (figures are created with `Figure`, not `pyplot`), and saves in one place, `save_figure`.
+The figures draw plain data (`compare.figure_data` makes it: one `MazeFigures` per maze, one `Curve` per method
+label); this module imports neither the comparison nor the config, and a method's own figures are its own
+`FigureSpec.draw`. Only `mwurl compare` imports this module. It uses the non-interactive Agg backend, keeps no
+pyplot state between calls (figures are created with `Figure`, not `pyplot`), and saves in one place, `save_figure`.
 """
 
 from __future__ import annotations
@@ -19,8 +21,6 @@ from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from mwurl_cli import signals
-from mwurl_cli.compare import Comparison, Entry, final_returns, seed_curves, seed_evals  # noqa: E402
-from mwurl_cli.config import base_method  # noqa: E402
 from mwurl_cli.maze import CLIFF, GOAL, HOLE, START, WALL, parse_maze  # noqa: E402
 from mwurl_cli.stats import bootstrap_band, bootstrap_ci, iqm, smooth  # noqa: E402
 
@@ -30,9 +30,9 @@ STYLE = {"font.size": 9, "axes.titlesize": 10, "axes.labelsize": 9, "legend.font
 INTERVAL = "95% percentile-bootstrap CI over seeds"
 
 
-def colours(comparison: Comparison) -> dict[str, str]:
+def colours(mazes: list[Any]) -> dict[str, str]:
     """One colour per method label, the same in every figure of the comparison."""
-    labels = list(dict.fromkeys(e.label for entries in comparison.mazes.values() for e in entries))
+    labels = list(dict.fromkeys(c.label for m in mazes for c in m.curves))
     return {label: PALETTE[i % len(PALETTE)] for i, label in enumerate(labels)}
 
 
@@ -48,28 +48,29 @@ def _band(ax: Axes, x: np.ndarray, curves: np.ndarray, colour: str, label: str, 
         ax.fill_between(x, lo, hi, color=colour, alpha=0.2, lw=0)
 
 
-def plot_learning_curves(entries: list[Entry], colour: dict[str, str], *, window: int, ax: Axes | None = None) -> Axes:
+def plot_learning_curves(curves: list[Any], colour: dict[str, str], *, window: int, ax: Axes | None = None) -> Axes:
     """The maze's own return per episode, trailing mean over `window` episodes, mean and CI band across seeds."""
     ax = _axes(ax)
     rng = np.random.Generator(np.random.PCG64(1))
-    for e in entries:
-        curves = smooth(seed_curves(e), window)
-        _band(ax, np.arange(1, curves.shape[1] + 1), curves, colour[e.label], e.label, rng)
+    for c in curves:
+        smoothed = smooth(c.returns, window)
+        _band(ax, np.arange(1, smoothed.shape[1] + 1), smoothed, colour[c.label], c.label, rng)
     ax.set(xlabel="episode", ylabel=f"return (mean of last {window} episodes)", title="Return per episode")
     ax.grid(alpha=0.3)
     return ax
 
 
-def plot_exact(entries: list[Entry], colour: dict[str, str], column: str, *, ax: Axes | None = None) -> Axes:
+def plot_exact(
+    curves: list[Any], colour: dict[str, str], column: str, *, optimal: float | None = None, ax: Axes | None = None
+) -> Axes:
     """The exact `value` (with the optimum as a dashed line) or `success` probability of each method's policy."""
     ax = _axes(ax)
     rng = np.random.Generator(np.random.PCG64(2))
-    for e in entries:
-        points, curves = seed_evals(e, column)
-        _band(ax, points, curves, colour[e.label], e.label, rng)
+    for c in curves:
+        _band(ax, c.points, getattr(c, column), colour[c.label], c.label, rng)
     if column == "value":
-        points, optimal = seed_evals(entries[0], "optimal")
-        ax.axhline(optimal[0, -1], color="black", ls="--", lw=1, label="optimal")
+        if optimal is not None:
+            ax.axhline(optimal, color="black", ls="--", lw=1, label="optimal")
         ax.set(ylabel="exact value of the policy (expected return)", title="Exact value of the learned policy")
     else:
         ax.set(ylabel="P(goal within max_steps)", title="Exact success probability", ylim=(-0.02, 1.02))
@@ -78,18 +79,17 @@ def plot_exact(entries: list[Entry], colour: dict[str, str], column: str, *, ax:
     return ax
 
 
-def plot_final_performance(entries: list[Entry], colour: dict[str, str], *, ax: Axes | None = None) -> Axes:
+def plot_final_performance(curves: list[Any], colour: dict[str, str], *, ax: Axes | None = None) -> Axes:
     """IQM over seeds of the final return, with its bootstrap interval, one row per method."""
     ax = _axes(ax)
     rng = np.random.Generator(np.random.PCG64(3))
-    for i, e in enumerate(entries):
-        f = final_returns(e)
-        point = float(iqm(f))
-        lo, hi = bootstrap_ci(f, statistic=iqm, rng=rng)
+    for i, c in enumerate(curves):
+        point = float(iqm(c.finals))
+        lo, hi = bootstrap_ci(c.finals, statistic=iqm, rng=rng)
         if np.isfinite(lo):
-            ax.plot([lo, hi], [i, i], color=colour[e.label], lw=6, alpha=0.45, solid_capstyle="butt")
-        ax.plot([point], [i], "o", color=colour[e.label], ms=6)
-    ax.set_yticks(range(len(entries)), [e.label for e in entries])
+            ax.plot([lo, hi], [i, i], color=colour[c.label], lw=6, alpha=0.45, solid_capstyle="butt")
+        ax.plot([point], [i], "o", color=colour[c.label], ms=6)
+    ax.set_yticks(range(len(curves)), [c.label for c in curves])
     ax.invert_yaxis()
     ax.set(xlabel="final return (IQM, last 10% of episodes)", title="Final performance (IQM, 95% CI)")
     ax.grid(alpha=0.3, axis="x")
@@ -148,53 +148,6 @@ def plot_policy(maze_text: str, policy: dict[str, np.ndarray], *, title: str, ax
     return ax
 
 
-def plot_regret(experts: dict[str, np.ndarray], *, ax: Axes | None = None) -> Axes:
-    """policy-experts' cumulative regret against the best policy in hindsight and the theorem's bound, per seed."""
-    ax = _axes(ax)
-    for i, seed in enumerate(np.unique(experts["seed"])):
-        sel = experts["seed"] == seed
-        rounds = experts["round"][sel]
-        ax.plot(rounds, experts["regret"][sel], color=PALETTE[0], lw=1, alpha=0.8, label="regret" if i == 0 else None)
-        ax.plot(
-            rounds,
-            experts["bound"][sel],
-            color=PALETTE[1],
-            lw=1,
-            ls="--",
-            alpha=0.8,
-            label="bound: eta sum|m(i*)| + ln N / eta" if i == 0 else None,
-        )
-    ax.set(xlabel="round", ylabel="cumulative loss difference", title="policy-experts: regret vs the theorem's bound")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="upper left")
-    return ax
-
-
-def plot_strategy_weights(feedback: dict[str, np.ndarray], *, ax: Axes | None = None) -> Axes:
-    """reward-experts' normalized strategy weights after each round (mean over seeds) and the ratings given."""
-    ax = _axes(ax)
-    rounds = np.unique(feedback["round"])
-    for k, name in enumerate(dict.fromkeys(feedback["strategy"].tolist())):
-        sel = feedback["strategy"] == name
-        mean = [feedback["weight_after"][sel & (feedback["round"] == r)].mean() for r in rounds]
-        ax.plot(rounds, mean, color=PALETTE[k % len(PALETTE)], lw=1.5, label=f"weight of {name}")
-    twin = ax.twinx()
-    first = feedback["strategy"] == feedback["strategy"][0]
-    twin.scatter(feedback["round"][first], feedback["rating"][first], s=8, color="grey", alpha=0.6, label="rating H")
-    twin.set(ylabel="rating H", ylim=(-1.1, 1.1))
-    ax.set(
-        xlabel="round",
-        ylabel="normalized weight (mean over seeds)",
-        ylim=(-0.02, 1.02),
-        title="reward-experts: strategy weights and ratings",
-    )
-    lines, labels = ax.get_legend_handles_labels()
-    more, more_labels = twin.get_legend_handles_labels()
-    ax.legend(lines + more, labels + more_labels, loc="center right")
-    ax.grid(alpha=0.3)
-    return ax
-
-
 def save_figure(fig: Figure, path: Path) -> Path:
     """Write a figure; the one place where figures are saved (and where a Ctrl-C stops the drawing)."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -203,51 +156,43 @@ def save_figure(fig: Figure, path: Path) -> Path:
     return path
 
 
-def _select(table: dict[str, np.ndarray], entry: Entry) -> dict[str, np.ndarray]:
-    mask = (table["maze"] == entry.maze) & (table["method"] == entry.method) & np.isin(table["seed"], entry.seeds)
-    return {k: v[mask] for k, v in table.items()}
-
-
-def draw_comparison(comparison: Comparison, rows: list[dict[str, Any]], folder: Path, fmt: str) -> list[Path]:
-    """Every figure of a comparison, one set per maze; returns the files written."""
+def draw_comparison(mazes: list[Any], folder: Path, fmt: str) -> list[Path]:
+    """Every figure of a comparison, one set per maze (see `compare.figure_data`); returns the files written."""
     import matplotlib.pyplot as plt  # only for the style context; figures are not registered with pyplot
 
-    colour = colours(comparison)
+    colour = colours(mazes)
     paths = []
     with plt.rc_context(STYLE):
-        for maze, entries in comparison.mazes.items():
-            n = sorted({len(e.seeds) for e in entries})
-            seeds = f"{n[0]} seeds" if len(n) == 1 else f"{n[0]}-{n[-1]} seeds"
-            episodes = seed_curves(entries[0]).shape[1]
-            window = max(1, episodes // 50)
-            fig = Figure(figsize=(11, 7.5), layout="constrained")
-            (a, b), (c, d) = fig.subplots(2, 2)
-            plot_learning_curves(entries, colour, window=window, ax=a)
-            plot_exact(entries, colour, "value", ax=b)
-            plot_exact(entries, colour, "success", ax=c)
-            plot_final_performance(entries, colour, ax=d)
-            handles, labels = b.get_legend_handles_labels()
-            fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 8))
-            fig.suptitle(f"{maze}: {seeds}; lines are means, bands and bars the {INTERVAL}")
-            paths.append(save_figure(fig, folder / f"{maze}-learning.{fmt}"))
-            paths += _policy_figure(entries, maze, folder, fmt)
-            for e in entries:
-                if base_method(e.method) == "policy-experts" and "experts.csv" in e.run.extras:
+        for m in mazes:
+            paths.append(save_figure(_learning_figure(m, colour), folder / f"{m.maze}-learning.{fmt}"))
+            paths += _policy_figure(m, folder, fmt)
+            for c in m.curves:
+                for spec, table in c.figures:
                     fig = Figure(figsize=(6, 4), layout="constrained")
-                    ax = plot_regret(_select(e.run.extras["experts.csv"], e), ax=fig.subplots())
-                    ax.set_title(f"{maze}, {e.label}: regret vs bound ({len(e.seeds)} seeds, one line each)")
-                    paths.append(save_figure(fig, folder / f"{maze}-{_slug(e.label)}-regret.{fmt}"))
-                if base_method(e.method) == "reward-experts" and "feedback.csv" in e.run.extras:
-                    fig = Figure(figsize=(6, 4), layout="constrained")
-                    ax = plot_strategy_weights(_select(e.run.extras["feedback.csv"], e), ax=fig.subplots())
-                    ax.set_title(f"{maze}, {e.label}: strategy weights ({len(e.seeds)} seeds) and ratings")
-                    paths.append(save_figure(fig, folder / f"{maze}-{_slug(e.label)}-weights.{fmt}"))
+                    ax = fig.subplots()
+                    spec.draw(table, ax, PALETTE)
+                    ax.set_title(f"{m.maze}, {c.label}: {spec.title} ({len(c.finals)} seeds)")
+                    paths.append(save_figure(fig, folder / f"{m.maze}-{_slug(c.label)}-{spec.suffix}.{fmt}"))
     return paths
 
 
-def _policy_figure(entries: list[Entry], maze: str, folder: Path, fmt: str) -> list[Path]:
-    shown = [e for e in entries if "policies.csv" in e.run.extras and e.run.maze_text(maze)]
-    if not shown:
+def _learning_figure(m: Any, colour: dict[str, str]) -> Figure:
+    window = max(1, m.curves[0].returns.shape[1] // 50)
+    fig = Figure(figsize=(11, 7.5), layout="constrained")
+    (a, b), (c, d) = fig.subplots(2, 2)
+    plot_learning_curves(m.curves, colour, window=window, ax=a)
+    plot_exact(m.curves, colour, "value", optimal=m.optimal, ax=b)
+    plot_exact(m.curves, colour, "success", ax=c)
+    plot_final_performance(m.curves, colour, ax=d)
+    handles, labels = b.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 8))
+    fig.suptitle(f"{m.maze}: {m.seeds}; lines are means, bands and bars the {INTERVAL}")
+    return fig
+
+
+def _policy_figure(m: Any, folder: Path, fmt: str) -> list[Path]:
+    shown = [c for c in m.curves if c.policy is not None]
+    if not shown or not m.maze_text:
         return []
     cols = min(3, len(shown))
     rows = -(-len(shown) // cols)
@@ -255,15 +200,12 @@ def _policy_figure(entries: list[Entry], maze: str, folder: Path, fmt: str) -> l
     axes = np.atleast_1d(fig.subplots(rows, cols)).ravel()
     for ax in axes[len(shown) :]:
         ax.set_axis_off()
-    for ax, e in zip(axes, shown, strict=False):
-        policies = e.run.extras["policies.csv"]
-        seed = e.seeds[0]
-        mask = (policies["maze"] == maze) & (policies["method"] == e.method) & (policies["seed"] == seed)
-        plot_policy(
-            e.run.maze_text(maze), {k: v[mask] for k, v in policies.items()}, title=f"{e.label} (seed {seed})", ax=ax
-        )
-    fig.suptitle(f"{maze}: final policies (arrow: most probable action, length: its probability) on exact state values")
-    return [save_figure(fig, folder / f"{maze}-policies.{fmt}")]
+    for ax, c in zip(axes, shown, strict=False):
+        plot_policy(m.maze_text, c.policy, title=f"{c.label} (seed {c.policy_seed})", ax=ax)
+    fig.suptitle(
+        f"{m.maze}: final policies (arrow: most probable action, length: its probability) on exact state values"
+    )
+    return [save_figure(fig, folder / f"{m.maze}-policies.{fmt}")]
 
 
 def _slug(label: str) -> str:

@@ -21,13 +21,13 @@ from typing import Any
 from mwurl_cli import signals
 from mwurl_cli.errors import MwurlError
 
-#: work(job, emit) runs one job in a worker; emit(kind, payload) sends an event to the main process.
-Work = Callable[[Any, Callable[[str, Any], None]], None]
+#: work(job, emit) runs one job in a worker; emit(event) sends an event (any picklable object) to the main process.
+Work = Callable[[Any, Callable[[Any], None]], None]
 
 
-def run_pool(work: Work, jobs: list[Any], n_workers: int, handle: Callable[[int, str, Any], None]) -> None:
-    """Run `work(jobs[i], emit)` for every i in `n_workers` processes; `handle(i, kind, payload)` gets each event
-    in the main process, and a job ends with its ("done", ...) event. Stops between events on a signal."""
+def run_pool(work: Work, jobs: list[Any], n_workers: int, handle: Callable[[int, Any], None]) -> None:
+    """Run `work(jobs[i], emit)` for every i in `n_workers` processes; `handle(i, event)` gets each event in the
+    main process, in the order the job emitted them. Stops between events on a signal."""
     ctx = multiprocessing.get_context("spawn")
     workers: dict[Connection, tuple[Any, int | None]] = {}
     upcoming = iter(range(len(jobs)))
@@ -50,7 +50,7 @@ def run_pool(work: Work, jobs: list[Any], n_workers: int, handle: Callable[[int,
         _stop(workers)
 
 
-def _serve_events(workers: dict, upcoming: Any, jobs: list[Any], handle: Callable[[int, str, Any], None]) -> None:
+def _serve_events(workers: dict, upcoming: Any, jobs: list[Any], handle: Callable[[int, Any], None]) -> None:
     """Pass each worker's events on until every job is done; a worker that ended early is an error."""
     while any(index is not None for _, index in workers.values()):
         signals.check()
@@ -68,9 +68,10 @@ def _serve_events(workers: dict, upcoming: Any, jobs: list[Any], handle: Callabl
                 raise MwurlError(payload)
             if kind == "crash":
                 raise RuntimeError(f"a worker process failed:\n{payload}")
-            handle(index, kind, payload)
-            if kind == "done":
+            if kind == "end":
                 _hand_out(conn, workers, upcoming, jobs)
+            else:
+                handle(index, payload)
 
 
 def _hand_out(conn: Connection, workers: dict, upcoming: Any, jobs: list[Any]) -> None:
@@ -107,7 +108,8 @@ def _serve(conn: Connection, work: Work, parent: int) -> None:
             return
         try:
             try:
-                work(job, lambda kind, payload: conn.send((kind, payload)))
+                work(job, lambda event: conn.send(("event", event)))
+                conn.send(("end", None))
             except MwurlError as e:
                 conn.send(("error", str(e)))
                 return

@@ -27,10 +27,20 @@ EPISODES_CSV, EVALS_CSV, MANIFEST, CONFIG_YAML, SUMMARY_CSV = (
 KEY_COLUMNS = ("method", "maze", "seed", "episode")
 EPISODE_COLUMNS = (*KEY_COLUMNS, "return", "discounted_return", "steps", "goal")
 EVAL_COLUMNS = (*KEY_COLUMNS, "value", "success", "optimal", "gap", "stationary")
-INTEGER_COLUMNS = ("seed", "episode", "steps", "goal", "round", "state", "row", "col")
-TEXT_COLUMNS = ("method", "maze", "metric", "strategy", "time")
-OPTIONAL_COLUMNS = ("rating",)  # may be empty: a skipped round
 POLICY_COLUMNS = ("state", "row", "col", "value", "up", "right", "down", "left")
+#: The kinds of the columns every results folder has ("int", "float", "text", or "optional": a number that may be
+#: empty); a method declares those of its own logs (MethodSpec.logs), and any other column is a float.
+KINDS = {
+    "method": "text",
+    "maze": "text",
+    "seed": "int",
+    "episode": "int",
+    "steps": "int",
+    "goal": "int",
+    "state": "int",
+    "row": "int",
+    "col": "int",
+}
 CHECKPOINTS = "checkpoints"
 
 
@@ -170,8 +180,11 @@ class CsvLog:
         self._file.close()
 
 
-def read_csv(path: Path, columns: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
-    """Load a results CSV into one array per column (all columns, or the header must begin with `columns`).
+def read_csv(
+    path: Path, columns: tuple[str, ...] | None = None, kinds: Mapping[str, str] | None = None
+) -> dict[str, np.ndarray]:
+    """Load a results CSV into one array per column (all columns, or the header must begin with `columns`), each of
+    its kind (`kinds` for a method's columns, see KINDS).
 
     A missing, truncated or edited file raises MwurlError naming the file and line.
     """
@@ -194,24 +207,25 @@ def read_csv(path: Path, columns: tuple[str, ...] | None = None) -> dict[str, np
         raise MwurlError(f"{path}: not a readable CSV file ({e})") from None
     data: dict[str, np.ndarray] = {}
     for name, column in zip(header, zip(*rows, strict=True) if rows else [()] * len(header), strict=True):
-        data[name] = _column(path, name, column)
+        data[name] = _column(path, name, column, {**KINDS, **(kinds or {})}.get(name, "float"))
     return data
 
 
-def _column(path: Path, name: str, column: tuple[str, ...]) -> np.ndarray:
+def _column(path: Path, name: str, column: tuple[str, ...], kind: str) -> np.ndarray:
     """One column's values as an array; a value that is not of its column's kind raises MwurlError at its line."""
-    if name in TEXT_COLUMNS:
+    if kind == "text":
         return np.array(column, dtype=object)
-    dtype = np.int64 if name in INTEGER_COLUMNS else np.float64
+    dtype = np.int64 if kind == "int" else np.float64
+    optional = kind == "optional"
     text = np.array(column, dtype=str)
-    if name in OPTIONAL_COLUMNS:
+    if optional:
         text[text == ""] = "nan"
     try:  # numpy's parser, in C, takes what int() and float() take; the loop below names the line of a bad value
         values = text.astype(dtype) if len(text) else np.zeros(0, dtype)
     except (ValueError, OverflowError):
         pass
     else:
-        if dtype is np.int64 or name in OPTIONAL_COLUMNS:
+        if dtype is np.int64 or optional:
             return values
         bad = np.flatnonzero(~np.isfinite(values))
         if not len(bad):
@@ -224,7 +238,7 @@ def _column(path: Path, name: str, column: tuple[str, ...]) -> np.ndarray:
     values = []
     for j, value in enumerate(column):
         try:
-            values.append(dtype(convert(float("nan") if value == "" and name in OPTIONAL_COLUMNS else value)))
+            values.append(dtype(convert(float("nan") if value == "" and optional else value)))
         except (ValueError, OverflowError):
             kind = "an integer" if convert is int else "a number"
             raise MwurlError(f"{path}:{j + 2}: column {name!r} holds {value!r}, not {kind}") from None
@@ -247,12 +261,12 @@ class LazyCsvs(Mapping):
     """The method-specific CSVs of a folder by file name, each read (by `read_csv`) when first looked up: a
     comparison reads only what it draws, not the diagnostics of every episode."""
 
-    def __init__(self, paths: dict[str, Path]):
-        self._paths, self._data = paths, {}
+    def __init__(self, paths: dict[str, Path], kinds: Mapping[str, Mapping[str, str]]):
+        self._paths, self._kinds, self._data = paths, kinds, {}
 
     def __getitem__(self, name: str) -> dict[str, np.ndarray]:
         if name not in self._data:
-            self._data[name] = read_csv(self._paths[name])
+            self._data[name] = read_csv(self._paths[name], kinds=self._kinds.get(name))
         return self._data[name]
 
     def __contains__(self, name: object) -> bool:
@@ -282,8 +296,10 @@ class RunData:
         return path.read_text(encoding="utf-8") if path.is_file() else None
 
 
-def load_run(run_dir: Path) -> RunData:
-    """Load a finished or interrupted results folder; anything missing or corrupt raises MwurlError with its place."""
+def load_run(run_dir: Path, kinds: Mapping[str, Mapping[str, str]] | None = None) -> RunData:
+    """Load a finished or interrupted results folder; anything missing or corrupt raises MwurlError with its place.
+
+    `kinds`: the column kinds of the methods' logs by file name (methods.column_kinds())."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise MwurlError(f"{run_dir}: {'not a folder' if run_dir.exists() else 'no such results folder'}")
@@ -304,7 +320,8 @@ def load_run(run_dir: Path) -> RunData:
             name: run_dir / name
             for name in names
             if name not in (EPISODES_CSV, EVALS_CSV, SUMMARY_CSV) and (run_dir / name).is_file()
-        }
+        },
+        kinds or {},
     )
     return RunData(
         run_dir,

@@ -20,7 +20,7 @@ weight when you are satisfied (H > 0) and lose it when you are not (H < 0); thos
 opposite. The agent is then trained for a few more episodes on the new mix of strategies, and you rate again.
   a number in [-1, 1]   your rating: -1 completely unsatisfied, 0 indifferent, 1 completely satisfied
   s                     skip this round: no weight changes
-  q  (or Ctrl-D)        save the session and quit; `mwurl run --resume FOLDER` continues exactly here
+  q  (or Ctrl-D)        save the session and quit; `mwurl resume FOLDER` continues exactly here
   Ctrl-C                the same, at any moment
 """
 

@@ -15,8 +15,9 @@ from matplotlib.figure import Figure
 from typer.testing import CliRunner
 
 from mwurl_cli.cli import app
-from mwurl_cli.compare import collect, compare_runs
+from mwurl_cli.compare import collect, compare_runs, figure_data
 from mwurl_cli.config import load_config
+from mwurl_cli.methods import column_kinds
 from mwurl_cli.plots import colours, plot_exact, plot_learning_curves
 from mwurl_cli.results import load_run
 from mwurl_cli.runner import run_experiment
@@ -83,30 +84,35 @@ def test_summary_equals_a_recomputation_from_the_csvs(run_dir):
 
 
 def test_plotted_lines_are_the_csv_means(run_dir):
-    comparison = collect([load_run(run_dir)])
-    entries = comparison.mazes["open5"]
-    ax = plot_exact(entries, colours(comparison), "value", ax=Figure().subplots())
+    mazes = figure_data(collect([load_run(run_dir, column_kinds())]))
+    (open5,) = [m for m in mazes if m.maze == "open5"]
+    ax = plot_exact(open5.curves, colours(mazes), "value", optimal=open5.optimal, ax=Figure().subplots())
+    lines = {line.get_label(): line for line in ax.get_lines()}
+    assert set(lines) == {*(c.label for c in open5.curves), "optimal"} and len(open5.curves) >= 3
     evals = table(run_dir / "evals.csv")
-    for line, entry in zip(ax.get_lines(), entries, strict=False):
-        assert line.get_label() == entry.label
-        points = sorted({int(r["episode"]) for r in evals})
+    points = sorted({int(r["episode"]) for r in evals})
+    for curve in open5.curves:
+        line = lines[curve.label]
         means = [
             np.mean(
                 [
                     float(r["value"])
                     for r in evals
-                    if r["maze"] == "open5" and r["method"] == entry.method and int(r["episode"]) == p
+                    if r["maze"] == "open5" and r["method"] == curve.label and int(r["episode"]) == p
                 ]
             )
             for p in points
         ]
         np.testing.assert_allclose(line.get_xdata(), points)
         np.testing.assert_allclose(line.get_ydata(), means, atol=1e-12)
-    ax = plot_learning_curves(entries, colours(comparison), window=1, ax=Figure().subplots())
+    optimal = {float(r["optimal"]) for r in evals if r["maze"] == "open5"}
+    assert len(optimal) == 1 and lines["optimal"].get_ydata()[0] == optimal.pop()
+    ax = plot_learning_curves(open5.curves, colours(mazes), window=1, ax=Figure().subplots())
     episodes = table(run_dir / "episodes.csv")
     q = [float(r["return"]) for r in episodes if r["maze"] == "open5" and r["method"] == "q-learning"]
     by_episode = np.array(q).reshape(3, 60)  # seeds in order, episodes in order (one worker)
-    np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), by_episode.mean(axis=0), atol=1e-12)
+    q_line = next(line for line in ax.get_lines() if line.get_label() == "q-learning")
+    np.testing.assert_allclose(q_line.get_ydata(), by_episode.mean(axis=0), atol=1e-12)
 
 
 def test_compare_a_folder_writes_figures_and_changes_no_row(run_dir):

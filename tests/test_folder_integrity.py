@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 from interruptions import files
 from typer.testing import CliRunner
 
-from mwurl_cli import runner
+from mwurl_cli import runner, task_loop
 from mwurl_cli.cli import app
 from mwurl_cli.config import load_config
 from mwurl_cli.feedback import parse_rating
@@ -74,13 +74,13 @@ def made(tmp_path_factory):
         if seen[0] > 1000:
             raise KeyboardInterrupt
 
-    saved = runner.CHECKPOINT_SECONDS
-    runner.CHECKPOINT_SECONDS = 0.0  # a checkpoint after every chunk; tests/test_interruptions.py runs the default
+    saved = task_loop.CHECKPOINT_SECONDS
+    task_loop.CHECKPOINT_SECONDS = 0.0  # a checkpoint after every chunk; tests/test_interruptions.py runs the default
     try:
         with pytest.raises(Interrupted) as e:
             run_experiment(load_config(config), base / "stopped", jobs=1, progress=stop)
     finally:
-        runner.CHECKPOINT_SECONDS = saved
+        task_loop.CHECKPOINT_SECONDS = saved
     assert list((e.value.run_dir / "checkpoints").glob("*.ckpt"))
     return config, whole, e.value.run_dir
 
@@ -180,7 +180,7 @@ methods: {{grid-experts: {{}}}}
     labels = [t.label for t in plan_tasks(load_config(config))]
     assert checkpoint_path(tmp_path, labels[0]) != checkpoint_path(tmp_path, labels[1])
     whole = run_experiment(load_config(config), tmp_path / "whole", jobs=1).run_dir
-    monkeypatch.setattr(runner, "CHECKPOINT_SECONDS", 0.0)
+    monkeypatch.setattr(task_loop, "CHECKPOINT_SECONDS", 0.0)
     seen = [0]
 
     def stop(task, kind, n):  # inside the first maze's task; the second has not started
@@ -341,7 +341,7 @@ def test_a_full_disk_stops_the_run_with_one_line_and_resume_is_exact(made, tmp_p
 
     monkeypatch.setattr(CsvLog, "append", full)
     result = cli("run", config, "--out", tmp_path / "out", "--jobs", "1")
-    line = refused(result, "cannot write (No space left on device)", "resume with: mwurl run --resume")
+    line = refused(result, "cannot write (No space left on device)", "resume with: mwurl resume")
     (run_dir,) = list((tmp_path / "out").iterdir())
     assert str(run_dir) in line
     assert json.loads((run_dir / "manifest.json").read_text())["status"] == "interrupted"

@@ -138,7 +138,7 @@ def test_a_second_ctrl_c_stops_at_once_and_the_run_stays_resumable(tmp_path):
     _, err = proc.communicate(timeout=30)
     assert time.time() - sent < 2.0
     assert proc.returncode == 130, err
-    assert "Traceback" not in err and "resume with: mwurl run --resume" in err
+    assert "Traceback" not in err and "resume with: mwurl resume" in err
     run_dir = folder_of(tmp_path / "out")
     assert json.loads((run_dir / "manifest.json").read_text())["status"] == "interrupted"
     wait_for(lambda: not _alive_in_session(proc.pid), 2.0)
@@ -213,10 +213,7 @@ def test_check_a_sound_an_interrupted_and_a_damaged_folder(tmp_path):
         run_experiment(load_config(config), tmp_path / "b", jobs=1, progress=stop)
     result = CliRunner().invoke(app, ["check", str(e.value.run_dir)])
     assert result.exit_code == 1, result.output
-    assert (
-        "3 of 6 runs finished" in result.output
-        and f"resume with: mwurl run --resume {e.value.run_dir}" in result.output
-    )
+    assert "3 of 6 runs finished" in result.output and f"resume with: mwurl resume {e.value.run_dir}" in result.output
 
     lines = (sound / "evals.csv").read_text().splitlines(keepends=True)
     (sound / "evals.csv").write_text("".join([*lines[:5], lines[4], *lines[5:]]))  # one row twice

@@ -58,7 +58,7 @@ def test_same_seed_same_rows(name):
     outs = []
     for _ in range(2):
         method = spec.build(OPEN5, spec.params(**LEARNING[name]), Setting(1.0, 100, 40), np.random.SeedSequence([9, 2]))
-        outs.append((method.run_episodes(0, 40), method.policy(), getattr(method, "drain_logs", dict)()))
+        outs.append((method.run_episodes(0, 40), method.policy(), method.drain_logs()))
     for key in outs[0][0]:
         np.testing.assert_array_equal(outs[0][0][key], outs[1][0][key])
     np.testing.assert_array_equal(outs[0][1], outs[1][1])
@@ -76,7 +76,7 @@ def test_rows_do_not_depend_on_how_a_run_is_cut_into_calls(name):
         for count in cuts:
             outs.append(method.run_episodes(first, count))
             first += count
-            for file, (_, rows) in getattr(method, "drain_logs", dict)().items():
+            for file, rows in method.drain_logs().items():
                 logs.setdefault(file, []).extend(rows)
         results.append(({k: np.concatenate([o[k] for o in outs]) for k in outs[0]}, method.policy(), logs))
     (one, pol1, logs1), (many, pol2, logs2) = results
@@ -115,25 +115,30 @@ def test_every_kernel_runs_without_jit_and_gives_the_same_numbers():
             np.testing.assert_allclose(plain[name][key], jit[name][key], rtol=0, atol=1e-12, err_msg=f"{name} {key}")
 
 
-@pytest.mark.parametrize("name", sorted(REGISTRY))
-def test_config_of_each_method_runs_through_the_cli(name, tmp_path):
-    config = ROOT / "configs" / f"{name}.yaml"
+@pytest.mark.parametrize("config", sorted(p.name for p in (ROOT / "configs").glob("*.yaml")))
+def test_every_bundled_config_runs_through_the_cli(config, tmp_path):
+    args = ["--feedback", "oracle"] if config == "human-feedback.yaml" else []  # no person in CI
     result = CliRunner().invoke(
-        app, ["run", str(config), "--out", str(tmp_path), "--seeds", "2", "--episodes", "60", "--jobs", "1"]
+        app,
+        ["run", str(ROOT / "configs" / config), "--out", str(tmp_path), "--seeds", "2", "--episodes", "60", *args],
     )
     assert result.exit_code == 0, result.output
     run_dir = next(tmp_path.iterdir())
-    (row,) = list(csv.DictReader(open(run_dir / "summary.csv")))
-    assert row["method"] == name and row["seeds"] == "2"
+    rows = list(csv.DictReader(open(run_dir / "summary.csv")))
+    assert rows and all(row["seeds"] == "2" for row in rows)
 
 
-def test_all_five_methods_into_one_results_folder(tmp_path):
-    result = CliRunner().invoke(
-        app,
-        ["run", str(ROOT / "configs" / "all-methods.yaml"), "--out", str(tmp_path), "--episodes", "40", "--seeds", "2"],
+def test_every_method_into_one_results_folder(tmp_path):
+    """Every registered method, with the parameters it learns with, side by side in one folder."""
+    methods = "".join(f"  {name}: {json.dumps(params)}\n" for name, params in LEARNING.items())
+    config = tmp_path / "every.yaml"
+    config.write_text(
+        f"name: every\nmazes: [{ROOT / 'mazes' / 'tiny.txt'}, {ROOT / 'mazes' / 'open5.txt'}]\n"
+        f"rewards: {{step: -1, goal: 0, hole: -10}}\nepisodes: 40\nmax_steps: 50\nseeds: 2\nmethods:\n{methods}"
     )
+    result = CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "out")])
     assert result.exit_code == 0, result.output
-    (run_dir,) = list(tmp_path.iterdir())
+    (run_dir,) = list((tmp_path / "out").iterdir())
     rows = list(csv.DictReader(open(run_dir / "summary.csv")))
     assert {r["method"] for r in rows} == set(REGISTRY) and len(rows) == 2 * len(REGISTRY)
     for extra in ("experts.csv", "feedback.csv", "diagnostics.csv"):

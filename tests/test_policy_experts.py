@@ -45,7 +45,7 @@ def test_enumerated_exponential_weights_factorize_exactly():
 def test_regret_never_exceeds_the_bound(update, form, signal):
     agent = make(update=update, form=form, signal=signal, eta=0.4, n=3)
     agent.run_episodes(0, 80)
-    rows = agent.drain_logs()["experts.csv"][1]
+    rows = agent.drain_logs()["experts.csv"]
     regret = np.array([r[5] for r in rows])
     bound = np.array([r[6] for r in rows])
     assert len(rows) == agent.rounds >= 80
@@ -106,7 +106,7 @@ def test_factored_form_runs_on_a_maze_with_far_more_policies_than_floats():
     agent = make(mdp, max_steps=200, update="exp", eta=0.2, signal="q-star")
     assert agent.form == "factored" and agent.log_n_experts > 1000  # N = 4^1393: far beyond a float
     agent.run_episodes(0, 3)
-    rows = agent.drain_logs()["experts.csv"][1]
+    rows = agent.drain_logs()["experts.csv"]
     assert all(np.isfinite(r[6]) and r[5] <= r[6] for r in rows)
     with pytest.raises(MwurlError, match=r"policy-experts would enumerate 4\^\d+ = [\d.]+e\+\d+ policies"):
         make(mdp, update="linear")
@@ -122,7 +122,7 @@ def test_compiled_factored_kernel_equals_the_general_round_loop(signal):
         agent = make(mdp, max_steps=60, update="exp", form="factored", signal=signal, eta=0.4, n=4)
         agent.compiled = compiled
         out = agent.run_episodes(0, 200)
-        runs.append((out, agent.drain_logs()["experts.csv"][1], agent.G.copy()))
+        runs.append((out, agent.drain_logs()["experts.csv"], agent.G.copy()))
     (a, rows_a, g_a), (b, rows_b, g_b) = runs
     np.testing.assert_array_equal(a["steps"], b["steps"])
     np.testing.assert_array_equal(a["return"], b["return"])
@@ -149,7 +149,7 @@ def test_same_seed_same_rounds():
 def test_long_runs_keep_weights_finite_and_losses_in_range(eta, n, seed, rule, signal):
     agent = make(update=rule, form="enumerate", eta=eta, n=n, signal=signal, seed=seed)
     agent.run_episodes(0, 60)
-    rows = agent.drain_logs()["experts.csv"][1]
+    rows = agent.drain_logs()["experts.csv"]
     assert np.isfinite(agent.logw).all()
     np.testing.assert_allclose(agent.policy().sum(axis=1), 1.0)
     assert all(abs(r[3]) <= 1 + 1e-12 and abs(r[4]) <= 1 + 1e-12 for r in rows)

@@ -14,7 +14,7 @@ import pytest
 from conftest import ROOT, mwurl_command, write
 from typer.testing import CliRunner
 
-from mwurl_cli import runner
+from mwurl_cli import task_loop
 from mwurl_cli.cli import app
 from mwurl_cli.config import load_config
 from mwurl_cli.errors import MwurlError
@@ -58,7 +58,7 @@ def test_reruns_and_jobs_give_byte_identical_csvs(reference, tmp_path):
 
 def test_in_process_interrupt_then_resume_is_exact(reference, tmp_path, monkeypatch):
     config, ref = reference
-    monkeypatch.setattr(runner, "CHECKPOINT_SECONDS", 0.0)
+    monkeypatch.setattr(task_loop, "CHECKPOINT_SECONDS", 0.0)
     seen = [0]
 
     def stop_after(task, kind, n):
@@ -106,7 +106,7 @@ def test_stopped_subprocess_resumes_to_the_uninterrupted_rows(reference, tmp_pat
     assert proc.returncode != 0, "the run finished before the signal: make CONFIG longer"
     if how in ("SIGINT", "SIGTERM"):
         assert proc.returncode == (130 if how == "SIGINT" else 143), err
-        assert "Traceback" not in err and f"resume with: mwurl run --resume {run_dir}" in err
+        assert "Traceback" not in err and f"resume with: mwurl resume {run_dir}" in err
         assert json.loads((run_dir / "manifest.json").read_text())["status"] == "interrupted"
     else:
         assert proc.returncode == -signal.SIGKILL
@@ -141,8 +141,8 @@ def test_a_long_stretch_between_evaluations_checkpoints_inside_and_resumes_exact
         CONFIG.replace("eval_every: 50", "eval_every: 2000").replace("episodes: 2000", "episodes: 300"),
     )
     whole = run_experiment(load_config(config), tmp_path / "whole", jobs=1).run_dir
-    monkeypatch.setattr(runner, "CHUNK_SECONDS", 0.0)  # one episode per call
-    monkeypatch.setattr(runner, "CHECKPOINT_SECONDS", 0.0)
+    monkeypatch.setattr(task_loop, "CHUNK_SECONDS", 0.0)  # one episode per call
+    monkeypatch.setattr(task_loop, "CHECKPOINT_SECONDS", 0.0)
     cut = run_experiment(load_config(config), tmp_path / "cut", jobs=1).run_dir
     assert files(cut) == files(whole)
     seen = [0]

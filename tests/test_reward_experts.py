@@ -43,7 +43,7 @@ class Always:
 def make(perturbation=1e-3, source=None, **params):
     mdp = build_mdp(parse_maze("S...\n....\n...G\n"), rewards=Rewards(step=-1, goal=0))
     params = RewardExpertsParams(perturbation=perturbation, feedback_every=5, **params)
-    return RewardExperts(mdp, params, Setting(1.0, 50, 100), np.random.SeedSequence([0, 0]), feedback=source)
+    return RewardExperts(mdp, params, Setting(1.0, 50, 100), np.random.SeedSequence([0, 0]), rater=source)
 
 
 def test_equal_weights_deadlock_and_the_perturbation_breaks_it():
@@ -148,7 +148,7 @@ def test_long_runs_keep_weights_finite_and_losses_in_range(eta, ratings, rule):
 
     agent = make(source=Scripted(), eta=eta, update=rule, strategies=(("task", 1.0), ("progress", 1.0), ("bump", 2.0)))
     agent.run_episodes(0, 200)
-    rows = agent.drain_logs()["feedback.csv"][1]
+    rows = agent.drain_logs()["feedback.csv"]
     assert np.isfinite(agent.logw).all() and len(rows) == 3 * 40
     assert all(abs(r[4]) <= 1 and 0 < r[5] < 1 and 0 < r[6] < 1 for r in rows)
     np.testing.assert_allclose(sum(r[6] for r in rows[-3:]), 1.0)

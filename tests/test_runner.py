@@ -11,6 +11,7 @@ import yaml
 
 from mwurl_cli.config import load_config
 from mwurl_cli.errors import MwurlError
+from mwurl_cli.methods import column_kinds
 from mwurl_cli.results import create_run_dir, read_csv
 from mwurl_cli.runner import eval_points, run_experiment
 
@@ -128,7 +129,7 @@ def test_values_read_back_exactly(tmp_path):
     rating = [repr(v) for v in values]
     rating[2] = ""  # a skipped round
     path.write_text("round,rating,loss\n" + "".join(f"{i + 1},{rating[i]},{v!r}\n" for i, v in enumerate(values)))
-    data = read_csv(path)
+    data = read_csv(path, kinds=column_kinds()["feedback.csv"])  # the kinds reward-experts declares
     assert data["round"].dtype == np.int64 and data["round"].tolist() == [1, 2, 3, 4, 5, 6]
     np.testing.assert_array_equal(data["loss"].view(np.int64), np.array(values).view(np.int64))
     assert np.isnan(data["rating"][2]) and data["rating"][3] == values[3]

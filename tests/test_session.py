@@ -62,7 +62,7 @@ def test_a_person_rates_quits_resumes_and_the_session_replays(tmp_path):
         child.expect(PROMPT)
     assert child.match.group(1) == "6"
     child.sendline("q")
-    child.expect("session saved in (.*); continue it with: mwurl run --resume")
+    child.expect("session saved in (.*); continue it with: mwurl resume")
     child.expect(pexpect.EOF)
     child.close()
     assert child.exitstatus == 0
@@ -81,7 +81,7 @@ def test_a_person_rates_quits_resumes_and_the_session_replays(tmp_path):
     child.expect(pexpect.EOF)
     child.close()
     assert ratings_of(run_dir) == accepted
-    child = spawn("run", "--resume", str(run_dir))
+    child = spawn("resume", str(run_dir))  # the command the line names; run --resume above
     for r in range(7, 21):
         child.expect(PROMPT)
         assert child.match.group(1) == str(r)
@@ -149,7 +149,7 @@ def test_ctrl_c_in_the_middle_of_a_round_and_at_the_prompt_leave_a_resumable_ses
         time.sleep(0.05)
     time.sleep(0.3)
     child.sendintr()
-    child.expect("interrupted: finished rows are kept in .*resume with: mwurl run --resume")
+    child.expect("interrupted: finished rows are kept in .*resume with: mwurl resume")
     child.expect(pexpect.EOF)
     child.close()
     assert child.exitstatus == 130

@@ -10,7 +10,7 @@ from numba import njit
 
 from mwurl_cli.kernels import NEW_EPISODE, end_episode, record, sample_row, seed_state, softmax_row, step, tally
 from mwurl_cli.mdp import TabularMDP
-from mwurl_cli.methods.base import MethodSpec, Setting, episode_log, model_of
+from mwurl_cli.methods.base import Method, MethodSpec, Setting, episode_log, model_of
 from mwurl_cli.mwu import softmax_rows
 from mwurl_cli.params import Check, param
 
@@ -38,7 +38,7 @@ class ActorCriticParams:
     )
 
 
-class ActorCritic:
+class ActorCritic(Method):
     """Preferences theta (S, A), critic values v (S,) and q (S, A), and the generator."""
 
     def __init__(self, mdp: TabularMDP, params: ActorCriticParams, setting: Setting, seq: np.random.SeedSequence):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
@@ -24,32 +24,100 @@ class Setting:
     episodes: int
 
 
-class Method(Protocol):
-    """One method on one maze and seed; it holds its parameters, its state arrays and its generator state."""
+class Method:
+    """One method on one maze and seed: its parameters, its state arrays and its generator state.
+
+    A method subclasses this and defines `run_episodes` and `policy`; the other hooks have defaults that suit a
+    method that writes only episodes.csv and evals.csv. The runner checkpoints a method by pickling its attributes
+    (see `checkpoint`), so its whole state must live in them.
+    """
+
+    #: Attributes rebuilt from the config when the method is built (a table of all policies, a person's terminal),
+    #: left out of a checkpoint and taken from the freshly built method on resume.
+    derived: tuple[str, ...] = ()
+    #: Write a checkpoint at every sync point (a person's session saves after every rating).
+    checkpoint_at_sync: bool = False
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
-        """Run episodes first .. first+count-1; arrays of length `count` keyed by EPISODE_FIELDS (+ extras)."""
-        ...
+        """Run episodes first .. first+count-1; arrays of length `count` keyed by EPISODE_FIELDS (+ train_return).
+        The rows must not depend on how the runner cuts a stretch of episodes into calls."""
+        raise NotImplementedError
 
     def policy(self) -> np.ndarray:
         """The policy to evaluate exactly, shape (S, A), rows summing to 1."""
-        ...
+        raise NotImplementedError
+
+    def drain_logs(self) -> dict[str, list[tuple]]:
+        """Rows of the method's own logs (see MethodSpec.logs) made since the last call, by file name; each row
+        holds the log's columns in order, and the runner writes it after the columns method, maze, seed."""
+        return {}
+
+    def sync_points(self) -> list[int]:
+        """Episode counts at which the runner must stop a call, write the rows and maybe checkpoint (a rating)."""
+        return []
 
 
-#: A method may also define ``drain_logs() -> {file name: (columns, rows)}``: its extra rows since the last call,
-#: written by the runner to that file of the results folder behind the columns method, maze, seed.
+@dataclass(frozen=True)
+class Log:
+    """A CSV file a method writes besides episodes.csv and evals.csv: the columns after method, maze, seed, each
+    with its kind ("int", "float", "text", or "optional": a number that may be empty), in file order.
+
+    Rows are counted per task and file; a checkpoint records the counts, so a resume keeps exactly the rows the
+    method's state has seen. A method therefore drains its rows in the order it makes them."""
+
+    file: str
+    columns: tuple[tuple[str, str], ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(name for name, _ in self.columns)
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    """A figure a method draws from one of its logs, one per maze and method label in `mwurl compare`.
+
+    draw(table, ax, palette) gets the rows of that method label on that maze (column arrays, every finished seed)
+    and draws on a matplotlib Axes with the comparison's colours; it imports nothing from matplotlib itself, so a
+    method module stays cheap to import. The file is <maze>-<label>-<suffix>.<format>."""
+
+    suffix: str
+    log: str
+    title: str
+    draw: Callable[[dict[str, np.ndarray], Any, tuple[str, ...]], None]
+
+
+def never(params: Any) -> bool:
+    return False
+
+
+def no_warnings(params: Any) -> list[tuple[str, str]]:
+    return []
 
 
 @dataclass(frozen=True)
 class MethodSpec:
-    """A registry entry: the CLI name, the parameter dataclass (its field docs are the documentation), a builder."""
+    """A registry entry: what the runner, the config, the results and the figures know of a method.
+
+    Only `name`, `params`, `build` and `summary` are required; every other hook has a default that means "none".
+    """
 
     name: str
     params: type
-    build: Callable[[TabularMDP, Any, Setting, np.random.SeedSequence], Method]
+    """The parameter dataclass; its fields' `param(...)` docs and checks are the documentation and validation."""
+    build: Callable[..., Method]
+    """build(mdp, params, setting, seed_sequence, rater=None) -> Method; `rater` is given when `person(params)`."""
     summary: str
     check: Callable[[TabularMDP, Any, Setting, str], None] | None = None
     """Refuse, before anything runs, a maze or setting this method cannot take (raises MwurlError)."""
+    logs: tuple[Log, ...] = ()
+    figures: tuple[FigureSpec, ...] = ()
+    warnings: Callable[[Any], list[tuple[str, str]]] = no_warnings
+    """(parameter, message) pairs the config prints as warnings, such as an eta past the theorem's range."""
+    person: Callable[[Any], bool] = never
+    """True when a person at the terminal rates this task: the runner then builds it with a rater."""
+    rate_with: Callable[[Any, str], Any] | None = None
+    """For a method that takes ratings: its params rated by a source (`--feedback human|oracle|replay`)."""
 
 
 def episode_buffers(count: int) -> dict[str, np.ndarray]:

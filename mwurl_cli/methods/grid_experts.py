@@ -20,11 +20,12 @@ from mwurl_cli.kernels import (
     tally,
 )
 from mwurl_cli.mdp import TabularMDP
-from mwurl_cli.methods.base import MethodSpec, Setting, episode_log, model_of
-from mwurl_cli.mwu import RULES, log_factor, max_min_loss, softmax_rows
+from mwurl_cli.methods.base import Log, Method, MethodSpec, Setting, episode_log, model_of
+from mwurl_cli.mwu import RULES, eta_warnings, log_factor, max_min_loss, softmax_rows
 from mwurl_cli.params import Check, param
 
-DIAGNOSTICS = ("episode", "metric", "value")
+#: One row per episode and metric: the mean entropy of the visited states' experts, the share of states signalled.
+DIAGNOSTICS = Log("diagnostics.csv", (("episode", "int"), ("metric", "text"), ("value", "float")))
 
 
 @dataclass(frozen=True)
@@ -46,7 +47,7 @@ class GridExpertsParams:
     )
 
 
-class GridExperts:
+class GridExperts(Method):
     """Log-weights logw (S, A), per-state running min/max of window sums R_min, R_max (S,), and the generator."""
 
     def __init__(self, mdp: TabularMDP, params: GridExpertsParams, setting: Setting, seq: np.random.SeedSequence):
@@ -72,13 +73,13 @@ class GridExperts:
         """Actions in proportion to the weights of the state's experts."""
         return softmax_rows(self.logw)
 
-    def drain_logs(self) -> dict[str, tuple[tuple[str, ...], list[tuple]]]:
+    def drain_logs(self) -> dict[str, list[tuple]]:
         rows = []
         for first, entropy, share in self._rows:
             for i, (h, f) in enumerate(zip(entropy.tolist(), share.tolist(), strict=True)):
                 rows += [(first + i, "entropy", h), (first + i, "signal_share", f)]
         self._rows = []
-        return {"diagnostics.csv": (DIAGNOSTICS, rows)}
+        return {DIAGNOSTICS.file: rows}
 
 
 @njit(cache=True, inline="always")
@@ -184,4 +185,6 @@ SPEC = MethodSpec(
     params=GridExpertsParams,
     build=GridExperts,
     summary="one MWU expert per (state, action), believers vs non-believers on n-step reward windows (paper §4.2)",
+    logs=(DIAGNOSTICS,),
+    warnings=eta_warnings,
 )

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -27,11 +27,24 @@ from mwurl_cli.kernels import (
     uniform,
 )
 from mwurl_cli.mdp import TabularMDP, evaluate_policy, optimal_values
-from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers, episode_log, model_of
-from mwurl_cli.mwu import EXP, RULES, regret_bound, softmax_rows, update
+from mwurl_cli.methods.base import FigureSpec, Log, Method, MethodSpec, Setting, episode_buffers, episode_log, model_of
+from mwurl_cli.mwu import EXP, RULES, eta_warnings, regret_bound, softmax_rows, update
 from mwurl_cli.params import Check, param
 
-EXPERTS = ("round", "episode", "steps", "sampled_loss", "expected_loss", "regret", "bound")
+#: One row per round: its losses (the sampled policy's, and the expectation under p_t), the cumulative regret
+#: against the best policy in hindsight and the theorem's bound on it.
+EXPERTS = Log(
+    "experts.csv",
+    (
+        ("round", "int"),
+        ("episode", "int"),
+        ("steps", "int"),
+        ("sampled_loss", "float"),
+        ("expected_loss", "float"),
+        ("regret", "float"),
+        ("bound", "float"),
+    ),
+)
 
 
 @dataclass(frozen=True)
@@ -95,7 +108,7 @@ def _power(base: int, exponent: int) -> str:
     return f"{10 ** (digits % 1):.3g}e+{int(digits):02d}"
 
 
-class PolicyExperts:
+class PolicyExperts(Method):
     """MWU over deterministic policies; the per-step loop of a round is compiled, the round's update is numpy."""
 
     def __init__(self, mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, seq: np.random.SeedSequence):
@@ -203,7 +216,7 @@ class PolicyExperts:
         """The factored form with a fixed signal: whole episodes, rounds and their updates in one compiled kernel."""
         m, s = self.mdp, self.setting
         capacity = count * -(-s.max_steps // self.params.n)
-        log = np.zeros((capacity, len(EXPERTS)))
+        log = np.zeros((capacity, len(EXPERTS.columns)))
         stats = np.array([self.rounds, self.alg_loss, self.abs_sum, self.sum_max])
         h = FactoredHyper(self.params.eta, self.params.n, s.gamma, s.max_steps, self.log_n_experts)
         out, episodes = episode_log(count, np.zeros((0, 3), dtype=np.int64))
@@ -212,7 +225,7 @@ class PolicyExperts:
         self._rows.append(log[:rows])
         return out
 
-    def drain_logs(self) -> dict[str, tuple[tuple[str, ...], list[tuple]]]:
+    def drain_logs(self) -> dict[str, list[tuple]]:
         chunks, self._rows = self._rows, []
         rows: list[tuple] = []
         for chunk in chunks:
@@ -220,7 +233,7 @@ class PolicyExperts:
                 rows.append(chunk)
             else:  # a block of the compiled kernel: round, episode and steps are whole numbers
                 rows += [(int(r[0]), int(r[1]), int(r[2]), *map(float, r[3:])) for r in chunk.tolist()]
-        return {"experts.csv": (EXPERTS, rows)}
+        return {EXPERTS.file: rows}
 
     # -- one MWU round -------------------------------------------------------------------------------------------------
     def _distribution(self) -> np.ndarray:
@@ -423,6 +436,26 @@ def _score_round(G, x, h, stats, picked, actions, visits, steps, log, row):  # p
     log[row, 6] = h.eta * stats[2] + h.log_n / h.eta  # AHK Theorem 2.3
 
 
+def draw_regret(experts: dict[str, np.ndarray], ax: Any, palette: tuple[str, ...]) -> None:
+    """The cumulative regret against the best policy in hindsight and the theorem's bound, one line per seed."""
+    for i, seed in enumerate(np.unique(experts["seed"])):
+        sel = experts["seed"] == seed
+        rounds = experts["round"][sel]
+        ax.plot(rounds, experts["regret"][sel], color=palette[0], lw=1, alpha=0.8, label="regret" if i == 0 else None)
+        ax.plot(
+            rounds,
+            experts["bound"][sel],
+            color=palette[1],
+            lw=1,
+            ls="--",
+            alpha=0.8,
+            label="bound: eta sum|m(i*)| + ln N / eta" if i == 0 else None,
+        )
+    ax.set(xlabel="round", ylabel="cumulative loss difference")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left")
+
+
 def check(mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, source: str) -> None:
     """Refuse, before running, a maze with too many policies to enumerate under the linear update."""
     choose_form(mdp, params, source)
@@ -434,4 +467,7 @@ SPEC = MethodSpec(
     build=PolicyExperts,
     summary="every deterministic policy an MWU expert, rounds of n steps, max-min scaled losses (paper §4.1)",
     check=check,
+    logs=(EXPERTS,),
+    figures=(FigureSpec("regret", EXPERTS.file, "regret vs the theorem's bound", draw_regret),),
+    warnings=eta_warnings,
 )

@@ -10,7 +10,7 @@ from numba import njit
 
 from mwurl_cli.kernels import NEW_EPISODE, end_episode, epsilon_greedy, max_row, record, seed_state, step, tally
 from mwurl_cli.mdp import TabularMDP, greedy_policy
-from mwurl_cli.methods.base import MethodSpec, Setting, episode_log, model_of
+from mwurl_cli.methods.base import Method, MethodSpec, Setting, episode_log, model_of
 from mwurl_cli.params import Check, param, prob
 
 
@@ -35,7 +35,7 @@ class QLearningParams:
     )
 
 
-class QLearning:
+class QLearning(Method):
     """Q-learning on one maze and seed: Q (S, A) and the kernel's generator state."""
 
     def __init__(self, mdp: TabularMDP, params: QLearningParams, setting: Setting, seq: np.random.SeedSequence):

@@ -3,6 +3,7 @@ one rating H in [-1, 1] per round of `feedback_every` episodes."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -12,14 +13,31 @@ import numpy as np
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.feedback import FeedbackSource, Oracle, Replay, RoundInfo, read_ratings
 from mwurl_cli.mdp import TabularMDP
-from mwurl_cli.methods.base import MethodSpec, Setting, episode_buffers
+from mwurl_cli.methods import actor_critic, q_learning
+from mwurl_cli.methods.base import FigureSpec, Log, Method, MethodSpec, Setting, episode_buffers
 from mwurl_cli.methods.q_learning import QLearningParams
 from mwurl_cli.methods.reward_strategies import STRATEGIES, strategy_rewards
-from mwurl_cli.mwu import RULES, probabilities, update
+from mwurl_cli.mwu import RULES, eta_warnings, probabilities, update
 from mwurl_cli.params import Check, param, prob
 
-FEEDBACK = ("round", "episode", "rating", "strategy", "loss", "weight_before", "weight_after", "time")
-DIAGNOSTICS = ("episode", "metric", "value")
+#: One row per round and strategy: the rating H (empty: skipped), the strategy's loss and weight before and after.
+FEEDBACK = Log(
+    "feedback.csv",
+    (
+        ("round", "int"),
+        ("episode", "int"),
+        ("rating", "optional"),
+        ("strategy", "text"),
+        ("loss", "float"),
+        ("weight_before", "float"),
+        ("weight_after", "float"),
+        ("time", "text"),
+    ),
+)
+#: One row per episode: the return in the combined reward the inner learner was trained on.
+DIAGNOSTICS = Log("diagnostics.csv", (("episode", "int"), ("metric", "text"), ("value", "float")))
+#: The inner learners, by the name `learner` takes.
+LEARNERS = {spec.name: spec for spec in (q_learning.SPEC, actor_critic.SPEC)}
 AT_AVERAGE = 1e-12  # |w_k / sum w - 1/K| at or below this counts as "at 1/K" (the loss-0 case)
 
 
@@ -64,7 +82,7 @@ class RewardExpertsParams:
     replay_file: str | None = param(
         None,
         "replay: a feedback.csv of an earlier run, or a text file with one rating per line",
-        Check("str", nullable=True),
+        Check("str", nullable=True, path=True),
     )
     learner: str = param(
         "q-learning",
@@ -83,7 +101,7 @@ def strategy_losses(p: np.ndarray, h: float) -> np.ndarray:
     return np.where(above > AT_AVERAGE, -h, np.where(above < -AT_AVERAGE, h, 0.0))
 
 
-class RewardExperts:
+class RewardExperts(Method):
     """Strategy log-weights logw (K,), their reward arrays (K, S, A, 3), the inner learner and the rater."""
 
     def __init__(
@@ -92,10 +110,8 @@ class RewardExperts:
         params: RewardExpertsParams,
         setting: Setting,
         seq: np.random.SeedSequence,
-        feedback: FeedbackSource | None = None,
+        rater: FeedbackSource | None = None,
     ):
-        from mwurl_cli.methods import REGISTRY
-
         self.mdp, self.params, self.setting = mdp, params, setting
         learner_seq, init_seq, rater_seq = seq.spawn(3)
         self.names = [name for name, _ in params.strategies]
@@ -103,12 +119,12 @@ class RewardExperts:
         init = np.ones(len(self.names)) if params.init_weights is None else np.asarray(params.init_weights, float)
         noise = np.random.Generator(np.random.PCG64(init_seq)).uniform(-1.0, 1.0, len(self.names))
         self.logw = np.log(init) + params.perturbation * noise
-        learner = REGISTRY[params.learner]
+        learner = LEARNERS[params.learner]
         inner = params.learner_params if isinstance(params.learner_params, learner.params) else learner.params()
         self.learner = learner.build(mdp, inner, setting, learner_seq)
         rng = np.random.Generator(np.random.PCG64(rater_seq))
-        if feedback is not None:
-            self.feedback = feedback
+        if rater is not None:
+            self.feedback = rater
         elif params.feedback == "human":
             raise MwurlError(
                 "methods.reward-experts: feedback: human needs a person at a terminal; start it with mwurl run"
@@ -128,7 +144,7 @@ class RewardExperts:
         return ("feedback",) if self.params.feedback == "human" else ()
 
     @property
-    def checkpoint_always(self) -> bool:
+    def checkpoint_at_sync(self) -> bool:
         """A human session saves after every rating."""
         return self.params.feedback == "human"
 
@@ -185,13 +201,36 @@ class RewardExperts:
     def policy(self) -> np.ndarray:
         return self.learner.policy()
 
-    def drain_logs(self) -> dict[str, tuple[tuple[str, ...], list[tuple]]]:
+    def drain_logs(self) -> dict[str, list[tuple]]:
         diagnostics = [
             (first + i, "train_return", v) for first, values in self._diag_rows for i, v in enumerate(values.tolist())
         ]
-        out = {"feedback.csv": (FEEDBACK, self._feedback_rows), "diagnostics.csv": (DIAGNOSTICS, diagnostics)}
+        out = {FEEDBACK.file: self._feedback_rows, DIAGNOSTICS.file: diagnostics}
         self._feedback_rows, self._diag_rows = [], []
         return out
+
+
+def draw_weights(feedback: dict[str, np.ndarray], ax: Any, palette: tuple[str, ...]) -> None:
+    """The normalized strategy weights after each round (mean over seeds), and the ratings given."""
+    rounds = np.unique(feedback["round"])
+    for k, name in enumerate(dict.fromkeys(feedback["strategy"].tolist())):
+        sel = feedback["strategy"] == name
+        mean = [feedback["weight_after"][sel & (feedback["round"] == r)].mean() for r in rounds]
+        ax.plot(rounds, mean, color=palette[k % len(palette)], lw=1.5, label=f"weight of {name}")
+    twin = ax.twinx()
+    first = feedback["strategy"] == feedback["strategy"][0]
+    twin.scatter(feedback["round"][first], feedback["rating"][first], s=8, color="grey", alpha=0.6, label="rating H")
+    twin.set(ylabel="rating H", ylim=(-1.1, 1.1))
+    ax.set(xlabel="round", ylabel="normalized weight (mean over seeds)", ylim=(-0.02, 1.02))
+    lines, labels = ax.get_legend_handles_labels()
+    more, more_labels = twin.get_legend_handles_labels()
+    ax.legend(lines + more, labels + more_labels, loc="center right")
+    ax.grid(alpha=0.3)
+
+
+def rated_by(params: RewardExpertsParams, source: str) -> RewardExpertsParams:
+    """The params with every rating from `source` (--feedback)."""
+    return dataclasses.replace(params, feedback=source)
 
 
 def _seed_index(seq: np.random.SeedSequence) -> int:
@@ -228,4 +267,9 @@ SPEC = MethodSpec(
     build=RewardExperts,
     summary="MWU over reward strategies rated by a person (or an oracle), an inner learner on their mix (paper §4.3)",
     check=check,
+    logs=(FEEDBACK, DIAGNOSTICS),
+    figures=(FigureSpec("weights", FEEDBACK.file, "strategy weights and ratings", draw_weights),),
+    warnings=eta_warnings,
+    person=lambda params: params.feedback == "human",
+    rate_with=rated_by,
 )

@@ -1,0 +1,66 @@
+"""Where tasks run. An executor runs jobs (config, task, checkpoint to start from) and hands each job's events,
+in order, to `handle(job index, event)` in the main process, where the one writer applies them.
+
+Two local executors: `Here` (this process, one task after the other: one job at a time, or a person's session)
+and `Processes` (worker processes, see `pool`). A signal stops either between events (see `signals`).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+from mwurl_cli import signals
+from mwurl_cli.config import Config
+from mwurl_cli.plan import Task
+from mwurl_cli.pool import run_pool
+from mwurl_cli.task_loop import Emit, Event, Rater, run_task
+
+Job = tuple[Config, Task, tuple[int, bytes] | None]
+Handle = Callable[[int, Event], None]
+
+
+class Executor(Protocol):
+    def run(self, jobs: list[Job], handle: Handle) -> None: ...
+
+
+@dataclass
+class Here:
+    """Every job in this process, in order; `rater` rates the tasks a person rates."""
+
+    rater: Rater | None = None
+
+    def run(self, jobs: list[Job], handle: Handle) -> None:
+        for i, (config, task, start) in enumerate(jobs):
+            signals.check()
+
+            def emit(event: Event, i: int = i) -> None:
+                handle(i, event)
+                signals.check()  # between kernel calls: the rows of this chunk are written
+
+            run_task(config, task, emit, start, self.rater)
+
+
+@dataclass
+class Processes:
+    """Jobs in `workers` spawned processes, each job whole in one of them."""
+
+    workers: int
+
+    def run(self, jobs: list[Job], handle: Handle) -> None:
+        run_pool(_work, jobs, self.workers, handle)
+
+
+def local(jobs: int | None, n_tasks: int, rater: Rater | None) -> Executor:
+    """--jobs N on this machine: N processes (default: one per core), here when one, or when a person rates (a
+    person at this terminal is one, so a session runs its tasks one after the other)."""
+    n = 1 if rater else max(1, min(jobs or os.cpu_count() or 1, n_tasks))
+    return Here(rater) if n == 1 else Processes(n)
+
+
+def _work(job: Job, emit: Emit) -> None:
+    """One job in a worker process."""
+    config, task, start = job
+    run_task(config, task, emit, start)

@@ -1,0 +1,96 @@
+"""What a config asks for: its tasks (maze x method x seed), their models, seeds and evaluation points.
+
+Everything here is decided before anything runs, and is the same for a run, a resume and a check.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mwurl_cli.config import HORIZON_STATES_MAX, Config, load_config
+from mwurl_cli.errors import MwurlError
+from mwurl_cli.maze import load_maze
+from mwurl_cli.mdp import TabularMDP, build_mdp
+from mwurl_cli.methods import Setting, spec_of
+from mwurl_cli.results import CONFIG_YAML
+
+
+@dataclass(frozen=True)
+class Task:
+    """One method on one maze with one seed index: the unit of work and of parallelism."""
+
+    method: str
+    maze: Path
+    seed: int
+
+    @property
+    def label(self) -> str:
+        return f"{self.method}/{self.maze.stem}/seed {self.seed}"
+
+
+def plan_tasks(config: Config) -> list[Task]:
+    """Every maze x method x seed of the config, in that order."""
+    return [Task(m, maze, k) for maze in config.mazes for m in config.method_names for k in config.seeds]
+
+
+def prepare_mdp(config: Config, maze_path: Path) -> TabularMDP:
+    """Load one maze of the config and build its model; a config that does not fit the maze raises MwurlError."""
+    maze = load_maze(maze_path)
+    wind = config.dynamics.wind
+    if wind is not None and len(wind) != maze.width:
+        raise MwurlError(
+            f"{config.source}: dynamics.wind lists {len(wind)} columns but {maze_path} is {maze.width} wide"
+        )
+    return build_mdp(maze, config.dynamics, config.rewards)
+
+
+def check_config(config: Config) -> list[TabularMDP]:
+    """Everything `run` would refuse, without running: mazes parse, fit the config and suit every method."""
+    mdps = [prepare_mdp(config, path) for path in config.mazes]
+    setting = setting_of(config)
+    for mdp, path in zip(mdps, config.mazes, strict=True):
+        if config.max_steps * mdp.n_states > HORIZON_STATES_MAX:
+            raise MwurlError(
+                f"{config.source}: max_steps {config.max_steps} x {mdp.n_states} states of {path} = "
+                f"{config.max_steps * mdp.n_states:.3g} per exact evaluation; at most "
+                f"{HORIZON_STATES_MAX:.0e}: lower max_steps"
+            )
+        for name, params in config.methods:
+            spec = spec_of(name)
+            if spec.check:
+                spec.check(mdp, params, setting, f"{path}: ")
+    return mdps
+
+
+def seed_sequence(config: Config, k: int) -> np.random.SeedSequence:
+    """The randomness of seed index k: the same whether k runs alone, among others, in parallel or again."""
+    return np.random.SeedSequence([config.seed, k])
+
+
+def eval_points(config: Config) -> list[int]:
+    """Episode counts after which the policy is evaluated: 0, eval_every, 2 eval_every, ..., episodes."""
+    points = list(range(0, config.episodes, config.eval_every))
+    return [*points, config.episodes]
+
+
+def load_run_config(run_dir: Path) -> Config:
+    """The config a results folder was run with, on the copies of its mazes kept in the folder."""
+    path = run_dir / CONFIG_YAML
+    if not path.is_file():
+        raise MwurlError(f"{run_dir}: not a results folder (no {CONFIG_YAML})")
+    config = load_config(path)
+    mazes = tuple(run_dir / "mazes" / p.name if (run_dir / "mazes" / p.name).is_file() else p for p in config.mazes)
+    return dataclasses.replace(config, mazes=mazes)
+
+
+def task_key(task: Task) -> tuple[str, str, int]:
+    """How a task's rows are keyed in every CSV: (method, maze, seed)."""
+    return task.method, task.maze.stem, task.seed
+
+
+def setting_of(config: Config) -> Setting:
+    return Setting(config.gamma, config.max_steps, config.episodes)

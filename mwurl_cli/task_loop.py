@@ -1,0 +1,184 @@
+"""One task from start (or a checkpoint) to its end: episodes in chunks, exact evaluations, checkpoints, as events.
+
+`run_task` emits typed events in the order the writer must apply them: `Rows` for every chunk of episodes (and
+the method's own logs) and every evaluation point, now and then a `Checkpoint` after the rows it covers, and at
+the end the final policy's rows and `Done`. Rows are formatted here, so that parallel workers, not the main
+process, do that work; a checkpoint never runs ahead of the rows emitted before it.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from mwurl_cli.checkpoint import restore_state, save_state
+from mwurl_cli.config import Config
+from mwurl_cli.mdp import TabularMDP, evaluate_policy, optimal_values, stationary_reference
+from mwurl_cli.methods import EPISODE_FIELDS, Method, MethodSpec, spec_of
+from mwurl_cli.plan import Task, eval_points, prepare_mdp, seed_sequence, setting_of, task_key
+from mwurl_cli.results import (
+    EPISODE_COLUMNS,
+    EPISODES_CSV,
+    EVAL_COLUMNS,
+    EVALS_CSV,
+    KEY_COLUMNS,
+    POLICY_COLUMNS,
+    format_rows,
+)
+
+#: A running task checkpoints its method at most this often (seconds of its own compute), after the rows of a chunk;
+#: MWURL_CHECKPOINT_SECONDS=0 checkpoints after every chunk and evaluation point (some resume tests use it).
+CHECKPOINT_SECONDS = float(os.environ.get("MWURL_CHECKPOINT_SECONDS", "2.0"))
+#: Episodes between evaluation points run in calls of about this many seconds of compute; 0 runs one episode per
+#: call (a test uses it: the rows must not depend on how a stretch is cut).
+CHUNK_SECONDS = float(os.environ.get("MWURL_CHUNK_SECONDS", "0.5"))
+
+
+@dataclass(frozen=True)
+class Rows:
+    """Rows for one file, already CSV text; `episodes`: how many episodes they finish (for the progress bar)."""
+
+    file: str
+    columns: tuple[str, ...]
+    text: str
+    count: int
+    episodes: int = 0
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """The method's whole state after `episodes` episodes; covers every row emitted before it."""
+
+    episodes: int
+    state: bytes
+
+
+@dataclass(frozen=True)
+class Done:
+    """The task ended; its timing for the manifest."""
+
+    timing: dict[str, float] = field(default_factory=dict)
+
+
+Event = Rows | Checkpoint | Done
+Emit = Callable[[Event], None]
+#: rater(task, mdp) -> the rater of a task a person rates (see MethodSpec.person).
+Rater = Callable[[Task, TabularMDP], Any]
+
+
+@dataclass
+class _Clock:
+    """Compute time of a task: all of it, since the last checkpoint, and its first call (which compiles kernels)."""
+
+    busy: float = 0.0
+    since: float = 0.0
+    steps: int = 0
+    first_call: tuple[int, float] | None = None
+
+    def add(self, steps: int, took: float) -> None:
+        self.busy += took
+        self.since += took
+        self.steps += steps
+        self.first_call = self.first_call or (steps, took)
+
+    def timing(self) -> dict[str, float]:
+        first_steps, first_seconds = self.first_call or (0, 0.0)
+        return {
+            "steps": self.steps,
+            "seconds": self.busy,
+            "first_call_steps": first_steps,
+            "first_call_seconds": first_seconds,
+        }
+
+
+def build_method(config: Config, task: Task, mdp: TabularMDP, rater: Rater | None) -> tuple[MethodSpec, Method]:
+    """The task's method, fresh from its seed; with a rater when a person rates it."""
+    spec, params = spec_of(task.method), config.params_of(task.method)
+    extra = {"rater": rater(task, mdp)} if rater and spec.person(params) else {}
+    return spec, spec.build(mdp, params, setting_of(config), seed_sequence(config, task.seed), **extra)
+
+
+def run_task(
+    config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | None = None, rater: Rater | None = None
+) -> None:
+    """Run one task, or continue it from a checkpoint `start` = (episodes done, method state); see the module."""
+    mdp = prepare_mdp(config, task.maze)
+    spec, method = build_method(config, task, mdp, rater)
+    done = 0
+    if start is not None:
+        done = start[0]
+        restore_state(method, mdp, start[1])
+    evaluate = _Evaluator(config, mdp, task_key(task))
+    clock, chunk = _Clock(), 1  # episodes per call, grown to about CHUNK_SECONDS (rows do not depend on it)
+    evals, syncs = set(eval_points(config)), set(method.sync_points())
+    for point in sorted(p for p in evals | syncs if p > done or (p == 0 and start is None)):
+        while done < point:
+            # A long stretch between evaluations is run in chunks, so that its rows, the progress bar and the
+            # checkpoints keep coming; a session with sync points (a person rating) runs its rounds whole.
+            count = point - done if syncs else min(point - done, chunk)
+            took = _chunk(spec, method, task, done, count, clock, emit)
+            done += count
+            chunk = chunk * 2 if took < CHUNK_SECONDS / 2 else max(1, chunk // 2) if took > 2 * CHUNK_SECONDS else chunk
+            if done < point and clock.since >= CHECKPOINT_SECONDS:
+                _checkpoint(method, mdp, done, clock, emit)
+        if point in evals:
+            emit(evaluate.point(method, done))
+        due = clock.since >= CHECKPOINT_SECONDS or (point in syncs and method.checkpoint_at_sync)
+        if due and done < config.episodes:
+            _checkpoint(method, mdp, done, clock, emit)
+    emit(evaluate.final_policy())
+    emit(Done(clock.timing()))
+
+
+def _chunk(spec: MethodSpec, method: Method, task: Task, done: int, count: int, clock: _Clock, emit: Emit) -> float:
+    """Run `count` episodes from `done`; emit their rows and the method's log rows; returns the seconds taken."""
+    t0 = time.perf_counter()
+    out = method.run_episodes(done, count)
+    took = time.perf_counter() - t0
+    clock.add(int(out["steps"].sum()), took)
+    key = task_key(task)
+    columns = [out[f].tolist() for f in EPISODE_FIELDS]
+    rows = [(*key, done + i, *(c[i] for c in columns)) for i in range(count)]
+    emit(Rows(EPISODES_CSV, EPISODE_COLUMNS, format_rows(rows), count, episodes=count))
+    logs = {log.file: log for log in spec.logs}
+    for name, rows in method.drain_logs().items():
+        if rows:
+            full = (*KEY_COLUMNS[:3], *logs[name].names)
+            emit(Rows(name, full, format_rows([(*key, *row) for row in rows]), len(rows)))
+    return took
+
+
+def _checkpoint(method: Method, mdp: TabularMDP, done: int, clock: _Clock, emit: Emit) -> None:
+    emit(Checkpoint(done, save_state(method, mdp)))
+    clock.since = 0.0
+
+
+class _Evaluator:
+    """The exact evaluation of a task's policy at each point, against the optimum and the stationary reference."""
+
+    def __init__(self, config: Config, mdp: TabularMDP, key: tuple[str, str, int]):
+        self.config, self.mdp, self.key = config, mdp, key
+        v_star, q_star = optimal_values(mdp, config.gamma, config.max_steps)
+        self.optimal = float(v_star[mdp.start])
+        self.stationary = float(stationary_reference(mdp, config.gamma, config.max_steps, q_star))
+        self.last: tuple[Any, Any] | None = None
+
+    def point(self, method: Method, done: int) -> Rows:
+        policy = method.policy()
+        ev = evaluate_policy(self.mdp, policy, self.config.gamma, self.config.max_steps)
+        self.last = (policy, ev)
+        gap = self.optimal - ev.value
+        row = (*self.key, done, ev.value, ev.success_probability, self.optimal, gap, self.stationary)
+        return Rows(EVALS_CSV, EVAL_COLUMNS, format_rows([row]), 1)
+
+    def final_policy(self) -> Rows:
+        """policies.csv: the last evaluated policy and its exact state values, one row per state."""
+        policy, ev = self.last
+        rows = [
+            (*self.key, s, int(r), int(c), float(ev.values[s]), *map(float, policy[s]))
+            for s, (r, c) in enumerate(self.mdp.cells)
+        ]
+        return Rows("policies.csv", (*KEY_COLUMNS[:3], *POLICY_COLUMNS), format_rows(rows), len(rows))

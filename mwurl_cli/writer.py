@@ -1,0 +1,79 @@
+"""The one writer of a results folder: it applies the events of every task, wherever the task ran."""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from mwurl_cli.integrity import checkpoint_path, write_checkpoint
+from mwurl_cli.plan import Task
+from mwurl_cli.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, CsvLog, write_manifest
+from mwurl_cli.task_loop import Checkpoint, Done, Event, Rows
+
+#: progress(task, kind, n): kind "episodes" (n episodes finished), "evals", "rows" (a method's log), "checkpoint"
+#: or "done" (n = 0).
+Progress = Callable[[Task, str, int], None]
+
+
+class FolderWriter:
+    """Rows appended and flushed in arrival order and counted (and hashed) per task and file; checkpoints after the
+    rows they cover (fsynced first); a finished task's timing, counts and hashes in the manifest."""
+
+    def __init__(
+        self,
+        run_dir: Path,
+        manifest: dict[str, Any],
+        counts: dict[str, dict[str, int]],
+        hashes: dict[str, dict[str, Any]],
+        progress: Progress | None,
+    ):
+        self.run_dir, self.manifest, self.counts, self.progress = run_dir, manifest, counts, progress
+        self.hashes = hashes  # task label -> file -> running SHA-256 of the rows written
+        self.logs: dict[str, CsvLog] = {}
+        self.open(EPISODES_CSV, EPISODE_COLUMNS)
+        self.open(EVALS_CSV, EVAL_COLUMNS)
+
+    def open(self, name: str, columns: tuple[str, ...]) -> CsvLog:
+        if name not in self.logs:
+            if name not in self.manifest["files"]:
+                self.manifest["files"][name] = list(columns)
+                write_manifest(self.run_dir, self.manifest)  # a file's header is recorded before its first row
+            self.logs[name] = CsvLog(self.run_dir / name, columns)
+        return self.logs[name]
+
+    def handle(self, task: Task, event: Event) -> None:
+        rows, hashes = self.counts[task.label], self.hashes[task.label]
+        if isinstance(event, Rows):
+            self.open(event.file, event.columns).append(event.text)
+            rows[event.file] = rows.get(event.file, 0) + event.count
+            hashes.setdefault(event.file, hashlib.sha256()).update(event.text.encode("utf-8"))
+            kind = {EPISODES_CSV: "episodes", EVALS_CSV: "evals"}.get(event.file, "rows")
+        elif isinstance(event, Checkpoint):
+            for log in self.logs.values():
+                log.sync()
+            path = checkpoint_path(self.run_dir, task.label)
+            write_checkpoint(path, task.label, event.episodes, dict(rows), digests(hashes), event.state)
+            kind = "checkpoint"
+        elif isinstance(event, Done):
+            self.manifest["tasks"][task.label] = {**event.timing, "rows": rows, "sha256": digests(hashes)}
+            write_manifest(self.run_dir, self.manifest)
+            checkpoint_path(self.run_dir, task.label).unlink(missing_ok=True)
+            kind = "done"
+        else:  # pragma: no cover - a programming error
+            raise TypeError(f"not an event: {event!r}")
+        if self.progress:
+            self.progress(task, kind, event.episodes if isinstance(event, Rows) else 0)
+
+    def close(self) -> None:
+        for log in self.logs.values():
+            try:
+                log.close()
+            except OSError:
+                pass
+
+
+def digests(hashes: dict[str, Any]) -> dict[str, str]:
+    """The SHA-256 so far of a task's rows in each file (the hash objects go on with later rows)."""
+    return {name: h.hexdigest() for name, h in hashes.items()}
