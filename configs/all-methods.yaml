@@ -1,4 +1,4 @@
-# All five methods on the same maze and seeds, into one results folder.
+# Every method on the same mazes and seeds, into one results folder.
 name: all-methods
 mazes: [mazes/tiny.txt, mazes/open5.txt]
 rewards: {step: -1, goal: 0, hole: -10}
@@ -9,6 +9,8 @@ seeds: 3
 eval_every: 10
 methods:
   q-learning: {alpha: 0.5, epsilon: 0.1}
+  sarsa: {alpha: 0.5, epsilon: 0.1}
+  expected-sarsa: {alpha: 0.5, epsilon: 0.1}
   actor-critic: {alpha_actor: 0.1, alpha_critic: 0.2}
   policy-experts: {eta: 0.1, n: 10, update: exp, signal: q-star}
   grid-experts: {eta: 0.1, n: 5}

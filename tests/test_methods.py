@@ -21,6 +21,8 @@ from mwurl_cli.methods import REGISTRY, Setting
 #: Parameters with which each method must learn the 5x5 room (step -1, 100-step horizon) in 300 episodes.
 LEARNING = {
     "q-learning": {"alpha": 0.5},
+    "sarsa": {"alpha": 0.5},
+    "expected-sarsa": {"alpha": 0.5},
     "actor-critic": {},
     "policy-experts": {"update": "exp", "signal": "q-star", "eta": 0.3},
     "grid-experts": {"eta": 0.1, "n": 5},
@@ -33,7 +35,7 @@ def test_every_method_has_a_learning_case():
     assert (
         set(LEARNING)
         == set(REGISTRY)
-        == {"q-learning", "actor-critic", "policy-experts", "grid-experts", "reward-experts"}
+        == {"q-learning", "sarsa", "expected-sarsa", "actor-critic", "policy-experts", "grid-experts", "reward-experts"}
     )
 
 

@@ -6,13 +6,15 @@ here; docs/adding-a-method.md walks through it.
 
 from __future__ import annotations
 
-from mwurl_cli.methods import actor_critic, grid_experts, policy_experts, q_learning, reward_experts
+from mwurl_cli.methods import actor_critic, grid_experts, policy_experts, q_learning, reward_experts, sarsa
 from mwurl_cli.methods.base import EPISODE_FIELDS, FigureSpec, Log, Method, MethodSpec, Setting
 
 REGISTRY: dict[str, MethodSpec] = {
     spec.name: spec
     for spec in (
         q_learning.SPEC,
+        sarsa.SARSA,
+        sarsa.EXPECTED_SARSA,
         actor_critic.SPEC,
         policy_experts.SPEC,
         grid_experts.SPEC,
