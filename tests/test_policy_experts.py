@@ -12,7 +12,7 @@ from mwurl_cli.errors import MwurlError
 from mwurl_cli.maze import load_maze, parse_maze
 from mwurl_cli.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
 from mwurl_cli.methods import Setting
-from mwurl_cli.methods.policy_experts import PolicyExperts, PolicyExpertsParams
+from mwurl_cli.methods.policy_experts import EXPERTS, PolicyExperts, PolicyExpertsParams
 from mwurl_cli.mwu import softmax_rows
 
 TINY = build_mdp(load_maze(ROOT / "mazes" / "tiny.txt"), rewards=Rewards(step=-1, goal=0, hole=-10))
@@ -45,12 +45,14 @@ def test_enumerated_exponential_weights_factorize_exactly():
 def test_regret_never_exceeds_the_bound(update, form, signal):
     agent = make(update=update, form=form, signal=signal, eta=0.4, n=3)
     agent.run_episodes(0, 80)
-    rows = agent.drain_logs()["experts.csv"]
-    regret = np.array([r[5] for r in rows])
-    bound = np.array([r[6] for r in rows])
+    rows = EXPERTS.named(agent.drain_logs()["experts.csv"])
+    regret = np.array([r["regret"] for r in rows])
+    bound = np.array([r["bound"] for r in rows])
     assert len(rows) == agent.rounds >= 80
     assert (regret <= bound + 1e-9).all()
-    assert all(-1 - 1e-12 <= r[3] <= 1 + 1e-12 and -1 - 1e-12 <= r[4] <= 1 + 1e-12 for r in rows)
+    assert all(
+        -1 - 1e-12 <= r["sampled_loss"] <= 1 + 1e-12 and -1 - 1e-12 <= r["expected_loss"] <= 1 + 1e-12 for r in rows
+    )
 
 
 def test_regret_is_against_the_true_best_policy_when_enumerated():
@@ -106,8 +108,8 @@ def test_factored_form_runs_on_a_maze_with_far_more_policies_than_floats():
     agent = make(mdp, max_steps=200, update="exp", eta=0.2, signal="q-star")
     assert agent.form == "factored" and agent.log_n_experts > 1000  # N = 4^1393: far beyond a float
     agent.run_episodes(0, 3)
-    rows = agent.drain_logs()["experts.csv"]
-    assert all(np.isfinite(r[6]) and r[5] <= r[6] for r in rows)
+    rows = EXPERTS.named(agent.drain_logs()["experts.csv"])
+    assert all(np.isfinite(r["bound"]) and r["regret"] <= r["bound"] for r in rows)
     with pytest.raises(MwurlError, match=r"policy-experts would enumerate 4\^\d+ = [\d.]+e\+\d+ policies"):
         make(mdp, update="linear")
 
@@ -149,7 +151,7 @@ def test_same_seed_same_rounds():
 def test_long_runs_keep_weights_finite_and_losses_in_range(eta, n, seed, rule, signal):
     agent = make(update=rule, form="enumerate", eta=eta, n=n, signal=signal, seed=seed)
     agent.run_episodes(0, 60)
-    rows = agent.drain_logs()["experts.csv"]
+    rows = EXPERTS.named(agent.drain_logs()["experts.csv"])
     assert np.isfinite(agent.logw).all()
     np.testing.assert_allclose(agent.policy().sum(axis=1), 1.0)
-    assert all(abs(r[3]) <= 1 + 1e-12 and abs(r[4]) <= 1 + 1e-12 for r in rows)
+    assert all(abs(r["sampled_loss"]) <= 1 + 1e-12 and abs(r["expected_loss"]) <= 1 + 1e-12 for r in rows)

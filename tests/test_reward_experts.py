@@ -16,7 +16,7 @@ from mwurl_cli.feedback import RoundInfo, parse_rating, read_ratings
 from mwurl_cli.maze import parse_maze
 from mwurl_cli.mdp import Dynamics, Rewards, build_mdp
 from mwurl_cli.methods import Setting
-from mwurl_cli.methods.reward_experts import RewardExperts, RewardExpertsParams, strategy_losses
+from mwurl_cli.methods.reward_experts import FEEDBACK, RewardExperts, RewardExpertsParams, strategy_losses
 from mwurl_cli.methods.reward_strategies import goal_distances, strategy_rewards
 from mwurl_cli.runner import run_experiment
 
@@ -148,7 +148,7 @@ def test_long_runs_keep_weights_finite_and_losses_in_range(eta, ratings, rule):
 
     agent = make(source=Scripted(), eta=eta, update=rule, strategies=(("task", 1.0), ("progress", 1.0), ("bump", 2.0)))
     agent.run_episodes(0, 200)
-    rows = agent.drain_logs()["feedback.csv"]
+    rows = FEEDBACK.named(agent.drain_logs()["feedback.csv"])
     assert np.isfinite(agent.logw).all() and len(rows) == 3 * 40
-    assert all(abs(r[4]) <= 1 and 0 < r[5] < 1 and 0 < r[6] < 1 for r in rows)
-    np.testing.assert_allclose(sum(r[6] for r in rows[-3:]), 1.0)
+    assert all(abs(r["loss"]) <= 1 and 0 < r["weight_before"] < 1 and 0 < r["weight_after"] < 1 for r in rows)
+    np.testing.assert_allclose(sum(r["weight_after"] for r in rows[-3:]), 1.0)

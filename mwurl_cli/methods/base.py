@@ -72,6 +72,10 @@ class Log:
     def names(self) -> tuple[str, ...]:
         return tuple(name for name, _ in self.columns)
 
+    def named(self, rows: list[tuple]) -> list[dict[str, Any]]:
+        """Drained rows with their column names, to be read by name."""
+        return [dict(zip(self.names, row, strict=True)) for row in rows]
+
 
 @dataclass(frozen=True)
 class FigureSpec:
