@@ -43,6 +43,8 @@ ALPHA, GAMMA, EPSILON, LIMIT = 0.1, 0.99, 0.1, 100
 #: learner's policy exactly once per round.
 PARAMS = {
     "q-learning": {"alpha": ALPHA, "epsilon": EPSILON},
+    "sarsa": {"alpha": ALPHA, "epsilon": EPSILON},
+    "expected-sarsa": {"alpha": ALPHA, "epsilon": EPSILON},
     "actor-critic": {},
     "grid-experts": {},
     "policy-experts": {"update": "exp", "form": "factored"},

@@ -254,6 +254,7 @@ def test_help_imports_neither_numba_nor_matplotlib():
     assert "heavy: []" in out
 
 
+@pytest.mark.slow
 def test_quickstart_through_the_installed_command(tmp_path):
     """The README's main job as a user types it: every method compared; Q-learning's last gap is below 10% of its
     first, and the figures are written."""
@@ -274,6 +275,7 @@ def test_quickstart_through_the_installed_command(tmp_path):
     assert "q-learning" in done.stdout and "maze10" in done.stdout and "figure: " in done.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("columns", [80, 120])
 def test_the_summary_table_is_readable_in_a_terminal_of_any_width(tmp_path, columns):
     """In a real terminal: the columns that fit, most important first, never a cut number, and where the rest is."""

@@ -115,6 +115,7 @@ def test_plotted_lines_are_the_csv_means(run_dir):
     np.testing.assert_allclose(q_line.get_ydata(), by_episode.mean(axis=0), atol=1e-12)
 
 
+@pytest.mark.slow
 def test_compare_a_folder_writes_figures_and_changes_no_row(run_dir):
     before = digest(run_dir)
     result = CliRunner().invoke(app, ["compare", str(run_dir), "--format", "svg"])
@@ -132,6 +133,7 @@ def test_compare_a_folder_writes_figures_and_changes_no_row(run_dir):
     assert f"summary: {run_dir / 'summary.csv'}" in result.output and "figure: " in result.output
 
 
+@pytest.mark.slow
 def test_two_folders_with_different_methods_and_what_is_left_out(run_dir, tmp_path):
     methods = CONFIG[CONFIG.index("methods:") :]
     other_config = CONFIG.replace(methods, "methods:\n  actor-critic: {}\n  q-learning: {alpha: 0.2}\n")
@@ -204,6 +206,7 @@ def test_not_a_results_folder_and_bad_format(tmp_path):
     assert result.exit_code == 2 and "no such file or folder" in result.output
 
 
+@pytest.mark.slow
 def test_compare_a_config_runs_then_compares(tmp_path):
     config = write(tmp_path / "c.yaml", CONFIG.replace("episodes: 60", "episodes: 20").replace("seeds: 3", "seeds: 1"))
     result = CliRunner().invoke(
@@ -215,6 +218,7 @@ def test_compare_a_config_runs_then_compares(tmp_path):
     assert "no interval (1 seed)" in result.output
 
 
+@pytest.mark.slow
 def test_compare_after_run_rewrites_nothing_not_even_the_summary(tmp_path):
     config = write(tmp_path / "c.yaml", CONFIG.replace("episodes: 60", "episodes: 20"))
     assert CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "r"), "--jobs", "1"]).exit_code == 0

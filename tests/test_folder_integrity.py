@@ -103,6 +103,7 @@ def test_the_stopped_fixture_resumes_exactly(made, stopped):
 # --- 1. one owner -----------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_folder_has_one_owner_and_a_killed_owner_leaves_no_claim(tmp_path):
     config = write(
         tmp_path / "long.yaml",
@@ -135,6 +136,7 @@ def test_a_folder_has_one_owner_and_a_killed_owner_leaves_no_claim(tmp_path):
     assert cli("check", run_dir).exit_code == 0 and not (run_dir / LOCK).exists()
 
 
+@pytest.mark.slow
 def test_two_resumes_at_once_one_runs_the_other_is_refused(made, stopped):
     before = snapshot(stopped)
     with FolderLock(stopped, "mwurl run --resume (held by the test)"):
@@ -537,6 +539,7 @@ def test_no_edit_of_a_stopped_folder_resumes_to_other_rows(made, tmp_path_factor
         assert files(folder) == files(made[1]), edit
 
 
+@pytest.mark.slow
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(edit=EDITS)
 def test_no_edit_of_a_complete_folder_compares_to_other_numbers(made, tmp_path_factory, edit):

@@ -67,6 +67,7 @@ def folder_of(out: Path) -> Path:
     return run_dir
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("moment", [0.6, 1.7, 3.1])
 def test_ctrl_c_during_compiled_calls_with_one_job_stops_cleanly(tmp_path, moment):
     """Defect 1: the signal arrives while a kernel runs; the run stops after that call, with one line."""
@@ -81,6 +82,7 @@ def test_ctrl_c_during_compiled_calls_with_one_job_stops_cleanly(tmp_path, momen
     assert json.loads((folder_of(tmp_path / "out") / "manifest.json").read_text())["status"] == "interrupted"
 
 
+@pytest.mark.slow
 def test_ctrl_c_while_kernels_compile_from_an_empty_cache_is_not_swallowed(tmp_path):
     """Defect 6, compilation: the signal is acted on once the kernel being compiled is done (up to about 3 s here);
     it is neither lost nor a traceback, and the run resumes."""
@@ -125,6 +127,7 @@ def test_resume_before_the_first_checkpoint_writes_no_row_twice(tmp_path):
     assert files(e.value.run_dir) == files(whole)
 
 
+@pytest.mark.slow
 def test_a_second_ctrl_c_stops_at_once_and_the_run_stays_resumable(tmp_path):
     """Defect 4: two SIGINTs a fraction of a second apart, with --jobs 2."""
     config = write(tmp_path / "short.yaml", SHORT.replace("episodes: 300", "episodes: 3000"))
@@ -175,6 +178,7 @@ def test_stopped_before_the_folder_exists_writes_nothing(tmp_path):
         assert "resume with" in line
 
 
+@pytest.mark.slow
 def test_stopped_while_figures_are_drawn_keeps_a_complete_run(tmp_path):
     """Defect 6, the end: SIGTERM after the last task (compare's figures): exit 143, one line, rows complete."""
     config = write(tmp_path / "short.yaml", SHORT)
@@ -244,6 +248,7 @@ def test_a_damaged_folder_is_refused_by_compare_with_its_line(tmp_path):
     )
 
 
+@pytest.mark.slow
 def test_a_small_seeded_schedule_of_interruptions_resumes_exactly(tmp_path):
     """Eight interruptions (each signal, --jobs 1 and 2, run and compare) at the default checkpoint period; the long
     schedule is benchmarks/interruptions.py. A failing line names the seed and trial that replay it."""

@@ -128,6 +128,7 @@ def test_cliff_teleports_or_terminates():
     assert optimal_values(tele, 1.0, 100)[0][tele.start] == -13.0
 
 
+@pytest.mark.slow
 def test_monte_carlo_agrees_with_exact_evaluation():
     mdp = build_mdp(
         load_maze(ROOT / "mazes" / "frozenlake4.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0)

@@ -4,6 +4,7 @@ refused with MwurlError, never anything else."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import yaml
 from conftest import ROOT
 from hypothesis import HealthCheck, assume, given, settings
@@ -91,6 +92,7 @@ values = st.recursive(
 )
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None)
 @given(st.dictionaries(st.sampled_from(KEYS), values, max_size=8), st.lists(st.text(max_size=12), max_size=2))
 def test_random_configs_load_or_raise_mwurl_error(raw, overrides):

@@ -50,12 +50,14 @@ def reference(tmp_path_factory) -> tuple[Path, Path]:
     return config, run_experiment(load_config(config), base / "results", jobs=2).run_dir
 
 
+@pytest.mark.slow
 def test_reruns_and_jobs_give_byte_identical_csvs(reference, tmp_path):
     config, ref = reference
     one = run_experiment(load_config(config), tmp_path, jobs=1).run_dir
     assert files(one) == files(ref)
 
 
+@pytest.mark.slow
 def test_in_process_interrupt_then_resume_is_exact(reference, tmp_path, monkeypatch):
     config, ref = reference
     monkeypatch.setattr(task_loop, "CHECKPOINT_SECONDS", 0.0)
@@ -80,6 +82,7 @@ def test_in_process_interrupt_then_resume_is_exact(reference, tmp_path, monkeypa
         resume_experiment(run_dir)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", ["SIGINT", "SIGTERM", "SIGKILL"])
 def test_stopped_subprocess_resumes_to_the_uninterrupted_rows(reference, tmp_path, how):
     config, ref = reference
@@ -133,6 +136,7 @@ def test_resume_errors_through_the_cli(reference, tmp_path):
     assert result.exit_code == 2 and "give a CONFIG" in result.output
 
 
+@pytest.mark.slow
 def test_a_long_stretch_between_evaluations_checkpoints_inside_and_resumes_exactly(tmp_path, monkeypatch):
     """eval_every as long as the run: the stretch is cut into chunks, whose rows and checkpoints keep coming; the
     files equal those of a run cut differently, and a run stopped inside the stretch resumes to the same files."""

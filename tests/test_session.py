@@ -40,6 +40,7 @@ def same_results(a: Path, b: Path) -> None:
     assert feedback_rows(a) == feedback_rows(b)
 
 
+@pytest.mark.slow
 def test_a_person_rates_quits_resumes_and_the_session_replays(tmp_path):
     out = tmp_path / "session"
     child = spawn("run", str(CONFIG), "--out", str(out))
@@ -130,6 +131,7 @@ def test_a_person_rates_quits_resumes_and_the_session_replays(tmp_path):
     same_results(run_dir, replay)
 
 
+@pytest.mark.slow
 def test_ctrl_c_in_the_middle_of_a_round_and_at_the_prompt_leave_a_resumable_session(tmp_path):
     """A round long enough to be interrupted while the agent learns (20,000 episodes of a random walk)."""
     config = write(
