@@ -16,13 +16,13 @@ from numba import njit
 from mwurl_cli.kernels import NEW_EPISODE, end_episode, epsilon_greedy, max_row, record, seed_state, step, tally
 from mwurl_cli.mdp import TabularMDP, greedy_policy
 from mwurl_cli.methods.base import Method, MethodSpec, Setting, episode_log, model_of
-from mwurl_cli.methods.q_learning import epsilon_at, q_hyper
-from mwurl_cli.params import Check, param, prob
+from mwurl_cli.methods.q_learning import QLearningParams, epsilon_at, q_hyper
+from mwurl_cli.params import Check, param
 
 
 @dataclass(frozen=True)
-class SarsaParams:
-    """Hyperparameters of Sarsa and Expected Sarsa."""
+class SarsaParams(QLearningParams):
+    """Hyperparameters of Sarsa and Expected Sarsa: Q-learning's, with their own target."""
 
     alpha: float = param(
         0.1,
@@ -30,14 +30,6 @@ class SarsaParams:
         "Q(s',.) under the epsilon-greedy policy in place of Q(s',a'))",
         Check("float", 0.0, 1.0, lo_open=True),
     )
-    epsilon: float = prob(0.1, "exploration: a uniformly random action with this probability, else a greedy one")
-    epsilon_final: float | None = prob(
-        None, "if set, epsilon decays linearly to this value over epsilon_decay episodes", nullable=True
-    )
-    epsilon_decay: int | None = param(
-        None, "episodes over which epsilon decays (null: the whole run)", Check("int", 1, 100_000_000, nullable=True)
-    )
-    q_init: float = param(0.0, "initial Q for every (s, a)", Check("float", -1e9, 1e9))
 
 
 class Sarsa(Method):
