@@ -516,10 +516,11 @@ class _progress:
 SUMMARY_COLUMNS = (
     ("maze", None, False),
     ("method", None, False),
-    ("value", "value", True),
+    ("deployed", "value", True),
     ("optimal", None, False),
     ("gap", "gap", False),
     ("success", "success", True),
+    ("behaviour", "behaviour_value", True),
     ("stationary", None, False),
     ("final return", "final_return", True),
     ("95% CI", None, False),
@@ -562,7 +563,9 @@ def _print_summary(rows: list[dict[str, Any]], title: str, wide: bool = False) -
         typer.echo(wrap(f"not shown at this width: {rest} (all of them in summary.csv; --wide prints every column)"))
     typer.echo(
         wrap(
-            "value, gap, success: exact, of the policy evaluated at the last evaluation point; optimal: the "
+            "deployed (value), gap, success: exact, of the policy the method deploys, at the last evaluation "
+            "point; behaviour: the value of what it does while learning (exploration, sampling, rounds), exact, "
+            "or estimated ± its standard error; optimal: the "
             "best over all policies, which may act differently as the end nears; stationary: the value of "
             "the greedy policy of Q*, what a stationary learner can reach; final return: "
             "mean over seeds of the last 10% of episodes, with its 95% bootstrap interval; to 5%: median "
@@ -604,6 +607,7 @@ def _summary_cells(rows: list[dict[str, Any]]) -> list[list[tuple[str, bool]]]:
                 fmt(r["optimal"]),
                 fmt(r["gap"]),
                 f"{r['success']:.3f}",
+                fmt(r["behaviour_value"]) + (f" ±{r['behaviour_se']:.2g}" if math.isfinite(r["behaviour_se"]) else ""),
                 fmt(r["stationary"]),
                 fmt(r["final_return"]),
                 ci,

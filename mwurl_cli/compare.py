@@ -131,6 +131,8 @@ def summarize(comparison: Comparison, seed: int = 0) -> list[dict[str, Any]]:
             _, success = seed_evals(e, "success")
             _, optimal = seed_evals(e, "optimal")
             _, stationary = seed_evals(e, "stationary")
+            _, behaviour = seed_evals(e, "behaviour_value")
+            _, behaviour_se = seed_evals(e, "behaviour_se")
             opt = float(optimal[0, -1])
             reach = [
                 points[np.argmax(g <= NEAR * abs(opt) + 1e-12)] if (g <= NEAR * abs(opt) + 1e-12).any() else math.inf
@@ -153,6 +155,11 @@ def summarize(comparison: Comparison, seed: int = 0) -> list[dict[str, Any]]:
                     "optimal": opt,
                     "stationary": float(stationary[0, -1]),
                     "gap": float(gaps[:, -1].mean()),
+                    "behaviour_value": float(behaviour[:, -1].mean()),
+                    # the standard error of the mean over seeds; NaN when every seed's value is exact
+                    "behaviour_se": float(np.sqrt(np.nansum(behaviour_se[:, -1] ** 2)) / len(e.seeds))
+                    if np.isfinite(behaviour_se[:, -1]).any()
+                    else math.nan,
                     "gap_vs_first": float(gaps[:, -1].mean() / gaps[:, 0].mean()) if gaps[:, 0].mean() > 0 else 0.0,
                     "success": float(success[:, -1].mean()),
                     "episodes_to_5pct": float(np.median(reach)),
@@ -196,6 +203,7 @@ class Curve:
     points: np.ndarray  # (points,): the evaluation points
     value: np.ndarray  # (seeds, points): the exact value of the policy
     success: np.ndarray  # (seeds, points): its exact success probability
+    behaviour: np.ndarray  # (seeds, points): the value of what the method does while learning
     finals: np.ndarray  # (seeds,): the mean return over the last tenth of the episodes
     policy: dict[str, np.ndarray] | None  # policies.csv rows of its first seed (None: the folder has none)
     policy_seed: int
@@ -239,6 +247,7 @@ def _curve(e: Entry) -> Curve:
         points,
         value,
         seed_evals(e, "success")[1],
+        seed_evals(e, "behaviour_value")[1],
         final_returns(e),
         policy,
         e.seeds[0],

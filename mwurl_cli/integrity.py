@@ -28,7 +28,7 @@ from mwurl_cli.plan import Task, eval_points, plan_tasks, task_key
 from mwurl_cli.results import CHECKPOINTS, CONFIG_YAML, EPISODES_CSV, EVALS_CSV, MANIFEST, write_atomic
 
 LOCK = ".owner.lock"
-FORMAT = 2  # manifests that record identity, headers and row counts
+FORMAT = 3  # 2: manifests that record identity, headers and row counts; 3: evals.csv with the behaviour columns
 STATUSES = ("running", "complete", "interrupted", "failed")
 CHECKPOINT_MAGIC = b"mwurl checkpoint 2\n"
 
@@ -263,8 +263,8 @@ def check_manifest(path: Path, manifest: Any) -> dict[str, Any]:
         raise bad("not a JSON object")
     if manifest.get("format") != FORMAT:
         raise EarlierFolder(
-            f"{path}: written by an earlier mwurl, which did not count rows; this folder can be "
-            "compared, but not checked or resumed"
+            f"{path}: written by an earlier mwurl (folder format {manifest.get('format', 1)}, this one writes "
+            f"{FORMAT}); this folder can be compared, but not checked or resumed"
         )
     if manifest.get("status") not in STATUSES:
         raise bad(f"status {manifest.get('status')!r} is not one of {', '.join(STATUSES)}")

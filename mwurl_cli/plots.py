@@ -68,10 +68,17 @@ def plot_exact(
     rng = np.random.Generator(np.random.PCG64(2))
     for c in curves:
         _band(ax, c.points, getattr(c, column), colour[c.label], c.label, rng)
+        if column == "value" and np.isfinite(c.behaviour).all() and not np.allclose(c.behaviour, c.value):
+            ax.plot(
+                c.points, c.behaviour.mean(axis=0), color=colour[c.label], lw=1.2, ls=":", label=f"{c.label}: behaviour"
+            )
     if column == "value":
         if optimal is not None:
             ax.axhline(optimal, color="black", ls="--", lw=1, label="optimal")
-        ax.set(ylabel="exact value of the policy (expected return)", title="Exact value of the learned policy")
+        ax.set(
+            ylabel="exact value (expected return)",
+            title="Exact value: deployed policy (solid), behaviour while learning (dotted)",
+        )
     else:
         ax.set(ylabel="P(goal within max_steps)", title="Exact success probability", ylim=(-0.02, 1.02))
     ax.set(xlabel="episode")

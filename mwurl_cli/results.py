@@ -26,7 +26,21 @@ EPISODES_CSV, EVALS_CSV, MANIFEST, CONFIG_YAML, SUMMARY_CSV = (
 )
 KEY_COLUMNS = ("method", "maze", "seed", "episode")
 EPISODE_COLUMNS = (*KEY_COLUMNS, "return", "discounted_return", "steps", "goal")
-EVAL_COLUMNS = (*KEY_COLUMNS, "value", "success", "optimal", "gap", "stationary")
+#: value, success, gap: of the deployed policy; behaviour_*: of what the method does while it learns (the
+#: standard error is empty when the value is exact).
+EVAL_COLUMNS = (
+    *KEY_COLUMNS,
+    "value",
+    "success",
+    "optimal",
+    "gap",
+    "stationary",
+    "behaviour_value",
+    "behaviour_success",
+    "behaviour_se",
+)
+#: The columns every evals.csv of folder format 2 (before the behaviour columns) already had.
+EVAL_COLUMNS_2 = EVAL_COLUMNS[:9]
 POLICY_COLUMNS = ("state", "row", "col", "value", "up", "right", "down", "left")
 #: The kinds of the columns every results folder has ("int", "float", "text", or "optional": a number that may be
 #: empty); a method declares those of its own logs (MethodSpec.logs), and any other column is a float.
@@ -40,6 +54,7 @@ KINDS = {
     "state": "int",
     "row": "int",
     "col": "int",
+    "behaviour_se": "optional",
 }
 CHECKPOINTS = "checkpoints"
 
@@ -328,6 +343,14 @@ def load_run(run_dir: Path, kinds: Mapping[str, Mapping[str, str]] | None = None
         config,
         manifest,
         read_csv(run_dir / EPISODES_CSV, EPISODE_COLUMNS),
-        read_csv(run_dir / EVALS_CSV, EVAL_COLUMNS),
+        _evals(run_dir / EVALS_CSV),
         extras,
     )
+
+
+def _evals(path: Path) -> dict[str, np.ndarray]:
+    """evals.csv; one of an earlier folder (format 2) reads with its behaviour columns unknown (NaN)."""
+    data = read_csv(path, EVAL_COLUMNS_2)
+    for name in EVAL_COLUMNS[len(EVAL_COLUMNS_2) :]:
+        data.setdefault(name, np.full(len(data["value"]), np.nan))
+    return data

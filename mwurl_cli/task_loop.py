@@ -171,8 +171,28 @@ class _Evaluator:
         ev = evaluate_policy(self.mdp, policy, self.config.gamma, self.config.max_steps)
         self.last = (policy, ev)
         gap = self.optimal - ev.value
-        row = (*self.key, done, ev.value, ev.success_probability, self.optimal, gap, self.stationary)
+        row = (
+            *self.key,
+            done,
+            ev.value,
+            ev.success_probability,
+            self.optimal,
+            gap,
+            self.stationary,
+            *self.behaviour(method, done, ev),
+        )
         return Rows(EVALS_CSV, EVAL_COLUMNS, format_rows([row]), 1)
+
+    def behaviour(self, method: Method, done: int, deployed: Any) -> tuple[float, float, float | str]:
+        """(value, success, standard error or "" when exact) of what the method does while it learns."""
+        gamma, horizon = self.config.gamma, self.config.max_steps
+        estimate = method.behaviour_estimate(gamma, horizon, done)
+        if estimate is not None:
+            value, success, se = estimate
+            return value, success, "" if se is None else se
+        acting = method.behaviour(done)
+        ev = deployed if acting is None else evaluate_policy(self.mdp, acting, gamma, horizon)
+        return ev.value, ev.success_probability, ""
 
     def final_policy(self) -> Rows:
         """policies.csv: the last evaluated policy and its exact state values, one row per state."""

@@ -309,8 +309,9 @@ def test_the_summary_table_is_readable_in_a_terminal_of_any_width(tmp_path, colu
     assert table and all(len(line) <= columns for line in table)
     assert "…" not in runs[False] and "…" not in runs[True]
     header = table[1]
-    for name in ("maze", "method", "value", "optimal", "gap", "success"):
+    for name in ("maze", "method", "deployed", "optimal", "gap", "success"):
         assert name in header
+    assert columns < 120 or "behaviour" in header
     (run_dir,) = list((tmp_path / "out").iterdir())[:1]
     summary = list(csv.DictReader(open(run_dir / "summary.csv")))
     for row in summary:  # every deployed value is printed whole

@@ -88,17 +88,25 @@ def test_plotted_lines_are_the_csv_means(run_dir):
     (open5,) = [m for m in mazes if m.maze == "open5"]
     ax = plot_exact(open5.curves, colours(mazes), "value", optimal=open5.optimal, ax=Figure().subplots())
     lines = {line.get_label(): line for line in ax.get_lines()}
-    assert set(lines) == {*(c.label for c in open5.curves), "optimal"} and len(open5.curves) >= 3
+    deployed = {c.label for c in open5.curves}
+    assert deployed | {"optimal"} <= set(lines) and len(open5.curves) >= 3
+    assert set(lines) - deployed - {"optimal"} == {
+        "q-learning: behaviour",
+        "policy-experts: behaviour",
+        "reward-experts: behaviour",
+    }  # epsilon-greedy and rounds
     evals = table(run_dir / "evals.csv")
     points = sorted({int(r["episode"]) for r in evals})
-    for curve in open5.curves:
-        line = lines[curve.label]
+    for label, line in lines.items():
+        if label == "optimal":
+            continue
+        method, column = (label[: -len(": behaviour")], "behaviour_value") if ": " in label else (label, "value")
         means = [
             np.mean(
                 [
-                    float(r["value"])
+                    float(r[column])
                     for r in evals
-                    if r["maze"] == "open5" and r["method"] == curve.label and int(r["episode"]) == p
+                    if r["maze"] == "open5" and r["method"] == method and int(r["episode"]) == p
                 ]
             )
             for p in points

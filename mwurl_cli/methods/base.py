@@ -47,6 +47,19 @@ class Method:
         """The policy to evaluate exactly, shape (S, A), rows summing to 1."""
         raise NotImplementedError
 
+    def behaviour(self, episode: int) -> np.ndarray | None:
+        """The stationary policy (S, A) the method acts by in episode `episode` while it learns, when that is not the
+        deployed policy (epsilon-greedy around a greedy one); None: it acts by its deployed policy."""
+        return None
+
+    def behaviour_estimate(
+        self, gamma: float, max_steps: int, episode: int
+    ) -> tuple[float, float, float | None] | None:
+        """(value, success probability, standard error) of a behaviour that is no stationary policy (policy-experts'
+        rounds), from episode `episode` on with the current weights held; the standard error is None when the value
+        is exact. None: see `behaviour`."""
+        return None
+
     def drain_logs(self) -> dict[str, list[tuple]]:
         """Rows of the method's own logs (see MethodSpec.logs) made since the last call, by file name; each row
         holds the log's columns in order, and the runner writes it after the columns method, maze, seed."""

@@ -28,6 +28,7 @@ from mwurl_cli.kernels import (
 )
 from mwurl_cli.mdp import TabularMDP, evaluate_policy, optimal_values
 from mwurl_cli.methods.base import FigureSpec, Log, Method, MethodSpec, Setting, episode_buffers, episode_log, model_of
+from mwurl_cli.methods.rounds import EXACT_LIMIT, RoundLaw, exact_value, simulated_value
 from mwurl_cli.mwu import EXP, RULES, eta_warnings, regret_bound, softmax_rows, update
 from mwurl_cli.params import Check, param
 
@@ -79,6 +80,13 @@ class PolicyExpertsParams:
         "max-min",
         "max-min over each state's actions (the paper's), or none: one fixed affine map of the whole signal to [0, 1]",
         Check("str", choices=("max-min", "none")),
+    )
+    deploy: str = param(
+        "marginal",
+        "the policy evaluated as the method's (value, success, gap): marginal, q_s(a) = P_p(pi_i(s) = a), defined "
+        "from the first episode (uniform) and the default, so earlier runs keep their numbers; or leader, the "
+        "policy of highest weight (one the rounds can play). What the rounds do is behaviour_value either way",
+        Check("str", choices=("marginal", "leader")),
     )
 
 
@@ -134,6 +142,7 @@ class PolicyExperts(Method):
         self.abs_sum = 0.0  # the bound's sum: |l_t(leader)| (linear) or p_t . l_t^2 (exp)
         self.leader = np.zeros(mdp.n_states, dtype=np.int64)
         self.history = _History(mdp.n_actions)
+        self._simulation = (seq.entropy, seq.spawn_key)  # a generator of its own for estimates of the rounds
         self.fixed_x = None if params.signal == "q-pi" else self._scores(self._signal(None))
         self._rows: list = []
         #: Run the factored form with a fixed signal in one compiled kernel (False: the general round loop below).
@@ -163,6 +172,39 @@ class PolicyExperts(Method):
 
     # -- the runner's interface ----------------------------------------------------------------------------------------
     def policy(self) -> np.ndarray:
+        """The deployed policy: the marginal of the current distribution, or its leader (`deploy`)."""
+        return self.leader_policy() if self.params.deploy == "leader" else self.marginal()
+
+    def leader_policy(self) -> np.ndarray:
+        """The deterministic policy of highest weight (factored: each state's argmax of G; ties: the first)."""
+        m = self.mdp
+        pol = np.full((m.n_states, m.n_actions), 1.0 / m.n_actions)
+        actions = self.G.argmax(axis=1) if self.form == "factored" else self._actions_of(int(np.argmax(self.logw)))
+        pol[self.live] = np.eye(m.n_actions)[actions[self.live]]
+        return pol
+
+    def _actions_of(self, expert: int) -> np.ndarray:
+        """Policy `expert`'s action in every state (S,), 0 in terminal ones."""
+        actions = np.zeros(self.mdp.n_states, dtype=np.int64)
+        actions[self.live] = (expert // self.mdp.n_actions ** np.arange(len(self.live))) % self.mdp.n_actions
+        return actions
+
+    def behaviour_estimate(self, gamma: float, max_steps: int, episode: int) -> tuple[float, float, float | None]:
+        """The rounds' value with the weights held: exact when enumerated within EXACT_LIMIT, else simulated."""
+        m, n = self.mdp, self.params.n
+        if self.form == "enumerate" and m.n_states * len(self.logw) * max_steps <= EXACT_LIMIT:
+            a, policies = m.n_actions, np.arange(len(self.logw))
+            table = np.zeros((m.n_states, len(self.logw)), dtype=np.int64)  # policy i's action in s, i on axis 1
+            table[self.live] = (policies[None, :] // a ** np.arange(len(self.live))[:, None]) % a
+            return (*exact_value(m, table, self.w / self.cumulative[-1], n, gamma, max_steps), None)
+        live_pos = np.full(m.n_states, -1, dtype=np.int64)
+        live_pos[self.live] = np.arange(len(self.live))
+        cumulative = self.cumulative if self.form == "enumerate" else np.ones(1)
+        law = RoundLaw(self.form == "factored", cumulative, live_pos, self.G, self.params.eta, n, gamma, max_steps)
+        entropy, key = self._simulation
+        return simulated_value(model_of(m), law, np.random.SeedSequence(entropy, spawn_key=(*key, 1, episode)))
+
+    def marginal(self) -> np.ndarray:
         """The marginal policy of the current distribution over policies: q_s(a) = P_{i ~ p}(pi_i(s) = a)."""
         m = self.mdp
         if self.form == "factored":
@@ -189,7 +231,7 @@ class PolicyExperts(Method):
             state, t = m.start, 0
             acc[:] = (0.0, 0.0, 1.0)
             while True:
-                marginal = self.policy() if self.params.signal == "q-pi" else None
+                marginal = self.marginal() if self.params.signal == "q-pi" else None
                 x = self.fixed_x if marginal is None else self._scores(self._signal(marginal))
                 before = self._distribution()
                 if self.form == "enumerate":

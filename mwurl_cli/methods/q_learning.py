@@ -56,6 +56,15 @@ class QLearning(Method):
         """The greedy policy of Q, ties split evenly (the exact mean of the kernel's random tie-breaking)."""
         return greedy_policy(self.q)
 
+    def behaviour(self, episode: int) -> np.ndarray:
+        """The epsilon-greedy policy of episode `episode`: a random action with probability epsilon, else greedy."""
+        return epsilon_greedy_policy(self.q, epsilon_at(episode, q_hyper(self)))
+
+
+def epsilon_greedy_policy(q: np.ndarray, epsilon: float) -> np.ndarray:
+    """pi(a|s) = epsilon / A + (1 - epsilon) greedy(a|s), the greedy part with ties split evenly."""
+    return epsilon / q.shape[1] + (1.0 - epsilon) * greedy_policy(q)
+
 
 class QHyper(NamedTuple):
     """Q-learning's numbers as its kernel takes them (epsilon from eps0 to eps1 over `decay` episodes)."""

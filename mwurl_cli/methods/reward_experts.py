@@ -201,6 +201,10 @@ class RewardExperts(Method):
     def policy(self) -> np.ndarray:
         return self.learner.policy()
 
+    def behaviour(self, episode: int) -> np.ndarray | None:
+        """The inner learner's behaviour (its episodes are the method's)."""
+        return self.learner.behaviour(episode)
+
     def drain_logs(self) -> dict[str, list[tuple]]:
         diagnostics = [
             (first + i, "train_return", v) for first, values in self._diag_rows for i, v in enumerate(values.tolist())

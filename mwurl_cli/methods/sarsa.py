@@ -16,7 +16,7 @@ from numba import njit
 from mwurl_cli.kernels import NEW_EPISODE, end_episode, epsilon_greedy, max_row, record, seed_state, step, tally
 from mwurl_cli.mdp import TabularMDP, greedy_policy
 from mwurl_cli.methods.base import Method, MethodSpec, Setting, episode_log, model_of
-from mwurl_cli.methods.q_learning import QLearningParams, epsilon_at, q_hyper
+from mwurl_cli.methods.q_learning import QLearningParams, epsilon_at, epsilon_greedy_policy, q_hyper
 from mwurl_cli.params import Check, param
 
 
@@ -53,6 +53,10 @@ class Sarsa(Method):
     def policy(self) -> np.ndarray:
         """The greedy policy of Q, ties split evenly."""
         return greedy_policy(self.q)
+
+    def behaviour(self, episode: int) -> np.ndarray:
+        """The epsilon-greedy policy of episode `episode`."""
+        return epsilon_greedy_policy(self.q, epsilon_at(episode, q_hyper(self)))
 
 
 class ExpectedSarsa(Sarsa):

@@ -1,0 +1,97 @@
+"""What policy-experts does while it learns, valued with its weights held: rounds of n steps, each played by one
+policy drawn from p (enumerated) or state by state from q_s (factored), redrawn at t = 0, n, 2n, ... of an episode.
+
+The process is not one stationary policy: within a round the agent keeps the drawn policy, so a policy with a loop
+traps it until the round ends. Its exact value is a backward induction on the product state (s, i) of the state
+and the policy being played; the round's phase is t mod n, known from the time, so it needs no state of its own:
+
+    Q_t(s, i) = sum_j P(s, pi_i(s), j) (R(s, pi_i(s), j) + gamma V_{t+1}(s'_j, i))
+    V_t(s, i) = Q_t(s, i)                       if t mod n != 0
+    V_t(s, i) = W_t(s) = sum_i p_i Q_t(s, i)    if t mod n == 0 (a new policy is drawn)
+
+and the value from the start is W_0(start). It costs S x N x H multiply-adds per outcome: exact while that is at
+most EXACT_LIMIT (a fraction of a second in numpy), else the process is simulated (SIMULATED episodes with a seeded
+generator of their own) and the value comes with its standard error.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from mwurl_cli.kernels import Model, sample_row, softmax_row, step, uniform
+from mwurl_cli.mdp import TabularMDP
+
+#: Largest S x N x H computed exactly (states x enumerated policies x horizon).
+EXACT_LIMIT = 20_000_000
+#: Episodes of a simulated estimate.
+SIMULATED = 2000
+
+
+def exact_value(mdp: TabularMDP, table: np.ndarray, p: np.ndarray, n: int, gamma: float, horizon: int):
+    """(value, success probability) from the start of the round process; table (S, N): policy i's action in s."""
+    s_idx = np.arange(mdp.n_states)[:, None]
+    prob, reward, nxt = (x[s_idx, table] for x in (mdp.prob, mdp.reward, mdp.next_state))  # (S, N, K)
+    cols = np.arange(table.shape[1])[None, :, None]
+    value = np.zeros(table.shape)
+    success = np.repeat(mdp.goal.astype(float)[:, None], table.shape[1], axis=1)
+    for t in range(horizon - 1, -1, -1):
+        value = (prob * (reward + gamma * value[nxt, cols])).sum(axis=2)
+        success = (prob * success[nxt, cols]).sum(axis=2)
+        success[mdp.goal] = 1.0
+        if t % n == 0:  # a policy is drawn here: every policy index holds the mixture
+            value = np.repeat((value @ p)[:, None], table.shape[1], axis=1)
+            success = np.repeat((success @ p)[:, None], table.shape[1], axis=1)
+    return float(value[mdp.start, 0]), float(success[mdp.start, 0])
+
+
+class RoundLaw(NamedTuple):
+    """How a round's policy is drawn: from the running sums of the weights of enumerated policies (factored False:
+    policy i plays (i // A^k) % A in live state k = live_pos[s]), or state by state from softmax(eta G[s])."""
+
+    factored: bool
+    cumulative: np.ndarray  # (N,)
+    live_pos: np.ndarray  # (S,) int64
+    G: np.ndarray  # (S, A)
+    eta: float
+    n: int
+    gamma: float
+    max_steps: int
+
+
+def simulated_value(model: Model, law: RoundLaw, seq: np.random.SeedSequence, episodes: int = SIMULATED):
+    """(value, success probability, standard error of the value) of the round process, by simulation."""
+    from mwurl_cli.kernels import seed_state
+
+    out = np.zeros((episodes, 2))
+    simulate_rounds(model, law, seed_state(seq), out)
+    return float(out[:, 0].mean()), float(out[:, 1].mean()), float(out[:, 0].std(ddof=1) / np.sqrt(episodes))
+
+
+@njit(cache=True)
+def simulate_rounds(model, law, rng, out):  # pragma: no cover - compiled
+    """One episode of the round process per row of out: (discounted return, reached a goal)."""
+    n_states, n_actions = law.G.shape
+    actions = np.full(n_states, -1, dtype=np.int64)
+    w = np.zeros(law.G.shape)
+    c = law.cumulative
+    for e in range(out.shape[0]):
+        s, t, ret, scale, expert = model.start, 0, 0.0, 1.0, 0
+        while t < law.max_steps and not model.terminal[s]:
+            if t % law.n == 0:
+                actions[:] = -1
+                if not law.factored:
+                    expert = min(np.searchsorted(c, uniform(rng) * c[-1], side="right"), c.shape[0] - 1)
+            if actions[s] < 0:
+                if law.factored:
+                    actions[s] = sample_row(w, s, softmax_row(law.G, s, law.eta, w), rng)
+                else:
+                    actions[s] = (expert // n_actions ** law.live_pos[s]) % n_actions
+            j, s2 = step(model, s, actions[s], rng)
+            ret += scale * model.reward[s, actions[s], j]
+            scale *= law.gamma
+            s = s2
+            t += 1
+        out[e, 0], out[e, 1] = ret, model.goal[s]
