@@ -25,7 +25,15 @@ import yaml
 from mwurl_cli.config import Config
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.plan import Task, eval_points, plan_tasks, task_key
-from mwurl_cli.results import CHECKPOINTS, CONFIG_YAML, EPISODES_CSV, EVALS_CSV, MANIFEST, write_atomic
+from mwurl_cli.results import (
+    CHECKPOINTS,
+    CONFIG_YAML,
+    EPISODES_CSV,
+    EVALS_CSV,
+    MANIFEST,
+    manifest_checksum,
+    write_atomic,
+)
 
 LOCK = ".owner.lock"
 FORMAT = 3  # 2: manifests that record identity, headers and row counts; 3: evals.csv with the behaviour columns
@@ -266,6 +274,8 @@ def check_manifest(path: Path, manifest: Any) -> dict[str, Any]:
             f"{path}: written by an earlier mwurl (folder format {manifest.get('format', 1)}, this one writes "
             f"{FORMAT}); this folder can be compared, but not checked or resumed"
         )
+    if manifest.get("checksum") != manifest_checksum(manifest):
+        raise bad("its checksum does not match its contents: it was edited")
     if manifest.get("status") not in STATUSES:
         raise bad(f"status {manifest.get('status')!r} is not one of {', '.join(STATUSES)}")
     tasks, files, identity = manifest.get("tasks"), manifest.get("files"), manifest.get("identity")

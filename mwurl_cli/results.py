@@ -147,8 +147,18 @@ def copy_mazes(run_dir: Path, mazes: tuple[Path, ...]) -> None:
 
 
 def write_manifest(run_dir: Path, manifest: dict[str, Any]) -> None:
-    """Save the manifest (version, command, seeds, status, timings) atomically."""
-    write_atomic(run_dir / MANIFEST, json.dumps(manifest, indent=2) + "\n")
+    """Save the manifest (version, command, seeds, status, timings) atomically, with a checksum of its contents (an
+    edited timing would otherwise change a summary unnoticed)."""
+    data = {k: v for k, v in manifest.items() if k != "checksum"}
+    write_atomic(run_dir / MANIFEST, json.dumps({**data, "checksum": manifest_checksum(data)}, indent=2) + "\n")
+
+
+def manifest_checksum(manifest: dict[str, Any]) -> str:
+    """SHA-256 of a manifest's contents but its checksum, in a canonical JSON form."""
+    import hashlib
+
+    data = {k: v for k, v in manifest.items() if k != "checksum"}
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode("utf-8")).hexdigest()
 
 
 def read_manifest(run_dir: Path) -> dict[str, Any]:

@@ -19,7 +19,7 @@ from mwurl_cli.compare import collect, compare_runs, figure_data
 from mwurl_cli.config import load_config
 from mwurl_cli.methods import column_kinds
 from mwurl_cli.plots import colours, plot_exact, plot_learning_curves
-from mwurl_cli.results import load_run
+from mwurl_cli.results import load_run, write_manifest
 from mwurl_cli.runner import run_experiment
 
 CONFIG = f"""\
@@ -174,7 +174,7 @@ def test_unfinished_seeds_are_left_out_and_said(run_dir, tmp_path):
     manifest = json.loads((copy / "manifest.json").read_text())
     manifest["status"] = "interrupted"
     del manifest["tasks"]["q-learning/open5/seed 2"]  # as a run stopped in that task, before its first checkpoint
-    (copy / "manifest.json").write_text(json.dumps(manifest))
+    write_manifest(copy, manifest)
     result = compare_runs([copy], copy, plots=False)
     assert any("left out seed 2 of q-learning on open5" in n and "30 of 60 episodes" in n for n in result.notes)
     row = next(r for r in result.rows if r["maze"] == "open5" and r["method"] == "q-learning")

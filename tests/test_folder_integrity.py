@@ -27,8 +27,12 @@ from mwurl_cli.cli import app
 from mwurl_cli.config import load_config
 from mwurl_cli.feedback import parse_rating
 from mwurl_cli.integrity import LOCK, FolderLock, checkpoint_path
-from mwurl_cli.results import CsvLog
+from mwurl_cli.results import CsvLog, manifest_checksum
 from mwurl_cli.runner import Interrupted, plan_tasks, resume_experiment, run_experiment
+
+#: How this process handled SIGINT and SIGTERM before any test here ran (a shell runs a background job with SIGINT
+#: ignored): the tests must leave them so.
+SIGINT_AT_IMPORT, SIGTERM_AT_IMPORT = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
 
 ENV = {**{k: v for k, v in os.environ.items() if not k.startswith("MWURL_")}, "COLUMNS": "200"}
 
@@ -289,9 +293,13 @@ def _rewrite_header(d: Path, **changes) -> None:
     _ckpt(d).write_bytes(magic + b"\n" + json.dumps({**json.loads(header), **changes}).encode() + b"\n" + state)
 
 
-def _manifest(d: Path, change) -> None:
-    data = json.loads((d / "manifest.json").read_text())
-    (d / "manifest.json").write_text(json.dumps(change(data)))
+def _manifest(d: Path, change, checksum: bool = True) -> None:
+    """Edit the manifest; with its checksum made to match (as someone who knew how would), so that the checks of its
+    shape are reached."""
+    data = change(json.loads((d / "manifest.json").read_text()))
+    if checksum:
+        data["checksum"] = manifest_checksum(data)
+    (d / "manifest.json").write_text(json.dumps(data))
 
 
 @pytest.mark.parametrize(
@@ -303,6 +311,10 @@ def _manifest(d: Path, change) -> None:
         (lambda d: _rewrite_header(d, rows=[]), "damaged checkpoint (its header has the wrong shape)"),
         (lambda d: (d / "manifest.json").write_text("[]"), "damaged manifest (not a JSON object)"),
         (lambda d: (d / "manifest.json").write_text("{"), "corrupt manifest"),
+        (
+            lambda d: _manifest(d, lambda m: {**m, "wall_seconds": 1.0}, checksum=False),
+            "its checksum does not match its contents: it was edited",
+        ),
         (lambda d: _manifest(d, lambda m: {**m, "tasks": []}), "'tasks' must map each finished task"),
         (lambda d: _manifest(d, lambda m: {**m, "status": "done"}), "status 'done' is not one of"),
         (lambda d: _manifest(d, lambda m: {k: v for k, v in m.items() if k != "identity"}), "'identity' must hold"),
@@ -555,4 +567,4 @@ def test_no_edit_of_a_complete_folder_compares_to_other_numbers(made, tmp_path_f
 
 
 def test_signal_module_is_left_as_found():
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is SIGINT_AT_IMPORT and signal.getsignal(signal.SIGTERM) is SIGTERM_AT_IMPORT
