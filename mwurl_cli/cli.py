@@ -115,7 +115,7 @@ def run(
     if resume is not None:
         if config is not None or method or maze or seeds is not None or episodes is not None or set_ or feedback:
             raise MwurlError("--resume takes the folder's own config; give no CONFIG and no options that change it")
-        run_dir = _execute(None, resume, jobs)
+        result = _execute(None, resume, jobs)
     else:
         if config is None:
             raise MwurlError("give a CONFIG to run (e.g. mwurl run configs/quickstart.yaml) or --resume RESULTS_DIR")
@@ -124,8 +124,8 @@ def run(
             "seeds": (seeds, "--seeds") if seeds is not None else None,
             "episodes": (episodes, "--episodes") if episodes is not None else None,
         }
-        run_dir = _execute(_load(config, set_ or [], options, method, feedback), out, jobs)
-    _summarize_run(run_dir, wide)
+        result = _execute(_load(config, set_ or [], options, method, feedback), out, jobs)
+    _summarize_run(result, wide)
 
 
 def _load(path: Path, sets: list[str], options: dict[str, Any], methods: list[str] | None, feedback: str | None) -> Any:
@@ -155,10 +155,15 @@ def resume(
     _summarize_run(_execute(None, folder, jobs), wide)
 
 
-def _summarize_run(run_dir: Path, wide: bool) -> None:
-    from mwurl_cli.compare import compare_runs
+def _summarize_run(result: Any, wide: bool) -> None:
+    """The summary of a run (`runner.RunResult`): from its data in memory when every task ran here, else read back."""
+    from mwurl_cli.compare import compare_runs, summarize_run
 
-    summary = _stoppable(_finished_line(run_dir), lambda: compare_runs([run_dir], run_dir, plots=False))
+    run_dir = result.run_dir
+    if result.data is not None:
+        summary = _stoppable(_finished_line(run_dir), lambda: summarize_run(result.data))
+    else:
+        summary = _stoppable(_finished_line(run_dir), lambda: compare_runs([run_dir], run_dir, plots=False))
     _print_summary(summary.rows, "means over seeds, with 95% percentile-bootstrap intervals", wide)
     typer.echo(f"results: {run_dir}")
 
@@ -186,7 +191,7 @@ def _is_session(cfg: Any) -> bool:
     return any(spec_of(name).person(params) for name, params in cfg.methods)
 
 
-def _execute(cfg: Any, target: Path, jobs: int | None) -> Path:
+def _execute(cfg: Any, target: Path, jobs: int | None) -> Any:
     """Run a loaded config into a new folder under `target` (or resume the run in folder `target` when cfg is None)
     with a progress display; on Ctrl-C or SIGTERM say where the kept rows are and how to resume, and exit."""
     from mwurl_cli import signals
@@ -217,8 +222,8 @@ def _execute(cfg: Any, target: Path, jobs: int | None) -> Path:
             if cfg is None:
                 result, starts = resume_experiment(target, jobs, command, progress, rater, urgent)
                 typer.echo(f"resumed {len(starts)} unfinished run(s) of {len(planned)}", err=True)
-                return result.run_dir
-            return run_experiment(cfg, target, jobs, command, progress, rater, urgent).run_dir
+                return result
+            return run_experiment(cfg, target, jobs, command, progress, rater, urgent)
         except signals.Stop as e:  # before a folder was made
             progress.stop()
             typer.echo(_NOTHING_WRITTEN, err=True)
@@ -296,7 +301,7 @@ def compare(
         raise MwurlError(f"--format {format}: must be png, svg or pdf")
     if len(targets) == 1 and targets[0].is_file():
         cfg = load_config(targets[0], set_ or [])
-        dirs = [_execute(cfg, out or Path("results"), jobs)]
+        dirs = [_execute(cfg, out or Path("results"), jobs).run_dir]
         out_dir = dirs[0]
     else:
         for t in targets:

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from mwurl_cli import signals
-from mwurl_cli.integrity import EarlierFolder
+from mwurl_cli.integrity import EarlierFolder, FolderLock
 from mwurl_cli.methods import column_kinds, spec_of
 from mwurl_cli.results import RunData, load_run, write_summary
 from mwurl_cli.stats import bootstrap_ci, final_window, iqm, mann_whitney, probability_of_improvement
@@ -274,7 +274,6 @@ class CompareResult:
 def compare_runs(run_dirs: list[Path], out_dir: Path, fmt: str = "png", plots: bool = True) -> CompareResult:
     """Load results folders, summarize them into out_dir/summary.csv and draw out_dir/plots/; no CSV row changes."""
     from mwurl_cli.audit import audit_folder
-    from mwurl_cli.integrity import FolderLock
 
     notes, runs = [], []
     writes_into = [Path(d) for d in run_dirs if Path(d).resolve() == Path(out_dir).resolve()]
@@ -290,6 +289,15 @@ def compare_runs(run_dirs: list[Path], out_dir: Path, fmt: str = "png", plots: b
         comparison.notes[:0] = notes
         signals.check()
         return _summarize_into(comparison, out_dir, fmt, plots)
+
+
+def summarize_run(data: RunData) -> CompareResult:
+    """The summary of a run just made, from its data in memory (`runner.RunResult.data`), into its folder: the
+    same summary.csv as `compare_runs([folder], folder, plots=False)` writes, without reading the rows back."""
+    with FolderLock(data.path):
+        comparison = collect([data])
+        signals.check()
+        return _summarize_into(comparison, data.path, "png", False)
 
 
 def _summarize_into(comparison: Comparison, out_dir: Path, fmt: str, plots: bool) -> CompareResult:

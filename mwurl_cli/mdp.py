@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -223,8 +224,10 @@ def _evaluate_kernel(
     p_new = np.zeros(n)
     # The values alone, the same sums as below, in a loop of their own: one loop with a branch on with_success
     # is 20% slower on the 50x50 maze (measured), and the simulated rater of reward-experts runs this each round.
+    # Each step is a function of the last one alone, so once a step leaves every number bitwise as it was, all later
+    # steps would too: stop there (a policy that reaches the goal settles long before a long horizon). Exact.
     if not with_success:
-        for _ in range(horizon):
+        for it in range(horizon):
             for s in range(n):
                 if terminal[s]:
                     continue
@@ -233,11 +236,13 @@ def _evaluate_kernel(
                     acc_v += gw[s, j] * v[target[s, j]]
                 v_new[s] = acc_v
             v, v_new = v_new, v
+            if it % 4 == 3 and _settled(v, v_new, v, v):  # every 4th step: the check costs less than the steps
+                break
         return v, p
     for s in range(n):
         p[s] = 1.0 if goal[s] else 0.0
     p_new[:] = p
-    for _ in range(horizon):
+    for it in range(horizon):
         for s in range(n):
             if terminal[s]:
                 continue
@@ -251,7 +256,22 @@ def _evaluate_kernel(
             p_new[s] = acc_p
         v, v_new = v_new, v
         p, p_new = p_new, p
+        if it % 4 == 3 and _settled(v, v_new, p, p_new):
+            break
     return v, p
+
+
+@njit(cache=True)
+def _settled(v, v_old, p, p_old):  # pragma: no cover - compiled
+    """Whether a step left every value and probability bitwise as it was (0.0 and -0.0 differ: they print
+    differently); stops at the first difference, which comes at once while the values still move."""
+    for s in range(v.shape[0]):
+        a, b, c, d = v[s], v_old[s], p[s], p_old[s]
+        if a != b or c != d or (a == 0.0 and math.copysign(1.0, a) != math.copysign(1.0, b)):
+            return False
+        if c == 0.0 and math.copysign(1.0, c) != math.copysign(1.0, d):
+            return False
+    return True
 
 
 def optimal_values(mdp: TabularMDP, gamma: float, horizon: int) -> tuple[np.ndarray, np.ndarray]:

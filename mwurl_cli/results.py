@@ -179,6 +179,16 @@ def format_rows(rows: list[tuple]) -> str:
     return buf.getvalue()
 
 
+def format_episode_rows(key: tuple, first: int, columns: list[list]) -> str:
+    """episodes.csv rows of one task's episodes first, first + 1, ... (columns: return, discounted return, steps,
+    goal as lists), byte for byte as `format_rows` writes them at a third of its cost: the key as the csv module
+    quotes it, then the numbers as it writes them (repr of a float, decimal of an int)."""
+    prefix = format_rows([key])[:-1].replace("%", "%%") + ","
+    return "".join(
+        map((prefix + "%d,%r,%r,%d,%d\n").__mod__, zip(range(first, first + len(columns[0])), *columns, strict=True))
+    )
+
+
 class CsvLog:
     """A long-format CSV file with one header; rows are appended and flushed as they are produced."""
 

@@ -32,8 +32,20 @@ from mwurl_cli.integrity import (
     leftovers,
     manifest_path,
 )
+from mwurl_cli.methods import column_kinds
 from mwurl_cli.plan import Task, check_config, eval_points, load_run_config, plan_tasks, task_key
-from mwurl_cli.results import CHECKPOINTS, copy_mazes, read_manifest, sort_rows, write_config, write_manifest
+from mwurl_cli.results import (
+    CHECKPOINTS,
+    EPISODES_CSV,
+    EVALS_CSV,
+    LazyCsvs,
+    RunData,
+    copy_mazes,
+    read_manifest,
+    sort_rows,
+    write_config,
+    write_manifest,
+)
 from mwurl_cli.task_loop import Rater
 from mwurl_cli.writer import FolderWriter, Progress
 
@@ -69,6 +81,9 @@ class RunResult:
 
     run_dir: Path
     timings: dict[str, dict[str, float]]
+    #: The folder's data as `results.load_run` would read it, when every task ran whole in this command (its summary
+    #: needs no reading back); None after a resume.
+    data: RunData | None = None
 
 
 #: Called by a second signal, which ends the process at once, after the folder was marked interrupted.
@@ -206,6 +221,8 @@ def _execute(
             writer.close()
             _tidy(config, run_dir, manifest)
             _finish(manifest, run_dir, "complete", started)
+            whole = set(starts) == set(plan_tasks(config)) and all(s is None for s in starts.values())
+            data = _in_memory(config, writer) if whole else None  # every task ran whole in this command
         except (KeyboardInterrupt, signals.Stop, SessionPaused) as e:
             writer.close()
             _finish(manifest, run_dir, "interrupted", started)
@@ -225,7 +242,20 @@ def _execute(
             writer.close()
             _finish(manifest, run_dir, "failed", started)
             raise
-    return RunResult(run_dir, manifest["tasks"])
+    return RunResult(run_dir, manifest["tasks"], data)
+
+
+def _in_memory(config: Config, writer: FolderWriter) -> RunData:
+    tables = writer.tables(plan_tasks(config))
+    extras = {n: writer.run_dir / n for n in writer.manifest["files"] if n not in (EPISODES_CSV, EVALS_CSV)}
+    return RunData(
+        writer.run_dir,
+        config_to_dict(config),
+        writer.manifest,
+        tables[EPISODES_CSV],
+        tables[EVALS_CSV],
+        LazyCsvs(extras, column_kinds()),
+    )
 
 
 def _tidy(config: Config, run_dir: Path, manifest: dict[str, Any]) -> None:

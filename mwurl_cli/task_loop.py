@@ -14,6 +14,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from mwurl_cli.checkpoint import restore_state, save_state
 from mwurl_cli.config import Config
 from mwurl_cli.mdp import TabularMDP, evaluate_policy, optimal_values, stationary_reference
@@ -26,6 +28,7 @@ from mwurl_cli.results import (
     EVALS_CSV,
     KEY_COLUMNS,
     POLICY_COLUMNS,
+    format_episode_rows,
     format_rows,
 )
 
@@ -46,6 +49,8 @@ class Rows:
     text: str
     count: int
     episodes: int = 0
+    #: episodes.csv and evals.csv rows also as numeric columns, for the run's summary without reading them back
+    values: dict[str, Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -140,9 +145,9 @@ def _chunk(spec: MethodSpec, method: Method, task: Task, done: int, count: int, 
     took = time.perf_counter() - t0
     clock.add(int(out["steps"].sum()), took)
     key = task_key(task)
-    columns = [out[f].tolist() for f in EPISODE_FIELDS]
-    rows = [(*key, done + i, *(c[i] for c in columns)) for i in range(count)]
-    emit(Rows(EPISODES_CSV, EPISODE_COLUMNS, format_rows(rows), count, episodes=count))
+    text = format_episode_rows(key, done, [out[f].tolist() for f in EPISODE_FIELDS])
+    values = {"episode": np.arange(done, done + count), **{f: out[f] for f in EPISODE_FIELDS}}
+    emit(Rows(EPISODES_CSV, EPISODE_COLUMNS, text, count, episodes=count, values=values))
     logs = {log.file: log for log in spec.logs}
     for name, rows in method.drain_logs().items():
         if rows:
@@ -165,10 +170,21 @@ class _Evaluator:
         self.optimal = float(v_star[mdp.start])
         self.stationary = float(stationary_reference(mdp, config.gamma, config.max_steps, q_star))
         self.last: tuple[Any, Any] | None = None
+        self.memo: dict[str, tuple[bytes, Any]] = {}
+
+    def evaluate(self, policy: Any, which: str) -> Any:
+        """The exact evaluation of `policy`; when it is bitwise the policy `which` had at the last point (late in
+        training a greedy policy rarely changes), the numbers of then: the same rows, without the work."""
+        key = policy.tobytes()
+        if which in self.memo and self.memo[which][0] == key:
+            return self.memo[which][1]
+        ev = evaluate_policy(self.mdp, policy, self.config.gamma, self.config.max_steps)
+        self.memo[which] = (key, ev)
+        return ev
 
     def point(self, method: Method, done: int) -> Rows:
         policy = method.policy()
-        ev = evaluate_policy(self.mdp, policy, self.config.gamma, self.config.max_steps)
+        ev = self.evaluate(policy, "deployed")
         self.last = (policy, ev)
         gap = self.optimal - ev.value
         row = (
@@ -181,7 +197,8 @@ class _Evaluator:
             self.stationary,
             *self.behaviour(method, done, ev),
         )
-        return Rows(EVALS_CSV, EVAL_COLUMNS, format_rows([row]), 1)
+        values = {name: np.array([np.nan if v == "" else v]) for name, v in zip(EVAL_COLUMNS[3:], row[3:], strict=True)}
+        return Rows(EVALS_CSV, EVAL_COLUMNS, format_rows([row]), 1, values=values)
 
     def behaviour(self, method: Method, done: int, deployed: Any) -> tuple[float, float, float | str]:
         """(value, success, standard error or "" when exact) of what the method does while it learns."""
@@ -191,7 +208,7 @@ class _Evaluator:
             value, success, se = estimate
             return value, success, "" if se is None else se
         acting = method.behaviour(done)
-        ev = deployed if acting is None else evaluate_policy(self.mdp, acting, gamma, horizon)
+        ev = deployed if acting is None else self.evaluate(acting, "behaviour")
         return ev.value, ev.success_probability, ""
 
     def final_policy(self) -> Rows:

@@ -7,6 +7,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from mwurl_cli.integrity import checkpoint_path, write_checkpoint
 from mwurl_cli.plan import Task
 from mwurl_cli.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, CsvLog, write_manifest
@@ -32,6 +34,8 @@ class FolderWriter:
         self.run_dir, self.manifest, self.counts, self.progress = run_dir, manifest, counts, progress
         self.hashes = hashes  # task label -> file -> running SHA-256 of the rows written
         self.logs: dict[str, CsvLog] = {}
+        #: file -> task -> the numeric columns of its rows, for the summary (see `tables`)
+        self.values: dict[str, dict[Task, list[dict[str, Any]]]] = {EPISODES_CSV: {}, EVALS_CSV: {}}
         self.open(EPISODES_CSV, EPISODE_COLUMNS)
         self.open(EVALS_CSV, EVAL_COLUMNS)
 
@@ -49,6 +53,8 @@ class FolderWriter:
             self.open(event.file, event.columns).append(event.text)
             rows[event.file] = rows.get(event.file, 0) + event.count
             hashes.setdefault(event.file, hashlib.sha256()).update(event.text.encode("utf-8"))
+            if event.values is not None:
+                self.values[event.file].setdefault(task, []).append(event.values)
             kind = {EPISODES_CSV: "episodes", EVALS_CSV: "evals"}.get(event.file, "rows")
         elif isinstance(event, Checkpoint):
             for log in self.logs.values():
@@ -65,6 +71,24 @@ class FolderWriter:
             raise TypeError(f"not an event: {event!r}")
         if self.progress:
             self.progress(task, kind, event.episodes if isinstance(event, Rows) else 0)
+
+    def tables(self, order: list[Task]) -> dict[str, dict[str, np.ndarray]]:
+        """episodes.csv and evals.csv as `results.read_csv` would read them back, from the rows this writer wrote
+        (every task must have run whole here): the same columns and values, tasks in `order`."""
+        out = {}
+        for name, per_task in self.values.items():
+            parts = []
+            for task in order:
+                chunks = per_task[task]
+                n = sum(len(c["episode"]) for c in chunks)
+                key = {
+                    "method": np.full(n, task.method, dtype=object),
+                    "maze": np.full(n, task.maze.stem, dtype=object),
+                    "seed": np.full(n, task.seed, dtype=np.int64),
+                }
+                parts.append({**key, **{c: np.concatenate([ch[c] for ch in chunks]) for c in chunks[0]}})
+            out[name] = {c: np.concatenate([p[c] for p in parts]) for c in parts[0]} if parts else {}
+        return out
 
     def close(self) -> None:
         for log in self.logs.values():

@@ -14,6 +14,7 @@ from mwurl_cli.config import parse_config
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.maze import parse_maze
 from mwurl_cli.mdp import Dynamics, Rewards, build_mdp, evaluate_policy
+from mwurl_cli.results import format_episode_rows, format_rows
 
 
 @st.composite
@@ -112,3 +113,17 @@ def test_random_yaml_text_loads_or_raises_mwurl_error(text):
         parse_config(text, "c.yaml")
     except MwurlError as e:
         assert str(e).startswith("c.yaml")
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.tuples(st.text(max_size=8), st.text(max_size=8), st.integers(0, 10**5)),
+    st.integers(0, 10**9),
+    st.lists(st.tuples(st.floats(), st.floats(), st.integers(0, 10**7), st.integers(0, 1)), max_size=30),
+)
+def test_fast_episode_rows_are_the_csv_module_s_bytes(key, first, rows):
+    """The writer's fast path formats exactly as csv.writer does, for any key (commas, quotes, %, newlines) and any
+    floats (nan, inf, -0.0, subnormals)."""
+    columns = [list(c) for c in zip(*rows, strict=True)] if rows else [[], [], [], []]
+    expected = format_rows([(*key, first + i, *row) for i, row in enumerate(rows)])
+    assert format_episode_rows(key, first, columns) == expected
