@@ -97,7 +97,7 @@ def run_wall(config: Path, out: Path, code: Path | None, repeats: int) -> tuple[
             env=env,
             check=True,
             capture_output=True,
-            cwd=ROOT,
+            cwd=out.parent,  # not ROOT: python -m puts the working directory first on the path
         )
         best = min(best, time.perf_counter() - start)
         (run_dir,) = list(out.iterdir())

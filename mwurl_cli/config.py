@@ -41,8 +41,11 @@ class Settings:
         Check("int", 1, MAX_STEPS_MAX),
     )
     seed: int = param(0, "base seed; seed k of the run draws from SeedSequence([seed, k])", Check("int", 0, 2**63 - 1))
-    eval_every: int = param(
-        10, "evaluate the current policy exactly every this many episodes (and at 0 and the end)", Check("int", 1, None)
+    eval_every: Any = param(
+        10,
+        "evaluate the current policy exactly every this many episodes (and at 0 and the end), or {log: N}: about N "
+        "points spread logarithmically over the run (and 0 and the end), for long runs",
+        Check("schedule"),
     )
 
 
@@ -59,7 +62,7 @@ class Config:
     max_steps: int
     seeds: tuple[int, ...]
     seed: int
-    eval_every: int
+    eval_every: Any  # an int, or ("log", N)
     methods: tuple[tuple[str, Any], ...]
     source: str = "<config>"
     warnings: tuple[str, ...] = ()
@@ -462,6 +465,6 @@ def config_to_dict(config: Config) -> dict[str, Any]:
         "max_steps": config.max_steps,
         "seeds": list(config.seeds),
         "seed": config.seed,
-        "eval_every": config.eval_every,
+        "eval_every": {"log": config.eval_every[1]} if isinstance(config.eval_every, tuple) else config.eval_every,
         "methods": {name: to_plain(params) for name, params in config.methods},
     }

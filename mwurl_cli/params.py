@@ -45,6 +45,8 @@ class Check:
             }.get(self.kind, "")
         if self.kind == "weights":
             text = f"a mapping of {' | '.join(self.choices)} to numbers"
+        if self.kind == "schedule":
+            text = "an integer in [1, inf), or {log: N} (about N points spread logarithmically, N in [2, 10000])"
         return text + (" or null" if self.nullable else "")
 
 
@@ -89,6 +91,13 @@ def coerce(value: Any, check: Check) -> tuple[Any, str | None]:
                 return None, f"scale of {key!r} {why}"
             out.append((key, one))
         return tuple(out), None
+    if check.kind == "schedule":  # every k episodes, or {log: N}: kept as ("log", N)
+        if isinstance(value, dict):
+            if set(value) != {"log"}:
+                return None, f"must be {check.describe()}; got {value!r}"
+            n, why = coerce(value["log"], Check("int", 2, 10_000))
+            return (None, f"log {why}") if why else (("log", n), None)
+        return coerce(value, Check("int", 1, None))
     if check.kind == "bool":
         return (value, None) if isinstance(value, bool) else (None, f"must be true or false; got {value!r}")
     if check.kind == "str":

@@ -72,7 +72,12 @@ def seed_sequence(config: Config, k: int) -> np.random.SeedSequence:
 
 
 def eval_points(config: Config) -> list[int]:
-    """Episode counts after which the policy is evaluated: 0, eval_every, 2 eval_every, ..., episodes."""
+    """Episode counts after which the policy is evaluated: 0, eval_every, 2 eval_every, ..., episodes; or with
+    eval_every {log: N}, 0, the end and N points spaced evenly in log(episode) between 1 and the end (rounded, so
+    fewer where they meet at the start)."""
+    if isinstance(config.eval_every, tuple):
+        spread = np.geomspace(1, config.episodes, config.eval_every[1])
+        return sorted({0, config.episodes, *(int(round(x)) for x in spread)})
     points = list(range(0, config.episodes, config.eval_every))
     return [*points, config.episodes]
 

@@ -8,7 +8,10 @@ import json
 import numpy as np
 import pytest
 import yaml
+from conftest import ROOT
+from typer.testing import CliRunner
 
+from mwurl_cli.cli import app
 from mwurl_cli.config import load_config
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.methods import column_kinds
@@ -133,3 +136,47 @@ def test_values_read_back_exactly(tmp_path):
     assert data["round"].dtype == np.int64 and data["round"].tolist() == [1, 2, 3, 4, 5, 6]
     np.testing.assert_array_equal(data["loss"].view(np.int64), np.array(values).view(np.int64))
     assert np.isnan(data["rating"][2]) and data["rating"][3] == values[3]
+
+
+LOG_CONFIG = f"""\
+name: logpoints
+mazes: [{ROOT}/mazes/open5.txt]
+rewards: {{step: -1, goal: 0}}
+episodes: 3000
+max_steps: 50
+seeds: 2
+eval_every: {{log: 20}}
+methods:
+  q-learning: {{alpha: 0.5}}
+"""
+
+
+def test_eval_every_log_spreads_points_and_runs_resumes_and_checks(tmp_path):
+    config = tmp_path / "log.yaml"
+    config.write_text(LOG_CONFIG)
+    points = eval_points(load_config(config))
+    assert points[0] == 0 and points[-1] == 3000 and 15 <= len(points) <= 22
+    gaps = np.diff(points)
+    assert (gaps > 0).all() and gaps[-1] > 100 * gaps[1]  # dense at the start, sparse at the end
+    result = CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 0, result.output
+    (run_dir,) = list((tmp_path / "out").iterdir())
+    evals = read_csv(run_dir / "evals.csv")
+    assert sorted(set(evals["episode"].tolist())) == points
+    assert CliRunner().invoke(app, ["check", str(run_dir)]).exit_code == 0
+    assert "log: 20" in (run_dir / "config.yaml").read_text()  # the folder's own config repeats it
+
+
+@pytest.mark.parametrize(
+    "value, words",
+    [
+        ("{log: 1}", "eval_every log must be an integer in [2, 10000]"),
+        ("{lin: 5}", "eval_every must be an integer"),
+        ("0", "eval_every must be an integer in [1, inf)"),
+    ],
+)
+def test_bad_eval_every_is_one_line(tmp_path, value, words):
+    config = tmp_path / "bad.yaml"
+    config.write_text(LOG_CONFIG.replace("{log: 20}", value))
+    result = CliRunner().invoke(app, ["check", str(config)])
+    assert result.exit_code == 2 and words in result.output and "Traceback" not in result.output, result.output
