@@ -13,10 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from mwurl_cli.kernels import NEW_EPISODE, end_episode, epsilon_greedy, max_row, record, seed_state, step, tally
-from mwurl_cli.mdp import TabularMDP, greedy_policy
-from mwurl_cli.methods.base import Method, MethodSpec, Setting, episode_log, model_of
-from mwurl_cli.methods.q_learning import QLearningParams, epsilon_at, epsilon_greedy_policy, q_hyper
+from mwurl_cli.kernels import NEW_EPISODE, end_episode, epsilon_greedy, max_row, record, step, tally
+from mwurl_cli.methods.base import MethodSpec, episode_log, model_of
+from mwurl_cli.methods.q_learning import QLearning, QLearningParams, epsilon_at, q_hyper
 from mwurl_cli.params import Check, param
 
 
@@ -32,31 +31,17 @@ class SarsaParams(QLearningParams):
     )
 
 
-class Sarsa(Method):
-    """Q (S, A) and the generator; `expected` selects Expected Sarsa's target."""
+class Sarsa(QLearning):
+    """Q-learning's state (Q, the generator, the trace), deployed and behaving as it does; only the target differs.
+    `expected` selects Expected Sarsa's."""
 
     expected = False
-
-    def __init__(self, mdp: TabularMDP, params: SarsaParams, setting: Setting, seq: np.random.SeedSequence):
-        self.mdp, self.params, self.setting = mdp, params, setting
-        self.q = np.full((mdp.n_states, mdp.n_actions), float(params.q_init))
-        self.rng = seed_state(seq)
-        self.train_reward = mdp.reward.copy()
-        self.trace = np.zeros((setting.max_steps, 3), dtype=np.int64)
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
         out, log = episode_log(count, self.trace)
         h = q_hyper(self)
         run_sarsa(model_of(self.mdp), self.train_reward, self.q, self.rng, h, first, log, self.expected)
         return out
-
-    def policy(self) -> np.ndarray:
-        """The greedy policy of Q, ties split evenly."""
-        return greedy_policy(self.q)
-
-    def behaviour(self, episode: int) -> np.ndarray:
-        """The epsilon-greedy policy of episode `episode`."""
-        return epsilon_greedy_policy(self.q, epsilon_at(episode, q_hyper(self)))
 
 
 class ExpectedSarsa(Sarsa):
