@@ -219,9 +219,14 @@ def _execute(
             jobs_ = [(config, t, starts[t]) for t in tasks]
             local(jobs, len(tasks), rater).run(jobs_, lambda i, event: writer.handle(tasks[i], event))
             writer.close()
-            _tidy(config, run_dir, manifest)
-            _finish(manifest, run_dir, "complete", started)
             whole = set(starts) == set(plan_tasks(config)) and all(s is None for s in starts.values())
+            # A file whose rows all came here in plan order (one worker, a fresh run) is already sorted.
+            _tidy(
+                config,
+                run_dir,
+                [n for n in manifest["files"] if not whole or n in writer.unordered(plan_tasks(config))],
+            )
+            _finish(manifest, run_dir, "complete", started)
             data = _in_memory(config, writer) if whole else None  # every task ran whole in this command
         except (KeyboardInterrupt, signals.Stop, SessionPaused) as e:
             writer.close()
@@ -258,10 +263,11 @@ def _in_memory(config: Config, writer: FolderWriter) -> RunData:
     )
 
 
-def _tidy(config: Config, run_dir: Path, manifest: dict[str, Any]) -> None:
-    """After the last task: rows in plan order, no leftover files, no empty checkpoints folder."""
+def _tidy(config: Config, run_dir: Path, names: list[str]) -> None:
+    """After the last task: the rows of the files `names` in plan order, no leftover files, no empty checkpoints
+    folder."""
     order = {task_key(t): i for i, t in enumerate(plan_tasks(config))}
-    sort_rows(run_dir, order, list(manifest["files"]))
+    sort_rows(run_dir, order, names)
     for path in leftovers(run_dir):
         path.unlink(missing_ok=True)
     if (run_dir / CHECKPOINTS).is_dir() and not any((run_dir / CHECKPOINTS).iterdir()):

@@ -34,6 +34,7 @@ class FolderWriter:
         self.run_dir, self.manifest, self.counts, self.progress = run_dir, manifest, counts, progress
         self.hashes = hashes  # task label -> file -> running SHA-256 of the rows written
         self.logs: dict[str, CsvLog] = {}
+        self.arrivals: dict[str, list[Task]] = {}  # file -> the tasks in the order their rows came
         #: file -> task -> the numeric columns of its rows, for the summary (see `tables`)
         self.values: dict[str, dict[Task, list[dict[str, Any]]]] = {EPISODES_CSV: {}, EVALS_CSV: {}}
         self.open(EPISODES_CSV, EPISODE_COLUMNS)
@@ -53,6 +54,9 @@ class FolderWriter:
             self.open(event.file, event.columns).append(event.text)
             rows[event.file] = rows.get(event.file, 0) + event.count
             hashes.setdefault(event.file, hashlib.sha256()).update(event.text.encode("utf-8"))
+            seen = self.arrivals.setdefault(event.file, [])
+            if not seen or seen[-1] != task:
+                seen.append(task)
             if event.values is not None:
                 self.values[event.file].setdefault(task, []).append(event.values)
             kind = {EPISODES_CSV: "episodes", EVALS_CSV: "evals"}.get(event.file, "rows")
@@ -71,6 +75,15 @@ class FolderWriter:
             raise TypeError(f"not an event: {event!r}")
         if self.progress:
             self.progress(task, kind, event.episodes if isinstance(event, Rows) else 0)
+
+    def unordered(self, order: list[Task]) -> set[str]:
+        """The files whose rows this writer did not receive one task after the other in `order`."""
+        rank = {t: i for i, t in enumerate(order)}
+        return {
+            name
+            for name, seen in self.arrivals.items()
+            if len(set(seen)) != len(seen) or any(rank[a] > rank[b] for a, b in zip(seen, seen[1:], strict=False))
+        }
 
     def tables(self, order: list[Task]) -> dict[str, dict[str, np.ndarray]]:
         """episodes.csv and evals.csv as `results.read_csv` would read them back, from the rows this writer wrote
