@@ -250,8 +250,10 @@ def _execute(
     return RunResult(run_dir, manifest["tasks"], data)
 
 
-def _in_memory(config: Config, writer: FolderWriter) -> RunData:
+def _in_memory(config: Config, writer: FolderWriter) -> RunData | None:
     tables = writer.tables(plan_tasks(config))
+    if tables is None:
+        return None
     extras = {n: writer.run_dir / n for n in writer.manifest["files"] if n not in (EPISODES_CSV, EVALS_CSV)}
     return RunData(
         writer.run_dir,

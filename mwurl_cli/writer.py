@@ -14,6 +14,10 @@ from mwurl_cli.plan import Task
 from mwurl_cli.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, CsvLog, write_manifest
 from mwurl_cli.task_loop import Checkpoint, Done, Event, Rows
 
+#: The most episodes.csv rows kept in memory for the summary (about 40 bytes each); a longer run's summary reads
+#: its folder back instead.
+KEPT_ROWS = 5_000_000
+
 #: progress(task, kind, n): kind "episodes" (n episodes finished), "evals", "rows" (a method's log), "checkpoint"
 #: or "done" (n = 0).
 Progress = Callable[[Task, str, int], None]
@@ -36,7 +40,8 @@ class FolderWriter:
         self.logs: dict[str, CsvLog] = {}
         self.arrivals: dict[str, list[Task]] = {}  # file -> the tasks in the order their rows came
         #: file -> task -> the numeric columns of its rows, for the summary (see `tables`)
-        self.values: dict[str, dict[Task, list[dict[str, Any]]]] = {EPISODES_CSV: {}, EVALS_CSV: {}}
+        self.values: dict[str, dict[Task, list[dict[str, Any]]]] | None = {EPISODES_CSV: {}, EVALS_CSV: {}}
+        self.kept = 0
         self.open(EPISODES_CSV, EPISODE_COLUMNS)
         self.open(EVALS_CSV, EVAL_COLUMNS)
 
@@ -57,8 +62,11 @@ class FolderWriter:
             seen = self.arrivals.setdefault(event.file, [])
             if not seen or seen[-1] != task:
                 seen.append(task)
-            if event.values is not None:
+            if event.values is not None and self.values is not None:
                 self.values[event.file].setdefault(task, []).append(event.values)
+                self.kept += event.count
+                if self.kept > KEPT_ROWS:
+                    self.values = None  # too long a run to hold: its summary reads the folder
             kind = {EPISODES_CSV: "episodes", EVALS_CSV: "evals"}.get(event.file, "rows")
         elif isinstance(event, Checkpoint):
             for log in self.logs.values():
@@ -85,9 +93,12 @@ class FolderWriter:
             if len(set(seen)) != len(seen) or any(rank[a] > rank[b] for a, b in zip(seen, seen[1:], strict=False))
         }
 
-    def tables(self, order: list[Task]) -> dict[str, dict[str, np.ndarray]]:
+    def tables(self, order: list[Task]) -> dict[str, dict[str, np.ndarray]] | None:
         """episodes.csv and evals.csv as `results.read_csv` would read them back, from the rows this writer wrote
-        (every task must have run whole here): the same columns and values, tasks in `order`."""
+        (every task must have run whole here): the same columns and values, tasks in `order`; None when the run
+        was too long to keep them (KEPT_ROWS)."""
+        if self.values is None:
+            return None
         out = {}
         for name, per_task in self.values.items():
             parts = []

@@ -180,3 +180,23 @@ def test_bad_eval_every_is_one_line(tmp_path, value, words):
     config.write_text(LOG_CONFIG.replace("{log: 20}", value))
     result = CliRunner().invoke(app, ["check", str(config)])
     assert result.exit_code == 2 and words in result.output and "Traceback" not in result.output, result.output
+
+
+def test_the_summary_is_the_same_from_memory_and_read_back(tmp_path, monkeypatch):
+    """mwurl run keeps a short run's rows in memory for its summary; a run past writer.KEPT_ROWS (5 million rows by
+    default, lowered here) reads its folder back. Each gives the summary.csv that mwurl compare DIR writes (the two
+    runs' timings differ, so each is compared with its own folder's)."""
+    from mwurl_cli import writer
+
+    config = tmp_path / "log.yaml"
+    config.write_text(LOG_CONFIG)
+    summaries = []
+    for kept in (writer.KEPT_ROWS, 10):
+        monkeypatch.setattr(writer, "KEPT_ROWS", kept)
+        out = tmp_path / f"out{kept}"
+        assert CliRunner().invoke(app, ["run", str(config), "--out", str(out)]).exit_code == 0
+        (run_dir,) = list(out.iterdir())
+        summaries.append((run_dir / "summary.csv").read_bytes())
+        (run_dir / "summary.csv").unlink()
+        assert CliRunner().invoke(app, ["compare", str(run_dir)]).exit_code == 0  # writes it again, from disk
+        assert (run_dir / "summary.csv").read_bytes() == summaries[-1]

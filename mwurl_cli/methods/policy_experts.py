@@ -28,7 +28,7 @@ from mwurl_cli.kernels import (
 )
 from mwurl_cli.mdp import TabularMDP, evaluate_policy, optimal_values
 from mwurl_cli.methods.base import FigureSpec, Log, Method, MethodSpec, Setting, episode_buffers, episode_log, model_of
-from mwurl_cli.methods.rounds import EXACT_LIMIT, RoundLaw, exact_value, simulated_value
+from mwurl_cli.methods.rounds import EXACT_LIMIT, EXACT_STATES_POLICIES, RoundLaw, exact_value, simulated_value
 from mwurl_cli.mwu import EXP, RULES, eta_warnings, regret_bound, softmax_rows, update
 from mwurl_cli.params import Check, param
 
@@ -192,7 +192,8 @@ class PolicyExperts(Method):
     def behaviour_estimate(self, gamma: float, max_steps: int, episode: int) -> tuple[float, float, float | None]:
         """The rounds' value with the weights held: exact when enumerated within EXACT_LIMIT, else simulated."""
         m, n = self.mdp, self.params.n
-        if self.form == "enumerate" and m.n_states * len(self.logw) * max_steps <= EXACT_LIMIT:
+        size = m.n_states * len(self.logw) if self.form == "enumerate" else EXACT_LIMIT + 1
+        if size * max_steps <= EXACT_LIMIT and size <= EXACT_STATES_POLICIES:
             a, policies = m.n_actions, np.arange(len(self.logw))
             table = np.zeros((m.n_states, len(self.logw)), dtype=np.int64)  # policy i's action in s, i on axis 1
             table[self.live] = (policies[None, :] // a ** np.arange(len(self.live))[:, None]) % a

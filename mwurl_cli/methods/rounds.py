@@ -10,8 +10,9 @@ and the policy being played; the round's phase is t mod n, known from the time, 
     V_t(s, i) = W_t(s) = sum_i p_i Q_t(s, i)    if t mod n == 0 (a new policy is drawn)
 
 and the value from the start is W_0(start). It costs S x N x H multiply-adds per outcome: exact while that is at
-most EXACT_LIMIT (a fraction of a second in numpy), else the process is simulated (SIMULATED episodes with a seeded
-generator of their own) and the value comes with its standard error.
+most EXACT_LIMIT (a fraction of a second in numpy) and S x N at most EXACT_STATES_POLICIES (memory), else the
+process is simulated (SIMULATED episodes with a seeded generator of their own) and the value comes with its
+standard error.
 """
 
 from __future__ import annotations
@@ -24,8 +25,10 @@ from numba import njit
 from mwurl_cli.kernels import Model, sample_row, softmax_row, step, uniform
 from mwurl_cli.mdp import TabularMDP
 
-#: Largest S x N x H computed exactly (states x enumerated policies x horizon).
+#: Largest S x N x H computed exactly (states x enumerated policies x horizon), and largest S x N (its arrays hold
+#: a few S x N x K floats: about 300 MB at this size).
 EXACT_LIMIT = 20_000_000
+EXACT_STATES_POLICIES = 2_000_000
 #: Episodes of a simulated estimate.
 SIMULATED = 2000
 
