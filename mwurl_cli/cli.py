@@ -330,6 +330,24 @@ def _compare_line(out_dir: Path) -> str:
 
 @app.command()
 @_user_errors
+def export(
+    folder: Annotated[Path, typer.Argument(help="A results folder (complete, or interrupted: its rows so far).")],
+    format: Annotated[str, typer.Option("--format", help="parquet (needs pip install 'mwurl[parquet]').")] = "parquet",
+    out: Annotated[Path | None, typer.Option(help="Where the files go (default FOLDER/parquet).")] = None,
+) -> None:
+    """Write every CSV of FOLDER as a Parquet file, typed as mwurl reads it, for dataframe tools (polars, pandas,
+    DuckDB). The folder is checked first, as mwurl compare checks it; no row changes."""
+    from mwurl_cli.export import export_folder
+
+    written, notes = export_folder(folder, out, format)
+    for note in notes:
+        typer.echo(f"note: {note}", err=True)
+    for path in written:
+        typer.echo(f"wrote: {path}")
+
+
+@app.command()
+@_user_errors
 def check(
     target: Annotated[
         Path, typer.Argument(metavar="CONFIG | RESULTS_DIR", help="A YAML experiment config, or a results folder.")

@@ -1,0 +1,79 @@
+"""mwurl export DIR --format parquet: every CSV as a typed Parquet file, bit for bit the values mwurl reads."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import polars as pl
+import pytest
+from conftest import THREE_METHODS, write
+from typer.testing import CliRunner
+
+from mwurl_cli.cli import app
+from mwurl_cli.methods import column_kinds
+from mwurl_cli.results import read_csv
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    base = tmp_path_factory.mktemp("export")
+    config = write(base / "x.yaml", THREE_METHODS.format(name="x"))
+    result = CliRunner().invoke(app, ["run", str(config), "--out", str(base / "out"), "--jobs", "1"])
+    assert result.exit_code == 0, result.output
+    (folder,) = list((base / "out").iterdir())
+    return folder
+
+
+def test_every_csv_becomes_a_parquet_file_with_the_same_values(run_dir, tmp_path):
+    result = CliRunner().invoke(app, ["export", str(run_dir), "--out", str(tmp_path / "pq")])
+    assert result.exit_code == 0, result.output
+    csvs = sorted(p.stem for p in run_dir.glob("*.csv") if p.name != "summary.csv")
+    assert sorted(p.stem for p in (tmp_path / "pq").glob("*.parquet")) == csvs and len(csvs) >= 5
+    kinds = column_kinds()
+    for name in csvs:
+        frame = pl.read_parquet(tmp_path / "pq" / f"{name}.parquet")
+        table = read_csv(run_dir / f"{name}.csv", kinds=kinds.get(f"{name}.csv"))
+        assert frame.columns == list(table) and frame.height == len(next(iter(table.values())))
+        for column, values in table.items():
+            got = frame[column]
+            if values.dtype == object:
+                assert got.dtype == pl.String and got.to_list() == values.tolist()
+            elif values.dtype.kind == "i":
+                assert got.dtype == pl.Int64 and np.array_equal(got.to_numpy(), values)
+            else:  # floats bit for bit; an empty value (NaN when read) is null
+                assert got.dtype == pl.Float64
+                filled = got.fill_null(np.nan).to_numpy()
+                assert np.array_equal(
+                    filled.view(np.int64)[~np.isnan(values)], values.view(np.int64)[~np.isnan(values)]
+                )
+                assert (got.is_null().to_numpy() == np.isnan(values)).all() or not np.isnan(values).any()
+    evals = pl.read_parquet(tmp_path / "pq" / "evals.parquet")
+    exact = evals.filter(pl.col("method") == "q-learning")["behaviour_se"]
+    assert exact.null_count() == len(exact)  # exact behaviour values: no standard error
+
+
+def test_the_default_place_is_inside_the_folder_and_the_folder_stays_sound(run_dir):
+    result = CliRunner().invoke(app, ["export", str(run_dir)])
+    assert result.exit_code == 0, result.output
+    assert (run_dir / "parquet" / "episodes.parquet").is_file()
+    assert CliRunner().invoke(app, ["check", str(run_dir)]).exit_code == 0
+
+
+def test_a_damaged_folder_is_one_line_and_nothing_is_written(run_dir, tmp_path):
+    import shutil
+
+    folder = shutil.copytree(run_dir, tmp_path / "f")
+    text = (folder / "episodes.csv").read_text().splitlines(keepends=True)
+    (folder / "episodes.csv").write_text("".join(text[:5] + text[6:]))  # a row lost
+    result = CliRunner().invoke(app, ["export", str(folder), "--out", str(tmp_path / "pq")])
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert result.exit_code == 2 and len(lines) == 1 and lines[0].startswith("error: "), result.output
+    assert "episodes.csv" in lines[0] and not (tmp_path / "pq").exists()
+
+
+def test_without_polars_it_says_how_to_get_it(run_dir, monkeypatch):
+    monkeypatch.setitem(sys.modules, "polars", None)
+    result = CliRunner().invoke(app, ["export", str(run_dir)])
+    assert result.exit_code == 2 and "pip install 'mwurl[parquet]'" in result.output
+    assert CliRunner().invoke(app, ["export", str(run_dir), "--format", "feather"]).exit_code == 2
