@@ -10,7 +10,7 @@ from conftest import ROOT
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from mwurl_cli.config import parse_config
+from mwurl_cli.config import TOP_KEYS, parse_config
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.maze import parse_maze
 from mwurl_cli.mdp import Dynamics, Rewards, build_mdp, evaluate_policy
@@ -56,17 +56,7 @@ def test_random_mazes_give_valid_models_that_match_monte_carlo(text, slip, cliff
 
 
 KEYS = [
-    "name",
-    "mazes",
-    "dynamics",
-    "rewards",
-    "gamma",
-    "episodes",
-    "max_steps",
-    "seeds",
-    "seed",
-    "eval_every",
-    "methods",
+    *TOP_KEYS,
     "slip",
     "alpha",
     "eta",
