@@ -28,7 +28,14 @@ from mwurl_cli.kernels import (
 )
 from mwurl_cli.mdp import TabularMDP, evaluate_policy, optimal_values
 from mwurl_cli.methods.base import FigureSpec, Log, Method, MethodSpec, Setting, episode_buffers, episode_log, model_of
-from mwurl_cli.methods.rounds import EXACT_LIMIT, EXACT_STATES_POLICIES, RoundLaw, exact_value, simulated_value
+from mwurl_cli.methods.rounds import (
+    EXACT_LIMIT,
+    EXACT_STATES_POLICIES,
+    RoundLaw,
+    exact_value,
+    simulated_episodes,
+    simulated_value,
+)
 from mwurl_cli.mwu import EXP, RULES, eta_warnings, regret_bound, softmax_rows, update
 from mwurl_cli.params import Check, param
 
@@ -203,7 +210,8 @@ class PolicyExperts(Method):
         cumulative = self.cumulative if self.form == "enumerate" else np.ones(1)
         law = RoundLaw(self.form == "factored", cumulative, live_pos, self.G, self.params.eta, n, gamma, max_steps)
         entropy, key = self._simulation
-        return simulated_value(model_of(m), law, np.random.SeedSequence(entropy, spawn_key=(*key, 1, episode)))
+        seq = np.random.SeedSequence(entropy, spawn_key=(*key, 1, episode))
+        return simulated_value(model_of(m), law, seq, simulated_episodes(max_steps))
 
     def marginal(self) -> np.ndarray:
         """The marginal policy of the current distribution over policies: q_s(a) = P_{i ~ p}(pi_i(s) = a)."""

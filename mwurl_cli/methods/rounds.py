@@ -11,8 +11,9 @@ and the policy being played; the round's phase is t mod n, known from the time, 
 
 and the value from the start is W_0(start). It costs S x N x H multiply-adds per outcome: exact while that is at
 most EXACT_LIMIT (a fraction of a second in numpy) and S x N at most EXACT_STATES_POLICIES (memory), else the
-process is simulated (SIMULATED episodes with a seeded generator of their own) and the value comes with its
-standard error.
+process is simulated (`simulated_episodes`: 2000 episodes, fewer on long horizons so that an estimate takes about
+as many steps as 2000 episodes of 200, at least 100; with a seeded generator of their own) and the value comes with
+its standard error.
 """
 
 from __future__ import annotations
@@ -29,8 +30,13 @@ from mwurl_cli.mdp import TabularMDP
 #: a few S x N x K floats: about 300 MB at this size).
 EXACT_LIMIT = 20_000_000
 EXACT_STATES_POLICIES = 2_000_000
-#: Episodes of a simulated estimate.
-SIMULATED = 2000
+#: Episodes of a simulated estimate, and the steps it may take at most (a horizon of 10,000 gets 100 episodes).
+SIMULATED, SIMULATED_STEPS = 2000, 400_000
+
+
+def simulated_episodes(max_steps: int) -> int:
+    """How many episodes estimate the rounds' value: SIMULATED, fewer where episodes are long, at least 100."""
+    return max(100, min(SIMULATED, SIMULATED_STEPS // max(1, max_steps)))
 
 
 def exact_value(mdp: TabularMDP, table: np.ndarray, p: np.ndarray, n: int, gamma: float, horizon: int):
