@@ -221,11 +221,8 @@ def _execute(
             writer.close()
             whole = set(starts) == set(plan_tasks(config)) and all(s is None for s in starts.values())
             # A file whose rows all came here in plan order (one worker, a fresh run) is already sorted.
-            _tidy(
-                config,
-                run_dir,
-                [n for n in manifest["files"] if not whole or n in writer.unordered(plan_tasks(config))],
-            )
+            unsorted = writer.unordered(plan_tasks(config)) if whole else set(manifest["files"])
+            _tidy(config, run_dir, [n for n in manifest["files"] if n in unsorted])
             _finish(manifest, run_dir, "complete", started)
             data = _in_memory(config, writer) if whole else None  # every task ran whole in this command
         except (KeyboardInterrupt, signals.Stop, SessionPaused) as e:
