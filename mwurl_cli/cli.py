@@ -372,7 +372,7 @@ def check(
     typer.echo(
         f"ok: {target}: {len(cfg.mazes)} maze(s) x {len(cfg.methods)} method(s) x {len(cfg.seeds)} seed(s) = "
         f"{len(plan_tasks(cfg))} runs of {cfg.episodes} episodes; mazes: "
-        + ", ".join(f"{m.maze.name} ({m.n_states} states)" for m in mdps)
+        + ", ".join(f"{m.name} ({m.n_states} states)" for m in mdps)
     )
 
 

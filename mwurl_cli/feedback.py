@@ -55,7 +55,7 @@ class Oracle:
     def __init__(self, mdp: TabularMDP, gamma: float, horizon: int, noise: float, rng: np.random.Generator):
         self.mdp, self.gamma, self.horizon, self.noise, self.rng = mdp, gamma, horizon, noise, rng
         self.lo = evaluate_policy(mdp, uniform_policy(mdp), gamma, horizon).value
-        self.best = float(optimal_values(mdp, gamma, horizon)[0][mdp.start])
+        self.best = mdp.from_start(optimal_values(mdp, gamma, horizon)[0])
 
     def rate(self, info: RoundInfo) -> float:
         value = evaluate_policy(self.mdp, info.policy, self.gamma, self.horizon, success=False).value

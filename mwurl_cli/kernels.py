@@ -85,14 +85,30 @@ def sample_outcome(prob, s, a, state):  # pragma: no cover - compiled
 
 class Model(NamedTuple):
     """The model as the kernels read it (see `mdp.TabularMDP`): outcomes j of each (s, a) with their next state,
-    probability and the maze's own reward (returns are logged in it); terminal and goal flags; the start state."""
+    probability and the maze's own reward (returns are logged in it); terminal and goal flags; the start states and
+    the running sums of their probabilities (see `first_state`)."""
 
     next_state: np.ndarray  # (S, A, K) int64
     prob: np.ndarray  # (S, A, K)
     reward: np.ndarray  # (S, A, K)
     terminal: np.ndarray  # (S,) bool
     goal: np.ndarray  # (S,) bool
-    start: int
+    start: np.ndarray  # (n,) int64
+    start_cdf: np.ndarray  # (n,) running sums of the start probabilities
+
+
+@njit(cache=True, inline="always")
+def first_state(model, state):  # pragma: no cover - compiled
+    """An episode's first state: the start itself where there is one (no random number is drawn, so a maze's runs
+    are what they were before start distributions), else drawn from the start distribution."""
+    n = model.start.shape[0]
+    if n == 1:
+        return model.start[0]
+    u = uniform(state) * model.start_cdf[n - 1]
+    i = 0
+    while i < n - 1 and model.start_cdf[i] <= u:
+        i += 1
+    return model.start[i]
 
 
 class EpisodeLog(NamedTuple):

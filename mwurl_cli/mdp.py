@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from mwurl_cli.maze import CLIFF, GOAL, HOLE, MOVES, WALL, Maze
+from mwurl_cli.maze import ACTIONS, CLIFF, GOAL, HOLE, MOVES, WALL, Maze
 from mwurl_cli.params import Check, param, prob
 
 N_ACTIONS = 4
@@ -64,29 +64,56 @@ class Rewards:
 
 @dataclass(frozen=True, eq=False)
 class TabularMDP:
-    """A maze as arrays; every non-wall cell is a state, numbered in row-major order.
+    """A finite MDP as arrays: a maze (every non-wall cell a state, numbered in row-major order) or a model read from
+    elsewhere (a Gymnasium environment, see `gym_import`).
 
-    next_state (S, A, 3) int64, prob (S, A, 3), reward (S, A, 3), event (S, A, 3) int8: the (at most) three
-    outcomes of each state-action; terminal (S,), goal (S,) bool; cells (S, 2) (row, col) of each state;
-    state_of_cell (H, W) with -1 for walls. Terminal states loop to themselves with probability 1 and reward 0.
+    next_state (S, A, K) int64, prob (S, A, K), reward (S, A, K), event (S, A, K) int8: the (at most) K outcomes of
+    each state-action (a maze has 3; an outcome of probability 0 is padding); terminal (S,), goal (S,) bool; the
+    start distribution: start_states (int64) with start_prob; cells (S, 2) (row, col) of each state on the grid drawn,
+    -1 where a state has none; state_of_cell (H, W) with -1 for walls and cells that are no state; `maze`: the grid
+    drawn (None where the model has none); `actions`: the action names. Terminal states loop to themselves with
+    probability 1 and reward 0. `source`: where a model that is no maze file came from (shown in results folders).
     """
 
-    maze: Maze
+    maze: Maze | None
     next_state: np.ndarray
     prob: np.ndarray
     reward: np.ndarray
     event: np.ndarray
     terminal: np.ndarray
     goal: np.ndarray
-    start: int
+    start_states: np.ndarray
+    start_prob: np.ndarray
     cells: np.ndarray
-    state_of_cell: np.ndarray
+    state_of_cell: np.ndarray | None
     dynamics: Dynamics = field(default_factory=Dynamics)
     rewards: Rewards = field(default_factory=Rewards)
+    name: str = ""
+    actions: tuple[str, ...] = ACTIONS
+    labels: tuple[str, ...] | None = None
+    source: dict | None = None
 
     @property
     def n_states(self) -> int:
         return self.next_state.shape[0]
+
+    @property
+    def start(self) -> int:
+        """The start state of a model with one (every maze file); a start distribution has none."""
+        if len(self.start_states) != 1:
+            raise ValueError(f"{self.name} starts from a distribution over {len(self.start_states)} states")
+        return int(self.start_states[0])
+
+    def from_start(self, values: np.ndarray) -> float:
+        """The expectation of per-state `values` (S,) over the start distribution (exactly values[start] for one)."""
+        return at_start(values, self.start_states, self.start_prob)
+
+    def label(self, s: int) -> str:
+        """A readable name of state s: its cell, or the model's own label."""
+        if self.labels is not None:
+            return self.labels[s]
+        r, c = self.cells[s]
+        return f"{r + 1}:{c + 1}"
 
     @property
     def n_actions(self) -> int:
@@ -129,8 +156,22 @@ def build_mdp(maze: Maze, dynamics: Dynamics | None = None, rewards: Rewards | N
                 prob[s, a, j] = q
                 event[s, a, j] = ev
                 reward[s, a, j] = _reward_of(ev, rewards)
+    starts = np.array([start], dtype=np.int64)
     return TabularMDP(
-        maze, next_state, prob, reward, event, terminal, goal, start, cells, state_of_cell, dynamics, rewards
+        maze,
+        next_state,
+        prob,
+        reward,
+        event,
+        terminal,
+        goal,
+        starts,
+        np.ones(1),
+        cells,
+        state_of_cell,
+        dynamics,
+        rewards,
+        name=maze.name,
     )
 
 
@@ -166,23 +207,32 @@ def _reward_of(ev: int, rewards: Rewards) -> float:
     return rewards.step
 
 
+def at_start(values: np.ndarray, states: np.ndarray, prob: np.ndarray) -> float:
+    """sum_i prob[i] values[states[i]]: values[states[0]] itself for a single start (so a maze's -0.0 stays -0.0)."""
+    if len(states) == 1:
+        return float(values[states[0]])
+    return float(np.dot(prob, values[states]))
+
+
 @dataclass(frozen=True)
 class Evaluation:
-    """Exact finite-horizon evaluation of one policy from every state: values (S,), success (S,)."""
+    """Exact finite-horizon evaluation of one policy from every state: values (S,), success (S,); the start
+    distribution (states, probabilities) that `value` and `success_probability` average over."""
 
     values: np.ndarray
     success: np.ndarray
-    start: int
+    start_states: np.ndarray
+    start_prob: np.ndarray
 
     @property
     def value(self) -> float:
         """E[sum_{t<H} gamma^t r_t | start, pi]."""
-        return float(self.values[self.start])
+        return at_start(self.values, self.start_states, self.start_prob)
 
     @property
     def success_probability(self) -> float:
         """P(a goal is reached within H steps | start, pi)."""
-        return float(self.success[self.start])
+        return at_start(self.success, self.start_states, self.start_prob)
 
 
 def evaluate_policy(
@@ -198,7 +248,7 @@ def evaluate_policy(
     values, reached = _evaluate_kernel(
         mdp.next_state.reshape(s, a * k), weight, r_pi, mdp.terminal, mdp.goal, float(gamma), int(horizon), success
     )
-    return Evaluation(values, reached, mdp.start)
+    return Evaluation(values, reached, mdp.start_states, mdp.start_prob)
 
 
 @njit(cache=True)

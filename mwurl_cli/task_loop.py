@@ -167,7 +167,7 @@ class _Evaluator:
     def __init__(self, config: Config, mdp: TabularMDP, key: tuple[str, str, int]):
         self.config, self.mdp, self.key = config, mdp, key
         v_star, q_star = optimal_values(mdp, config.gamma, config.max_steps)
-        self.optimal = float(v_star[mdp.start])
+        self.optimal = mdp.from_start(v_star)
         self.stationary = float(stationary_reference(mdp, config.gamma, config.max_steps, q_star))
         self.last: tuple[Any, Any] | None = None
         self.memo: dict[str, tuple[bytes, Any]] = {}

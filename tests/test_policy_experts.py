@@ -95,7 +95,7 @@ def test_linear_update_above_the_cap_is_refused_with_the_count():
     mdp = build_mdp(parse_maze(GRIDWORLD4))
     with pytest.raises(
         MwurlError,
-        match=r"14 non-terminal cells, so policy-experts would enumerate 4\^14 = 2.68e\+08 policies.*update: exp",
+        match=r"14 non-terminal states, so policy-experts would enumerate 4\^14 = 2.68e\+08 policies.*update: exp",
     ):
         make(mdp, update="linear")
     assert make(mdp, update="exp").form == "factored"

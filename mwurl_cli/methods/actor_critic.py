@@ -8,7 +8,17 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from mwurl_cli.kernels import NEW_EPISODE, end_episode, record, sample_row, seed_state, softmax_row, step, tally
+from mwurl_cli.kernels import (
+    NEW_EPISODE,
+    end_episode,
+    first_state,
+    record,
+    sample_row,
+    seed_state,
+    softmax_row,
+    step,
+    tally,
+)
 from mwurl_cli.mdp import TabularMDP
 from mwurl_cli.methods.base import Method, MethodSpec, Setting, episode_log, model_of
 from mwurl_cli.mwu import softmax_rows
@@ -83,7 +93,7 @@ def run_actor_critic(model, reward, theta, v, q, rng, h, log):  # pragma: no cov
     w = np.zeros(theta.shape)  # w[s] = exp(theta[s] - max): the actor at s, unnormalized, filled when s is entered
     pi = np.zeros(n_actions)
     for e in range(log.ret.shape[0]):
-        s, t, acc = model.start, 0, NEW_EPISODE
+        s, t, acc = first_state(model, rng), 0, NEW_EPISODE
         total = softmax_row(theta, s, 1.0, w)
         a = sample_row(w, s, total, rng)
         while t < h.max_steps:

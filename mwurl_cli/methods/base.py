@@ -150,7 +150,9 @@ def episode_buffers(count: int) -> dict[str, np.ndarray]:
 
 def model_of(mdp: TabularMDP) -> Model:
     """The model as a kernel takes it."""
-    return Model(mdp.next_state, mdp.prob, mdp.reward, mdp.terminal, mdp.goal, mdp.start)
+    return Model(
+        mdp.next_state, mdp.prob, mdp.reward, mdp.terminal, mdp.goal, mdp.start_states, np.cumsum(mdp.start_prob)
+    )
 
 
 def episode_log(count: int, trace: np.ndarray) -> tuple[dict[str, np.ndarray], EpisodeLog]:

@@ -11,6 +11,7 @@ from numba import njit
 from mwurl_cli.kernels import (
     NEW_EPISODE,
     end_episode,
+    first_state,
     max_row,
     record,
     sample_row,
@@ -116,7 +117,7 @@ def run_grid_experts(model, logw, r_min, r_max, rng, h, log, out_entropy, out_sh
     cache_w, cache_total = np.zeros(logw.shape), np.zeros(logw.shape[0])
     cache_ok = np.zeros(logw.shape[0], dtype=np.bool_)
     for e in range(log.ret.shape[0]):
-        s, t, acc = model.start, 0, NEW_EPISODE
+        s, t, acc = first_state(model, rng), 0, NEW_EPISODE
         visited[:] = False
         while t < h.max_steps:
             if not cache_ok[s]:

@@ -18,6 +18,7 @@ from mwurl_cli.errors import MwurlError
 from mwurl_cli.kernels import (
     NEW_EPISODE,
     end_episode,
+    first_state,
     max_row,
     sample_row,
     seed_state,
@@ -109,7 +110,7 @@ def choose_form(mdp: TabularMDP, params: PolicyExpertsParams, source: str = "") 
         return "factored"
     if big:
         raise MwurlError(
-            f"{source}{mdp.maze.name} has {live} non-terminal cells, so policy-experts would enumerate "
+            f"{source}{mdp.name} has {live} non-terminal states, so policy-experts would enumerate "
             f"{mdp.n_actions}^{live} = {_power(mdp.n_actions, live)} policies, above max_experts = "
             f"{params.max_experts}; "
             "use update: exp (the factored form is exact on any maze), a smaller maze, or a larger max_experts"
@@ -237,7 +238,7 @@ class PolicyExperts(Method):
         visits = np.zeros(m.n_states, dtype=np.int64)
         acc = np.zeros(3)  # return, discounted return, discount scale: carried across the rounds of an episode
         for e in range(count):
-            state, t = m.start, 0
+            state, t = first_state(model, self.rng), 0
             acc[:] = (0.0, 0.0, 1.0)
             while True:
                 marginal = self.marginal() if self.params.signal == "q-pi" else None
@@ -425,7 +426,7 @@ def run_factored(model, G, x, h, first, rng, stats, episodes, log):  # pragma: n
     w = np.zeros(G.shape)
     rows = 0
     for e in range(episodes.ret.shape[0]):
-        s, t, acc = model.start, 0, NEW_EPISODE
+        s, t, acc = first_state(model, rng), 0, NEW_EPISODE
         while True:
             k, steps, done = 0, 0, False
             while steps < min(h.n, h.max_steps - t):

@@ -8,7 +8,17 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from mwurl_cli.kernels import NEW_EPISODE, end_episode, epsilon_greedy, max_row, record, seed_state, step, tally
+from mwurl_cli.kernels import (
+    NEW_EPISODE,
+    end_episode,
+    epsilon_greedy,
+    first_state,
+    max_row,
+    record,
+    seed_state,
+    step,
+    tally,
+)
 from mwurl_cli.mdp import TabularMDP, greedy_policy
 from mwurl_cli.methods.base import Method, MethodSpec, Setting, episode_log, model_of
 from mwurl_cli.params import Check, param, prob
@@ -97,7 +107,7 @@ def run_q_learning(model, reward, q, rng, h, first, log):  # pragma: no cover - 
     q (S, A) and rng (4,) in place; returns are logged in the maze's own reward and in `reward`."""
     for e in range(log.ret.shape[0]):
         eps = epsilon_at(first + e, h)
-        s, t, acc = model.start, 0, NEW_EPISODE
+        s, t, acc = first_state(model, rng), 0, NEW_EPISODE
         while t < h.max_steps:
             a = epsilon_greedy(q, s, eps, rng)
             j, s2 = step(model, s, a, rng)

@@ -130,7 +130,7 @@ class RewardExperts(Method):
                 "methods.reward-experts: feedback: human needs a person at a terminal; start it with mwurl run"
             )
         elif params.feedback == "replay":
-            self.feedback = Replay(Path(params.replay_file or ""), mdp.maze.name, _seed_index(seq))
+            self.feedback = Replay(Path(params.replay_file or ""), mdp.name, _seed_index(seq))
         else:
             self.feedback = Oracle(mdp, setting.gamma, setting.max_steps, params.noise, rng)
         self.round = 0
@@ -257,10 +257,10 @@ def check(mdp: TabularMDP, params: RewardExpertsParams, setting: Setting, source
             "methods.reward-experts: feedback: replay needs replay_file (a feedback.csv or a list of ratings)"
         )
     rounds = setting.episodes // params.feedback_every
-    ratings = read_ratings(Path(params.replay_file), mdp.maze.name, None)  # the shortest seed's, in a feedback.csv
+    ratings = read_ratings(Path(params.replay_file), mdp.name, None)  # the shortest seed's, in a feedback.csv
     if len(ratings) < rounds:
         raise MwurlError(
-            f"{params.replay_file}: holds {len(ratings)} ratings for {mdp.maze.name}, but the run "
+            f"{params.replay_file}: holds {len(ratings)} ratings for {mdp.name}, but the run "
             f"has {rounds} rounds ({setting.episodes} episodes / feedback_every {params.feedback_every})"
         )
 

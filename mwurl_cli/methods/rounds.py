@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from mwurl_cli.kernels import Model, sample_row, softmax_row, step, uniform
+from mwurl_cli.kernels import Model, first_state, sample_row, softmax_row, step, uniform
 from mwurl_cli.mdp import TabularMDP
 
 #: Largest S x N x H computed exactly (states x enumerated policies x horizon), and largest S x N (its arrays hold
@@ -53,7 +53,7 @@ def exact_value(mdp: TabularMDP, table: np.ndarray, p: np.ndarray, n: int, gamma
         if t % n == 0:  # a policy is drawn here: every policy index holds the mixture
             value = np.repeat((value @ p)[:, None], table.shape[1], axis=1)
             success = np.repeat((success @ p)[:, None], table.shape[1], axis=1)
-    return float(value[mdp.start, 0]), float(success[mdp.start, 0])
+    return mdp.from_start(value[:, 0]), mdp.from_start(success[:, 0])
 
 
 class RoundLaw(NamedTuple):
@@ -87,7 +87,7 @@ def simulate_rounds(model, law, rng, out):  # pragma: no cover - compiled
     w = np.zeros(law.G.shape)
     c = law.cumulative
     for e in range(out.shape[0]):
-        s, t, ret, scale, expert = model.start, 0, 0.0, 1.0, 0
+        s, t, ret, scale, expert = first_state(model, rng), 0, 0.0, 1.0, 0
         while t < law.max_steps and not model.terminal[s]:
             if t % law.n == 0:
                 actions[:] = -1

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from mwurl_cli.kernels import NEW_EPISODE, end_episode, epsilon_greedy, max_row, record, step, tally
+from mwurl_cli.kernels import NEW_EPISODE, end_episode, epsilon_greedy, first_state, max_row, record, step, tally
 from mwurl_cli.methods.base import MethodSpec, episode_log, model_of
 from mwurl_cli.methods.q_learning import QLearning, QLearningParams, epsilon_at, q_hyper
 from mwurl_cli.params import Check, param
@@ -67,7 +67,7 @@ def run_sarsa(model, reward, q, rng, h, first, log, expected):  # pragma: no cov
     `reward`; updates q (S, A) and rng (4,) in place. No bootstrap from a terminal s'."""
     for e in range(log.ret.shape[0]):
         eps = epsilon_at(first + e, h)
-        s, t, acc = model.start, 0, NEW_EPISODE
+        s, t, acc = first_state(model, rng), 0, NEW_EPISODE
         a = epsilon_greedy(q, s, eps, rng)
         while t < h.max_steps:
             j, s2 = step(model, s, a, rng)
