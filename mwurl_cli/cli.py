@@ -397,7 +397,13 @@ def _check_folder(run_dir: Path) -> None:
 @app.command()
 @_user_errors
 def show(
-    maze: Annotated[Path, typer.Argument(help="Maze text file, e.g. mazes/maze10.txt.")],
+    maze: Annotated[
+        str,
+        typer.Argument(
+            help="Maze text file (mazes/maze10.txt) or Gymnasium environment (gym:Taxi-v4, "
+            "gym:FrozenLake-v1?map_name=8x8)."
+        ),
+    ],
     values: Annotated[
         bool, typer.Option("--values", help="Shade cells by the optimal value and draw greedy arrows.")
     ] = False,
@@ -405,28 +411,43 @@ def show(
         Path | None, typer.Option(help="Take dynamics, rewards, gamma and max_steps from this config.")
     ] = None,
 ) -> None:
-    """Draw MAZE; with --values also its exact optimal values and an optimal policy."""
+    """Draw MAZE; with --values also its exact optimal values and an optimal policy. A gym: environment is drawn
+    from its map where it has one (FrozenLake, CliffWalking), else listed state by state (Taxi)."""
+    import numpy as np
     from rich.console import Console
 
+    from mwurl_cli.config import load_config
+    from mwurl_cli.gym_import import is_gym, load_gym, parse_source, time_limit
     from mwurl_cli.maze import load_maze
-    from mwurl_cli.render import render_maze, render_policy
+    from mwurl_cli.mdp import Dynamics, Rewards, build_mdp, greedy_policy, optimal_values
+    from mwurl_cli.render import render_maze, render_policy, render_table
 
     console = Console()
-    m = load_maze(maze)
-    if not values:
-        console.print(render_maze(m))
-        console.print(f"{m.name}: {m.height}x{m.width}, start {m.start[0] + 1}:{m.start[1] + 1}")
-        return
-    from mwurl_cli.config import load_config
-    from mwurl_cli.mdp import Dynamics, Rewards, build_mdp, greedy_policy, optimal_values
-
     cfg = load_config(config) if config else None
-    gamma, horizon = (cfg.gamma, cfg.max_steps) if cfg else (1.0, 200)
-    mdp = build_mdp(m, cfg.dynamics if cfg else Dynamics(), cfg.rewards if cfg else Rewards())
+    if is_gym(maze):
+        source = parse_source(maze, "mwurl show")
+        mdp = load_gym(source)
+        default_horizon = time_limit(source, "mwurl show") or 200
+    else:
+        mdp = build_mdp(load_maze(maze), cfg.dynamics if cfg else Dynamics(), cfg.rewards if cfg else Rewards())
+        default_horizon = 200
+    starts = f"start {mdp.label(mdp.start)}" if len(mdp.start_states) == 1 else f"{len(mdp.start_states)} starts"
+    facts = f"{mdp.n_states} states, {mdp.n_actions} actions ({', '.join(mdp.actions)}), {starts}"
+    if mdp.maze is not None:
+        facts = f"{mdp.maze.height}x{mdp.maze.width}, {facts}"
+    if not values:
+        if mdp.maze is not None:
+            console.print(render_maze(mdp.maze))
+        else:
+            console.print(render_table(mdp, np.zeros(mdp.n_states), np.ones((mdp.n_states, mdp.n_actions))))
+        console.print(f"{mdp.name}: {facts}")
+        return
+    gamma, horizon = (cfg.gamma, cfg.max_steps) if cfg else (1.0, default_horizon)
     v, q = optimal_values(mdp, gamma, horizon)
-    console.print(render_policy(m, mdp.state_of_cell, v, greedy_policy(q)))
+    console.print(render_policy(mdp, v, greedy_policy(q)))
+    console.print(f"{mdp.name}: {facts}")
     console.print(
-        f"{m.name}: optimal value from the start {v[mdp.start]:.6g} (gamma {gamma:g}, horizon {horizon}); "
+        f"optimal value from the start {mdp.from_start(v):.6g} (gamma {gamma:g}, horizon {horizon}); "
         "arrows: a best first action, + where several tie; red = low value, green = high"
     )
 

@@ -13,7 +13,7 @@ import numpy as np
 from mwurl_cli import signals
 from mwurl_cli.integrity import EarlierFolder, FolderLock
 from mwurl_cli.methods import column_kinds, spec_of
-from mwurl_cli.results import RunData, load_run, write_summary
+from mwurl_cli.results import POLICY_TABLE_CSV, RunData, load_run, write_summary
 from mwurl_cli.stats import bootstrap_ci, final_window, iqm, mann_whitney, probability_of_improvement
 
 #: Settings that must agree for two runs on the same maze to be compared.
@@ -208,6 +208,7 @@ class Curve:
     policy: dict[str, np.ndarray] | None  # policies.csv rows of its first seed (None: the folder has none)
     policy_seed: int
     figures: list[tuple[Any, dict[str, np.ndarray]]]  # the method's own figures (FigureSpec) with their rows
+    table: dict[str, np.ndarray] | None = None  # policy-table.csv rows of its first seed, where the model has them
 
 
 @dataclass
@@ -241,6 +242,10 @@ def _curve(e: Entry) -> Curve:
     figures = [
         (f, _rows_of(e.run.extras[f.log], e, e.seeds)) for f in spec_of(e.method).figures if f.log in e.run.extras
     ]
+    table = None
+    if POLICY_TABLE_CSV in e.run.extras:
+        table = _rows_of(e.run.extras[POLICY_TABLE_CSV], e, [e.seeds[0]])
+        table = table if len(table["state"]) else None
     return Curve(
         e.label,
         seed_curves(e),
@@ -252,6 +257,7 @@ def _curve(e: Entry) -> Curve:
         policy,
         e.seeds[0],
         figures,
+        table,
     )
 
 

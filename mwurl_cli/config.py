@@ -12,6 +12,7 @@ from typing import Any
 import yaml
 
 from mwurl_cli.errors import MwurlError
+from mwurl_cli.gym_import import GymSource, is_gym, parse_source, time_limit
 from mwurl_cli.mdp import Dynamics, Rewards
 from mwurl_cli.params import Check, coerce, fields_of, param
 
@@ -54,7 +55,7 @@ class Config:
     """A validated experiment: mazes x methods x seeds, with the model and the run's length."""
 
     name: str
-    mazes: tuple[Path, ...]
+    mazes: tuple[Path | GymSource, ...]  # a maze file, or a gym: environment
     dynamics: Dynamics
     rewards: Rewards
     gamma: float
@@ -297,6 +298,8 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
     dynamics = validate_section(Dynamics, raw.get("dynamics"), ("dynamics",), where)
     rewards = validate_section(Rewards, raw.get("rewards"), ("rewards",), where)
     mazes = _mazes(raw.get("mazes"), where, base_dir)
+    if "max_steps" not in raw and (limit := _gym_max_steps(mazes, where)) is not None:
+        settings = dataclasses.replace(settings, max_steps=limit)
     seeds = _seeds(raw.get("seeds", 1), where)
     methods_raw = raw.get("methods")
     if not isinstance(methods_raw, dict) or not methods_raw:
@@ -395,15 +398,19 @@ def base_method(name: str) -> str:
     return name.partition("@")[0]
 
 
-def _mazes(value: Any, where: _Where, base_dir: Path) -> tuple[Path, ...]:
+def _mazes(value: Any, where: _Where, base_dir: Path) -> tuple[Path | GymSource, ...]:
     if isinstance(value, str):
         value = [value]
     if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
         raise MwurlError(
-            f"{where.value(('mazes',))}: mazes must be a maze file or a list of them (mazes: [mazes/maze10.txt])"
+            f"{where.value(('mazes',))}: mazes must be a maze file, a gym:ID environment or a list of them "
+            "(mazes: [mazes/maze10.txt, gym:FrozenLake-v1])"
         )
-    paths = []
+    paths: list[Path | GymSource] = []
     for text in value:
+        if is_gym(text):
+            paths.append(parse_source(text, where.value(("mazes",))))
+            continue
         candidates = [Path(text)] if Path(text).is_absolute() else [Path(text), base_dir / text, base_dir.parent / text]
         found = next((c for c in candidates if c.exists()), None)
         if found is None:
@@ -415,6 +422,19 @@ def _mazes(value: Any, where: _Where, base_dir: Path) -> tuple[Path, ...]:
         if stems.count(stem) > 1:
             raise MwurlError(f"{where.value(('mazes',))}: two mazes are named {stem!r}; maze file names must differ")
     return tuple(paths)
+
+
+def _gym_max_steps(mazes: tuple[Path | GymSource, ...], where: _Where) -> int | None:
+    """The time limit registered for the config's gym: environments, the default max_steps where they agree."""
+    limits = {m.text: time_limit(m, where.value(("mazes",))) for m in mazes if isinstance(m, GymSource)}
+    found = {v for v in limits.values() if v is not None}
+    if len(found) > 1:
+        listed = ", ".join(f"{k} {v}" for k, v in limits.items() if v is not None)
+        raise MwurlError(
+            f"{where.value(('mazes',))}: the environments' time limits differ ({listed}); set max_steps, the one "
+            "horizon of the run"
+        )
+    return found.pop() if found else None
 
 
 def _seeds(value: Any, where: _Where) -> tuple[int, ...]:

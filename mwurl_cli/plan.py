@@ -13,6 +13,7 @@ import numpy as np
 
 from mwurl_cli.config import HORIZON_STATES_MAX, Config, load_config
 from mwurl_cli.errors import MwurlError
+from mwurl_cli.gym_import import GymSource, load_gym
 from mwurl_cli.maze import load_maze
 from mwurl_cli.mdp import TabularMDP, build_mdp
 from mwurl_cli.methods import Setting, spec_of
@@ -24,7 +25,7 @@ class Task:
     """One method on one maze with one seed index: the unit of work and of parallelism."""
 
     method: str
-    maze: Path
+    maze: Path | GymSource
     seed: int
 
     @property
@@ -37,8 +38,11 @@ def plan_tasks(config: Config) -> list[Task]:
     return [Task(m, maze, k) for maze in config.mazes for m in config.method_names for k in config.seeds]
 
 
-def prepare_mdp(config: Config, maze_path: Path) -> TabularMDP:
-    """Load one maze of the config and build its model; a config that does not fit the maze raises MwurlError."""
+def prepare_mdp(config: Config, maze_path: Path | GymSource) -> TabularMDP:
+    """Load one maze of the config and build its model, or read a gym: environment's; a config that does not fit
+    the maze raises MwurlError."""
+    if isinstance(maze_path, GymSource):
+        return load_gym(maze_path, f"{config.source}: mazes")
     maze = load_maze(maze_path)
     wind = config.dynamics.wind
     if wind is not None and len(wind) != maze.width:
@@ -88,7 +92,10 @@ def load_run_config(run_dir: Path) -> Config:
     if not path.is_file():
         raise MwurlError(f"{run_dir}: not a results folder (no {CONFIG_YAML})")
     config = load_config(path)
-    mazes = tuple(run_dir / "mazes" / p.name if (run_dir / "mazes" / p.name).is_file() else p for p in config.mazes)
+    mazes = tuple(
+        run_dir / "mazes" / p.name if isinstance(p, Path) and (run_dir / "mazes" / p.name).is_file() else p
+        for p in config.mazes
+    )
     return dataclasses.replace(config, mazes=mazes)
 
 

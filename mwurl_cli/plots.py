@@ -173,6 +173,7 @@ def draw_comparison(mazes: list[Any], folder: Path, fmt: str) -> list[Path]:
         for m in mazes:
             paths.append(save_figure(_learning_figure(m, colour), folder / f"{m.maze}-learning.{fmt}"))
             paths += _policy_figure(m, folder, fmt)
+            paths += _policy_table_figure(m, folder, fmt)
             for c in m.curves:
                 for spec, table in c.figures:
                     fig = Figure(figsize=(6, 4), layout="constrained")
@@ -211,6 +212,38 @@ def _policy_figure(m: Any, folder: Path, fmt: str) -> list[Path]:
         plot_policy(m.maze_text, c.policy, title=f"{c.label} (seed {c.policy_seed})", ax=ax)
     fig.suptitle(
         f"{m.maze}: final policies (arrow: most probable action, length: its probability) on exact state values"
+    )
+    return [save_figure(fig, folder / f"{m.maze}-policies.{fmt}")]
+
+
+#: States listed in the policy table figure of a model without a grid (policy-table.csv holds them all).
+TABLE_ROWS = 40
+
+
+def _policy_table_figure(m: Any, folder: Path, fmt: str) -> list[Path]:
+    """A model without a grid (Taxi): its first states, each with every method's exact value and chosen action."""
+    shown = [c for c in m.curves if c.table is not None]
+    if not shown:
+        return []
+    first = shown[0].table
+    n = min(TABLE_ROWS, len(first["state"]))
+    cells = [
+        [str(first["label"][i])]
+        + [f"{c.table['value'][i]:.4g}  {c.table['action'][i]} ({c.table['probability'][i]:.2f})" for c in shown]
+        for i in range(n)
+    ]
+    fig = Figure(figsize=(3.0 + 2.2 * len(shown), 0.6 + 0.2 * n), layout="constrained")
+    ax = fig.subplots()
+    ax.set_axis_off()
+    header = ["state"] + [f"{c.label} (seed {c.policy_seed})" for c in shown]
+    table = ax.table(cellText=cells, colLabels=header, loc="upper center", cellLoc="left", colLoc="left")
+    table.auto_set_font_size(False)
+    table.set_fontsize(7)
+    table.auto_set_column_width(list(range(len(header))))
+    ax.set_title(
+        f"{m.maze}: final policies (exact value, most probable action and its probability); the first {n} of "
+        f"{len(first['state'])} states, all in policy-table.csv",
+        fontsize=9,
     )
     return [save_figure(fig, folder / f"{m.maze}-policies.{fmt}")]
 

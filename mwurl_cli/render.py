@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from rich.text import Text
 
-from mwurl_cli.maze import CLIFF, GOAL, HOLE, START, WALL, Maze
+from mwurl_cli.maze import ACTIONS, CLIFF, GOAL, HOLE, START, WALL, Maze
 from mwurl_cli.mdp import EVENT_BUMP, EVENT_CLIFF, EVENT_GOAL, EVENT_HOLE
 
 _CELL_STYLE = {
@@ -30,20 +30,23 @@ def render_maze(maze: Maze) -> Text:
     return text
 
 
-def render_policy(maze: Maze, state_of_cell: np.ndarray, values: np.ndarray, policy: np.ndarray) -> Text:
-    """Arrows of the most probable actions (ties shown as '+') on cells shaded from low (red) to high (green) value."""
-    live = [values[s] for s in range(len(values))]
-    lo, hi = float(np.min(live)), float(np.max(live))
+def render_policy(mdp, values: np.ndarray, policy: np.ndarray) -> Text:
+    """Arrows of the most probable actions (ties shown as '+') on cells shaded from low (red) to high (green) value;
+    a model without a grid as a table (`render_table`)."""
+    if mdp.maze is None or sorted(mdp.actions) != sorted(ACTIONS):
+        return render_table(mdp, values, policy)
+    arrows = [ARROWS[ACTIONS.index(name)] for name in mdp.actions]
+    lo, hi = float(np.min(values)), float(np.max(values))
     text = Text()
-    for r, row in enumerate(maze.rows):
+    for r, row in enumerate(mdp.maze.rows):
         for c, ch in enumerate(row):
-            s = state_of_cell[r, c]
-            if ch in (WALL, GOAL, HOLE, CLIFF):
+            s = mdp.state_of_cell[r, c]
+            if ch in (WALL, GOAL, HOLE, CLIFF) or s < 0:
                 glyph, style = _CELL_STYLE[ch]
                 text.append(glyph, style=style)
                 continue
             best = np.flatnonzero(policy[s] >= policy[s].max() - 1e-12)
-            glyph = ARROWS[best[0]] if len(best) == 1 else "+"
+            glyph = arrows[best[0]] if len(best) == 1 else "+"
             frac = 0.5 if hi == lo else (values[s] - lo) / (hi - lo)
             red, green = int(200 * (1 - frac)) + 30, int(170 * frac) + 30
             text.append(f"{glyph} ", style=f"bold {'black' if ch != START else 'white'} on rgb({red},{green},60)")
@@ -66,7 +69,10 @@ def episode_facts(mdp, trace: np.ndarray) -> dict[str, int]:
 def render_episode(mdp, trace: np.ndarray, width: int) -> Text:
     """The maze with one episode's path: the last action taken in each visited cell as an arrow, '!' after a cell
     where the agent bumped into a wall, entered holes and cliff cells struck through in red, a reached goal in green.
-    One character per cell when two would not fit in `width` columns."""
+    One character per cell when two would not fit in `width` columns. A model that is no maze file (a Gymnasium
+    environment) is shown as its path, state by state."""
+    if mdp.source is not None:
+        return render_path(mdp, trace)
     maze = mdp.maze
     compact = 2 * maze.width > width
     arrows: dict[tuple[int, int], int] = {}
@@ -101,6 +107,43 @@ def render_episode(mdp, trace: np.ndarray, width: int) -> Text:
                 glyph, style = _CELL_STYLE[ch]
                 text.append(glyph[0] if compact else glyph, style=style)
         text.append("\n")
+    return text
+
+
+#: Steps of a path shown in full; a longer one shows its first and last PATH_SHOWN // 2.
+PATH_SHOWN = 24
+
+
+def render_path(mdp, trace: np.ndarray) -> Text:
+    """An episode as its steps: state, action and where it led (an end in green or red)."""
+    text = Text()
+    rows = list(range(len(trace)))
+    if len(rows) > PATH_SHOWN:
+        rows = rows[: PATH_SHOWN // 2] + [-1] + rows[-PATH_SHOWN // 2 :]
+    for i in rows:
+        if i < 0:
+            text.append(f"  ... {len(trace) - PATH_SHOWN} more steps ...\n", style="grey50")
+            continue
+        s, a, j = (int(x) for x in trace[i])
+        nxt, event = int(mdp.next_state[s, a, j]), mdp.event[s, a, j]
+        text.append(f"  {i + 1:>4}  {mdp.label(s)}  ", style="grey70")
+        text.append(mdp.actions[a], style="bold cyan")
+        style = {EVENT_GOAL: "bold white on green", EVENT_HOLE: "bold white on red"}.get(int(event), "")
+        text.append(f"  -> {mdp.label(nxt)}\n", style=style)
+    return text
+
+
+def render_table(mdp, values: np.ndarray, policy: np.ndarray, limit: int = 60) -> Text:
+    """A model without a grid: each state's value and best actions (several where they tie), the first `limit`."""
+    text = Text()
+    for s in range(min(limit, mdp.n_states)):
+        if mdp.terminal[s]:
+            continue
+        best = np.flatnonzero(policy[s] >= policy[s].max() - 1e-12)
+        text.append(f"  {mdp.label(s):<44} {values[s]:>10.4g}  ")
+        text.append(" | ".join(mdp.actions[a] for a in best) + "\n", style="bold cyan")
+    if mdp.n_states > limit:
+        text.append(f"  ... and {mdp.n_states - limit} more states\n", style="grey50")
     return text
 
 

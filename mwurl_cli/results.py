@@ -42,6 +42,9 @@ EVAL_COLUMNS = (
 #: The columns every evals.csv of folder format 2 (before the behaviour columns) already had.
 EVAL_COLUMNS_2 = EVAL_COLUMNS[:9]
 POLICY_COLUMNS = ("state", "row", "col", "value", "up", "right", "down", "left")
+#: The final policy of a model that is no grid of four moves (Taxi, say): one row per state.
+POLICY_TABLE_CSV = "policy-table.csv"
+POLICY_TABLE_COLUMNS = ("state", "label", "value", "action", "probability")
 #: The kinds of the columns every results folder has ("int", "float", "text", or "optional": a number that may be
 #: empty); a method declares those of its own logs (MethodSpec.logs), and any other column is a float.
 KINDS = {
@@ -54,6 +57,8 @@ KINDS = {
     "state": "int",
     "row": "int",
     "col": "int",
+    "label": "text",
+    "action": "text",
     "behaviour_se": "optional",
 }
 CHECKPOINTS = "checkpoints"

@@ -21,6 +21,7 @@ from mwurl_cli.config import Config, config_to_dict
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.executors import local
 from mwurl_cli.feedback import SessionPaused
+from mwurl_cli.gym_import import check_environments, environments_of, write_maps
 from mwurl_cli.integrity import (
     FORMAT,
     FolderLock,
@@ -32,6 +33,7 @@ from mwurl_cli.integrity import (
     leftovers,
     manifest_path,
 )
+from mwurl_cli.mdp import TabularMDP
 from mwurl_cli.methods import column_kinds
 from mwurl_cli.plan import Task, check_config, eval_points, load_run_config, plan_tasks, task_key
 from mwurl_cli.results import (
@@ -105,12 +107,12 @@ def run_experiment(
     under a temporary name and appears whole (config, mazes, manifest, owner lock), so it is either not there or
     resumable.
     """
-    check_config(config)
+    mdps = check_config(config)
     signals.check()
     data = config_to_dict(config)
     tmp = Path(out) / f".{config.name}.{os.getpid()}.partial"
     with signals.on_urgent(lambda signum: shutil.rmtree(tmp, ignore_errors=True)):
-        lock, manifest = _make_folder(tmp, config, data, command)
+        lock, manifest = _make_folder(tmp, config, data, command, mdps)
         run_dir = place_run_dir(Path(out), config.name, tmp)
         lock.moved_to(run_dir)
     try:
@@ -122,7 +124,9 @@ def run_experiment(
         lock.release()
 
 
-def _make_folder(tmp: Path, config: Config, data: dict[str, Any], command: str) -> tuple[FolderLock, dict[str, Any]]:
+def _make_folder(
+    tmp: Path, config: Config, data: dict[str, Any], command: str, mdps: list[TabularMDP]
+) -> tuple[FolderLock, dict[str, Any]]:
     try:
         shutil.rmtree(tmp, ignore_errors=True)
         tmp.mkdir(parents=True)
@@ -130,7 +134,8 @@ def _make_folder(tmp: Path, config: Config, data: dict[str, Any], command: str) 
         raise MwurlError(f"{tmp.parent}: cannot create the results folder ({e.strerror or e})") from None
     lock = FolderLock(tmp, command).acquire()
     write_config(tmp, data)
-    copy_mazes(tmp, config.mazes)
+    copy_mazes(tmp, [p for p in config.mazes if isinstance(p, Path)])
+    write_maps(tmp, [m for m in mdps if m.source is not None])
     manifest: dict[str, Any] = {
         "format": FORMAT,
         "version": __version__,
@@ -142,6 +147,8 @@ def _make_folder(tmp: Path, config: Config, data: dict[str, Any], command: str) 
         "files": {},
         "tasks": {},
     }
+    if environments := environments_of(mdps):
+        manifest["environments"] = environments
     write_manifest(tmp, manifest)
     return lock, manifest
 
@@ -187,7 +194,7 @@ def resumable(run_dir: Path) -> tuple[dict[str, Any], Config]:
         raise MwurlError(f"{run_dir}: the run is already complete; nothing to resume")
     check_identity(run_dir, manifest["identity"])
     config = load_run_config(run_dir)
-    check_config(config)
+    check_environments(run_dir, manifest.get("environments", {}), environments_of(check_config(config)))
     return manifest, config
 
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from mwurl_cli.checkpoint import restore_state, save_state
 from mwurl_cli.config import Config
+from mwurl_cli.maze import ACTIONS
 from mwurl_cli.mdp import TabularMDP, evaluate_policy, optimal_values, stationary_reference
 from mwurl_cli.methods import EPISODE_FIELDS, Method, MethodSpec, spec_of
 from mwurl_cli.plan import Task, eval_points, prepare_mdp, seed_sequence, setting_of, task_key
@@ -28,6 +29,8 @@ from mwurl_cli.results import (
     EVALS_CSV,
     KEY_COLUMNS,
     POLICY_COLUMNS,
+    POLICY_TABLE_COLUMNS,
+    POLICY_TABLE_CSV,
     format_episode_rows,
     format_rows,
 )
@@ -212,10 +215,22 @@ class _Evaluator:
         return ev.value, ev.success_probability, ""
 
     def final_policy(self) -> Rows:
-        """policies.csv: the last evaluated policy and its exact state values, one row per state."""
+        """The last evaluated policy with its exact state values: on a grid whose actions are the four moves,
+        policies.csv (one row per state with a cell, the moves' probabilities by name); on any other model,
+        policy-table.csv (one row per state: its label, value, most probable action and that action's probability)."""
         policy, ev = self.last
+        m = self.mdp
+        if m.maze is not None and sorted(m.actions) == sorted(ACTIONS):
+            order = [m.actions.index(name) for name in ACTIONS]
+            rows = [
+                (*self.key, s, int(r), int(c), float(ev.values[s]), *map(float, policy[s, order]))
+                for s, (r, c) in enumerate(m.cells)
+                if r >= 0
+            ]
+            return Rows("policies.csv", (*KEY_COLUMNS[:3], *POLICY_COLUMNS), format_rows(rows), len(rows))
+        best = policy.argmax(axis=1)
         rows = [
-            (*self.key, s, int(r), int(c), float(ev.values[s]), *map(float, policy[s]))
-            for s, (r, c) in enumerate(self.mdp.cells)
+            (*self.key, s, m.label(s), float(ev.values[s]), m.actions[a], float(policy[s, a]))
+            for s, a in enumerate(best)
         ]
-        return Rows("policies.csv", (*KEY_COLUMNS[:3], *POLICY_COLUMNS), format_rows(rows), len(rows))
+        return Rows(POLICY_TABLE_CSV, (*KEY_COLUMNS[:3], *POLICY_TABLE_COLUMNS), format_rows(rows), len(rows))

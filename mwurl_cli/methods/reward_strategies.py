@@ -11,8 +11,10 @@ from mwurl_cli.mdp import EVENT_BUMP, EVENT_CLIFF, EVENT_HOLE, TabularMDP
 
 STRATEGIES = {
     "task": "the maze's own reward",
-    "progress": "+1 when a move shortens the shortest-path distance to the nearest goal, -1 when it lengthens it",
-    "safety": "-1 on entering, or moving next to, a hole or cliff",
+    "progress": "+1 when a move shortens the shortest-path distance to the nearest goal, -1 when it lengthens it "
+    "(on a Gymnasium model: the fewest transitions to a goal)",
+    "safety": "-1 on entering, or moving next to, a hole or cliff (on a Gymnasium model: a failed end, or a state "
+    "one step from one)",
     "energy": "-1 per step",
     "bump": "-1 on hitting a wall",
 }
@@ -43,7 +45,10 @@ def strategy_rewards(mdp: TabularMDP, name: str) -> np.ndarray:
 
 def goal_distances(mdp: TabularMDP) -> np.ndarray:
     """Shortest-path distance (S,) from each state to the nearest goal, through cells that are not walls, holes or
-    cliffs; a hole, a cliff cell or a cell cut off from every goal is at distance inf."""
+    cliffs; a hole, a cliff cell or a cell cut off from every goal is at distance inf. On a model that is no maze
+    file (a Gymnasium environment), the fewest transitions of positive probability to a goal state."""
+    if mdp.source is not None:
+        return _graph_distances(mdp)
     maze = mdp.maze
     dist = np.full(mdp.n_states, np.inf)
     queue = deque()
@@ -64,8 +69,26 @@ def goal_distances(mdp: TabularMDP) -> np.ndarray:
     return dist
 
 
+def _graph_distances(mdp: TabularMDP) -> np.ndarray:
+    """Breadth-first search backwards from the goal states over every outcome of positive probability."""
+    dist = np.full(mdp.n_states, np.inf)
+    dist[mdp.goal] = 0
+    frontier = mdp.goal.copy()
+    possible = mdp.prob > 0
+    for d in range(1, mdp.n_states + 1):
+        leads = (possible & frontier[mdp.next_state]).any(axis=(1, 2)) & ~mdp.terminal & (dist == np.inf)
+        if not leads.any():
+            break
+        dist[leads] = d
+        frontier = leads
+    return dist
+
+
 def hazard_neighbours(mdp: TabularMDP) -> np.ndarray:
-    """(S,) whether a state is a hole or cliff cell or 4-adjacent to one."""
+    """(S,) whether a state is a hole or cliff cell or 4-adjacent to one; on a model that is no maze file, whether
+    some action from it can end the episode in failure (enter a hole) in one step."""
+    if mdp.source is not None:
+        return ((mdp.event == EVENT_HOLE) & (mdp.prob > 0)).any(axis=(1, 2))
     maze = mdp.maze
     near = np.zeros(mdp.n_states, dtype=bool)
     for s, (r, c) in enumerate(mdp.cells):
