@@ -325,7 +325,13 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
         for name, params in methods
         for field, message in REGISTRY[base_method(name)].warnings(params)
     )
-    if settings.gamma == 1.0 and rewards.step >= 0:
+    if all(isinstance(m, GymSource) for m in mazes) and ("dynamics" in raw or "rewards" in raw):
+        key = "dynamics" if "dynamics" in raw else "rewards"
+        warnings += (
+            f"{where.key((key,))}: {key} applies to maze files; every maze here is a gym: environment, which "
+            "brings its own (set them through its make kwargs, e.g. gym:FrozenLake-v1?is_slippery=false)",
+        )
+    elif settings.gamma == 1.0 and rewards.step >= 0:
         warnings += (
             f"{where.value(('gamma',))}: gamma = 1 with no cost per step (rewards.step = {rewards.step:g}): "
             "every action that does not end the episode badly is optimal in the long run, so a learner's "

@@ -102,9 +102,12 @@ class TerminalRater:
             f"latest episode: {facts['steps']} steps, {goal}, hazards: {hazards}, {facts['bumps']} "
             f"bump(s) into walls; return {info.episode_return:g} in the maze's own reward"
         )
-        self.console.print(
-            "arrows: last move tried in a cell; !: bumped into a wall there; *: entered\nstrategy weights:"
+        legend = (
+            "each step: the state, the action taken, the state it led to"
+            if mdp.source is not None
+            else "arrows: last move tried in a cell; !: bumped into a wall there; *: entered"
         )
+        self.console.print(f"{legend}\nstrategy weights:")
         self.console.print(render_weights(info.weights or {}), end="")
         self.console.print(QUESTION)
 

@@ -274,3 +274,46 @@ def test_the_gymnasium_tutorial_q_learning_loop_reaches_mwurls_optimum():
     best = mdp.from_start(optimal_values(mdp, 1.0, 200)[0])
     learnt = evaluate_policy(mdp, greedy_policy(q), 1.0, 200).value
     assert best == -13 and learnt == best
+
+
+def test_dynamics_and_rewards_set_for_gym_environments_alone_are_flagged(tmp_path):
+    text = GYM_RUN.format(maze="gym:CliffWalking-v1", methods="  q-learning: {}") + "rewards: {step: -2}\n"
+    out = mwurl("check", write(tmp_path / "g.yaml", text))
+    assert out.exit_code == 0 and "warning:" in out.output and "rewards applies to maze files" in out.output
+
+
+RESUMED = """\
+name: taxi
+mazes: [gym:Taxi-v4, gym:FrozenLake8x8-v1]
+episodes: 1500
+seeds: 2
+eval_every: 100
+methods:
+  q-learning: {alpha: 0.5}
+  reward-experts: {feedback_every: 20}
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("period", [None, 0.0])  # the default checkpoint period, and one after every chunk
+def test_an_interrupted_gym_run_resumes_to_the_same_rows(tmp_path, monkeypatch, period):
+    from mwurl_cli import task_loop
+    from mwurl_cli.config import load_config
+    from mwurl_cli.runner import Interrupted, resume_experiment, run_experiment
+
+    config = load_config(write(tmp_path / "taxi.yaml", RESUMED))
+    ref = run_experiment(config, tmp_path / "ref", jobs=1).run_dir
+    if period is not None:
+        monkeypatch.setattr(task_loop, "CHECKPOINT_SECONDS", period)
+    seen = [0]
+
+    def stop_after(task, kind, n):
+        seen[0] += n
+        if seen[0] > 2500:
+            raise KeyboardInterrupt
+
+    with pytest.raises(Interrupted) as e:
+        run_experiment(config, tmp_path / "cut", jobs=1, progress=stop_after)
+    resume_experiment(e.value.run_dir, jobs=1)
+    for name in ("episodes.csv", "evals.csv", "feedback.csv", "policies.csv", "policy-table.csv", "config.yaml"):
+        assert (e.value.run_dir / name).read_bytes() == (ref / name).read_bytes(), name
