@@ -41,7 +41,7 @@ def audit_folder(run_dir: Path, values: bool = True, runnable: bool = True, lock
         raise MwurlError(f"{run_dir}: in use by {owner}; check it when that command has ended")
     manifest = check_manifest(manifest_path(run_dir), read_manifest(run_dir))
     check_identity(run_dir, manifest["identity"])
-    config = load_run_config(run_dir)
+    config = load_run_config(run_dir, manifest.get("selection"))
     if runnable and manifest["status"] != "complete":
         check_config(config)
     if values and manifest["status"] == "complete":

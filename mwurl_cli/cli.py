@@ -29,6 +29,15 @@ SetOption = Annotated[
         help="Override a config value by its dotted key, e.g. --set methods.q-learning.alpha=0.2 (repeatable).",
     ),
 ]
+SweepOption = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--sweep",
+        metavar="KEY=V1,V2,...",
+        help="Sweep a dotted key over these values, e.g. --sweep methods.q-learning.alpha=0.1,0.3,0.5 (repeatable; "
+        "the keys are crossed, and join the config's sweep: block). Every point is a config of its own.",
+    ),
+]
 
 
 WideOption = Annotated[
@@ -89,6 +98,7 @@ def run(
         int | None, typer.Option(help="Episodes per method, maze and seed instead of the config's.")
     ] = None,
     set_: SetOption = None,
+    sweep: SweepOption = None,
     out: Annotated[Path, typer.Option(help="Folder under which the results folder <name>-<timestamp> is made.")] = Path(
         "results"
     ),
@@ -112,30 +122,50 @@ def run(
     wide: WideOption = False,
 ) -> None:
     """Run every method of CONFIG on its mazes and seeds; write CSV logs to a new results folder and print a summary."""
+    options = {
+        "mazes": (maze, "--maze") if maze else None,
+        "seeds": (seeds, "--seeds") if seeds is not None else None,
+        "episodes": (episodes, "--episodes") if episodes is not None else None,
+    }
     if resume is not None:
-        if config is not None or method or maze or seeds is not None or episodes is not None or set_ or feedback:
+        if config is not None or method or set_ or feedback or sweep or any(options.values()):
             raise MwurlError("--resume takes the folder's own config; give no CONFIG and no options that change it")
         result = _execute(None, resume, jobs)
     else:
         if config is None:
             raise MwurlError("give a CONFIG to run (e.g. mwurl run configs/quickstart.yaml) or --resume RESULTS_DIR")
-        options = {
-            "mazes": (maze, "--maze") if maze else None,
-            "seeds": (seeds, "--seeds") if seeds is not None else None,
-            "episodes": (episodes, "--episodes") if episodes is not None else None,
-        }
-        result = _execute(_load(config, set_ or [], options, method, feedback), out, jobs)
+        result = _execute(_load(config, set_ or [], options, method, feedback, sweep or []), out, jobs)
     _summarize_run(result, wide)
 
 
-def _load(path: Path, sets: list[str], options: dict[str, Any], methods: list[str] | None, feedback: str | None) -> Any:
-    """The config of `mwurl run CONFIG` with its command-line changes."""
-    from mwurl_cli.config import load_config, select_methods
+def _load(
+    path: Path,
+    sets: list[str],
+    options: dict[str, Any],
+    methods: list[str] | None,
+    feedback: str | None,
+    sweeps: list[str] = (),
+) -> Any:
+    """The config of `mwurl run CONFIG` with its command-line changes (on every point of a sweep)."""
+    import dataclasses
 
-    cfg = load_config(path, sets, options)
-    if methods:
-        cfg = select_methods(cfg, methods)
-    return cfg if feedback is None else _with_feedback(cfg, feedback)
+    from mwurl_cli.config import select_methods
+    from mwurl_cli.methods import spec_of
+    from mwurl_cli.sweep import load_study, map_points
+
+    cfg = load_study(path, sets, options, sweeps)
+    base = select_methods(cfg, methods) if methods else cfg
+    if feedback is not None:
+        base = _with_feedback(base, feedback)
+    if not cfg.points:
+        return base
+
+    def change(point: Any) -> Any:
+        rated = feedback is not None and any(spec_of(n).rate_with for n in point.method_names)
+        return _with_feedback(point, feedback) if rated else point
+
+    kept = map_points(cfg, change, set(base.method_names) if methods else None)
+    return dataclasses.replace(kept, methods=base.methods)
 
 
 @app.command()
@@ -164,8 +194,17 @@ def _summarize_run(result: Any, wide: bool) -> None:
         summary = _stoppable(_finished_line(run_dir), lambda: summarize_run(result.data))
     else:
         summary = _stoppable(_finished_line(run_dir), lambda: compare_runs([run_dir], run_dir, plots=False))
-    _print_summary(summary.rows, "means over seeds, with 95% percentile-bootstrap intervals", wide)
+    _print_summary(summary.rows, _title(summary), wide)
     typer.echo(f"results: {run_dir}")
+
+
+def _title(result: Any) -> str:
+    """The summary table's title; a sweep's selection printed before it (which point won, by how much)."""
+    for line in result.report:
+        typer.echo(f"selected: {line}")
+    if result.report:
+        return "the selected points rerun on the test seeds: means over them, with 95% percentile-bootstrap intervals"
+    return "means over seeds, with 95% percentile-bootstrap intervals"
 
 
 def _with_feedback(cfg: Any, source: str) -> Any:
@@ -203,14 +242,17 @@ def _execute(cfg: Any, target: Path, jobs: int | None) -> Any:
     loaded = cfg or resumable(target)[1]
     for warning in loaded.warnings if cfg is not None else ():
         typer.echo(f"warning: {warning}", err=True)
+    from mwurl_cli.sweep import planned_work
+
     planned = plan_tasks(loaded)
+    n_tasks, n_episodes = planned_work(loaded, planned)
     rater = None
     if _is_session(loaded):
         from mwurl_cli.session import terminal_rater
 
         rater = terminal_rater
     with (
-        _progress(len(planned) * loaded.episodes, len(planned), quiet=rater is not None) as progress,
+        _progress(n_episodes, n_tasks, quiet=rater is not None) as progress,
         signals.on_urgent(lambda signum: signals.say(_NOTHING_WRITTEN)),
     ):
 
@@ -289,18 +331,18 @@ def compare(
     format: Annotated[str, typer.Option("--format", help="Figure file format: png, svg or pdf.")] = "png",
     jobs: Annotated[int | None, typer.Option(help="Worker processes for a config (default: all cores).")] = None,
     set_: SetOption = None,
+    sweep: SweepOption = None,
     wide: WideOption = False,
 ) -> None:
     """Run every method of CONFIG on the same mazes and seeds (or load finished RESULTS_DIRs), then write
     summary.csv and plots/ with learning curves, exact values, final performance and per-method figures."""
     from mwurl_cli.compare import compare_runs
-    from mwurl_cli.config import load_config
     from mwurl_cli.results import create_run_dir
 
     if format not in ("png", "svg", "pdf"):
         raise MwurlError(f"--format {format}: must be png, svg or pdf")
     if len(targets) == 1 and targets[0].is_file():
-        cfg = load_config(targets[0], set_ or [])
+        cfg = _load(targets[0], set_ or [], {}, None, None, sweep or [])
         dirs = [_execute(cfg, out or Path("results"), jobs).run_dir]
         out_dir = dirs[0]
     else:
@@ -310,15 +352,15 @@ def compare(
                     f"{t}: "
                     + ("no such file or folder" if not t.exists() else "give one config file, or results folders only")
                 )
-        if set_:
-            raise MwurlError("--set applies to a config; results folders are compared as they were run")
+        if set_ or sweep:
+            raise MwurlError("--set and --sweep apply to a config; results folders are compared as they were run")
         dirs = list(targets)
         out_dir = dirs[0] if len(dirs) == 1 and out is None else create_run_dir(out or Path("results"), "compare")
     line = _finished_line(out_dir) if len(targets) == 1 and targets[0].is_file() else _compare_line(out_dir)
     result = _stoppable(line, lambda: compare_runs(dirs, out_dir, format))
     for note in result.notes:
         typer.echo(f"note: {note}", err=True)
-    _print_summary(result.rows, "means over seeds, with 95% percentile-bootstrap intervals", wide)
+    _print_summary(result.rows, _title(result), wide)
     typer.echo(f"summary: {result.summary}")
     for path in result.figures:
         typer.echo(f"figure: {path}")
@@ -353,25 +395,32 @@ def check(
         Path, typer.Argument(metavar="CONFIG | RESULTS_DIR", help="A YAML experiment config, or a results folder.")
     ],
     set_: SetOption = None,
+    sweep: SweepOption = None,
 ) -> None:
     """Validate CONFIG and its mazes without running anything; or check RESULTS_DIR as resume and compare would.
 
     For a folder the exit code says what it found: 0 sound and complete, 1 unfinished but resumable (the resume command is printed), 2 damaged (the first bad file and line is printed)."""  # noqa: E501 - typer keeps a docstring's line breaks
     if target.is_dir():
-        if set_:
-            raise MwurlError("--set applies to a config; a results folder is checked as it was run")
+        if set_ or sweep:
+            raise MwurlError("--set and --sweep apply to a config; a results folder is checked as it was run")
         _check_folder(target)
         return
-    from mwurl_cli.config import load_config
     from mwurl_cli.runner import check_config, plan_tasks
 
-    cfg = load_config(target, set_ or [])
+    cfg = _load(target, set_ or [], {}, None, None, sweep or [])
     mdps = check_config(cfg)
-    for warning in cfg.warnings:
+    for warning in dict.fromkeys([*cfg.warnings, *(w for p in cfg.points for w in p.config.warnings)]):
         typer.echo(f"warning: {warning}", err=True)
+    if cfg.points:
+        select = (cfg.sweep or {}).get("select")
+        tests = f", then each method's best rerun on test seeds ({select['test_seeds']})" if select else ""
+        typer.echo(f"sweep: {len(cfg.points)} points, {len(plan_tasks(cfg))} runs{tests}")
     typer.echo(
         f"ok: {target}: {len(cfg.mazes)} maze(s) x {len(cfg.methods)} method(s) x {len(cfg.seeds)} seed(s) = "
         f"{len(plan_tasks(cfg))} runs of {cfg.episodes} episodes; mazes: "
+        + ", ".join(f"{m.name} ({m.n_states} states)" for m in mdps)
+        if not cfg.points
+        else f"ok: {target}: a sweep of {len(cfg.points)} points, {len(plan_tasks(cfg))} runs; mazes: "
         + ", ".join(f"{m.name} ({m.n_states} states)" for m in mdps)
     )
 

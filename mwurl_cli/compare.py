@@ -15,6 +15,7 @@ from mwurl_cli.integrity import EarlierFolder, FolderLock
 from mwurl_cli.methods import column_kinds, spec_of
 from mwurl_cli.results import POLICY_TABLE_CSV, RunData, load_run, write_summary
 from mwurl_cli.stats import bootstrap_ci, final_window, iqm, mann_whitney, probability_of_improvement
+from mwurl_cli.study import heatmaps, is_sweep, sensitivity, sweep_rows, views, write_sweep
 
 #: Settings that must agree for two runs on the same maze to be compared.
 MODEL_KEYS = ("dynamics", "rewards", "gamma", "max_steps")
@@ -51,7 +52,7 @@ def collect(runs: list[RunData]) -> Comparison:
     mazes: dict[str, list[Entry]] = {}
     model: dict[str, tuple[str, Any]] = {}
     notes: list[str] = []
-    for run in runs:
+    for run in [v for r in runs for v in (views(r) if is_sweep(r) else [r])]:  # a sweep: its points, see study
         pairs = dict.fromkeys(zip(run.evals["maze"].tolist(), run.evals["method"].tolist(), strict=True))
         for maze, method in pairs:
             signature = tuple(repr(run.config.get(k)) for k in MODEL_KEYS)
@@ -275,6 +276,7 @@ class CompareResult:
     figures: list[Path]
     rows: list[dict[str, Any]]
     notes: list[str]
+    report: list[str] = field(default_factory=list)  # a sweep's selection: which point won, and by how much
 
 
 def compare_runs(run_dirs: list[Path], out_dir: Path, fmt: str = "png", plots: bool = True) -> CompareResult:
@@ -294,7 +296,7 @@ def compare_runs(run_dirs: list[Path], out_dir: Path, fmt: str = "png", plots: b
         comparison = collect(runs)
         comparison.notes[:0] = notes
         signals.check()
-        return _summarize_into(comparison, out_dir, fmt, plots)
+        return _summarize_into(comparison, out_dir, fmt, plots, [r for r in runs if is_sweep(r)])
 
 
 def summarize_run(data: RunData) -> CompareResult:
@@ -303,16 +305,27 @@ def summarize_run(data: RunData) -> CompareResult:
     with FolderLock(data.path):
         comparison = collect([data])
         signals.check()
-        return _summarize_into(comparison, data.path, "png", False)
+        return _summarize_into(comparison, data.path, "png", False, [data] if is_sweep(data) else [])
 
 
-def _summarize_into(comparison: Comparison, out_dir: Path, fmt: str, plots: bool) -> CompareResult:
+def _summarize_into(
+    comparison: Comparison, out_dir: Path, fmt: str, plots: bool, sweeps: list[RunData]
+) -> CompareResult:
     rows = summarize(comparison)
     out_dir.mkdir(parents=True, exist_ok=True)
     summary = write_summary(out_dir, rows)
     figures: list[Path] = []
+    report = []
+    for run in sweeps:
+        table = sweep_rows(run)
+        write_sweep(out_dir, table, "" if len(sweeps) == 1 else run.path.name)
+        report += run.manifest.get("report", [])
+        if plots:
+            from mwurl_cli.plots import draw_sweep
+
+            figures += draw_sweep(sensitivity(run, table), heatmaps(run, table), out_dir / "plots", fmt)
     if plots:
         from mwurl_cli.plots import draw_comparison
 
-        figures = draw_comparison(figure_data(comparison), out_dir / "plots", fmt)
-    return CompareResult(out_dir, summary, figures, rows, comparison.notes)
+        figures += draw_comparison(figure_data(comparison), out_dir / "plots", fmt)
+    return CompareResult(out_dir, summary, figures, rows, comparison.notes, report)

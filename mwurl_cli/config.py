@@ -67,6 +67,8 @@ class Config:
     methods: tuple[tuple[str, Any], ...]
     source: str = "<config>"
     warnings: tuple[str, ...] = ()
+    sweep: Any = None  # the sweep: block as written (plain data), or None
+    points: tuple[Any, ...] = ()  # a sweep's points (sweep.Point), tuning and test; () for a plain run
 
     @property
     def method_names(self) -> tuple[str, ...]:
@@ -91,6 +93,7 @@ TOP_KEYS = (
     "seed",
     "eval_every",
     "methods",
+    "sweep",
 )
 
 
@@ -132,15 +135,20 @@ class _Where:
 
 
 def load_config(path: str | Path, overrides: list[str] = (), options: dict[str, Any] | None = None) -> Config:
-    """Read a YAML config, apply `--set K=V` overrides and CLI options (dotted key -> value), and validate it."""
+    """Read a YAML config, apply `--set K=V` overrides and CLI options (dotted key -> value), and validate it.
+    A `sweep:` block is kept as written (`Config.sweep`); `sweep.load_study` makes its points."""
+    text, base_dir = read_config_text(path)
+    return parse_config(text, str(path), overrides, options, base_dir=base_dir)
+
+
+def read_config_text(path: str | Path) -> tuple[str, Path]:
     p = Path(path)
     if not p.is_file():
         raise MwurlError(f"{p}: {'is a directory, not a config file' if p.is_dir() else 'no such config file'}")
     try:
-        text = p.read_text(encoding="utf-8")
+        return p.read_text(encoding="utf-8"), p.parent
     except UnicodeDecodeError:
         raise MwurlError(f"{p}: not UTF-8 text") from None
-    return parse_config(text, str(p), overrides, options, base_dir=p.parent)
 
 
 def parse_config(
@@ -151,6 +159,14 @@ def parse_config(
     base_dir: Path = Path("."),
 ) -> Config:
     """Validate config text; every problem raises MwurlError naming the file, line and column or the override."""
+    raw, where = parse_raw(text, source, overrides, options)
+    return validate_raw(raw, where, base_dir)
+
+
+def parse_raw(
+    text: str, source: str, overrides: list[str] = (), options: dict[str, Any] | None = None
+) -> tuple[dict, _Where]:
+    """The config's YAML as plain data with the overrides applied, and where each key came from."""
     if len(text) > CONFIG_BYTES_MAX:
         raise MwurlError(f"{source}: {len(text)} characters; a config holds at most {CONFIG_BYTES_MAX}")
     try:
@@ -177,7 +193,14 @@ def parse_config(
     for dotted, value in (options or {}).items():
         if value is not None:
             _assign(raw, tuple(dotted.split(".")), value[0], where, value[1])
-    return _validate(raw, where, base_dir)
+    return raw, where
+
+
+def validate_raw(raw: dict, where: _Where, base_dir: Path) -> Config:
+    """The Config of raw config data (see `parse_raw`); a `sweep:` block is kept as written."""
+    block = raw.get("sweep")
+    config = _validate({k: v for k, v in raw.items() if k != "sweep"}, where, base_dir)
+    return dataclasses.replace(config, sweep=block) if block is not None else config
 
 
 def _bounded(root: yaml.Node | None, source: str) -> None:
@@ -493,4 +516,5 @@ def config_to_dict(config: Config) -> dict[str, Any]:
         "seed": config.seed,
         "eval_every": {"log": config.eval_every[1]} if isinstance(config.eval_every, tuple) else config.eval_every,
         "methods": {name: to_plain(params) for name, params in config.methods},
+        **({"sweep": config.sweep} if config.sweep is not None else {}),
     }

@@ -16,6 +16,7 @@ import json
 import os
 import socket
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,14 +25,17 @@ import yaml
 
 from mwurl_cli.config import Config
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.plan import Task, eval_points, plan_tasks, task_key
+from mwurl_cli.plan import Task, config_of, eval_points, plan_tasks, task_key
 from mwurl_cli.results import (
     CHECKPOINTS,
     CONFIG_YAML,
     EPISODES_CSV,
     EVALS_CSV,
     MANIFEST,
+    key_label,
+    key_width,
     manifest_checksum,
+    parse_key,
     write_atomic,
 )
 
@@ -40,7 +44,7 @@ FORMAT = 3  # 2: manifests that record identity, headers and row counts; 3: eval
 STATUSES = ("running", "complete", "interrupted", "failed")
 CHECKPOINT_MAGIC = b"mwurl checkpoint 2\n"
 
-TaskKey = tuple[str, str, int]
+TaskKey = tuple  # (method, maze, seed), led by the point in a sweep: see plan.task_key
 
 
 class EarlierFolder(MwurlError):
@@ -316,12 +320,15 @@ class FileRows:
 
 
 def scan_file(
-    path: Path, columns: list[str], keys: set[TaskKey], points: list[int] | None, limit: dict[TaskKey, int]
+    path: Path,
+    columns: list[str],
+    keys: set[TaskKey],
+    points: Callable[[TaskKey], list[int]] | None,
+    limit: dict[TaskKey, int],
 ) -> FileRows:
     """Count a CSV file's rows per task, checking its header, that every row belongs to a planned task, and for
     episodes.csv and evals.csv that the first `limit[key]` rows of a task hold the expected episodes in order
-    (`points`: the evaluation points, the same for every task; None: 0, 1, 2, ...). Raises MwurlError at the first
-    bad line."""
+    (`points(key)`: a task's evaluation points; None: 0, 1, 2, ...). Raises MwurlError at the first bad line."""
     try:
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as e:
@@ -338,33 +345,31 @@ def scan_file(
         raise MwurlError(f"{path}:1: header {lines[0]!r} is not the {','.join(columns)!r} the run wrote")
     out = FileRows(header, partial=partial)
     n_commas = len(columns) - 1
+    k = key_width(columns)
     check_episode = path.name in (EPISODES_CSV, EVALS_CSV)
-    known: dict[tuple[str, str, str], TaskKey] = {}  # the key of each task, parsed and checked once
+    known: dict[tuple[str, ...], TaskKey] = {}  # the key of each task, parsed and checked once
     kept: dict[TaskKey, list[str]] = {}  # the first limit[key] lines of each task, hashed at the end
     for number, line in enumerate(lines[1:], start=2):
-        if '"' in line:
-            fields = next(csv.reader([line]))
-            n = len(fields) - 1
-        else:
-            fields, n = line.split(",", 4), line.count(",")
+        fields, n = _fields(line, k)
         if n != n_commas:
             raise MwurlError(
                 f"{path}:{number}: {n + 1} fields where the header has {n_commas + 1}; the file was damaged or edited"
             )
-        key = known.get((fields[0], fields[1], fields[2]))
+        key = known.get(tuple(fields[:k]))
         if key is None:
-            key = known[fields[0], fields[1], fields[2]] = _task_key(path, number, fields, keys)
+            key = known[tuple(fields[:k])] = _task_key(path, number, fields, keys, k)
             kept[key] = []
         i = out.counts.get(key, 0)
         out.counts[key] = i + 1
         if i < limit.get(key, 0):
             kept[key].append(line)
             if check_episode:
-                expected = i if points is None else (points[i] if i < len(points) else None)
-                if fields[3] != str(expected):
-                    what = "episode" if points is None else "evaluation point"
+                due = None if points is None else points(key)
+                expected = i if due is None else (due[i] if i < len(due) else None)
+                if fields[k] != str(expected):
+                    what = "episode" if due is None else "evaluation point"
                     raise MwurlError(
-                        f"{path}:{number}: {key[0]}/{key[1]}/seed {key[2]}: {what} {fields[3]} where "
+                        f"{path}:{number}: {key_label(key)}: {what} {fields[k]} where "
                         f"{expected} was due (a duplicated, missing or reordered row)"
                     )
     for key, rows in kept.items():
@@ -373,15 +378,22 @@ def scan_file(
     return out
 
 
-def _task_key(path: Path, number: int, fields: list[str], keys: set[TaskKey]) -> TaskKey:
+def _fields(line: str, k: int) -> tuple[list[str], int]:
+    """A line's fields (the first k + 1 of them and the rest, where nothing is quoted) and its count of commas."""
+    if '"' in line:
+        fields = next(csv.reader([line]))
+        return fields, len(fields) - 1
+    return line.split(",", k + 1), line.count(",")
+
+
+def _task_key(path: Path, number: int, fields: list[str], keys: set[TaskKey], k: int) -> TaskKey:
     try:
-        key = (fields[0], fields[1], int(fields[2]))
+        key = parse_key(fields, k)
     except ValueError:
-        raise MwurlError(f"{path}:{number}: seed {fields[2]!r} is not an integer") from None
+        shown = f"seed {fields[k - 1]!r}" if k == 3 else f"point {fields[0]!r} or seed {fields[3]!r}"
+        raise MwurlError(f"{path}:{number}: {shown} is not an integer") from None
     if key not in keys:
-        raise MwurlError(
-            f"{path}:{number}: a row of {key[0]}/{key[1]}/seed {key[2]}, which the run's config does not plan"
-        )
+        raise MwurlError(f"{path}:{number}: a row of {key_label(key)}, which the run's config does not plan")
     return key
 
 
@@ -393,9 +405,10 @@ def keep_rows(path: Path, keep: dict[TaskKey, int], finished: set[TaskKey]) -> N
     body, tail = lines[1:-1], lines[-1]
     seen: dict[TaskKey, int] = {}
     kept = [lines[0]]
+    k = key_width(lines[0])
     for line in body:
-        fields = next(csv.reader([line])) if '"' in line else line.split(",", 3)
-        key = (fields[0], fields[1], int(fields[2]))
+        fields = next(csv.reader([line])) if '"' in line else line.split(",", k)
+        key = parse_key(fields, k)
         seen[key] = seen.get(key, 0) + 1
         if key in finished or seen[key] <= keep.get(key, 0):
             kept.append(line)
@@ -447,7 +460,8 @@ def inspect_rows(run_dir: Path, config: Config, manifest: dict[str, Any]) -> Fol
             expected[key], digests[key] = done["rows"], done["sha256"]
             continue
         path = checkpoint_path(run_dir, task.label)
-        starts[task] = read_checkpoint(path, task.label, config.episodes) if path.is_file() else None
+        episodes = config_of(config, task).episodes
+        starts[task] = read_checkpoint(path, task.label, episodes) if path.is_file() else None
         expected[key], digests[key] = (starts[task].rows, starts[task].digests) if starts[task] else ({}, {})
     files, keep = {}, {}
     for name in {n for rows in expected.values() for n in rows} - set(manifest["files"]):
@@ -462,7 +476,8 @@ def inspect_rows(run_dir: Path, config: Config, manifest: dict[str, Any]) -> Fol
             if lost:
                 raise MwurlError(f"{path}: missing, but it held {lost} counted rows; restore it, or start a new run")
             continue
-        scanned = scan_file(path, columns, set(plan), eval_points(config) if name == EVALS_CSV else None, limit)
+        due = {key: eval_points(config_of(config, task)) for key, task in plan.items()} if name == EVALS_CSV else None
+        scanned = scan_file(path, columns, set(plan), due.__getitem__ if due else None, limit)
         if scanned.partial and manifest["status"] == "complete":
             raise MwurlError(f"{path}: its last line is cut short in a complete run; the file was damaged")
         for key, want in limit.items():

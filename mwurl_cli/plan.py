@@ -11,13 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
-from mwurl_cli.config import HORIZON_STATES_MAX, Config, load_config
+from mwurl_cli.config import HORIZON_STATES_MAX, Config
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.gym_import import GymSource, load_gym
 from mwurl_cli.maze import load_maze
 from mwurl_cli.mdp import TabularMDP, build_mdp
 from mwurl_cli.methods import Setting, spec_of
 from mwurl_cli.results import CONFIG_YAML
+from mwurl_cli.sweep import load_study, with_tests
 
 
 @dataclass(frozen=True)
@@ -27,15 +28,33 @@ class Task:
     method: str
     maze: Path | GymSource
     seed: int
+    point: int | None = None  # a sweep's point (see `sweep`); None in a plain run
 
     @property
     def label(self) -> str:
-        return f"{self.method}/{self.maze.stem}/seed {self.seed}"
+        where = f"{self.method}/{self.maze.stem}/seed {self.seed}"
+        return where if self.point is None else f"point {self.point}/{where}"
 
 
 def plan_tasks(config: Config) -> list[Task]:
-    """Every maze x method x seed of the config, in that order."""
-    return [Task(m, maze, k) for maze in config.mazes for m in config.method_names for k in config.seeds]
+    """Every maze x method x seed of the config, in that order; in a sweep, those of every point, point by point."""
+    if config.points:
+        return [t for p in config.points for t in _tasks(p.config, p.id)]
+    return _tasks(config, None)
+
+
+def _tasks(config: Config, point: int | None) -> list[Task]:
+    return [Task(m, maze, k, point) for maze in config.mazes for m in config.method_names for k in config.seeds]
+
+
+def config_of(config: Config, task: Task) -> Config:
+    """The config a task runs under: its point's in a sweep."""
+    return config if task.point is None else config.points[task.point].config
+
+
+def keyed(task: Task, columns: tuple[str, ...]) -> tuple[str, ...]:
+    """A file's columns for a task's rows: led by `point` in a sweep (see `task_key`)."""
+    return columns if task.point is None else ("point", *columns)
 
 
 def prepare_mdp(config: Config, maze_path: Path | GymSource) -> TabularMDP:
@@ -53,7 +72,14 @@ def prepare_mdp(config: Config, maze_path: Path | GymSource) -> TabularMDP:
 
 
 def check_config(config: Config) -> list[TabularMDP]:
-    """Everything `run` would refuse, without running: mazes parse, fit the config and suit every method."""
+    """Everything `run` would refuse, without running: mazes parse, fit the config and suit every method (every
+    point's, in a sweep)."""
+    if config.points:
+        found: dict[str, TabularMDP] = {}
+        for p in config.points:
+            for m in check_config(p.config):
+                found.setdefault(m.name, m)
+        return list(found.values())
     mdps = [prepare_mdp(config, path) for path in config.mazes]
     setting = setting_of(config)
     for mdp, path in zip(mdps, config.mazes, strict=True):
@@ -86,12 +112,22 @@ def eval_points(config: Config) -> list[int]:
     return [*points, config.episodes]
 
 
-def load_run_config(run_dir: Path) -> Config:
-    """The config a results folder was run with, on the copies of its mazes kept in the folder."""
+def load_run_config(run_dir: Path, selection: list | None = None) -> Config:
+    """The config a results folder was run with, on the copies of its mazes kept in the folder; a sweep's with its
+    points, the test points of its `selection` (the manifest's) among them."""
     path = run_dir / CONFIG_YAML
     if not path.is_file():
         raise MwurlError(f"{run_dir}: not a results folder (no {CONFIG_YAML})")
-    config = load_config(path)
+    config = _kept_mazes(load_study(path), run_dir)
+    if config.points:
+        points = tuple(dataclasses.replace(p, config=_kept_mazes(p.config, run_dir)) for p in config.points)
+        config = dataclasses.replace(config, points=points)
+        if selection:
+            config = with_tests(config, selection)
+    return config
+
+
+def _kept_mazes(config: Config, run_dir: Path) -> Config:
     mazes = tuple(
         run_dir / "mazes" / p.name if isinstance(p, Path) and (run_dir / "mazes" / p.name).is_file() else p
         for p in config.mazes
@@ -99,9 +135,10 @@ def load_run_config(run_dir: Path) -> Config:
     return dataclasses.replace(config, mazes=mazes)
 
 
-def task_key(task: Task) -> tuple[str, str, int]:
-    """How a task's rows are keyed in every CSV: (method, maze, seed)."""
-    return task.method, task.maze.stem, task.seed
+def task_key(task: Task) -> tuple:
+    """How a task's rows are keyed in every CSV: (method, maze, seed), led by the point in a sweep."""
+    key = (task.method, task.maze.stem, task.seed)
+    return key if task.point is None else (task.point, *key)
 
 
 def setting_of(config: Config) -> Setting:

@@ -250,3 +250,68 @@ def _policy_table_figure(m: Any, folder: Path, fmt: str) -> list[Path]:
 
 def _slug(label: str) -> str:
     return "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in label).strip("-")
+
+
+def draw_sweep(panels: list[Any], heats: list[Any], folder: Path, fmt: str) -> list[Path]:
+    """A sweep's figures (see `study`): a sensitivity figure per maze and parameter, a heatmap per method that
+    varies two keys; returns the files written."""
+    import matplotlib.pyplot as plt  # only for the style context
+
+    paths = []
+    with plt.rc_context(STYLE):
+        for panel in panels:
+            fig = Figure(figsize=(6.4, 4.2), layout="constrained")
+            plot_sensitivity(panel, ax=fig.subplots())
+            paths.append(save_figure(fig, folder / f"{panel.maze}-sweep-{_slug(panel.name)}.{fmt}"))
+        for heat in heats:
+            fig = Figure(figsize=(1.2 + 0.9 * len(heat.x), 1.4 + 0.6 * len(heat.y)), layout="constrained")
+            plot_heatmap(heat, ax=fig.subplots())
+            paths.append(save_figure(fig, folder / f"{heat.maze}-{_slug(heat.method)}-heatmap.{fmt}"))
+    return paths
+
+
+def plot_sensitivity(panel: Any, *, ax: Axes | None = None) -> Axes:
+    """Performance against one parameter in the manner of Sutton & Barto's Figure 6.3: per method, the exact value
+    of the deployed policy at the end (asymptotic, solid) and over the first 10% of training (interim, dashed), each
+    with its interval; on a log axis where the sweep is."""
+    ax = _axes(ax)
+    for i, line in enumerate(panel.lines):
+        colour = PALETTE[i % len(PALETTE)]
+        x = np.array(line.x, dtype=float) if panel.numeric else np.arange(len(line.x))
+        over = f" (mean over {', '.join(k.split('.')[-1] for k in line.marginal)})" if line.marginal else ""
+        for measure, style, what in (("value", "-", "asymptotic"), ("interim", "--", "interim")):
+            mean, lo, hi = line.y[measure]
+            kw = {"color": colour, "ls": style if not panel.random else "none", "marker": "o", "ms": 3.5}
+            ax.plot(x, mean, label=f"{line.method}, {what}{over}", **kw)
+            if np.isfinite(lo).all():
+                if panel.random:
+                    ax.errorbar(x, mean, yerr=[mean - lo, hi - mean], fmt="none", ecolor=colour, alpha=0.5)
+                else:
+                    ax.fill_between(x, lo, hi, color=colour, alpha=0.15 if style == "-" else 0.08, lw=0)
+        if not panel.numeric:
+            ax.set_xticks(np.arange(len(line.x)), [str(v) for v in line.x])
+    if panel.log:
+        ax.set_xscale("log")
+    ax.set(xlabel=panel.name, ylabel="exact value of the deployed policy")
+    ax.set_title(
+        f"{panel.maze}: sensitivity to {panel.name}; {panel.seeds} tuning seeds a point, bands: {INTERVAL}",
+        fontsize=9,
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return ax
+
+
+def plot_heatmap(heat: Any, *, ax: Axes | None = None) -> Axes:
+    """The asymptotic exact value of one method over the grid of its two swept keys, each cell labelled."""
+    ax = _axes(ax)
+    image = ax.imshow(heat.z, cmap=VALUE_MAP, origin="lower", aspect="auto")
+    ax.set_xticks(np.arange(len(heat.x)), [str(v) for v in heat.x])
+    ax.set_yticks(np.arange(len(heat.y)), [str(v) for v in heat.y])
+    for (r, c), v in np.ndenumerate(heat.z):
+        if np.isfinite(v):
+            ax.text(c, r, f"{v:.3g}", ha="center", va="center", fontsize=7)
+    ax.set(xlabel=heat.keys[0], ylabel=heat.keys[1])
+    ax.set_title(f"{heat.maze}, {heat.method}: exact value at the end (mean over tuning seeds)", fontsize=9)
+    ax.figure.colorbar(image, ax=ax, label="exact value")
+    return ax

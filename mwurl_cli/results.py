@@ -48,6 +48,7 @@ POLICY_TABLE_COLUMNS = ("state", "label", "value", "action", "probability")
 #: The kinds of the columns every results folder has ("int", "float", "text", or "optional": a number that may be
 #: empty); a method declares those of its own logs (MethodSpec.logs), and any other column is a float.
 KINDS = {
+    "point": "int",
     "method": "text",
     "maze": "text",
     "seed": "int",
@@ -108,7 +109,26 @@ def _rows_of(reader: Any, header: list[str], path: Path) -> list[list[str]]:
     return rows
 
 
-def sort_rows(run_dir: Path, order: dict[tuple[str, str, int], int], names: list[str]) -> None:
+def key_width(header: str | list[str]) -> int:
+    """How many leading columns name a row's task: 4 in a sweep's files (point, method, maze, seed), else 3."""
+    first = header[0] if isinstance(header, list) else header.partition(",")[0]
+    return 4 if first == "point" else 3
+
+
+def parse_key(fields: list[str], k: int) -> tuple:
+    """A row's task key (as `plan.task_key` makes it) from its first k fields; ValueError if a number is not one."""
+    if k == 4:
+        return (int(fields[0]), fields[1], fields[2], int(fields[3]))
+    return (fields[0], fields[1], int(fields[2]))
+
+
+def key_label(key: tuple) -> str:
+    """A task key as the messages name it (as `plan.Task.label`)."""
+    where = f"{key[-3]}/{key[-2]}/seed {key[-1]}"
+    return where if len(key) == 3 else f"point {key[0]}/{where}"
+
+
+def sort_rows(run_dir: Path, order: dict[tuple, int], names: list[str]) -> None:
     """After a run: put the rows of each named CSV in plan order (maze, method, seed), each task's rows as
     produced, so a run gives byte-identical files however its tasks were scheduled, interrupted or resumed."""
     for name in names:
@@ -117,6 +137,7 @@ def sort_rows(run_dir: Path, order: dict[tuple[str, str, int], int], names: list
             continue
         text = path.read_text(encoding="utf-8")
         header, _, body = text.partition("\n")
+        k = key_width(header)
         # Rows come in blocks of one task each: a task's key is read only where a line's prefix changes.
         buckets: dict[int, list[str]] = {}
         keys: list[int] = []
@@ -127,11 +148,11 @@ def sort_rows(run_dir: Path, order: dict[tuple[str, str, int], int], names: list
                     r = next(csv.reader([line]))
                     prefix = "\0"
                 else:
-                    r = line.split(",", 3)
-                    prefix = ",".join(r[:3]) + ","
-                k = order.get((r[0], r[1], int(r[2])), -1)
-                rows = buckets.setdefault(k, [])
-                keys.append(k)
+                    r = line.split(",", k)
+                    prefix = ",".join(r[:k]) + ","
+                rank = order.get(parse_key(r, k), -1)
+                rows = buckets.setdefault(rank, [])
+                keys.append(rank)
             rows.append(line)
         if all(a <= b for a, b in zip(keys, keys[1:], strict=False)):
             continue  # already in plan order (one worker)
@@ -223,8 +244,8 @@ class CsvLog:
 def read_csv(
     path: Path, columns: tuple[str, ...] | None = None, kinds: Mapping[str, str] | None = None
 ) -> dict[str, np.ndarray]:
-    """Load a results CSV into one array per column (all columns, or the header must begin with `columns`), each of
-    its kind (`kinds` for a method's columns, see KINDS).
+    """Load a results CSV into one array per column (all columns, or the header must begin with `columns`, after a
+    sweep's `point`), each of its kind (`kinds` for a method's columns, see KINDS).
 
     A missing, truncated or edited file raises MwurlError naming the file and line.
     """
@@ -239,7 +260,8 @@ def read_csv(
             twice = sorted({c for c in header if header.count(c) > 1})
             if twice:
                 raise MwurlError(f"{path}:1: column {twice[0]!r} appears twice in the header; the file was edited")
-            if columns is not None and tuple(header[: len(columns)]) != columns:
+            lead = 1 if header[:1] == ["point"] else 0  # a sweep's files lead with the point
+            if columns is not None and tuple(header[lead : lead + len(columns)]) != columns:
                 expected = ",".join(columns) if columns else "a header line"
                 raise MwurlError(f"{path}:1: unexpected header {header}; expected {expected}")
             rows = _rows_of(reader, header, path)

@@ -43,11 +43,13 @@ from mwurl_cli.results import (
     LazyCsvs,
     RunData,
     copy_mazes,
+    read_csv,
     read_manifest,
     sort_rows,
     write_config,
     write_manifest,
 )
+from mwurl_cli.sweep import report, selection, with_tests, write_points
 from mwurl_cli.task_loop import Rater
 from mwurl_cli.writer import FolderWriter, Progress
 
@@ -118,10 +120,14 @@ def run_experiment(
     try:
         counts = {t.label: {} for t in plan_tasks(config)}
         hashes: dict[str, dict[str, Any]] = {t.label: {} for t in plan_tasks(config)}
-        writer = FolderWriter(run_dir, manifest, counts, hashes, progress)
+        writer = FolderWriter(run_dir, manifest, counts, hashes, progress, _prefix(config))
         return _execute(config, writer, {t: None for t in plan_tasks(config)}, jobs, rater, urgent)
     finally:
         lock.release()
+
+
+def _prefix(config: Config) -> tuple[str, ...]:
+    return ("point",) if config.points else ()
 
 
 def _make_folder(
@@ -134,7 +140,10 @@ def _make_folder(
         raise MwurlError(f"{tmp.parent}: cannot create the results folder ({e.strerror or e})") from None
     lock = FolderLock(tmp, command).acquire()
     write_config(tmp, data)
-    copy_mazes(tmp, [p for p in config.mazes if isinstance(p, Path)])
+    every = [config, *(p.config for p in config.points)]
+    copy_mazes(tmp, list(dict.fromkeys(m for c in every for m in c.mazes if isinstance(m, Path))))
+    if config.points:
+        write_points(tmp, config)
     write_maps(tmp, [m for m in mdps if m.source is not None])
     manifest: dict[str, Any] = {
         "format": FORMAT,
@@ -181,7 +190,7 @@ def resume_experiment(
         manifest.setdefault("resumed", []).append({"at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": command})
         manifest["status"] = "running"
         write_manifest(run_dir, manifest)
-        writer = FolderWriter(run_dir, manifest, counts, hashes, progress)
+        writer = FolderWriter(run_dir, manifest, counts, hashes, progress, _prefix(config))
         result = _execute(config, writer, starts, jobs, rater, urgent)
     return result, {t: (s[0] if s else 0) for t, s in starts.items()}
 
@@ -193,7 +202,7 @@ def resumable(run_dir: Path) -> tuple[dict[str, Any], Config]:
     if manifest["status"] == "complete":
         raise MwurlError(f"{run_dir}: the run is already complete; nothing to resume")
     check_identity(run_dir, manifest["identity"])
-    config = load_run_config(run_dir)
+    config = load_run_config(run_dir, manifest.get("selection"))
     check_environments(run_dir, manifest.get("environments", {}), environments_of(check_config(config)))
     return manifest, config
 
@@ -225,6 +234,7 @@ def _execute(
         try:
             jobs_ = [(config, t, starts[t]) for t in tasks]
             local(jobs, len(tasks), rater).run(jobs_, lambda i, event: writer.handle(tasks[i], event))
+            config = _test_runs(config, writer, starts, jobs, rater)
             writer.close()
             whole = set(starts) == set(plan_tasks(config)) and all(s is None for s in starts.values())
             # A file whose rows all came here in plan order (one worker, a fresh run) is already sorted.
@@ -252,6 +262,38 @@ def _execute(
             _finish(manifest, run_dir, "failed", started)
             raise
     return RunResult(run_dir, manifest["tasks"], data)
+
+
+def _test_runs(
+    config: Config, writer: FolderWriter, starts: dict[Task, Any], jobs: int | None, rater: Rater | None
+) -> Config:
+    """After a sweep's tuning: select each method's best point and run it on the test seeds; the config with the
+    test points (the config itself where there is nothing to select, or it was selected before)."""
+    tests = _select_points(config, writer)
+    if tests is None:
+        return config
+    tasks = [t for t in plan_tasks(tests) if t.point >= len(config.points)]
+    starts.update({t: None for t in tasks})
+    for t in tasks:
+        writer.counts[t.label], writer.hashes[t.label] = {}, {}
+    local(jobs, len(tasks), rater).run([(tests, t, None) for t in tasks], lambda i, e: writer.handle(tasks[i], e))
+    return tests
+
+
+def _select_points(config: Config, writer: FolderWriter) -> Config | None:
+    """After a sweep's tuning points, once: each method's best point (recorded in the manifest, with the report)
+    and the config with its test points; None where there is nothing to select or it was selected before."""
+    if not config.points or not (config.sweep or {}).get("select") or "selection" in writer.manifest:
+        return None
+    for log in writer.logs.values():
+        log.sync()
+    chosen = selection(config, read_csv(writer.run_dir / EVALS_CSV, kinds=column_kinds().get(EVALS_CSV)))
+    tests = with_tests(config, chosen)
+    writer.manifest["selection"] = chosen
+    writer.manifest["report"] = report(tests, chosen)
+    write_points(writer.run_dir, tests)
+    write_manifest(writer.run_dir, writer.manifest)
+    return tests
 
 
 def _in_memory(config: Config, writer: FolderWriter) -> RunData | None:

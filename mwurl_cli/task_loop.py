@@ -21,7 +21,7 @@ from mwurl_cli.config import Config
 from mwurl_cli.maze import ACTIONS
 from mwurl_cli.mdp import TabularMDP, evaluate_policy, optimal_values, stationary_reference
 from mwurl_cli.methods import EPISODE_FIELDS, Method, MethodSpec, spec_of
-from mwurl_cli.plan import Task, eval_points, prepare_mdp, seed_sequence, setting_of, task_key
+from mwurl_cli.plan import Task, config_of, eval_points, keyed, prepare_mdp, seed_sequence, setting_of, task_key
 from mwurl_cli.results import (
     EPISODE_COLUMNS,
     EPISODES_CSV,
@@ -113,13 +113,13 @@ def run_task(
     config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | None = None, rater: Rater | None = None
 ) -> None:
     """Run one task, or continue it from a checkpoint `start` = (episodes done, method state); see the module."""
-    mdp = prepare_mdp(config, task.maze)
+    mdp = prepare_mdp(config := config_of(config, task), task.maze)
     spec, method = build_method(config, task, mdp, rater)
     done = 0
     if start is not None:
         done = start[0]
         restore_state(method, mdp, start[1])
-    evaluate = _Evaluator(config, mdp, task_key(task))
+    evaluate = _Evaluator(config, mdp, task)
     clock, chunk = _Clock(), 1  # episodes per call, grown to about CHUNK_SECONDS (rows do not depend on it)
     evals, syncs = set(eval_points(config)), set(method.sync_points())
     for point in sorted(p for p in evals | syncs if p > done or (p == 0 and start is None)):
@@ -150,11 +150,11 @@ def _chunk(spec: MethodSpec, method: Method, task: Task, done: int, count: int, 
     key = task_key(task)
     text = format_episode_rows(key, done, [out[f].tolist() for f in EPISODE_FIELDS])
     values = {"episode": np.arange(done, done + count), **{f: out[f] for f in EPISODE_FIELDS}}
-    emit(Rows(EPISODES_CSV, EPISODE_COLUMNS, text, count, episodes=count, values=values))
+    emit(Rows(EPISODES_CSV, keyed(task, EPISODE_COLUMNS), text, count, episodes=count, values=values))
     logs = {log.file: log for log in spec.logs}
     for name, rows in method.drain_logs().items():
         if rows:
-            full = (*KEY_COLUMNS[:3], *logs[name].names)
+            full = keyed(task, (*KEY_COLUMNS[:3], *logs[name].names))
             emit(Rows(name, full, format_rows([(*key, *row) for row in rows]), len(rows)))
     return took
 
@@ -167,8 +167,8 @@ def _checkpoint(method: Method, mdp: TabularMDP, done: int, clock: _Clock, emit:
 class _Evaluator:
     """The exact evaluation of a task's policy at each point, against the optimum and the stationary reference."""
 
-    def __init__(self, config: Config, mdp: TabularMDP, key: tuple[str, str, int]):
-        self.config, self.mdp, self.key = config, mdp, key
+    def __init__(self, config: Config, mdp: TabularMDP, task: Task):
+        self.config, self.mdp, self.task, self.key = config, mdp, task, task_key(task)
         v_star, q_star = optimal_values(mdp, config.gamma, config.max_steps)
         self.optimal = mdp.from_start(v_star)
         self.stationary = float(stationary_reference(mdp, config.gamma, config.max_steps, q_star))
@@ -200,8 +200,9 @@ class _Evaluator:
             self.stationary,
             *self.behaviour(method, done, ev),
         )
-        values = {name: np.array([np.nan if v == "" else v]) for name, v in zip(EVAL_COLUMNS[3:], row[3:], strict=True)}
-        return Rows(EVALS_CSV, EVAL_COLUMNS, format_rows([row]), 1, values=values)
+        k = len(self.key)
+        values = {name: np.array([np.nan if v == "" else v]) for name, v in zip(EVAL_COLUMNS[3:], row[k:], strict=True)}
+        return Rows(EVALS_CSV, keyed(self.task, EVAL_COLUMNS), format_rows([row]), 1, values=values)
 
     def behaviour(self, method: Method, done: int, deployed: Any) -> tuple[float, float, float | str]:
         """(value, success, standard error or "" when exact) of what the method does while it learns."""
@@ -227,10 +228,12 @@ class _Evaluator:
                 for s, (r, c) in enumerate(m.cells)
                 if r >= 0
             ]
-            return Rows("policies.csv", (*KEY_COLUMNS[:3], *POLICY_COLUMNS), format_rows(rows), len(rows))
+            columns = keyed(self.task, (*KEY_COLUMNS[:3], *POLICY_COLUMNS))
+            return Rows("policies.csv", columns, format_rows(rows), len(rows))
         best = policy.argmax(axis=1)
         rows = [
             (*self.key, s, m.label(s), float(ev.values[s]), m.actions[a], float(policy[s, a]))
             for s, a in enumerate(best)
         ]
-        return Rows(POLICY_TABLE_CSV, (*KEY_COLUMNS[:3], *POLICY_TABLE_COLUMNS), format_rows(rows), len(rows))
+        columns = keyed(self.task, (*KEY_COLUMNS[:3], *POLICY_TABLE_COLUMNS))
+        return Rows(POLICY_TABLE_CSV, columns, format_rows(rows), len(rows))

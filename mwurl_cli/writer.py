@@ -34,6 +34,7 @@ class FolderWriter:
         counts: dict[str, dict[str, int]],
         hashes: dict[str, dict[str, Any]],
         progress: Progress | None,
+        prefix: tuple[str, ...] = (),
     ):
         self.run_dir, self.manifest, self.counts, self.progress = run_dir, manifest, counts, progress
         self.hashes = hashes  # task label -> file -> running SHA-256 of the rows written
@@ -42,8 +43,8 @@ class FolderWriter:
         #: file -> task -> the numeric columns of its rows, for the summary (see `tables`)
         self.values: dict[str, dict[Task, list[dict[str, Any]]]] | None = {EPISODES_CSV: {}, EVALS_CSV: {}}
         self.kept = 0
-        self.open(EPISODES_CSV, EPISODE_COLUMNS)
-        self.open(EVALS_CSV, EVAL_COLUMNS)
+        self.open(EPISODES_CSV, (*prefix, *EPISODE_COLUMNS))  # prefix: ("point",) in a sweep
+        self.open(EVALS_CSV, (*prefix, *EVAL_COLUMNS))
 
     def open(self, name: str, columns: tuple[str, ...]) -> CsvLog:
         if name not in self.logs:
@@ -105,7 +106,8 @@ class FolderWriter:
             for task in order:
                 chunks = per_task[task]
                 n = sum(len(c["episode"]) for c in chunks)
-                key = {
+                key = {} if task.point is None else {"point": np.full(n, task.point, dtype=np.int64)}
+                key |= {
                     "method": np.full(n, task.method, dtype=object),
                     "maze": np.full(n, task.maze.stem, dtype=object),
                     "seed": np.full(n, task.seed, dtype=np.int64),
