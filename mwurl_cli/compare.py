@@ -15,7 +15,7 @@ from mwurl_cli.integrity import EarlierFolder, FolderLock
 from mwurl_cli.methods import column_kinds, spec_of
 from mwurl_cli.results import POLICY_TABLE_CSV, RunData, load_run, write_summary
 from mwurl_cli.stats import bootstrap_ci, final_window, iqm, mann_whitney, probability_of_improvement
-from mwurl_cli.study import heatmaps, is_sweep, sensitivity, sweep_rows, views, write_sweep
+from mwurl_cli.study import heatmaps, is_sweep, seed_measures, sensitivity, sweep_rows, views, write_sweep
 
 #: Settings that must agree for two runs on the same maze to be compared.
 MODEL_KEYS = ("dynamics", "rewards", "gamma", "max_steps")
@@ -82,7 +82,7 @@ def collect(runs: list[RunData]) -> Comparison:
             if entry.seeds:
                 entries.append(entry)
     for maze, entries in mazes.items():
-        if len(entries) == 1:
+        if len(entries) == 1 and not getattr(entries[0].run, "tuning", False):  # a sweep's point is alone
             notes.append(f"{maze}: only {entries[0].label} ran on it, so there is nothing to compare it with")
     return Comparison({m: e for m, e in mazes.items() if e}, notes)
 
@@ -317,15 +317,18 @@ def _summarize_into(
     figures: list[Path] = []
     report = []
     for run in sweeps:
-        table = sweep_rows(run)
+        measures = seed_measures(run)
+        table = sweep_rows(run, measures)
         write_sweep(out_dir, table, "" if len(sweeps) == 1 else run.path.name)
         report += run.manifest.get("report", [])
         if plots:
             from mwurl_cli.plots import draw_sweep
 
-            figures += draw_sweep(sensitivity(run, table), heatmaps(run, table), out_dir / "plots", fmt)
+            figures += draw_sweep(sensitivity(run, table, measures), heatmaps(run, table), out_dir / "plots", fmt)
     if plots:
         from mwurl_cli.plots import draw_comparison
 
-        figures += draw_comparison(figure_data(comparison), out_dir / "plots", fmt)
+        # a sweep's tuning points are drawn by its sweep figures, not one comparison each
+        drawn = {m: es for m, es in comparison.mazes.items() if not all(getattr(e.run, "tuning", False) for e in es)}
+        figures += draw_comparison(figure_data(Comparison(drawn, [])), out_dir / "plots", fmt)
     return CompareResult(out_dir, summary, figures, rows, comparison.notes, report)

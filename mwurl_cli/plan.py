@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,7 @@ from mwurl_cli.config import HORIZON_STATES_MAX, Config
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.gym_import import GymSource, load_gym
 from mwurl_cli.maze import load_maze
-from mwurl_cli.mdp import TabularMDP, build_mdp
+from mwurl_cli.mdp import Dynamics, Rewards, TabularMDP, build_mdp
 from mwurl_cli.methods import Setting, spec_of
 from mwurl_cli.results import CONFIG_YAML
 from mwurl_cli.sweep import load_study, with_tests
@@ -59,16 +60,22 @@ def keyed(task: Task, columns: tuple[str, ...]) -> tuple[str, ...]:
 
 def prepare_mdp(config: Config, maze_path: Path | GymSource) -> TabularMDP:
     """Load one maze of the config and build its model, or read a gym: environment's; a config that does not fit
-    the maze raises MwurlError."""
+    the maze raises MwurlError. The same file (unchanged) under the same dynamics and rewards gives the same model
+    object, built once per process: the thousand tasks of a sweep share it (no method changes its model)."""
     if isinstance(maze_path, GymSource):
         return load_gym(maze_path, f"{config.source}: mazes")
+    stat = Path(maze_path).stat() if Path(maze_path).is_file() else None
+    stamp = (stat.st_mtime_ns, stat.st_size) if stat else None
+    return _built(config.source, Path(maze_path), stamp, config.dynamics, config.rewards)
+
+
+@lru_cache(maxsize=32)
+def _built(source: str, maze_path: Path, stamp: tuple | None, dynamics: Dynamics, rewards: Rewards) -> TabularMDP:
     maze = load_maze(maze_path)
-    wind = config.dynamics.wind
+    wind = dynamics.wind
     if wind is not None and len(wind) != maze.width:
-        raise MwurlError(
-            f"{config.source}: dynamics.wind lists {len(wind)} columns but {maze_path} is {maze.width} wide"
-        )
-    return build_mdp(maze, config.dynamics, config.rewards)
+        raise MwurlError(f"{source}: dynamics.wind lists {len(wind)} columns but {maze_path} is {maze.width} wide")
+    return build_mdp(maze, dynamics, rewards)
 
 
 def check_config(config: Config) -> list[TabularMDP]:

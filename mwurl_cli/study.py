@@ -22,7 +22,7 @@ SWEEP_CSV = "sweep.csv"
 #: Interim performance: the mean exact value over the evaluation points in the first INTERIM of the episodes (after
 #: episode 0, which every point of a method shares), as Sutton & Barto's Figure 6.3 reports early performance.
 INTERIM = 0.1
-MEASURES = ("final_return", "value", "interim")
+MEASURES = ("final_return", "value", "interim", "auc")
 
 
 def is_sweep(run: RunData) -> bool:
@@ -92,8 +92,13 @@ class _PointCsvs(Mapping):
 
 
 def _only(table: dict[str, np.ndarray], point: int, rename: dict[str, str]) -> dict[str, np.ndarray]:
-    mask = table["point"] == point
-    out = {k: v[mask] for k, v in table.items() if k != "point"}
+    points = table["point"]
+    if len(points) and (points[1:] >= points[:-1]).all():  # rows in plan order (a finished sweep): one slice
+        lo, hi = np.searchsorted(points, point, "left"), np.searchsorted(points, point, "right")
+        out = {k: v[lo:hi] for k, v in table.items() if k != "point"}
+    else:
+        mask = points == point
+        out = {k: v[mask] for k, v in table.items() if k != "point"}
     if rename and "maze" in out:
         out["maze"] = np.array([rename.get(m, m) for m in out["maze"].tolist()], dtype=object)
     return out
@@ -105,6 +110,7 @@ class PointView(RunData):
     tell points apart where that is needed."""
 
     names: dict[str, str] | None = None  # shown maze name -> the maze's own
+    tuning: bool = False  # a tuning point's (its figures are the sweep's, not a comparison's of its own)
 
     def maze_text(self, maze: str) -> str | None:
         return super().maze_text((self.names or {}).get(maze, maze))
@@ -141,6 +147,7 @@ def views(run: RunData) -> list[RunData]:
                 _only(run.evals, p.id, rename),
                 _PointCsvs(run.extras, p.id, rename),
                 {v: k for k, v in rename.items()},
+                p.phase == "tune",
             )
         )
     return out
@@ -164,17 +171,18 @@ def _model_of(config: dict[str, Any], p: PointRow) -> dict[str, Any]:
     return out
 
 
-def sweep_rows(run: RunData, seed: int = 0) -> list[dict[str, Any]]:
+def sweep_rows(run: RunData, measures: dict[tuple, list[dict[str, float]]], seed: int = 0) -> list[dict[str, Any]]:
     """sweep.csv: one row per point, method and maze (tuning and test points), its swept values, the seeds, and the
     mean over seeds with its 95% bootstrap interval of the final return (last 10% of episodes), the exact value at
-    the last point, its gap and success, and the interim performance (see INTERIM)."""
+    the last point, its gap and success, the interim performance (see INTERIM) and the mean exact value over all
+    evaluation points (auc, the selection's default metric; `final` is `value`)."""
     rng = np.random.Generator(np.random.PCG64(seed))
     keys = swept_keys(run)
     rows = []
     for p in read_points(run):
         for method in p.methods:
             for maze in dict.fromkeys(run.evals["maze"][run.evals["point"] == p.id].tolist()):
-                seeds = per_seed(run, p.id, method, maze)
+                seeds = measures.get((p.id, method, maze), [])
                 if not seeds:
                     continue
                 row: dict[str, Any] = {"point": p.id, "phase": p.phase, "of": "" if p.of is None else p.of}
@@ -199,31 +207,43 @@ def _cell(value: Any) -> Any:
     )
 
 
-def per_seed(run: RunData, point: int, method: str, maze: str) -> list[dict[str, float]]:
-    """Each finished seed's measures (see `sweep_rows`) for one point, method and maze."""
+def seed_measures(run: RunData) -> dict[tuple[int, str, str], list[dict[str, float]]]:
+    """(point, method, maze) -> each finished seed's measures, in seed order: computed once per run, from the rows
+    grouped by one sort (a sweep of a thousand tasks is read in one pass, not one per task)."""
     ev, ep = run.evals, run.episodes
-    emask = (ev["point"] == point) & (ev["method"] == method) & (ev["maze"] == maze)
-    pmask = (ep["point"] == point) & (ep["method"] == method) & (ep["maze"] == maze)
-    out = []
-    for s in sorted(set(ev["seed"][emask].tolist())):
-        sel = np.flatnonzero(emask & (ev["seed"] == s))
-        sel = sel[np.argsort(ev["episode"][sel], kind="stable")]
-        episodes, values = ev["episode"][sel], ev["value"][sel]
-        returns = ep["return"][np.flatnonzero(pmask & (ep["seed"] == s))]
-        if len(returns) < episodes[-1] or len(returns) == 0:
+    returns = {key: ep["return"][rows] for key, rows in _groups(ep)}
+    out: dict[tuple, list[dict[str, float]]] = {}
+    for key, rows in _groups(ev):
+        rows = rows[np.argsort(ev["episode"][rows], kind="stable")]
+        episodes, values, r = ev["episode"][rows], ev["value"][rows], returns.get(key, np.zeros(0))
+        if len(r) == 0 or len(r) < episodes[-1]:
             continue  # an unfinished seed
         early = (episodes > 0) & (episodes <= max(INTERIM * episodes[-1], episodes[min(1, len(episodes) - 1)]))
-        out.append(
+        out.setdefault(key[:3], []).append(
             {
-                "final_return": float(returns[-final_window(len(returns)) :].mean()),
+                "final_return": float(r[-final_window(len(r)) :].mean()),
                 "value": float(values[-1]),
                 "interim": float(values[early].mean()) if early.any() else float(values[-1]),
-                "gap": float(ev["gap"][sel][-1]),
-                "success": float(ev["success"][sel][-1]),
-                "optimal": float(ev["optimal"][sel][-1]),
+                "auc": float(values.mean()),
+                "gap": float(ev["gap"][rows][-1]),
+                "success": float(ev["success"][rows][-1]),
+                "optimal": float(ev["optimal"][rows][-1]),
             }
         )
     return out
+
+
+def _groups(table: dict[str, np.ndarray]) -> Iterator[tuple[tuple, np.ndarray]]:
+    """The row indices of each (point, method, maze, seed) of a table, rows in file order within a group."""
+    _, method = np.unique(table["method"].astype(str), return_inverse=True)
+    _, maze = np.unique(table["maze"].astype(str), return_inverse=True)
+    order = np.lexsort((table["seed"], maze, method, table["point"]))
+    cols = np.stack([table["point"][order], method[order], maze[order], table["seed"][order]])
+    cuts = np.flatnonzero((cols[:, 1:] != cols[:, :-1]).any(axis=0)) + 1
+    for rows in np.split(order, cuts):
+        if len(rows):
+            i = rows[0]
+            yield (int(table["point"][i]), str(table["method"][i]), str(table["maze"][i]), int(table["seed"][i])), rows
 
 
 def write_sweep(out_dir: Any, rows: list[dict[str, Any]], name: str = "") -> Any:
@@ -262,7 +282,9 @@ class Panel:
     random: bool
 
 
-def sensitivity(run: RunData, rows: list[dict[str, Any]], seed: int = 0) -> list[Panel]:
+def sensitivity(
+    run: RunData, rows: list[dict[str, Any]], measures: dict[tuple, list[dict[str, float]]], seed: int = 0
+) -> list[Panel]:
     """The parameter-study figures' data, from the tuning points: per maze and parameter name (the last part of a
     swept key, so Q-learning's and Sarsa's alpha share a figure), a line per method over that key's values, each
     x the mean over the points with that value (a marginal over the method's other swept keys), with a bootstrap
@@ -287,7 +309,7 @@ def sensitivity(run: RunData, rows: list[dict[str, Any]], seed: int = 0) -> list
                 xs = sorted(dict.fromkeys(r[key] for r in mine), key=_order)
                 y = {}
                 for measure in MEASURES:
-                    stats = [_pooled(run, [r for r in mine if r[key] == x], measure, rng) for x in xs]
+                    stats = [_pooled(measures, [r for r in mine if r[key] == x], measure, rng) for x in xs]
                     y[measure] = tuple(np.array(v) for v in zip(*stats, strict=True))
                 others = [
                     k
@@ -321,8 +343,8 @@ def _spread(xs: list[Any]) -> bool:
     return min(xs) > 0 and max(xs) / min(xs) >= 20
 
 
-def _pooled(run: RunData, rows: list[dict[str, Any]], measure: str, rng: np.random.Generator) -> tuple:
-    seeds = [s[measure] for r in rows for s in per_seed(run, r["point"], r["method"], r["maze"])]
+def _pooled(measures: dict, rows: list[dict[str, Any]], measure: str, rng: np.random.Generator) -> tuple:
+    seeds = [s[measure] for r in rows for s in measures.get((r["point"], r["method"], r["maze"]), [])]
     lo, hi = bootstrap_ci(np.array(seeds), rng=rng)
     return float(np.mean(seeds)), lo, hi
 

@@ -187,14 +187,12 @@ def _select(block: Any, where: _Where, base: Config) -> tuple[str | None, tuple[
     raise MwurlError(f"{at}: sweep.select.test_seeds must be a count (10) or a list of seed indices")
 
 
-def combinations(spec: Spec) -> list[dict[str, Any]]:
-    """Every combination of values (grid, in the order the keys are listed, the last key fastest), or `samples`
-    draws (random, from numpy's PCG64 seeded with the sweep's seed: the same seed, the same points)."""
-    keys = [k for k, _ in spec.params]
-    if spec.method == "grid":
-        return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*(v for _, v in spec.params))]
-    rng = np.random.default_rng(spec.seed)
-    return [{k: _draw(v, rng) for k, v in spec.params} for _ in range(spec.samples)]
+def combinations(spec: Spec, keys: list[str]) -> list[dict[str, Any]]:
+    """Every combination of the values of `keys` (grid: in the order the keys are listed, the last fastest)."""
+    values = [dict(spec.params)[k] for k in keys]
+    if math.prod(len(v) for v in values) > POINTS_MAX:
+        raise MwurlError(f"sweep: {' x '.join(str(len(v)) for v in values)} combinations; at most {POINTS_MAX}")
+    return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*values)]
 
 
 def _draw(value: Any, rng: np.random.Generator) -> Any:
@@ -206,27 +204,38 @@ def _draw(value: Any, rng: np.random.Generator) -> Any:
 
 
 def tuning_points(spec: Spec, raw: dict, where: _Where, base_dir: Path, base: Config) -> list[Point]:
-    """The points: per combination of the model keys' values, one point per swept method and combination of its
-    keys' values, and one for the methods with no swept key; each validated as the config it is."""
-    swept = {k.split(".")[1] for k, _ in spec.params if k.startswith("methods.")}
-    plain = [m for m in base.method_names if m not in swept]
-    seen: dict[tuple, int] = {}
+    """The points, each validated as the config it is: per combination of the model keys' values, one point per
+    swept method and combination of its own keys' values (in the config's order of methods), and one for the
+    methods with no swept key. A random sweep draws `samples` values of every key (numpy's PCG64 seeded with the
+    sweep's seed: the same seed, the same points) and splits each draw the same way."""
+    own = {m: [k for k, _ in spec.params if k.startswith(f"methods.{m}.")] for m in base.method_names}
+    model = [k for k, _ in spec.params if not k.startswith("methods.")]
+    plain = [m for m in base.method_names if not own[m]]
+    if spec.method == "random":
+        rng = np.random.default_rng(spec.seed)
+        draws = [{k: _draw(v, rng) for k, v in spec.params} for _ in range(spec.samples)]
+        plan = [({k: d[k] for k in model}, [{k: d[k] for k in own[m]} if own[m] else None for m in own]) for d in draws]
+    else:
+        plan = [
+            (combo, [combinations(spec, own[m]) if own[m] else None for m in own])
+            for combo in combinations(spec, model)
+        ]
+    seen: set[tuple] = set()
     points: list[Point] = []
-    for combo in combinations(spec):
-        model = tuple((k, v) for k, v in combo.items() if not k.startswith("methods."))
-        groups = [([m], [(k, v) for k, v in combo.items() if k.startswith(f"methods.{m}.")]) for m in swept]
-        groups = [(ms, own) for ms, own in groups if own] + ([(plain, [])] if plain else [])
-        for methods, own in sorted(groups, key=lambda g: base.method_names.index(g[0][0])):
-            values = (*model, *own)
-            ident = (tuple(methods), _frozen(values))
-            if ident in seen:  # a random draw that repeats a point, or the plain group of a repeated model combo
-                continue
-            seen[ident] = len(points)
-            points.append(
-                Point(len(points), "tune", values, _point_config(raw, where, base_dir, len(points), values, methods))
-            )
-            if len(points) > POINTS_MAX:
-                raise MwurlError(f"{where.value(('sweep',))}: more than {POINTS_MAX} points; sweep fewer values")
+    for values, per_method in plan:
+        groups = [([m], mine) for m, mine in zip(own, per_method, strict=True) if mine is not None]
+        groups += [(plain, [{}])] if plain else []
+        for methods, choices in sorted(groups, key=lambda g: base.method_names.index(g[0][0])):
+            for choice in choices if isinstance(choices, list) else [choices]:
+                point_values = (*values.items(), *choice.items())
+                ident = (tuple(methods), _frozen(point_values))
+                if ident in seen:  # a random draw that repeats a point, or the plain group of a repeated draw
+                    continue
+                seen.add(ident)
+                config = _point_config(raw, where, base_dir, len(points), point_values, methods)
+                points.append(Point(len(points), "tune", point_values, config))
+                if len(points) > POINTS_MAX:
+                    raise MwurlError(f"{where.value(('sweep',))}: more than {POINTS_MAX} points; sweep fewer values")
     return points
 
 

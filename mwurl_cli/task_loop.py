@@ -12,6 +12,7 @@ import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -138,7 +139,7 @@ def run_task(
         if due and done < config.episodes:
             _checkpoint(method, mdp, done, clock, emit)
     emit(evaluate.final_policy())
-    emit(Done(clock.timing()))
+    emit(Done({**clock.timing(), "eval_seconds": evaluate.seconds}))
 
 
 def _chunk(spec: MethodSpec, method: Method, task: Task, done: int, count: int, clock: _Clock, emit: Emit) -> float:
@@ -164,16 +165,24 @@ def _checkpoint(method: Method, mdp: TabularMDP, done: int, clock: _Clock, emit:
     clock.since = 0.0
 
 
+@lru_cache(maxsize=32)
+def references(mdp: TabularMDP, gamma: float, horizon: int) -> tuple[float, float]:
+    """The optimum and the stationary reference from the start: once per model and setting in a process (a model is
+    one object per maze, dynamics and rewards, see `plan.prepare_mdp`)."""
+    v_star, q_star = optimal_values(mdp, gamma, horizon)
+    return mdp.from_start(v_star), float(stationary_reference(mdp, gamma, horizon, q_star))
+
+
 class _Evaluator:
     """The exact evaluation of a task's policy at each point, against the optimum and the stationary reference."""
 
     def __init__(self, config: Config, mdp: TabularMDP, task: Task):
+        t0 = time.perf_counter()
         self.config, self.mdp, self.task, self.key = config, mdp, task, task_key(task)
-        v_star, q_star = optimal_values(mdp, config.gamma, config.max_steps)
-        self.optimal = mdp.from_start(v_star)
-        self.stationary = float(stationary_reference(mdp, config.gamma, config.max_steps, q_star))
+        self.optimal, self.stationary = references(mdp, config.gamma, config.max_steps)
         self.last: tuple[Any, Any] | None = None
         self.memo: dict[str, tuple[bytes, Any]] = {}
+        self.seconds = time.perf_counter() - t0  # the exact computations: optimum, reference, every evaluation
 
     def evaluate(self, policy: Any, which: str) -> Any:
         """The exact evaluation of `policy`; when it is bitwise the policy `which` had at the last point (late in
@@ -181,7 +190,9 @@ class _Evaluator:
         key = policy.tobytes()
         if which in self.memo and self.memo[which][0] == key:
             return self.memo[which][1]
+        t0 = time.perf_counter()
         ev = evaluate_policy(self.mdp, policy, self.config.gamma, self.config.max_steps)
+        self.seconds += time.perf_counter() - t0
         self.memo[which] = (key, ev)
         return ev
 

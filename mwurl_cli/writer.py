@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -17,6 +18,12 @@ from mwurl_cli.task_loop import Checkpoint, Done, Event, Rows
 #: The most episodes.csv rows kept in memory for the summary (about 40 bytes each); a longer run's summary reads
 #: its folder back instead.
 KEPT_ROWS = 5_000_000
+
+#: A finished task is recorded in the manifest at most this often (and always when the run ends or stops): the
+#: manifest lists every finished task, so writing it after each of a thousand short tasks costs time quadratic in
+#: their number. A task finished since the last write and lost to a kill (SIGKILL, power) is simply run again by
+#: `mwurl resume`, its rows dropped first: the folder stays exact.
+MANIFEST_SECONDS = 1.0
 
 #: progress(task, kind, n): kind "episodes" (n episodes finished), "evals", "rows" (a method's log), "checkpoint"
 #: or "done" (n = 0).
@@ -43,6 +50,7 @@ class FolderWriter:
         #: file -> task -> the numeric columns of its rows, for the summary (see `tables`)
         self.values: dict[str, dict[Task, list[dict[str, Any]]]] | None = {EPISODES_CSV: {}, EVALS_CSV: {}}
         self.kept = 0
+        self.saved = time.monotonic()  # when the manifest was last written
         self.open(EPISODES_CSV, (*prefix, *EPISODE_COLUMNS))  # prefix: ("point",) in a sweep
         self.open(EVALS_CSV, (*prefix, *EVAL_COLUMNS))
 
@@ -77,7 +85,9 @@ class FolderWriter:
             kind = "checkpoint"
         elif isinstance(event, Done):
             self.manifest["tasks"][task.label] = {**event.timing, "rows": rows, "sha256": digests(hashes)}
-            write_manifest(self.run_dir, self.manifest)
+            if time.monotonic() - self.saved >= MANIFEST_SECONDS:  # see MANIFEST_SECONDS
+                write_manifest(self.run_dir, self.manifest)
+                self.saved = time.monotonic()
             checkpoint_path(self.run_dir, task.label).unlink(missing_ok=True)
             kind = "done"
         else:  # pragma: no cover - a programming error

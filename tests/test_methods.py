@@ -127,7 +127,8 @@ def test_every_bundled_config_runs_through_the_cli(config, tmp_path):
     assert result.exit_code == 0, result.output
     run_dir = next(tmp_path.iterdir())
     rows = list(csv.DictReader(open(run_dir / "summary.csv")))
-    assert rows and all(row["seeds"] == "2" for row in rows)
+    tested = "test_seeds: 5" in (ROOT / "configs" / config).read_text()  # a sweep's summary: its test runs
+    assert rows and all(row["seeds"] == ("5" if tested else "2") for row in rows)
 
 
 def test_every_method_into_one_results_folder(tmp_path):
