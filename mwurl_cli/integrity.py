@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from mwurl_cli.config import Config
@@ -378,6 +379,32 @@ def scan_file(
     return out
 
 
+def block_scan(
+    path: Path, columns: list[str], order: list[TaskKey], limit: dict[TaskKey, int], digests: dict[TaskKey, Any]
+) -> FileRows | None:
+    """The fast way to the same answer as `scan_file` for a file whose rows are exactly those counted, task after
+    task in plan order (a finished run's, after its final sort): each task's block of lines, found from the counts
+    alone, hashed as the writer hashed it and matched with the recorded SHA-256; about 1 s for 10 million rows.
+    None at the first thing that does not fit (a row more or fewer, another order, a hash): `scan_file` then reads
+    it line by line and names the line."""
+    data = path.read_bytes()
+    if not data.endswith(b"\n") or data[: data.find(b"\n")] != ",".join(columns).encode("utf-8"):
+        return None
+    newlines = np.flatnonzero(np.frombuffer(data, dtype=np.uint8) == 10)
+    if len(newlines) - 1 != sum(limit.values()):
+        return None
+    out, line, view = FileRows(list(columns)), 0, memoryview(data)
+    for key in order:
+        n = limit.get(key, 0)
+        if n:
+            h = hashlib.sha256(view[newlines[line] + 1 : newlines[line + n] + 1])
+            if h.hexdigest() != digests.get(key):
+                return None
+            out.counts[key], out.hashes[key] = n, h
+            line += n
+    return out
+
+
 def _fields(line: str, k: int) -> tuple[list[str], int]:
     """A line's fields (the first k + 1 of them and the rest, where nothing is quoted) and its count of commas."""
     if '"' in line:
@@ -476,8 +503,10 @@ def inspect_rows(run_dir: Path, config: Config, manifest: dict[str, Any]) -> Fol
             if lost:
                 raise MwurlError(f"{path}: missing, but it held {lost} counted rows; restore it, or start a new run")
             continue
-        due = {key: eval_points(config_of(config, task)) for key, task in plan.items()} if name == EVALS_CSV else None
-        scanned = scan_file(path, columns, set(plan), due.__getitem__ if due else None, limit)
+        scanned = block_scan(path, columns, list(plan), limit, {k: d.get(name) for k, d in digests.items()})
+        if scanned is None:  # not every row where and as the run wrote it: read line by line, to say where
+            due = {key: eval_points(config_of(config, t)) for key, t in plan.items()} if name == EVALS_CSV else None
+            scanned = scan_file(path, columns, set(plan), due.__getitem__ if due else None, limit)
         if scanned.partial and manifest["status"] == "complete":
             raise MwurlError(f"{path}: its last line is cut short in a complete run; the file was damaged")
         for key, want in limit.items():

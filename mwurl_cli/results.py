@@ -264,6 +264,10 @@ def read_csv(
             if columns is not None and tuple(header[lead : lead + len(columns)]) != columns:
                 expected = ",".join(columns) if columns else "a header line"
                 raise MwurlError(f"{path}:1: unexpected header {header}; expected {expected}")
+            all_kinds = {**KINDS, **(kinds or {})}
+            fast = _read_columnar(path, header, [all_kinds.get(name, "float") for name in header])
+            if fast is not None:
+                return fast
             rows = _rows_of(reader, header, path)
     except (UnicodeDecodeError, csv.Error) as e:
         raise MwurlError(f"{path}: not a readable CSV file ({e})") from None
@@ -271,6 +275,48 @@ def read_csv(
     for name, column in zip(header, zip(*rows, strict=True) if rows else [()] * len(header), strict=True):
         data[name] = _column(path, name, column, {**KINDS, **(kinds or {})}.get(name, "float"))
     return data
+
+
+#: Files at least this large are read with polars where it is installed (the parquet extra): the csv module takes
+#: about 8 s for 2 million rows, polars' parser under 1 s, with the same values bit for bit (floats are parsed
+#: correctly rounded either way; tests/test_export.py compares them).
+COLUMNAR_BYTES = 1_000_000
+
+
+def _read_columnar(path: Path, header: list[str], kinds: list[str]) -> dict[str, np.ndarray] | None:
+    """The columns as `read_csv` makes them, parsed by polars; None where polars is not installed, the file is
+    small, or anything in it is not as mwurl writes it (the csv module's path then names the line)."""
+    if path.stat().st_size < COLUMNAR_BYTES:
+        return None
+    try:
+        import polars as pl
+    except ImportError:
+        return None
+    types = {"text": pl.String, "int": pl.Int64}
+    schema = {name: types.get(kind, pl.Float64) for name, kind in zip(header, kinds, strict=True)}
+    try:
+        frame = pl.read_csv(path, schema=schema, raise_if_empty=False)
+    except Exception:  # a row of the wrong length, a value that is not a number, ...
+        return None
+    data: dict[str, np.ndarray] = {}
+    for name, kind in zip(header, kinds, strict=True):
+        column = frame.get_column(name)
+        if kind == "text":  # as Python strings (an empty field is "" here, not a missing value)
+            data[name] = _strings(column.fill_null(""))
+            continue
+        if kind != "optional" and column.null_count():
+            return None
+        values = column.to_numpy()
+        if kind == "float" and not np.isfinite(values).all():
+            return None
+        data[name] = values.astype(np.int64 if kind == "int" else np.float64, copy=False)
+    return data
+
+
+def _strings(column: Any) -> np.ndarray:
+    """A polars string column as an object array of str, as the csv module's path makes it."""
+    values = column.to_numpy()
+    return values if values.dtype == object else values.astype(object)
 
 
 def _column(path: Path, name: str, column: tuple[str, ...], kind: str) -> np.ndarray:

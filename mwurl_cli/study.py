@@ -233,17 +233,22 @@ def seed_measures(run: RunData) -> dict[tuple[int, str, str], list[dict[str, flo
     return out
 
 
-def _groups(table: dict[str, np.ndarray]) -> Iterator[tuple[tuple, np.ndarray]]:
-    """The row indices of each (point, method, maze, seed) of a table, rows in file order within a group."""
-    _, method = np.unique(table["method"].astype(str), return_inverse=True)
-    _, maze = np.unique(table["maze"].astype(str), return_inverse=True)
-    order = np.lexsort((table["seed"], maze, method, table["point"]))
-    cols = np.stack([table["point"][order], method[order], maze[order], table["seed"][order]])
-    cuts = np.flatnonzero((cols[:, 1:] != cols[:, :-1]).any(axis=0)) + 1
-    for rows in np.split(order, cuts):
-        if len(rows):
-            i = rows[0]
-            yield (int(table["point"][i]), str(table["method"][i]), str(table["maze"][i]), int(table["seed"][i])), rows
+def _groups(table: dict[str, np.ndarray]) -> list[tuple[tuple, np.ndarray]]:
+    """The row indices of each (point, method, maze, seed) of a table (keys in order, rows in file order within a
+    group): the runs of equal keys (a finished sweep's rows come task after task), merged where a task's rows come
+    in several runs."""
+    point, method, maze, seed = (table[k] for k in ("point", "method", "maze", "seed"))
+    n = len(point)
+    if n == 0:
+        return []
+    change = (point[1:] != point[:-1]) | (seed[1:] != seed[:-1]) | (method[1:] != method[:-1]) | (maze[1:] != maze[:-1])
+    starts = np.concatenate([[0], np.flatnonzero(change) + 1])
+    ends = np.concatenate([starts[1:], [n]])
+    runs: dict[tuple, list[np.ndarray]] = {}
+    for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
+        key = (int(point[a]), str(method[a]), str(maze[a]), int(seed[a]))
+        runs.setdefault(key, []).append(np.arange(a, b))
+    return [(key, parts[0] if len(parts) == 1 else np.concatenate(parts)) for key, parts in sorted(runs.items())]
 
 
 def write_sweep(out_dir: Any, rows: list[dict[str, Any]], name: str = "") -> Any:

@@ -78,6 +78,51 @@ Emit = Callable[[Event], None]
 Rater = Callable[[Task, TabularMDP], Any]
 
 
+#: Rows are held back and merged per file for at most this long (and this many characters), then sent on: a short
+#: task's few dozen chunks and evaluation points reach the writer as a handful of events, not one each.
+BATCH_SECONDS, BATCH_CHARS = 0.25, 4_000_000
+
+
+class Batched:
+    """An emitter that merges Rows per file until a checkpoint, the task's end, BATCH_SECONDS or BATCH_CHARS. The
+    merged text is the rows' text in order (so files and their hashes are what they were); a checkpoint still comes
+    after every row it covers; rows held back when the task is stopped were covered by no checkpoint, and a resume
+    would drop them anyway."""
+
+    def __init__(self, emit: Emit):
+        self.emit, self.pending, self.chars, self.since = emit, {}, 0, time.monotonic()
+
+    def __call__(self, event: Event) -> None:
+        if isinstance(event, Rows):
+            self.pending.setdefault(event.file, []).append(event)
+            self.chars += len(event.text)
+            if self.chars > BATCH_CHARS or time.monotonic() - self.since > BATCH_SECONDS:
+                self.flush()
+            return
+        self.flush()
+        self.emit(event)
+
+    def flush(self) -> None:
+        for group in self.pending.values():
+            self.emit(group[0] if len(group) == 1 else _merged(group))
+        self.pending, self.chars, self.since = {}, 0, time.monotonic()
+
+
+def _merged(group: list[Rows]) -> Rows:
+    first = group[0]
+    values = None
+    if all(g.values is not None for g in group):
+        values = {k: np.concatenate([g.values[k] for g in group]) for k in first.values}
+    return Rows(
+        first.file,
+        first.columns,
+        "".join(g.text for g in group),
+        sum(g.count for g in group),
+        sum(g.episodes for g in group),
+        values,
+    )
+
+
 @dataclass
 class _Clock:
     """Compute time of a task: all of it, since the last checkpoint, and its first call (which compiles kernels)."""
@@ -113,7 +158,12 @@ def build_method(config: Config, task: Task, mdp: TabularMDP, rater: Rater | Non
 def run_task(
     config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | None = None, rater: Rater | None = None
 ) -> None:
-    """Run one task, or continue it from a checkpoint `start` = (episodes done, method state); see the module."""
+    """Run one task, or continue it from a checkpoint `start` = (episodes done, method state); see the module.
+    Its rows come in batches (`Batched`)."""
+    _run_task(config, task, Batched(emit), start, rater)
+
+
+def _run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | None, rater: Rater | None) -> None:
     mdp = prepare_mdp(config := config_of(config, task), task.maze)
     spec, method = build_method(config, task, mdp, rater)
     done = 0

@@ -77,3 +77,48 @@ def test_without_polars_it_says_how_to_get_it(run_dir, monkeypatch):
     result = CliRunner().invoke(app, ["export", str(run_dir)])
     assert result.exit_code == 2 and "pip install 'mwurl[parquet]'" in result.output
     assert CliRunner().invoke(app, ["export", str(run_dir), "--format", "feather"]).exit_code == 2
+
+
+BIG = f"""\
+name: big
+mazes: [{__import__("conftest").ROOT}/mazes/tiny.txt]
+rewards: {{step: -1, goal: 0, hole: -10}}
+episodes: 12000
+max_steps: 30
+seeds: 2
+eval_every: {{log: 20}}
+methods:
+  q-learning: {{alpha: 0.5}}
+  grid-experts: {{}}
+"""
+
+
+def _same(a: dict, b: dict) -> None:
+    assert list(a) == list(b)
+    for k in a:
+        assert a[k].dtype == b[k].dtype, k
+        if a[k].dtype == object:
+            assert a[k].tolist() == b[k].tolist(), k
+        else:
+            assert a[k].tobytes() == b[k].tobytes(), k  # bit for bit, -0.0 and NaN included
+
+
+def test_large_files_are_read_by_polars_with_the_csv_modules_values(tmp_path, monkeypatch):
+    import mwurl_cli.results as results
+
+    config = write(tmp_path / "big.yaml", BIG)
+    assert CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "out")]).exit_code == 0
+    (folder,) = list((tmp_path / "out").iterdir())
+    path = folder / "episodes.csv"
+    assert path.stat().st_size > results.COLUMNAR_BYTES  # the default path: polars reads it
+    header = path.read_text().partition("\n")[0].split(",")
+    assert results._read_columnar(path, header, [results.KINDS.get(c, "float") for c in header]) is not None
+    fast = read_csv(path)
+    monkeypatch.setattr(results, "COLUMNAR_BYTES", 10**15)  # the csv module's path, for the same file
+    _same(fast, read_csv(path))
+    monkeypatch.undo()
+    lines = path.read_text().splitlines()
+    lines[5000] = lines[5000].rsplit(",", 1)[0] + ",x"  # not a number: polars declines, the csv path names the line
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(Exception, match="episodes.csv:5001: column 'goal' holds 'x'"):
+        read_csv(path)

@@ -349,7 +349,7 @@ def test_a_full_disk_stops_the_run_with_one_line_and_resume_is_exact(made, tmp_p
 
     def full(self, text):
         calls[0] += 1
-        if calls[0] == 40:
+        if calls[0] == 5:  # mid-run: rows reach the files in a few batches a task
             raise OSError(errno.ENOSPC, "No space left on device", str(self.path))
         real(self, text)
 
