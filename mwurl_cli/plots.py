@@ -28,6 +28,8 @@ from mwurl_cli.stats import bootstrap_band, bootstrap_ci, iqm, smooth  # noqa: E
 PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#8C564B", "#56B4E9", "#F0E442")
 STYLE = {"font.size": 9, "axes.titlesize": 10, "axes.labelsize": 9, "legend.fontsize": 8, "figure.dpi": 100}
 INTERVAL = "95% percentile-bootstrap CI over seeds"
+#: Points drawn of a learning curve: a run of millions of episodes is drawn at this many, evenly spread.
+CURVE_POINTS = 2000
 
 
 def colours(mazes: list[Any]) -> dict[str, str]:
@@ -54,7 +56,10 @@ def plot_learning_curves(curves: list[Any], colour: dict[str, str], *, window: i
     rng = np.random.Generator(np.random.PCG64(1))
     for c in curves:
         smoothed = smooth(c.returns, window)
-        _band(ax, np.arange(1, smoothed.shape[1] + 1), smoothed, colour[c.label], c.label, rng)
+        # at most CURVE_POINTS points of the trailing mean (over window >= n/50 episodes): the same line to the eye,
+        # and a band of millions of episodes no longer takes n_boot x episodes floats
+        shown = np.unique(np.linspace(0, smoothed.shape[1] - 1, CURVE_POINTS).round().astype(np.int64))
+        _band(ax, shown + 1, smoothed[:, shown], colour[c.label], c.label, rng)
     ax.set(xlabel="episode", ylabel=f"return (mean of last {window} episodes)", title="Return per episode")
     ax.grid(alpha=0.3)
     return ax

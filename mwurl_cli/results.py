@@ -314,9 +314,17 @@ def _read_columnar(path: Path, header: list[str], kinds: list[str]) -> dict[str,
 
 
 def _strings(column: Any) -> np.ndarray:
-    """A polars string column as an object array of str, as the csv module's path makes it."""
-    values = column.to_numpy()
-    return values if values.dtype == object else values.astype(object)
+    """A polars string column as an object array of str, as the csv module's path makes it: through its distinct
+    values, so that ten million rows naming a handful of methods hold a handful of str objects, not ten million."""
+    import polars as pl
+
+    distinct = column.unique(maintain_order=True)
+    try:
+        codes = column.replace_strict(distinct, pl.int_range(len(distinct), eager=True), return_dtype=pl.Int64)
+    except Exception:  # a polars without replace_strict
+        values = column.to_numpy()
+        return values if values.dtype == object else values.astype(object)
+    return np.array(distinct.to_list(), dtype=object)[codes.to_numpy()]
 
 
 def _column(path: Path, name: str, column: tuple[str, ...], kind: str) -> np.ndarray:
