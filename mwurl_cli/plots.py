@@ -317,6 +317,6 @@ def plot_heatmap(heat: Any, *, ax: Axes | None = None) -> Axes:
         if np.isfinite(v):
             ax.text(c, r, f"{v:.3g}", ha="center", va="center", fontsize=7)
     ax.set(xlabel=heat.keys[0], ylabel=heat.keys[1])
-    ax.set_title(f"{heat.maze}, {heat.method}: exact value at the end (mean over tuning seeds)", fontsize=9)
+    ax.set_title(f"{heat.maze}, {heat.method}: exact value at the end, mean over {heat.seeds} tuning seeds", fontsize=9)
     ax.figure.colorbar(image, ax=ax, label="exact value")
     return ax

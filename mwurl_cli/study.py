@@ -364,6 +364,7 @@ class Heat:
     x: list[Any]
     y: list[Any]
     z: np.ndarray  # (len(y), len(x)), NaN where no point
+    seeds: int = 0  # the fewest seeds of a point
 
 
 def heatmaps(run: RunData, rows: list[dict[str, Any]]) -> list[Heat]:
@@ -383,5 +384,5 @@ def heatmaps(run: RunData, rows: list[dict[str, Any]]) -> list[Heat]:
         z = np.full((len(ys), len(xs)), np.nan)
         for r in mine:
             z[ys.index(r[ky]), xs.index(r[kx])] = r["value"]
-        out.append(Heat(maze, method, (kx, ky), xs, ys, z))
+        out.append(Heat(maze, method, (kx, ky), xs, ys, z, min(r["seeds"] for r in mine)))
     return out

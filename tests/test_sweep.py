@@ -225,3 +225,19 @@ def test_a_duplicated_row_in_a_sweeps_folder_is_named(selected, tmp_path):
     text = lines(copy / "episodes.csv")
     (copy / "episodes.csv").write_text("\n".join([*text[:5], text[4], *text[5:]]) + "\n")
     assert_user_error(mwurl("check", copy), "episodes.csv:6", "point 0/q-learning/open5/seed 0")
+
+
+def test_points_of_different_models_are_different_problems_in_the_comparison(tmp_path):
+    text = BASE + "sweep:\n  params:\n    dynamics.slip: [0.0, 0.3]\n    methods.q-learning.alpha: [0.2, 0.8]\n"
+    text += "  select: {metric: final, test_seeds: 2}\n"
+    out = mwurl("run", write(tmp_path / "s.yaml", text), "--out", tmp_path / "out")
+    assert out.exit_code == 0, out.output
+    folder = one_folder(tmp_path / "out")
+    summary = list(csv.DictReader(open(folder / "summary.csv")))
+    problems = {r["maze"] for r in summary}
+    assert problems == {"open5 [dynamics.slip=0.0]", "open5 [dynamics.slip=0.3]"}
+    for maze in problems:
+        assert {r["method"] for r in summary if r["maze"] == maze} == {"q-learning", "grid-experts"}
+    sweep = list(csv.DictReader(open(folder / "sweep.csv")))
+    optimum = {r["dynamics.slip"]: float(r["optimal"]) for r in sweep}
+    assert optimum["0.0"] == -7 and optimum["0.3"] < -7  # each model its own optimum
