@@ -159,6 +159,24 @@ def sort_rows(run_dir: Path, order: dict[tuple, int], names: list[str]) -> None:
         write_atomic(path, header + "\n" + "".join("".join(buckets[k]) for k in sorted(buckets)))
 
 
+def sort_blocks(path: Path, blocks: list[tuple[int, int]]) -> None:
+    """Rewrite a CSV file as its header and then the byte ranges `blocks` (offset, length), in that order: the final
+    sort of a run whose every append this process made and located (see writer.FolderWriter.blocks), with no line
+    parsed and the file never held in memory; atomic, like `write_atomic`."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(path, "rb") as src, open(tmp, "wb") as out:
+            out.write(src.readline())
+            for offset, length in blocks:
+                out.write(os.pread(src.fileno(), length, offset))
+            out.flush()
+            os.fsync(out.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def write_config(run_dir: Path, data: dict[str, Any]) -> None:
     """Save the resolved config, from which the run can be repeated."""
     write_atomic(run_dir / CONFIG_YAML, yaml.safe_dump(data, sort_keys=False))
@@ -226,11 +244,14 @@ class CsvLog:
         if new:
             self._writer.writerow(columns)
             self._file.flush()
+        self.size = path.stat().st_size  # bytes in the file: where the next append starts
 
-    def append(self, text: str) -> None:
-        """Append rows already formatted by `format_rows`, and flush them."""
+    def append(self, text: str) -> tuple[int, int]:
+        """Append rows already formatted by `format_rows`, and flush them; returns (offset, length) in bytes."""
         self._file.write(text)
         self._file.flush()
+        start, self.size = self.size, self.size + len(text.encode("utf-8"))
+        return start, self.size - start
 
     def sync(self) -> None:
         """Put the rows appended so far on the disk (before a checkpoint that counts them)."""

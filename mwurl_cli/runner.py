@@ -45,6 +45,7 @@ from mwurl_cli.results import (
     copy_mazes,
     read_csv,
     read_manifest,
+    sort_blocks,
     sort_rows,
     write_config,
     write_manifest,
@@ -237,9 +238,12 @@ def _execute(
             config = _test_runs(config, writer, starts, jobs, rater)
             writer.close()
             whole = set(starts) == set(plan_tasks(config)) and all(s is None for s in starts.values())
-            # A file whose rows all came here in plan order (one worker, a fresh run) is already sorted.
-            unsorted = writer.unordered(plan_tasks(config)) if whole else set(manifest["files"])
-            _tidy(config, run_dir, [n for n in manifest["files"] if n in unsorted])
+            # A file whose rows all came here in plan order (one worker, a fresh run) is already sorted; one whose
+            # rows all came here is sorted from where each append went.
+            if whole:
+                for name in writer.unordered(plan_tasks(config)):
+                    sort_blocks(run_dir / name, writer.in_order(name, plan_tasks(config)))
+            _tidy(config, run_dir, [] if whole else list(manifest["files"]))
             _finish(manifest, run_dir, "complete", started)
             data = _in_memory(config, writer) if whole else None  # every task ran whole in this command
         except (KeyboardInterrupt, signals.Stop, SessionPaused) as e:

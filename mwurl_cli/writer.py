@@ -47,6 +47,7 @@ class FolderWriter:
         self.hashes = hashes  # task label -> file -> running SHA-256 of the rows written
         self.logs: dict[str, CsvLog] = {}
         self.arrivals: dict[str, list[Task]] = {}  # file -> the tasks in the order their rows came
+        self.blocks: dict[str, list[tuple[Task, int, int]]] = {}  # file -> (task, byte offset, length) per append
         #: file -> task -> the numeric columns of its rows, for the summary (see `tables`)
         self.values: dict[str, dict[Task, list[dict[str, Any]]]] | None = {EPISODES_CSV: {}, EVALS_CSV: {}}
         self.kept = 0
@@ -65,7 +66,9 @@ class FolderWriter:
     def handle(self, task: Task, event: Event) -> None:
         rows, hashes = self.counts[task.label], self.hashes[task.label]
         if isinstance(event, Rows):
-            self.open(event.file, event.columns).append(event.text)
+            self.blocks.setdefault(event.file, []).append(
+                (task, *self.open(event.file, event.columns).append(event.text))
+            )
             rows[event.file] = rows.get(event.file, 0) + event.count
             hashes.setdefault(event.file, hashlib.sha256()).update(event.text.encode("utf-8"))
             seen = self.arrivals.setdefault(event.file, [])
@@ -103,6 +106,13 @@ class FolderWriter:
             for name, seen in self.arrivals.items()
             if len(set(seen)) != len(seen) or any(rank[a] > rank[b] for a, b in zip(seen, seen[1:], strict=False))
         }
+
+    def in_order(self, name: str, order: list[Task]) -> list[tuple[int, int]]:
+        """The byte ranges of a file's appends in plan `order`, each task's in the order they came (every row of
+        the file must have come through this writer: a fresh run that ran whole)."""
+        rank = {t: i for i, t in enumerate(order)}
+        ranked = sorted(range(len(self.blocks.get(name, []))), key=lambda i: (rank[self.blocks[name][i][0]], i))
+        return [self.blocks[name][i][1:] for i in ranked]
 
     def tables(self, order: list[Task]) -> dict[str, dict[str, np.ndarray]] | None:
         """episodes.csv and evals.csv as `results.read_csv` would read them back, from the rows this writer wrote

@@ -351,7 +351,7 @@ def test_a_full_disk_stops_the_run_with_one_line_and_resume_is_exact(made, tmp_p
         calls[0] += 1
         if calls[0] == 5:  # mid-run: rows reach the files in a few batches a task
             raise OSError(errno.ENOSPC, "No space left on device", str(self.path))
-        real(self, text)
+        return real(self, text)
 
     monkeypatch.setattr(CsvLog, "append", full)
     result = cli("run", config, "--out", tmp_path / "out", "--jobs", "1")
@@ -372,6 +372,7 @@ def test_a_full_disk_during_the_final_sort_leaves_no_partial_file(made, tmp_path
         raise OSError(errno.ENOSPC, "No space left on device", "episodes.csv")
 
     monkeypatch.setattr(runner, "sort_rows", full)
+    monkeypatch.setattr(runner, "sort_blocks", full)  # a fresh run's sort
     refused(cli("run", config, "--out", tmp_path / "out", "--jobs", "2"), "No space left on device")
     (run_dir,) = list((tmp_path / "out").iterdir())
     assert not [p for p in run_dir.rglob("*.tmp")]
