@@ -80,11 +80,11 @@ def load_study(
     text, base_dir = read_config_text(path)
     raw, where = parse_raw(text, str(path), overrides, options)
     if sweeps:
-        block = raw.setdefault("sweep", {}) if isinstance(raw.get("sweep"), dict | None) else raw["sweep"]
-        if not isinstance(block, dict):
-            raise MwurlError(f"{where.value(('sweep',))}: sweep must be a mapping (sweep: {{params: ...}})")
-        raw["sweep"] = block
-        params = block.setdefault("params", {})
+        block = raw.get("sweep") or {}
+        params = block.get("params") or {} if isinstance(block, dict) else None
+        if not isinstance(params, dict):
+            raise MwurlError(f"{where.value(('sweep',))}: sweep must be a mapping with params (sweep: {{params: ...}})")
+        raw["sweep"], block["params"] = block, params
         for expr in sweeps:
             key, values = _cli_sweep(expr)
             params[key] = values

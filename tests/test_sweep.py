@@ -164,8 +164,6 @@ def test_the_figures_plot_what_sweep_csv_holds(selected):
 
 
 def test_jobs_and_interruptions_change_no_row(selected, tmp_path, monkeypatch):
-    from mwurl_cli.config import load_config  # noqa: F401 - the sweep is loaded as the CLI loads it
-
     study = load_study(write(tmp_path / "select.yaml", SELECT))
     one = run_experiment(study, tmp_path / "one", jobs=1).run_dir
     names = ("episodes.csv", "evals.csv", "policies.csv", "points.csv", "config.yaml")
