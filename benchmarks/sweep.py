@@ -3,9 +3,11 @@
 
 Prints the wall time, the compute inside the kernels and the exact evaluations (from the manifest's per-task
 timings, summed over tasks and divided by the two workers), the share of the wall time outside them (the target:
-under 10%), and the time of the comparison (the target: under 10 s). Nothing here is a test.
+under 10%), and the time of the comparison (the target: under 10 s). With --cluster, the same sweep side by side on
+`--cluster local:2` (a Dask LocalCluster of two workers; pip install '.[dask]'): its wall time, its start-up and
+its cost per task against --jobs 2. Nothing here is a test.
 
-    python benchmarks/sweep.py [--episodes N] [--seeds N]
+    python benchmarks/sweep.py [--episodes N] [--seeds N] [--cluster]
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=2000)
     parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--cluster", action="store_true", help="also on --cluster local:2, side by side")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         config = Path(tmp) / "sweep.yaml"
@@ -69,6 +72,31 @@ def main() -> None:
     print(f"  compute over 2 workers = {inside:.1f} s of the wall; outside them {wall - inside:.1f} s, ")
     print(f"  {100 * (wall - inside) / wall:.1f}% of the wall time (target under 10%)")
     print(f"mwurl compare on the folder: {compare:.1f} s (target under 10 s)")
+    if args.cluster:
+        on_cluster(args, wall, len(tasks))
+
+
+def on_cluster(args: argparse.Namespace, jobs_wall: float, n_tasks: int) -> None:
+    """The same sweep on --cluster local:2, and a one-task run to time the cluster's start-up."""
+    with tempfile.TemporaryDirectory() as tmp:
+        config = Path(tmp) / "sweep.yaml"
+        config.write_text(CONFIG.format(root=ROOT, episodes=args.episodes, seeds=args.seeds))
+        t = time.perf_counter()
+        subprocess.run(
+            [*mwurl(), "run", str(config), "--out", tmp, "--cluster", "local:2"], check=True, capture_output=True
+        )
+        wall = time.perf_counter() - t
+        one = Path(tmp) / "one.yaml"
+        one.write_text(CONFIG.format(root=ROOT, episodes=1, seeds=1).split("sweep:")[0])
+        starts = []
+        for flag in (["--jobs", "2"], ["--cluster", "local:2"]):
+            t = time.perf_counter()
+            subprocess.run([*mwurl(), "run", str(one), "--out", tmp, *flag], check=True, capture_output=True)
+            starts.append(time.perf_counter() - t)
+    per_task = (wall - starts[1] - (jobs_wall - starts[0])) / n_tasks
+    print(f"--cluster local:2: wall {wall:.1f} s against --jobs 2 {jobs_wall:.1f} s ({wall / jobs_wall:.2f}x)")
+    print(f"  a one-task run: {starts[1]:.2f} s on the cluster, {starts[0]:.2f} s with --jobs 2 (start-up and close)")
+    print(f"  cost per task beyond --jobs 2's: {1000 * per_task:.1f} ms")
 
 
 if __name__ == "__main__":

@@ -29,6 +29,15 @@ SetOption = Annotated[
         help="Override a config value by its dotted key, e.g. --set methods.q-learning.alpha=0.2 (repeatable).",
     ),
 ]
+ClusterOption = Annotated[
+    str | None,
+    typer.Option(
+        "--cluster",
+        metavar="ADDRESS",
+        help="Run the tasks on a Dask cluster (pip install 'mwurl[dask]'): tcp://host:port, a scheduler file "
+        "(scheduler.json) or local:N (N local worker processes); never changes a result.",
+    ),
+]
 SweepOption = Annotated[
     list[str] | None,
     typer.Option(
@@ -105,6 +114,7 @@ def run(
     jobs: Annotated[
         int | None, typer.Option(help="Worker processes (default: all cores); never changes a result.")
     ] = None,
+    cluster: ClusterOption = None,
     resume: Annotated[
         Path | None,
         typer.Option(
@@ -130,11 +140,12 @@ def run(
     if resume is not None:
         if config is not None or method or set_ or feedback or sweep or any(options.values()):
             raise MwurlError("--resume takes the folder's own config; give no CONFIG and no options that change it")
-        result = _execute(None, resume, jobs)
+        result = _execute(None, resume, jobs, cluster)
     else:
         if config is None:
             raise MwurlError("give a CONFIG to run (e.g. mwurl run configs/quickstart.yaml) or --resume RESULTS_DIR")
-        result = _execute(_load(config, set_ or [], options, method, feedback, sweep or []), out, jobs)
+        loaded = _load(config, set_ or [], options, method, feedback, sweep or [])
+        result = _execute(loaded, out, jobs, cluster or loaded.cluster)
     _summarize_run(result, wide)
 
 
@@ -175,6 +186,7 @@ def resume(
     jobs: Annotated[
         int | None, typer.Option(help="Worker processes (default: all cores); never changes a result.")
     ] = None,
+    cluster: ClusterOption = None,
     wide: WideOption = False,
 ) -> None:
     """Finish an interrupted run (or a paused human session) in its own folder, exactly as if it had never stopped.
@@ -182,7 +194,7 @@ def resume(
     The folder is checked first, as mwurl check does (its owner, its config and mazes, every row); each unfinished
     run continues from its last checkpoint. The same as mwurl run --resume FOLDER.
     """
-    _summarize_run(_execute(None, folder, jobs), wide)
+    _summarize_run(_execute(None, folder, jobs, cluster), wide)
 
 
 def _summarize_run(result: Any, wide: bool) -> None:
@@ -230,7 +242,7 @@ def _is_session(cfg: Any) -> bool:
     return any(spec_of(name).person(params) for name, params in cfg.methods)
 
 
-def _execute(cfg: Any, target: Path, jobs: int | None) -> Any:
+def _execute(cfg: Any, target: Path, jobs: int | None, cluster: str | None = None) -> Any:
     """Run a loaded config into a new folder under `target` (or resume the run in folder `target` when cfg is None)
     with a progress display; on Ctrl-C or SIGTERM say where the kept rows are and how to resume, and exit."""
     from mwurl_cli import signals
@@ -262,10 +274,10 @@ def _execute(cfg: Any, target: Path, jobs: int | None) -> Any:
 
         try:
             if cfg is None:
-                result, starts = resume_experiment(target, jobs, command, progress, rater, urgent)
+                result, starts = resume_experiment(target, jobs, command, progress, rater, urgent, cluster)
                 typer.echo(f"resumed {len(starts)} unfinished run(s) of {len(planned)}", err=True)
                 return result
-            return run_experiment(cfg, target, jobs, command, progress, rater, urgent)
+            return run_experiment(cfg, target, jobs, command, progress, rater, urgent, cluster)
         except signals.Stop as e:  # before a folder was made
             progress.stop()
             typer.echo(_NOTHING_WRITTEN, err=True)
@@ -330,6 +342,7 @@ def compare(
     ] = None,
     format: Annotated[str, typer.Option("--format", help="Figure file format: png, svg or pdf.")] = "png",
     jobs: Annotated[int | None, typer.Option(help="Worker processes for a config (default: all cores).")] = None,
+    cluster: ClusterOption = None,
     set_: SetOption = None,
     sweep: SweepOption = None,
     wide: WideOption = False,
@@ -343,7 +356,7 @@ def compare(
         raise MwurlError(f"--format {format}: must be png, svg or pdf")
     if len(targets) == 1 and targets[0].is_file():
         cfg = _load(targets[0], set_ or [], {}, None, None, sweep or [])
-        dirs = [_execute(cfg, out or Path("results"), jobs).run_dir]
+        dirs = [_execute(cfg, out or Path("results"), jobs, cluster or cfg.cluster).run_dir]
         out_dir = dirs[0]
     else:
         for t in targets:

@@ -42,6 +42,12 @@ class Settings:
         Check("int", 1, MAX_STEPS_MAX),
     )
     seed: int = param(0, "base seed; seed k of the run draws from SeedSequence([seed, k])", Check("int", 0, 2**63 - 1))
+    cluster: str | None = param(
+        None,
+        "run the tasks on a Dask cluster: tcp://host:port, a scheduler file (.json) or local:N; --cluster wins "
+        "(where a run runs never changes its numbers, so the results folder does not record it)",
+        Check("str", nullable=True),
+    )
     eval_every: Any = param(
         10,
         "evaluate the current policy exactly every this many episodes (and at 0 and the end), or {log: N}: about N "
@@ -65,6 +71,7 @@ class Config:
     seed: int
     eval_every: Any  # an int, or ("log", N)
     methods: tuple[tuple[str, Any], ...]
+    cluster: str | None = None
     source: str = "<config>"
     warnings: tuple[str, ...] = ()
     sweep: Any = None  # the sweep: block as written (plain data), or None
@@ -94,6 +101,7 @@ TOP_KEYS = (
     "eval_every",
     "methods",
     "sweep",
+    "cluster",
 )
 
 

@@ -14,6 +14,7 @@ from typing import Protocol
 
 from mwurl_cli import signals
 from mwurl_cli.config import Config
+from mwurl_cli.errors import MwurlError
 from mwurl_cli.plan import Task
 from mwurl_cli.pool import run_pool
 from mwurl_cli.task_loop import Emit, Event, Rater, run_task
@@ -58,6 +59,19 @@ def local(jobs: int | None, n_tasks: int, rater: Rater | None) -> Executor:
     person at this terminal is one, so a session runs its tasks one after the other)."""
     n = 1 if rater else max(1, min(jobs or os.cpu_count() or 1, n_tasks))
     return Here(rater) if n == 1 else Processes(n)
+
+
+def executor(jobs: int | None, n_tasks: int, rater: Rater | None, cluster: str | None = None) -> Executor:
+    """--cluster ADDRESS (a Dask cluster, see `cluster`) where given, else `local`."""
+    if cluster:
+        if rater is not None:
+            raise MwurlError(
+                f"--cluster {cluster}: a person rates a method of this config; run it here, not on a cluster"
+            )
+        from mwurl_cli.cluster import Cluster
+
+        return Cluster(cluster)
+    return local(jobs, n_tasks, rater)
 
 
 def _work(job: Job, emit: Emit) -> None:

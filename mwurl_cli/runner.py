@@ -17,9 +17,10 @@ from pathlib import Path
 from typing import Any
 
 from mwurl_cli import __version__, signals
+from mwurl_cli.cluster import ClusterLost
 from mwurl_cli.config import Config, config_to_dict
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.executors import local
+from mwurl_cli.executors import executor
 from mwurl_cli.feedback import SessionPaused
 from mwurl_cli.gym_import import check_environments, environments_of, write_maps
 from mwurl_cli.integrity import (
@@ -103,8 +104,10 @@ def run_experiment(
     progress: Progress | None = None,
     rater: Rater | None = None,
     urgent: Urgent | None = None,
+    cluster: str | None = None,
 ) -> RunResult:
-    """Run every task of the config into a new results folder; returns the folder.
+    """Run every task of the config into a new results folder (on a Dask cluster with `cluster`, see `cluster`);
+    returns the folder.
 
     `progress(task, kind, n)` is called with kind "episodes" (n episodes finished) and "done". The folder is made
     under a temporary name and appears whole (config, mazes, manifest, owner lock), so it is either not there or
@@ -122,7 +125,7 @@ def run_experiment(
         counts = {t.label: {} for t in plan_tasks(config)}
         hashes: dict[str, dict[str, Any]] = {t.label: {} for t in plan_tasks(config)}
         writer = FolderWriter(run_dir, manifest, counts, hashes, progress, _prefix(config))
-        return _execute(config, writer, {t: None for t in plan_tasks(config)}, jobs, rater, urgent)
+        return _execute(config, writer, {t: None for t in plan_tasks(config)}, jobs, rater, urgent, cluster)
     finally:
         lock.release()
 
@@ -170,6 +173,7 @@ def resume_experiment(
     progress: Progress | None = None,
     rater: Rater | None = None,
     urgent: Urgent | None = None,
+    cluster: str | None = None,
 ) -> tuple[RunResult, dict[Task, int]]:
     """Finish an interrupted run in its own folder: the tasks not done, each from its last checkpoint.
 
@@ -192,7 +196,7 @@ def resume_experiment(
         manifest["status"] = "running"
         write_manifest(run_dir, manifest)
         writer = FolderWriter(run_dir, manifest, counts, hashes, progress, _prefix(config))
-        result = _execute(config, writer, starts, jobs, rater, urgent)
+        result = _execute(config, writer, starts, jobs, rater, urgent, cluster)
     return result, {t: (s[0] if s else 0) for t, s in starts.items()}
 
 
@@ -215,9 +219,10 @@ def _execute(
     jobs: int | None,
     rater: Rater | None = None,
     urgent: Urgent | None = None,
+    cluster: str | None = None,
 ) -> RunResult:
-    """Run the given tasks into the writer's folder; rows are written in this process only, checkpoints after the
-    rows they cover.
+    """Run the given tasks into the writer's folder (here, in local workers, or on `cluster`); rows are written in
+    this process only, checkpoints after the rows they cover.
 
     A signal stops the work between kernel calls (see `signals`); a second one marks the manifest interrupted,
     ends the workers and exits at once. A disk that fills or a folder that cannot be written stops the run the
@@ -234,23 +239,22 @@ def _execute(
     with signals.on_urgent(stop_now):
         try:
             jobs_ = [(config, t, starts[t]) for t in tasks]
-            local(jobs, len(tasks), rater).run(jobs_, lambda i, event: writer.handle(tasks[i], event))
-            config = _test_runs(config, writer, starts, jobs, rater)
+            executor(jobs, len(tasks), rater, cluster).run(jobs_, lambda i, event: writer.handle(tasks[i], event))
+            config = _test_runs(config, writer, starts, jobs, rater, cluster)
             writer.close()
-            whole = set(starts) == set(plan_tasks(config)) and all(s is None for s in starts.values())
-            # A file whose rows all came here in plan order (one worker, a fresh run) is already sorted; one whose
-            # rows all came here is sorted from where each append went.
-            if whole:
-                for name in writer.unordered(plan_tasks(config)):
-                    sort_blocks(run_dir / name, writer.in_order(name, plan_tasks(config)))
-            _tidy(config, run_dir, [] if whole else list(manifest["files"]))
-            _finish(manifest, run_dir, "complete", started)
-            data = _in_memory(config, writer) if whole else None  # every task ran whole in this command
+            data = _complete(config, writer, starts, started)
         except (KeyboardInterrupt, signals.Stop, SessionPaused) as e:
             writer.close()
             _finish(manifest, run_dir, "interrupted", started)
             signum = None if isinstance(e, SessionPaused) else getattr(e, "signum", signal.SIGINT)
             raise Interrupted(run_dir, signum) from None
+        except ClusterLost as e:
+            writer.close()
+            _finish(manifest, run_dir, "interrupted", started)
+            raise MwurlError(
+                f"{e}; the run stopped with its rows kept: resume with: mwurl resume {shlex.quote(str(run_dir))} "
+                "--cluster ADDRESS (or here, without --cluster)"
+            ) from None
         except OSError as e:
             writer.close()
             try:
@@ -268,8 +272,28 @@ def _execute(
     return RunResult(run_dir, manifest["tasks"], data)
 
 
+def _complete(config: Config, writer: FolderWriter, starts: dict[Task, Any], started: float) -> RunData | None:
+    """After the last task: the files in plan order, the manifest complete; the run's data in memory when every
+    task ran whole in this command."""
+    run_dir, manifest = writer.run_dir, writer.manifest
+    whole = set(starts) == set(plan_tasks(config)) and all(s is None for s in starts.values())
+    # A file whose rows all came here in plan order (one worker, a fresh run) is already sorted; one whose rows all
+    # came here is sorted from where each append went.
+    if whole:
+        for name in writer.unordered(plan_tasks(config)):
+            sort_blocks(run_dir / name, writer.in_order(name, plan_tasks(config)))
+    _tidy(config, run_dir, [] if whole else list(manifest["files"]))
+    _finish(manifest, run_dir, "complete", started)
+    return _in_memory(config, writer) if whole else None
+
+
 def _test_runs(
-    config: Config, writer: FolderWriter, starts: dict[Task, Any], jobs: int | None, rater: Rater | None
+    config: Config,
+    writer: FolderWriter,
+    starts: dict[Task, Any],
+    jobs: int | None,
+    rater: Rater | None,
+    cluster: str | None,
 ) -> Config:
     """After a sweep's tuning: select each method's best point and run it on the test seeds; the config with the
     test points (the config itself where there is nothing to select, or it was selected before)."""
@@ -280,7 +304,8 @@ def _test_runs(
     starts.update({t: None for t in tasks})
     for t in tasks:
         writer.counts[t.label], writer.hashes[t.label] = {}, {}
-    local(jobs, len(tasks), rater).run([(tests, t, None) for t in tasks], lambda i, e: writer.handle(tasks[i], e))
+    where = executor(jobs, len(tasks), rater, cluster)
+    where.run([(tests, t, None) for t in tasks], lambda i, e: writer.handle(tasks[i], e))
     return tests
 
 
