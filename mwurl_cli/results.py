@@ -63,6 +63,8 @@ KINDS = {
     "behaviour_se": "optional",
 }
 CHECKPOINTS = "checkpoints"
+#: A sweep's points, one row each (see `sweep`).
+POINTS_CSV = "points.csv"
 
 
 def create_run_dir(base: Path, name: str, now: float | None = None) -> Path:

@@ -14,9 +14,8 @@ import numpy as np
 import yaml
 
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.results import RunData, write_atomic
+from mwurl_cli.results import POINTS_CSV, RunData, write_atomic
 from mwurl_cli.stats import bootstrap_ci, final_window
-from mwurl_cli.sweep import POINTS_CSV
 
 SWEEP_CSV = "sweep.csv"
 #: Interim performance: the mean exact value over the evaluation points in the first INTERIM of the episodes (after
@@ -199,12 +198,14 @@ def sweep_rows(run: RunData, measures: dict[tuple, list[dict[str, float]]], seed
     return rows
 
 
+def shown_value(value: Any) -> str:
+    """A swept value as points.csv, the report and the messages write it: one line of YAML."""
+    return yaml.safe_dump(value, default_flow_style=True, width=10**6).strip().removesuffix("...").strip()
+
+
 def _cell(value: Any) -> Any:
-    return (
-        yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("...").strip()
-        if isinstance(value, list | dict)
-        else value
-    )
+    """A swept value in sweep.csv: a number or text as it is, a list or mapping as one line of YAML."""
+    return shown_value(value) if isinstance(value, list | dict) else value
 
 
 def seed_measures(run: RunData) -> dict[tuple[int, str, str], list[dict[str, float]]]:
@@ -213,8 +214,7 @@ def seed_measures(run: RunData) -> dict[tuple[int, str, str], list[dict[str, flo
     ev, ep = run.evals, run.episodes
     returns = {key: ep["return"][rows] for key, rows in _groups(ep)}
     out: dict[tuple, list[dict[str, float]]] = {}
-    for key, rows in _groups(ev):
-        rows = rows[np.argsort(ev["episode"][rows], kind="stable")]
+    for key, rows in _series(ev):
         episodes, values, r = ev["episode"][rows], ev["value"][rows], returns.get(key, np.zeros(0))
         if len(r) == 0 or len(r) < episodes[-1]:
             continue  # an unfinished seed
@@ -231,6 +231,22 @@ def seed_measures(run: RunData) -> dict[tuple[int, str, str], list[dict[str, flo
             }
         )
     return out
+
+
+def _series(evals: dict[str, np.ndarray]) -> Iterator[tuple[tuple, np.ndarray]]:
+    """Each (point, method, maze, seed) of evals.csv with its rows in the order of their evaluation points."""
+    for key, rows in _groups(evals):
+        yield key, rows[np.argsort(evals["episode"][rows], kind="stable")]
+
+
+def point_scores(evals: dict[str, np.ndarray], metric: str) -> dict[tuple[int, str, str], float]:
+    """(point, method, maze) -> the mean over its seeds of `metric`: auc, the mean exact value over the evaluation
+    points, or final, the last one's (sweep.csv's auc and value)."""
+    out: dict[tuple[int, str, str], list[float]] = {}
+    for key, rows in _series(evals):
+        values = evals["value"][rows]
+        out.setdefault(key[:3], []).append(float(values.mean()) if metric == "auc" else float(values[-1]))
+    return {k: float(np.mean(v)) for k, v in out.items()}
 
 
 def _groups(table: dict[str, np.ndarray]) -> list[tuple[tuple, np.ndarray]]:

@@ -32,7 +32,8 @@ import yaml
 
 from mwurl_cli.config import Config, _Where, parse_override, parse_raw, read_config_text, validate_raw
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.results import write_atomic
+from mwurl_cli.results import POINTS_CSV, write_atomic
+from mwurl_cli.study import point_scores, shown_value
 
 SWEEP_KEYS = ("method", "samples", "seed", "params", "select")
 RANGE_KEYS = ("min", "max", "log", "int")
@@ -251,20 +252,11 @@ def _point_config(raw: dict, where: _Where, base_dir: Path, pid: int, values: tu
     mine = copy.deepcopy(raw)
     here = copy.copy(where)
     here.keys, here.values = dict(where.keys), dict(where.values)
-    shown = ", ".join(f"{k}={_plain(v)}" for k, v in values) or "the methods with no swept key"
+    shown = ", ".join(f"{k}={shown_value(v)}" for k, v in values) or "the methods with no swept key"
     for key, value in values:
         _assign(mine, tuple(key.split(".")), value, here, f"{where.source}: sweep point {pid} ({shown})")
     mine["methods"] = {m: mine["methods"][m] for m in methods}
     return validate_raw(mine, here, base_dir)
-
-
-def _plain(value: Any) -> str:
-    return yaml.safe_dump(value, default_flow_style=True, width=10**6).strip().removesuffix("...").strip()
-
-
-def shown_value(value: Any) -> str:
-    """A swept value as points.csv and the report write it."""
-    return _plain(value)
 
 
 def selection(config: Config, evals: dict[str, np.ndarray]) -> list[dict[str, Any]]:
@@ -298,21 +290,6 @@ def selection(config: Config, evals: dict[str, np.ndarray]) -> list[dict[str, An
             }
         )
     return chosen
-
-
-def point_scores(evals: dict[str, np.ndarray], metric: str) -> dict[tuple[int, str, str], float]:
-    """(point, method, maze) -> the metric's mean over that point's seeds."""
-    per_seed: dict[tuple, list[tuple[int, float]]] = {}
-    columns = (evals["point"].tolist(), evals["method"].tolist(), evals["maze"].tolist(), evals["seed"].tolist())
-    for key, episode, value in zip(
-        zip(*columns, strict=True), evals["episode"].tolist(), evals["value"].tolist(), strict=True
-    ):
-        per_seed.setdefault(key, []).append((episode, value))
-    out: dict[tuple[int, str, str], list[float]] = {}
-    for (point, method, maze, _), rows in per_seed.items():
-        values = [v for _, v in sorted(rows)]
-        out.setdefault((point, method, maze), []).append(float(np.mean(values)) if metric == "auc" else values[-1])
-    return {k: float(np.mean(v)) for k, v in out.items()}
 
 
 def with_tests(config: Config, chosen: list[dict[str, Any]]) -> Config:
@@ -349,9 +326,6 @@ def _seed_range(seeds: list[int]) -> str:
     if seeds == list(range(seeds[0], seeds[0] + len(seeds))):
         return f"{seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else str(seeds[0])
     return ", ".join(map(str, seeds))
-
-
-POINTS_CSV = "points.csv"
 
 
 def write_points(run_dir: Path, config: Config) -> None:
