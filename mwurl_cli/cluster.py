@@ -2,31 +2,56 @@
 `tcp://host:port` (a running scheduler), a scheduler file (`scheduler.json`, as `dask scheduler
 --scheduler-file` writes it) or `local:N` (a LocalCluster of N worker processes that mwurl starts and closes).
 
-The client is the only writer: each task runs whole on a worker and sends back its events (rows, checkpoints,
-timing), which this process hands to the folder's writer as it would a local worker's; a task's rows are written
-when its result arrives, so a task a lost worker was running is simply run again (`retries`) and no row is written
-twice. Each task's key names the run and the task. Before anything is submitted the workers' mwurl, numba and
-numpy versions are compared with this process's: a cluster that would compute other numbers is refused.
+The client is the only writer. What it submits is a *unit*: one or more jobs (config, task, checkpoint to start
+from) with the text of their mazes, so workers need no shared filesystem (see `plan.SUPPLIED`). A worker runs the
+unit's jobs one after the other and sends back each job's events (rows, checkpoints, timing), which this process
+hands to the folder's writer as it would a local worker's, in order.
+
+- Grouping: tasks shorter than about GROUP_SECONDS are sent several to a unit. The size of a unit is chosen from
+  what the tasks of the same method and maze took so far on the workers (their compute, Python included): the
+  first ones go alone, later ones in groups of about GROUP_SECONDS / (mean seconds per task), consecutive in plan
+  order (the same method and maze, seeds and sweep points in turn). A unit holds no more than its share of what
+  is left (so that every worker stays busy to the end), and at most twice as many units as the cluster has
+  threads are out at once, so a unit's size is decided late, from what is known by then.
+- Segments: a worker returns after about SEGMENT_SECONDS. A task still running then stops at its next checkpoint
+  and is submitted again from it (jobs of its unit not started are put back), so a long task's rows and
+  checkpoints reach the folder while it runs, each checkpoint after the rows it covers, and a stopped client loses
+  at most a segment of a task. Its timing adds up its segments.
+- A unit lost with its worker is run again (`retries`): its events were never written, so no row is written
+  twice. Each unit's key names the run, the unit and its first task. Before anything is submitted the workers'
+  mwurl, numba and numpy versions are compared with this process's: a cluster that would compute other numbers is
+  refused.
 """
 
 from __future__ import annotations
 
 import logging
+import time
 import uuid
+from collections import deque
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from mwurl_cli import signals
 from mwurl_cli.errors import MwurlError
 
-#: How often a task lost with its worker is run again before the run stops.
+#: How often a unit lost with its worker is run again before the run stops.
 RETRIES = 3
 #: Seconds to wait for a scheduler that does not answer.
 CONNECT_SECONDS = 5
+#: Short tasks are grouped into units of about this many seconds of work (see the module).
+GROUP_SECONDS = 1.0
+#: A worker returns what it has done after about this many seconds; a longer task goes on from its checkpoint.
+SEGMENT_SECONDS = 5.0
 
 
 class ClusterLost(MwurlError):
     """The scheduler went away while tasks were running."""
+
+
+class _Pause(Exception):
+    """A task reached a checkpoint after its unit's segment: it stops there and goes on in another unit."""
 
 
 def versions() -> dict[str, str]:
@@ -42,14 +67,52 @@ def versions() -> dict[str, str]:
 _worker_versions = versions
 
 
-def _remote(job: Any) -> list[Any]:
-    """One job on a worker: its events, in order."""
+def _remote(unit: tuple[list[Any], dict[str, str], float]) -> list[tuple[list[Any], Any, float]]:
+    """A unit on a worker: per job run, (its events, the checkpoint it paused at or None, its seconds); jobs after
+    the segment's end are not started (the list is shorter)."""
+    from mwurl_cli import plan
     from mwurl_cli.task_loop import run_task
 
-    config, task, start = job
-    events: list[Any] = []
-    run_task(config, task, events.append, start)
-    return events
+    jobs, texts, segment = unit
+    plan.SUPPLIED.update(texts)
+    deadline, out = time.perf_counter() + segment, []
+    for config, task, start in jobs:
+        if out and time.perf_counter() > deadline:
+            break
+        t0, kept = time.perf_counter(), _Kept(deadline)
+        try:
+            run_task(config, task, kept, start)
+        except _Pause:
+            out.append((kept.sent(), kept.events[kept.last], time.perf_counter() - t0))
+            break
+        out.append((kept.sent(ended=True), None, time.perf_counter() - t0))
+    return out
+
+
+class _Kept:
+    """A job's events on a worker. Of its checkpoints only the last is sent, and none when the job ended (each
+    supersedes the one before); a checkpoint after `deadline` pauses the job there (`_Pause`)."""
+
+    def __init__(self, deadline: float):
+        self.events: list[Any] = []
+        self.last: int | None = None
+        self.deadline = deadline
+
+    def __call__(self, event: Any) -> None:
+        from mwurl_cli.task_loop import Checkpoint
+
+        if isinstance(event, Checkpoint):
+            if self.last is not None:
+                self.events[self.last] = None
+            self.last = len(self.events)
+        self.events.append(event)
+        if self.last == len(self.events) - 1 and time.perf_counter() > self.deadline:
+            raise _Pause
+
+    def sent(self, ended: bool = False) -> list[Any]:
+        if ended and self.last is not None:
+            self.events[self.last] = None
+        return [e for e in self.events if e is not None]
 
 
 @dataclass
@@ -60,17 +123,12 @@ class Cluster:
 
     def run(self, jobs: list[Any], handle: Any) -> None:
         client, local = connect(self.address)
-        futures: list[Any] = []
+        units = _Units(client, jobs, handle, self.address)
         try:
             check_versions(client, self.address)
-            run = uuid.uuid4().hex[:8]
-            futures = [
-                client.submit(_remote, job, key=f"mwurl-{run}-{i}-{job[1].label}", retries=RETRIES, pure=False)
-                for i, job in enumerate(jobs)
-            ]
-            _collect(futures, handle, self.address)
+            units.run()
         except BaseException:
-            client.cancel(futures)
+            client.cancel(list(units.out))
             raise
         finally:
             client.close()
@@ -78,25 +136,101 @@ class Cluster:
                 local.close()
 
 
-def _collect(futures: list[Any], handle: Any, address: str) -> None:
-    """Hand each finished task's events on as it finishes; a signal is looked at twice a second."""
-    from distributed import wait
+class _Units:
+    """Jobs submitted as units and their events handed on as units finish (see the module); a signal is looked at
+    twice a second."""
 
-    index = {f.key: i for i, f in enumerate(futures)}
-    pending = set(futures)
-    while pending:
-        signals.check()
-        try:
-            done, pending = wait(pending, timeout=0.5, return_when="FIRST_COMPLETED")
-        except TimeoutError:
-            continue
-        for future in done:
+    def __init__(self, client: Any, jobs: list[Any], handle: Any, address: str):
+        self.client, self.jobs, self.handle, self.address = client, list(jobs), handle, address
+        self.queue = deque(range(len(jobs)))  # job indices not yet submitted (or put back), in plan order
+        self.out: dict[Any, list[int]] = {}  # future -> its jobs
+        self.took: dict[Any, list[float]] = {}  # (method, maze) -> [tasks finished, their seconds]
+        self.carried: dict[int, dict[str, float]] = {}  # job -> timing of its earlier segments
+        self.run_id, self.serial, self.threads, self.asked = uuid.uuid4().hex[:8], 0, 1, 0.0
+        self.texts = _texts(jobs)
+
+    def run(self) -> None:
+        from distributed import wait
+
+        while self.queue or self.out:
+            signals.check()
+            self.submit()
             try:
-                events = future.result()
-            except (OSError, TimeoutError) as e:
-                raise ClusterLost(f"--cluster {address}: the cluster was lost ({type(e).__name__})") from None
+                done, _ = wait(list(self.out), timeout=0.5, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                continue
+            for future in done:
+                self.finished(future)
+
+    def submit(self) -> None:
+        if time.monotonic() - self.asked > 2:  # workers come and go (an adaptive cluster)
+            self.threads, self.asked = max(1, sum(self.client.nthreads().values())), time.monotonic()
+        while self.queue and len(self.out) < 2 * self.threads:
+            first = self.queue.popleft()
+            unit = [first]
+            size = self.size(first)
+            while self.queue and len(unit) < size and _kind(self.jobs[self.queue[0]]) == _kind(self.jobs[first]):
+                unit.append(self.queue.popleft())
+            mazes = {str(self.jobs[i][1].maze) for i in unit}
+            payload = (
+                [self.jobs[i] for i in unit],
+                {m: t for m, t in self.texts.items() if m in mazes},
+                SEGMENT_SECONDS,
+            )
+            self.serial += 1
+            key = f"mwurl-{self.run_id}-{self.serial}-{self.jobs[first][1].label}"
+            self.out[self.client.submit(_remote, payload, key=key, retries=RETRIES, pure=False)] = unit
+
+    def size(self, first: int) -> int:
+        """How many jobs of this kind the next unit holds: about GROUP_SECONDS of them, at most a fair share of
+        the jobs left, one while none has finished."""
+        count, seconds = self.took.get(_kind(self.jobs[first]), (0, 0.0))
+        if not count:
+            return 1
+        share = -(-len(self.queue) // (2 * self.threads)) + 1
+        return max(1, min(int(GROUP_SECONDS / max(seconds / count, 1e-6)), share))
+
+    def finished(self, future: Any) -> None:
+        from mwurl_cli.task_loop import Done
+
+        unit = self.out.pop(future)
+        try:
+            results = future.result()
+        except (OSError, TimeoutError) as e:
+            raise ClusterLost(f"--cluster {self.address}: the cluster was lost ({type(e).__name__})") from None
+        for i, (events, paused, seconds) in zip(unit, results, strict=False):
             for event in events:
-                handle(index[future.key], event)
+                if isinstance(event, Done) and i in self.carried:
+                    event = Done(_added(self.carried.pop(i), event.timing))
+                self.handle(i, event)
+            kind = self.took.setdefault(_kind(self.jobs[i]), [0, 0.0])
+            kind[0], kind[1] = kind[0] + 1, kind[1] + seconds
+            if paused is not None:
+                config, task, _ = self.jobs[i]
+                self.jobs[i] = (config, task, (paused.episodes, paused.state))
+                self.carried[i] = _added(self.carried.get(i, {}), paused.timing)
+        paused = unit[len(results) - 1 : len(results)] if results and results[-1][1] is not None else []
+        self.queue.extendleft(reversed(paused + unit[len(results) :]))  # at the front, in plan order
+
+
+def _kind(job: Any) -> tuple[str, Any]:
+    return job[1].method, job[1].maze
+
+
+def _added(before: dict[str, float], after: dict[str, float]) -> dict[str, float]:
+    """The timing of a task run in segments: compute added up, its first call the first segment's."""
+    if not before:
+        return dict(after)
+    summed = {k: before.get(k, 0) + v for k, v in after.items() if not k.startswith("first_call")}
+    return {**after, **summed, **{k: v for k, v in before.items() if k.startswith("first_call")}}
+
+
+def _texts(jobs: list[Any]) -> dict[str, str]:
+    """The text of every maze file the jobs run on, by path as the tasks name it."""
+    from mwurl_cli.maze import maze_text
+
+    paths = {str(job[1].maze) for job in jobs if isinstance(job[1].maze, Path)}
+    return {p: maze_text(p) for p in sorted(paths)}
 
 
 def connect(address: str) -> tuple[Any, Any]:

@@ -96,6 +96,11 @@ def parse_maze(text: str, source: str = "<maze>") -> Maze:
 
 def load_maze(path: str | Path) -> Maze:
     """Read and parse a maze file; a missing, unreadable or non-text file raises MwurlError."""
+    return parse_maze(maze_text(path), str(path))
+
+
+def maze_text(path: str | Path) -> str:
+    """A maze file's text; a missing, unreadable or non-text file raises MwurlError."""
     p = Path(path)
     if not p.exists():
         raise MwurlError(f"{p}: no such maze file")
@@ -110,7 +115,7 @@ def load_maze(path: str | Path) -> Maze:
         line = data[: e.start].count(b"\n") + 1
         col = e.start - (data.rfind(b"\n", 0, e.start) + 1) + 1
         raise MwurlError(f"{p}:{line}:{col}: not UTF-8 text (byte 0x{data[e.start]:02x})") from None
-    return parse_maze(text.removeprefix("\ufeff"), str(p))
+    return text.removeprefix("\ufeff")
 
 
 def _goal_reachable(maze: Maze) -> bool:

@@ -15,7 +15,7 @@ import numpy as np
 from mwurl_cli.config import HORIZON_STATES_MAX, Config
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.gym_import import GymSource, load_gym
-from mwurl_cli.maze import load_maze
+from mwurl_cli.maze import load_maze, parse_maze
 from mwurl_cli.mdp import Dynamics, Rewards, TabularMDP, build_mdp
 from mwurl_cli.methods import Setting, spec_of
 from mwurl_cli.results import CONFIG_YAML
@@ -64,14 +64,23 @@ def prepare_mdp(config: Config, maze_path: Path | GymSource) -> TabularMDP:
     object, built once per process: the thousand tasks of a sweep share it (no method changes its model)."""
     if isinstance(maze_path, GymSource):
         return load_gym(maze_path, f"{config.source}: mazes")
+    text = SUPPLIED.get(str(maze_path))
+    if text is not None:
+        return _built(config.source, Path(maze_path), text, config.dynamics, config.rewards)
     stat = Path(maze_path).stat() if Path(maze_path).is_file() else None
     stamp = (stat.st_mtime_ns, stat.st_size) if stat else None
     return _built(config.source, Path(maze_path), stamp, config.dynamics, config.rewards)
 
 
+#: Maze texts by path, supplied with the tasks where the files may not be (a Dask worker: see `cluster`); a path
+#: here is never read from disk.
+SUPPLIED: dict[str, str] = {}
+
+
 @lru_cache(maxsize=32)
-def _built(source: str, maze_path: Path, stamp: tuple | None, dynamics: Dynamics, rewards: Rewards) -> TabularMDP:
-    maze = load_maze(maze_path)
+def _built(source: str, maze_path: Path, stamp: tuple | str | None, dynamics: Dynamics, rewards: Rewards) -> TabularMDP:
+    """The model of a maze file (`stamp`: its modification time and size) or of its supplied text (a str)."""
+    maze = parse_maze(stamp, str(maze_path)) if isinstance(stamp, str) else load_maze(maze_path)
     wind = dynamics.wind
     if wind is not None and len(wind) != maze.width:
         raise MwurlError(f"{source}: dynamics.wind lists {len(wind)} columns but {maze_path} is {maze.width} wide")

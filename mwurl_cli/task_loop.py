@@ -36,7 +36,8 @@ from mwurl_cli.results import (
     format_rows,
 )
 
-#: A running task checkpoints its method at most this often (seconds of its own compute), after the rows of a chunk;
+#: A running task checkpoints its method at most this often (seconds of its own compute: kernels and exact
+#: evaluations), after the rows of a chunk;
 #: MWURL_CHECKPOINT_SECONDS=0 checkpoints after every chunk and evaluation point (some resume tests use it).
 CHECKPOINT_SECONDS = float(os.environ.get("MWURL_CHECKPOINT_SECONDS", "2.0"))
 #: Episodes between evaluation points run in calls of about this many seconds of compute; 0 runs one episode per
@@ -63,6 +64,8 @@ class Checkpoint:
 
     episodes: int
     state: bytes
+    #: the task's compute so far (as `Done.timing`), for a task continued elsewhere from this checkpoint
+    timing: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -182,12 +185,14 @@ def _run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] |
             done += count
             chunk = chunk * 2 if took < CHUNK_SECONDS / 2 else max(1, chunk // 2) if took > 2 * CHUNK_SECONDS else chunk
             if done < point and clock.since >= CHECKPOINT_SECONDS:
-                _checkpoint(method, mdp, done, clock, emit)
+                _checkpoint(method, mdp, done, clock, evaluate, emit)
         if point in evals:
+            before = evaluate.seconds
             emit(evaluate.point(method, done))
+            clock.since += evaluate.seconds - before  # an exact evaluation is compute a checkpoint saves too
         due = clock.since >= CHECKPOINT_SECONDS or (point in syncs and method.checkpoint_at_sync)
         if due and done < config.episodes:
-            _checkpoint(method, mdp, done, clock, emit)
+            _checkpoint(method, mdp, done, clock, evaluate, emit)
     emit(evaluate.final_policy())
     emit(Done({**clock.timing(), "eval_seconds": evaluate.seconds}))
 
@@ -210,8 +215,8 @@ def _chunk(spec: MethodSpec, method: Method, task: Task, done: int, count: int, 
     return took
 
 
-def _checkpoint(method: Method, mdp: TabularMDP, done: int, clock: _Clock, emit: Emit) -> None:
-    emit(Checkpoint(done, save_state(method, mdp)))
+def _checkpoint(method: Method, mdp: TabularMDP, done: int, clock: _Clock, evaluate: _Evaluator, emit: Emit) -> None:
+    emit(Checkpoint(done, save_state(method, mdp), {**clock.timing(), "eval_seconds": evaluate.seconds}))
     clock.since = 0.0
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -13,7 +14,9 @@ import pytest
 from conftest import ROOT, mwurl_command, write
 from test_cli import assert_user_error, mwurl
 
-from mwurl_cli import cluster
+from mwurl_cli import cluster, task_loop
+from mwurl_cli.plan import plan_tasks
+from mwurl_cli.task_loop import Checkpoint, Done, Rows, run_task
 
 CSVS = ("episodes.csv", "evals.csv", "policies.csv", "experts.csv", "feedback.csv", "diagnostics.csv", "points.csv")
 EVERY = """\
@@ -192,12 +195,126 @@ def test_an_interrupted_client_resumes_on_the_cluster_and_a_lost_scheduler_is_on
     assert files(lost) == files(reference)
 
 
-def test_the_worker_side_of_a_task_is_the_local_one():
-    """What a worker runs is run_task itself: the events a local run emits, in order."""
+def quickstart(episodes: int):
     from mwurl_cli.config import load_config
-    from mwurl_cli.plan import plan_tasks
 
-    config = load_config(ROOT / "configs" / "quickstart.yaml", options={"episodes": (20, "--episodes")})
+    return load_config(ROOT / "configs" / "quickstart.yaml", options={"episodes": (episodes, "--episodes")})
+
+
+def text_of(events: list, name: str) -> str:
+    return "".join(e.text for e in events if isinstance(e, Rows) and e.file == name)
+
+
+def here_events(config, task) -> list:
+    events: list = []
+    run_task(config, task, events.append)
+    return events
+
+
+def test_a_unit_on_a_worker_runs_its_tasks_from_the_maze_text_it_carries(tmp_path):
+    """What a worker runs is run_task itself, on the maze text sent with the unit: the events of a local run, with
+    the maze file nowhere on the worker's disk."""
+    config = quickstart(20)
+    tasks = plan_tasks(config)[:3]
+    elsewhere = {t: dataclasses.replace(t, maze=tmp_path / "not-here" / t.maze.name) for t in tasks}
+    texts = {str(elsewhere[t].maze): t.maze.read_text() for t in tasks}
+    results = cluster._remote(([(config, elsewhere[t], None) for t in tasks], texts, 60.0))
+    assert [paused for _, paused, _ in results] == [None] * 3
+    for task, (events, _, _) in zip(tasks, results, strict=True):
+        local = here_events(config, task)
+        assert isinstance(events[-1], Done) and not any(isinstance(e, Checkpoint) for e in events)
+        for name in ("episodes.csv", "evals.csv", "policies.csv", "experts.csv"):
+            assert text_of(events, name) == text_of(local, name)
+    assert not (tmp_path / "not-here").exists()
+
+
+def test_a_task_paused_at_each_checkpoint_goes_on_to_the_rows_of_one_run(monkeypatch):
+    """Segments (a checkpoint after every chunk here, as MWURL_CHECKPOINT_SECONDS=0 does; the default period is in
+    test_a_long_task_sends_its_rows_and_checkpoints_while_it_runs): each unit stops at its first checkpoint and
+    the next goes on from it; the rows add up to those of one run, the steps of the segments to its steps."""
+    monkeypatch.setattr(task_loop, "CHECKPOINT_SECONDS", 0.0)
+    config = quickstart(300)
     task = plan_tasks(config)[0]
-    events = cluster._remote((config, task, None))
-    assert type(events[-1]).__name__ == "Done" and sum(e.count for e in events if hasattr(e, "count")) > 20
+    whole = here_events(config, task)
+    start, got, segments, timing = None, [], 0, {}
+    while True:
+        ((events, paused, _),) = cluster._remote(([(config, task, start)], {}, 0.0))
+        got += events
+        segments += 1
+        if paused is None:
+            timing = cluster._added(timing, events[-1].timing)
+            break
+        timing = cluster._added(timing, paused.timing)
+        assert events[-1] is paused and sum(isinstance(e, Checkpoint) for e in events) == 1
+        start = (paused.episodes, paused.state)
+    assert segments > 3 and timing["steps"] == whole[-1].timing["steps"]
+    for name in ("episodes.csv", "evals.csv", "policies.csv", "experts.csv"):
+        assert text_of(got, name) == text_of(whole, name)
+
+
+@pytest.mark.slow
+def test_short_tasks_go_to_the_workers_in_groups():
+    """The first task of a kind goes alone; once its time is known, the next go in units of about GROUP_SECONDS,
+    at most a fair share of what is left; every task runs once and its events come in order."""
+    from distributed import Client, LocalCluster
+
+    config = quickstart(10)
+    config = dataclasses.replace(config, seeds=tuple(range(40)))
+    jobs = [(config, t, None) for t in plan_tasks(config)]
+    got: dict[int, list] = {}
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as lc:
+        with Client(lc) as client:
+            sizes = []
+            submit = client.submit
+
+            def counted(fn, payload, **kw):
+                sizes.append(len(payload[0]))
+                return submit(fn, payload, **kw)
+
+            client.submit = counted
+            cluster._Units(client, jobs, lambda i, e: got.setdefault(i, []).append(e), "local:1").run()
+    assert sorted(got) == list(range(len(jobs))) and sum(sizes) == len(jobs)
+    assert sizes[0] == 1 and max(sizes) >= 10 and len(sizes) < len(jobs) / 4, sizes
+    for i, events in got.items():
+        assert sum(isinstance(e, Done) for e in events) == 1 and isinstance(events[-1], Done)
+        assert text_of(events, "episodes.csv") == text_of(here_events(config, jobs[i][1]), "episodes.csv")
+
+
+LONG = """\
+name: long
+mazes: [{root}/mazes/maze50.txt]
+dynamics: {{slip: 0.1}}
+rewards: {{step: -1, goal: 0}}
+gamma: 1
+episodes: 60000
+max_steps: 3000
+seeds: 1
+eval_every: 500
+methods:
+  q-learning: {{alpha: 0.5, epsilon: 0.3}}
+"""
+
+
+@pytest.mark.slow
+def test_a_long_task_sends_its_rows_and_checkpoints_while_it_runs(tmp_path):
+    """At the default segment and checkpoint period: one task of about ten seconds (its exact evaluations) sends
+    rows and a checkpoint after its first segment, long before it ends; the client stopped then resumes it on the
+    cluster from that checkpoint, to the rows of --jobs 1."""
+    config = write(tmp_path / "c.yaml", LONG.format(root=ROOT))
+    cmd = [*mwurl_command(), "run", str(config), "--out", str(tmp_path / "dask"), "--cluster", "local:2"]
+    run = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and run.poll() is None:
+        if list((tmp_path / "dask").glob("long-*/checkpoints/*.ckpt")):  # written after the rows it covers
+            break
+        time.sleep(0.1)
+    folder = only(tmp_path / "dask")
+    assert run.poll() is None, "the task ended before its first checkpoint came"
+    assert json.loads((folder / "manifest.json").read_text())["tasks"] == {}
+    assert (folder / "evals.csv").read_text().count("\n") > 10
+    os.kill(run.pid, signal.SIGINT)
+    _, err = run.communicate(timeout=120)
+    assert "resume with: mwurl resume" in err, err
+    resumed = mwurl("resume", folder, "--cluster", "local:2")
+    assert resumed.exit_code == 0, resumed.output
+    assert files(folder) == files(here(config, tmp_path / "here"))
