@@ -387,16 +387,27 @@ def _compare_line(out_dir: Path) -> str:
 @_user_errors
 def export(
     folder: Annotated[Path, typer.Argument(help="A results folder (complete, or interrupted: its rows so far).")],
-    format: Annotated[str, typer.Option("--format", help="parquet (needs pip install 'mwurl[parquet]').")] = "parquet",
-    out: Annotated[Path | None, typer.Option(help="Where the files go (default FOLDER/parquet).")] = None,
+    format: Annotated[
+        str,
+        typer.Option(
+            "--format",
+            help="parquet (pip install 'mwurl[parquet]') or tensorboard (pip install 'mwurl[tensorboard]').",
+        ),
+    ] = "parquet",
+    out: Annotated[Path | None, typer.Option(help="Where the files go (default FOLDER/FORMAT).")] = None,
 ) -> None:
-    """Write every CSV of FOLDER as a Parquet file, typed as mwurl reads it, for dataframe tools (polars, pandas,
-    DuckDB). The folder is checked first, as mwurl compare checks it; no row changes."""
+    """Write FOLDER for other tools: parquet, every CSV as a Parquet file typed as mwurl reads it (polars, pandas,
+    DuckDB); tensorboard, one TensorBoard run per task with its evaluation points as scalars (tensorboard --logdir
+    OUT). The folder is checked first, as mwurl compare checks it; no row changes."""
     from mwurl_cli.export import export_folder
 
     written, notes = export_folder(folder, out, format)
     for note in notes:
         typer.echo(f"note: {note}", err=True)
+    if format == "tensorboard":
+        where = out if out is not None else folder / format
+        typer.echo(f"wrote: {len(written)} TensorBoard runs in {where}; see them with: tensorboard --logdir {where}")
+        return
     for path in written:
         typer.echo(f"wrote: {path}")
 

@@ -1,40 +1,49 @@
-"""`mwurl export DIR --format parquet`: a results folder's CSVs as Parquet files, for people who load large results
-into dataframes (polars, pandas, DuckDB, Spark). The optional extra `pip install 'mwurl[parquet]'` brings polars.
+"""`mwurl export DIR --format parquet | tensorboard`: a results folder for other tools. The folder is checked first
+as `mwurl compare` checks it (every value, every row accounted for); nothing in it changes.
 
-The folder is checked first as `mwurl compare` checks it (every value, every row accounted for), and each column
-is written with the type mwurl reads it as: method, maze and text columns as strings, counts as 64-bit integers,
-values as 64-bit floats (bit for bit the CSV's), an empty rating or standard error as null.
+- parquet (the optional extra `pip install 'mwurl[parquet]'` brings polars): every CSV as a Parquet file, for
+  people who load large results into dataframes (polars, pandas, DuckDB, Spark). Each column has the type mwurl
+  reads it as: method, maze and text columns as strings, counts as 64-bit integers, values as 64-bit floats (bit
+  for bit the CSV's), an empty rating or standard error as null.
+- tensorboard (`pip install 'mwurl[tensorboard]'` brings tensorboardX, which writes TensorBoard's event files
+  without TensorFlow): one TensorBoard run per task, `<method>/<maze>/seed-<k>` (led by `point-<p>/` in a sweep),
+  with scalars at each evaluation point, the step being the episodes done: evals.csv's columns by name (`value`,
+  `success`, `gap`, `optimal`, `stationary`, `behaviour_value`, `behaviour_success`) and `return`, the mean return
+  of the episodes since the point before. Every event carries the run's start time (the folder does not record
+  when each episode ran). Exporting again replaces the event files mwurl wrote there before, nothing else.
 """
 
 from __future__ import annotations
 
+import importlib
+import socket
 from contextlib import nullcontext
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.integrity import EarlierFolder, FolderLock
 from mwurl_cli.methods import column_kinds
-from mwurl_cli.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS_2, EVALS_CSV, KINDS, read_csv
+from mwurl_cli.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS_2, EVALS_CSV, KINDS, RunData, read_csv
 
-FORMATS = ("parquet",)
+FORMATS = ("parquet", "tensorboard")
+#: evals.csv columns written as TensorBoard scalars (see the module).
+SCALARS = ("value", "success", "gap", "optimal", "stationary", "behaviour_value", "behaviour_success")
 
 
 def export_folder(run_dir: Path, out_dir: Path | None = None, fmt: str = "parquet") -> tuple[list[Path], list[str]]:
-    """Write every CSV of `run_dir` as `<out_dir>/<name>.parquet` (default `run_dir/parquet`); returns the files
-    written and notes (such as a folder of an earlier mwurl, exported without its row audit)."""
+    """Write `run_dir` in format `fmt` under `out_dir` (default `run_dir/<fmt>`); returns the files written and
+    notes (such as a folder of an earlier mwurl, exported without its row audit)."""
     from mwurl_cli.audit import audit_folder
     from mwurl_cli.results import load_run
 
     if fmt not in FORMATS:
         raise MwurlError(f"--format {fmt}: must be one of {', '.join(FORMATS)}")
-    try:
-        import polars as pl
-    except ImportError:
-        raise MwurlError("mwurl export --format parquet needs polars: pip install 'mwurl[parquet]'") from None
+    lib = _library(fmt)
     run = load_run(Path(run_dir), column_kinds())  # every value, each bad one named with its line
-    out_dir = Path(out_dir) if out_dir is not None else Path(run_dir) / "parquet"
+    out_dir = Path(out_dir) if out_dir is not None else Path(run_dir) / fmt
     notes = []
     inside = out_dir.resolve().is_relative_to(Path(run_dir).resolve())
     with FolderLock(run_dir) if inside else nullcontext():
@@ -43,17 +52,109 @@ def export_folder(run_dir: Path, out_dir: Path | None = None, fmt: str = "parque
         except EarlierFolder as e:
             notes.append(str(e))
         out_dir.mkdir(parents=True, exist_ok=True)
-        written = []
-        kinds = column_kinds()
-        for name in [EPISODES_CSV, EVALS_CSV, *run.extras]:
-            path = Path(run_dir) / name
-            prefix = {EPISODES_CSV: EPISODE_COLUMNS, EVALS_CSV: EVAL_COLUMNS_2}.get(name)
-            table = read_csv(path, prefix, kinds.get(name))
-            frame = pl.DataFrame({c: _series(pl, c, v, {**KINDS, **kinds.get(name, {})}) for c, v in table.items()})
-            target = out_dir / f"{Path(name).stem}.parquet"
-            frame.write_parquet(target)
-            written.append(target)
-    return written, notes
+        return {"parquet": _parquet, "tensorboard": _tensorboard}[fmt](lib, run, out_dir), notes
+
+
+#: The optional library each format needs, by its module name.
+LIBRARIES = {"parquet": "polars", "tensorboard": "tensorboardX"}
+
+
+def _library(fmt: str) -> Any:
+    """The library `fmt` needs, or one line saying how to install it."""
+    try:
+        return importlib.import_module(LIBRARIES[fmt])
+    except ImportError:
+        raise MwurlError(f"mwurl export --format {fmt} needs {LIBRARIES[fmt]}: pip install 'mwurl[{fmt}]'") from None
+
+
+def _parquet(pl: Any, run: RunData, out_dir: Path) -> list[Path]:
+    written = []
+    kinds = column_kinds()
+    for name in [EPISODES_CSV, EVALS_CSV, *run.extras]:
+        path = run.path / name
+        prefix = {EPISODES_CSV: EPISODE_COLUMNS, EVALS_CSV: EVAL_COLUMNS_2}.get(name)
+        table = read_csv(path, prefix, kinds.get(name))
+        frame = pl.DataFrame({c: _series(pl, c, v, {**KINDS, **kinds.get(name, {})}) for c, v in table.items()})
+        target = out_dir / f"{Path(name).stem}.parquet"
+        frame.write_parquet(target)
+        written.append(target)
+    return written
+
+
+def _tensorboard(tbx: Any, run: RunData, out_dir: Path) -> list[Path]:
+    from tensorboardX.proto.event_pb2 import Event
+    from tensorboardX.proto.summary_pb2 import Summary
+
+    started = _started(run.manifest)
+    evals, episodes = _by_task(run.evals), _by_task(run.episodes)
+    written = []
+    for task, rows in evals.items():
+        where = out_dir.joinpath(*task)
+        for old in where.glob("events.out.tfevents.*"):
+            old.unlink()
+        points = run.evals["episode"][rows]
+        returns = _means_between(run.episodes, episodes.get(task), points)
+        where.mkdir(parents=True, exist_ok=True)
+        path = where / f"events.out.tfevents.{int(started)}.{socket.gethostname()}"
+        writer = tbx.RecordWriter(str(path))  # TensorBoard's record framing (length, data, their masked CRC32C)
+        writer.write(Event(wall_time=started, file_version="brain.Event:2").SerializeToString())
+        columns = [(c, run.evals[c][rows]) for c in SCALARS if c in run.evals] + [("return", returns)]
+        for j, step in enumerate(points.tolist()):
+            values = [Summary.Value(tag=t, simple_value=float(v[j])) for t, v in columns if not np.isnan(v[j])]
+            writer.write(Event(wall_time=started, step=step, summary=Summary(value=values)).SerializeToString())
+        writer.close()
+        written.append(path)
+    return written
+
+
+def _started(manifest: dict) -> float:
+    from datetime import datetime
+
+    try:
+        return datetime.strptime(manifest["started"], "%Y-%m-%dT%H:%M:%S%z").timestamp()
+    except (KeyError, TypeError, ValueError):
+        return 0.0
+
+
+def _by_task(table: dict[str, np.ndarray]) -> dict[tuple[str, ...], np.ndarray]:
+    """Row indices of each task, in episode order: task = its run's path parts (see the module), in the order the
+    tasks first appear. A finished folder holds each task's rows in one block, in order (found by comparing
+    neighbours); other folders are sorted."""
+    if not len(table.get("episode", ())):
+        return {}
+    keys = [c for c in ("point", "method", "maze", "seed") if c in table]
+    names = {"point": "point-{}", "method": "{}", "maze": "{}", "seed": "seed-{}"}
+    name = [names[c] for c in keys]
+
+    def blocks(order: np.ndarray) -> tuple[list[np.ndarray], list[tuple[str, ...]]]:
+        changed = np.zeros(len(order) - 1, dtype=bool)
+        for c in keys:
+            column = table[c][order]
+            changed |= column[1:] != column[:-1]
+        groups = np.split(order, np.flatnonzero(changed) + 1)
+        return groups, [tuple(n.format(table[c][g[0]]) for n, c in zip(name, keys, strict=True)) for g in groups]
+
+    groups, tasks = blocks(np.arange(len(table["episode"])))
+    ordered = all(np.all(np.diff(table["episode"][g]) > 0) for g in groups)
+    if len(set(tasks)) != len(tasks) or not ordered:
+        codes = [np.unique(table[c], return_inverse=True)[1] for c in keys]
+        groups, tasks = blocks(np.lexsort([table["episode"], *reversed(codes)]))
+        first = np.argsort([g.min() for g in groups], kind="stable")
+        groups, tasks = [groups[i] for i in first], [tasks[i] for i in first]
+    return dict(zip(tasks, groups, strict=True))
+
+
+def _means_between(episodes: dict[str, np.ndarray], rows: np.ndarray | None, points: np.ndarray) -> np.ndarray:
+    """The mean return of a task's episodes since the evaluation point before each point (NaN where none ran)."""
+    if rows is None:
+        return np.full(len(points), np.nan)
+    done = episodes["episode"][rows] + 1  # episodes done after each row
+    total = np.concatenate([[0.0], np.cumsum(episodes["return"][rows])])
+    at = np.searchsorted(done, points, side="right")  # rows of episodes done by each point
+    before = np.concatenate([[0], at[:-1]])
+    count = at - before
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, (total[at] - total[before]) / np.maximum(count, 1), np.nan)
 
 
 def _series(pl, name: str, values: np.ndarray, kinds: dict[str, str]):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 import numpy as np
 import polars as pl
@@ -122,3 +123,80 @@ def test_large_files_are_read_by_polars_with_the_csv_modules_values(tmp_path, mo
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(Exception, match="episodes.csv:5001: column 'goal' holds 'x'"):
         read_csv(path)
+
+
+def scalars(run: Path) -> dict[str, list]:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(run), size_guidance={"scalars": 0})
+    events.Reload()
+    return {tag: events.Scalars(tag) for tag in events.Tags()["scalars"]}
+
+
+def test_tensorboard_has_a_run_per_task_with_the_evaluation_points_as_scalars(run_dir, tmp_path):
+    """Read back with TensorBoard's own reader: each task's scalars are its evals.csv rows (as float32, TensorBoard's
+    scalar type) at their episodes, and `return` the mean return of the episodes since the point before, computed
+    here row by row."""
+    out = tmp_path / "tb"
+    result = CliRunner().invoke(app, ["export", str(run_dir), "--format", "tensorboard", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    evals = read_csv(run_dir / "evals.csv", kinds=column_kinds().get("evals.csv"))
+    episodes = read_csv(run_dir / "episodes.csv")
+    tasks = sorted({(m, z, int(s)) for m, z, s in zip(evals["method"], evals["maze"], evals["seed"], strict=True)})
+    runs = sorted(p.parent for p in out.rglob("events.out.tfevents.*"))
+    assert runs == sorted(out / m / z / f"seed-{s}" for m, z, s in tasks)
+    assert f"wrote: {len(tasks)} TensorBoard runs" in result.output
+    for m, z, s in tasks:
+        got = scalars(out / m / z / f"seed-{s}")
+        mine = (evals["method"] == m) & (evals["maze"] == z) & (evals["seed"] == s)
+        points = evals["episode"][mine]
+        for tag in ("value", "success", "gap", "optimal", "stationary", "behaviour_value", "behaviour_success"):
+            assert [e.step for e in got[tag]] == points.tolist()
+            assert [e.value for e in got[tag]] == np.float32(evals[tag][mine]).tolist(), tag
+        ep = (episodes["method"] == m) & (episodes["maze"] == z) & (episodes["seed"] == s)
+        returns = dict(zip(episodes["episode"][ep].tolist(), episodes["return"][ep].tolist(), strict=True))
+        expected = []
+        for before, point in zip([0, *points[:-1].tolist()], points.tolist(), strict=True):
+            stretch = [returns[e] for e in range(before, point)]
+            if stretch:
+                expected.append((point, np.float32(sum(stretch) / len(stretch))))
+        assert [(e.step, np.float32(e.value)) for e in got["return"]] == pytest.approx(expected, rel=1e-6)
+
+
+def test_tensorboard_export_again_replaces_its_events_and_a_sweep_leads_with_the_point(tmp_path):
+    from conftest import ROOT
+
+    config = write(
+        tmp_path / "s.yaml",
+        f"mazes: [{ROOT}/mazes/tiny.txt]\nepisodes: 30\nseeds: 2\neval_every: 10\n"
+        "methods: {q-learning: {alpha: 0.5}}\nsweep: {params: {methods.q-learning.alpha: [0.2, 0.8]}}\n",
+    )
+    assert CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "out")]).exit_code == 0
+    (folder,) = list((tmp_path / "out").iterdir())
+    for _ in range(2):
+        result = CliRunner().invoke(app, ["export", str(folder), "--format", "tensorboard"])
+        assert result.exit_code == 0, result.output
+    runs = sorted(p.parent.relative_to(folder / "tensorboard") for p in folder.rglob("events.out.tfevents.*"))
+    assert [str(r) for r in runs] == [f"point-{p}/q-learning/tiny/seed-{s}" for p in (0, 1) for s in (0, 1)]
+    assert [e.step for e in scalars(folder / "tensorboard" / runs[0])["value"]] == [0, 10, 20, 30]
+    assert CliRunner().invoke(app, ["check", str(folder)]).exit_code == 0
+
+
+def test_without_tensorboardx_it_says_how_to_get_it(run_dir, monkeypatch):
+    monkeypatch.setitem(sys.modules, "tensorboardX", None)
+    result = CliRunner().invoke(app, ["export", str(run_dir), "--format", "tensorboard"])
+    assert result.exit_code == 2 and "pip install 'mwurl[tensorboard]'" in result.output
+
+
+def test_rows_out_of_order_are_grouped_as_rows_in_order(run_dir):
+    """An interrupted folder's rows need not be in plan order: each task's rows are found, in episode order."""
+    from mwurl_cli.export import _by_task
+
+    table = read_csv(run_dir / "episodes.csv")
+    shuffled = np.random.default_rng(0).permutation(len(table["episode"]))
+    mixed = {c: v[shuffled] for c, v in table.items()}
+    plain, found = _by_task(table), _by_task(mixed)
+    assert sorted(plain) == sorted(found) and len(plain) > 3
+    for task, rows in plain.items():
+        for c in table:
+            assert mixed[c][found[task]].tolist() == table[c][rows].tolist()
