@@ -70,9 +70,13 @@ def folder_of(out: Path) -> Path:
 @pytest.mark.slow
 @pytest.mark.parametrize("moment", [0.6, 1.7, 3.1])
 def test_ctrl_c_during_compiled_calls_with_one_job_stops_cleanly(tmp_path, moment):
-    """Defect 1: the signal arrives while a kernel runs; the run stops after that call, with one line."""
+    """Defect 1: the signal arrives while a kernel runs (`moment` seconds after the run's folder appears, however
+    long a loaded machine takes to start the command); the run stops after that call, with one line."""
     config = write(tmp_path / "compiled.yaml", COMPILED)
     proc = start("run", str(config), "--jobs", "1", out=tmp_path / "out")
+    wait_for(
+        lambda: (tmp_path / "out").is_dir() and any(not p.name.startswith(".") for p in (tmp_path / "out").iterdir())
+    )
     time.sleep(moment)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
