@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -89,26 +90,15 @@ def collect(runs: list[RunData]) -> Comparison:
 
 def seed_curves(entry: Entry, column: str = "return") -> np.ndarray:
     """Per-episode values (n_seeds, n_episodes) of one entry's finished seeds."""
-    ep = entry.run.episodes
-    mask = (ep["maze"] == entry.maze) & (ep["method"] == entry.method)
-    rows = []
-    for seed in entry.seeds:
-        sel = np.flatnonzero(mask & (ep["seed"] == seed))
-        rows.append(ep[column][sel[np.argsort(ep["episode"][sel], kind="stable")]])
-    return np.array(rows)
+    rows = entry.run.rows_of("episodes")
+    return np.array([entry.run.episodes[column][rows[(entry.method, entry.maze, seed)]] for seed in entry.seeds])
 
 
 def seed_evals(entry: Entry, column: str) -> tuple[np.ndarray, np.ndarray]:
     """Evaluation points (n_points,) and the exact `column` at each (n_seeds, n_points)."""
-    ev = entry.run.evals
-    mask = (ev["maze"] == entry.maze) & (ev["method"] == entry.method)
-    rows, points = [], None
-    for seed in entry.seeds:
-        sel = np.flatnonzero(mask & (ev["seed"] == seed))
-        sel = sel[np.argsort(ev["episode"][sel], kind="stable")]
-        points = ev["episode"][sel]
-        rows.append(ev[column][sel])
-    return points, np.array(rows)
+    ev, index = entry.run.evals, entry.run.rows_of("evals")
+    rows = [index[(entry.method, entry.maze, seed)] for seed in entry.seeds]
+    return ev["episode"][rows[-1]], np.array([ev[column][r] for r in rows])
 
 
 def final_returns(entry: Entry) -> np.ndarray:
@@ -287,9 +277,19 @@ def compare_runs(run_dirs: list[Path], out_dir: Path, fmt: str = "png", plots: b
     writes_into = [Path(d) for d in run_dirs if Path(d).resolve() == Path(out_dir).resolve()]
     with FolderLock(out_dir) if writes_into else nullcontext():
         for d in run_dirs:
-            runs.append(load_run(Path(d), column_kinds()))  # its values, each bad one named with its line
-            try:  # and every row accounted for
-                audit_folder(Path(d), values=False, runnable=False, locked_here=Path(d) in writes_into)
+            # Every row accounted for (the audit reads and hashes the files) while the values are parsed: the two
+            # share this machine's cores (file reads, hashing and polars' parser run outside the GIL). A bad value
+            # is named first, as when one came after the other.
+            with ThreadPoolExecutor(1) as pool:
+                audit = pool.submit(
+                    audit_folder, Path(d), values=False, runnable=False, locked_here=Path(d) in writes_into
+                )
+                try:
+                    runs.append(load_run(Path(d), column_kinds()))  # its values, each bad one named with its line
+                finally:
+                    audit.cancel()
+            try:
+                audit.result()
             except EarlierFolder as e:
                 notes.append(str(e))
             signals.check()  # between steps: a Ctrl-C stops the comparison here, never inside a callback

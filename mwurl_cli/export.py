@@ -26,7 +26,16 @@ import numpy as np
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.integrity import EarlierFolder, FolderLock
 from mwurl_cli.methods import column_kinds
-from mwurl_cli.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS_2, EVALS_CSV, KINDS, RunData, read_csv
+from mwurl_cli.results import (
+    EPISODE_COLUMNS,
+    EPISODES_CSV,
+    EVAL_COLUMNS_2,
+    EVALS_CSV,
+    KINDS,
+    RunData,
+    read_csv,
+    task_rows,
+)
 
 FORMATS = ("parquet", "tensorboard")
 #: evals.csv columns written as TensorBoard scalars (see the module).
@@ -117,31 +126,13 @@ def _started(manifest: dict) -> float:
 
 
 def _by_task(table: dict[str, np.ndarray]) -> dict[tuple[str, ...], np.ndarray]:
-    """Row indices of each task, in episode order: task = its run's path parts (see the module), in the order the
-    tasks first appear. A finished folder holds each task's rows in one block, in order (found by comparing
-    neighbours); other folders are sorted."""
-    if not len(table.get("episode", ())):
-        return {}
-    keys = [c for c in ("point", "method", "maze", "seed") if c in table]
+    """Each task's rows (see `results.task_rows`) by its run's path parts (see the module)."""
+    keys = tuple(c for c in ("point", "method", "maze", "seed") if c in table)
     names = {"point": "point-{}", "method": "{}", "maze": "{}", "seed": "seed-{}"}
-    name = [names[c] for c in keys]
-
-    def blocks(order: np.ndarray) -> tuple[list[np.ndarray], list[tuple[str, ...]]]:
-        changed = np.zeros(len(order) - 1, dtype=bool)
-        for c in keys:
-            column = table[c][order]
-            changed |= column[1:] != column[:-1]
-        groups = np.split(order, np.flatnonzero(changed) + 1)
-        return groups, [tuple(n.format(table[c][g[0]]) for n, c in zip(name, keys, strict=True)) for g in groups]
-
-    groups, tasks = blocks(np.arange(len(table["episode"])))
-    ordered = all(np.all(np.diff(table["episode"][g]) > 0) for g in groups)
-    if len(set(tasks)) != len(tasks) or not ordered:
-        codes = [np.unique(table[c], return_inverse=True)[1] for c in keys]
-        groups, tasks = blocks(np.lexsort([table["episode"], *reversed(codes)]))
-        first = np.argsort([g.min() for g in groups], kind="stable")
-        groups, tasks = [groups[i] for i in first], [tasks[i] for i in first]
-    return dict(zip(tasks, groups, strict=True))
+    return {
+        tuple(names[c].format(v) for c, v in zip(keys, key, strict=True)): rows
+        for key, rows in task_rows(table, keys).items()
+    }
 
 
 def _means_between(episodes: dict[str, np.ndarray], rows: np.ndarray | None, points: np.ndarray) -> np.ndarray:

@@ -379,30 +379,46 @@ def scan_file(
     return out
 
 
+#: block_scan reads a file in pieces of this many bytes (its memory is about twice this, whatever the file's size).
+SCAN_BYTES = 1 << 24
+
+
 def block_scan(
     path: Path, columns: list[str], order: list[TaskKey], limit: dict[TaskKey, int], digests: dict[TaskKey, Any]
 ) -> FileRows | None:
     """The fast way to the same answer as `scan_file` for a file whose rows are exactly those counted, task after
     task in plan order (a finished run's, after its final sort): each task's block of lines, found from the counts
-    alone, hashed as the writer hashed it and matched with the recorded SHA-256; about 1 s for 10 million rows.
-    None at the first thing that does not fit (a row more or fewer, another order, a hash): `scan_file` then reads
-    it line by line and names the line."""
-    data = path.read_bytes()
-    if not data.endswith(b"\n") or data[: data.find(b"\n")] != ",".join(columns).encode("utf-8"):
-        return None
-    newlines = np.flatnonzero(np.frombuffer(data, dtype=np.uint8) == 10)
-    if len(newlines) - 1 != sum(limit.values()):
-        return None
-    out, line, view = FileRows(list(columns)), 0, memoryview(data)
-    for key in order:
-        n = limit.get(key, 0)
-        if n:
-            h = hashlib.sha256(view[newlines[line] + 1 : newlines[line + n] + 1])
-            if h.hexdigest() != digests.get(key):
-                return None
-            out.counts[key], out.hashes[key] = n, h
-            line += n
-    return out
+    alone, hashed as the writer hashed it and matched with the recorded SHA-256; about 1 s for 10 million rows,
+    read in pieces of SCAN_BYTES. None at the first thing that does not fit (a row more or fewer, another order, a
+    hash): `scan_file` then reads it line by line and names the line."""
+    header = (",".join(columns) + "\n").encode("utf-8")
+    tasks = [(key, limit[key]) for key in order if limit.get(key, 0)]
+    out, at = FileRows(list(columns)), 0  # at: the task whose rows come next
+    with open(path, "rb") as f:
+        if f.read(len(header)) != header:
+            return None
+        h, left = (hashlib.sha256(), tasks[0][1]) if tasks else (None, 0)
+        while piece := f.read(SCAN_BYTES):
+            view, start = memoryview(piece), 0
+            newlines = np.flatnonzero(np.frombuffer(piece, dtype=np.uint8) == 10)
+            used = 0  # newlines of this piece taken by the tasks before
+            while start < len(piece):
+                if h is None:  # rows beyond the counted ones
+                    return None
+                if left > len(newlines) - used:  # the task goes on in the next piece
+                    h.update(view[start:])
+                    left -= len(newlines) - used
+                    break
+                end = int(newlines[used + left - 1]) + 1
+                h.update(view[start:end])
+                used, start = used + left, end
+                key = tasks[at][0]
+                if h.hexdigest() != digests.get(key):
+                    return None
+                out.counts[key], out.hashes[key] = limit[key], h
+                at += 1
+                h, left = (hashlib.sha256(), tasks[at][1]) if at < len(tasks) else (None, 0)
+    return out if h is None else None
 
 
 def _fields(line: str, k: int) -> tuple[list[str], int]:

@@ -55,11 +55,10 @@ def plot_learning_curves(curves: list[Any], colour: dict[str, str], *, window: i
     ax = _axes(ax)
     rng = np.random.Generator(np.random.PCG64(1))
     for c in curves:
-        smoothed = smooth(c.returns, window)
         # at most CURVE_POINTS points of the trailing mean (over window >= n/50 episodes): the same line to the eye,
         # and a band of millions of episodes no longer takes n_boot x episodes floats
-        shown = np.unique(np.linspace(0, smoothed.shape[1] - 1, CURVE_POINTS).round().astype(np.int64))
-        _band(ax, shown + 1, smoothed[:, shown], colour[c.label], c.label, rng)
+        shown = np.unique(np.linspace(0, c.returns.shape[1] - 1, CURVE_POINTS).round().astype(np.int64))
+        _band(ax, shown + 1, smooth(c.returns, window, shown), colour[c.label], c.label, rng)
     ax.set(xlabel="episode", ylabel=f"return (mean of last {window} episodes)", title="Return per episode")
     ax.grid(alpha=0.3)
     return ax

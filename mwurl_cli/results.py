@@ -8,7 +8,7 @@ import json
 import os
 import time
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -428,11 +428,55 @@ class RunData:
     episodes: dict[str, np.ndarray]
     evals: dict[str, np.ndarray]
     extras: Mapping[str, dict[str, np.ndarray]]
+    _rows: dict[str, dict[tuple, np.ndarray]] = field(default_factory=dict, repr=False, compare=False, kw_only=True)
 
     def maze_text(self, maze: str) -> str | None:
         """The maze grid as run (the copy kept in the folder), or None when the folder has none."""
         path = self.path / "mazes" / f"{maze}.txt"
         return path.read_text(encoding="utf-8") if path.is_file() else None
+
+    def rows_of(self, which: str) -> dict[tuple, np.ndarray]:
+        """`task_rows(self.episodes or self.evals, (method, maze, seed))`, once per table."""
+        if which not in self._rows:
+            self._rows[which] = task_rows(getattr(self, which), ("method", "maze", "seed"))
+        return self._rows[which]
+
+
+def _plain(value: Any) -> Any:
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def task_rows(table: dict[str, np.ndarray], keys: tuple[str, ...]) -> dict[tuple, np.ndarray]:
+    """The row indices of each task of a table read back (episodes.csv, evals.csv), in episode order, by the values
+    of its `keys` columns (as Python values); tasks in the order they first appear.
+
+    A folder mwurl wrote holds each task's rows in episode order, one after the other (a finished folder after its
+    final sort; the audit checks it), so each task is one block: the rows where the episode goes up by one and the
+    number keys (seed, point) stay. A block holding two tasks would end on another one than it starts with (a
+    task's rows in it are consecutive), so its text keys (method, maze) are compared at its ends alone: passes
+    over number columns, none over text. Tables in any other order (rows of tasks interleaved) are sorted first."""
+    n = len(table.get("episode", ()))
+    if not n:
+        return {}
+    episode = table["episode"]
+    changed = episode[1:] != episode[:-1] + 1
+    text = [c for c in keys if table[c].dtype == object]
+    for c in keys:
+        if c not in text:
+            changed |= table[c][1:] != table[c][:-1]
+    starts = np.concatenate([[0], np.flatnonzero(changed) + 1])
+    ends = np.concatenate([starts[1:], [n]]) - 1
+    tasks = [tuple(_plain(v) for v in row) for row in zip(*(table[c][starts] for c in keys), strict=True)]
+    same = all((table[c][starts] == table[c][ends]).all() for c in text)
+    if same and len(set(tasks)) == len(tasks):
+        return {task: np.arange(a, b + 1) for task, a, b in zip(tasks, starts, ends, strict=True)}
+    codes = [np.unique(table[c], return_inverse=True)[1] for c in keys]
+    order = np.lexsort([episode, *reversed(codes)])
+    cut = np.zeros(n - 1, dtype=bool)
+    for c in codes:
+        cut |= c[order][1:] != c[order][:-1]
+    groups = sorted(np.split(order, np.flatnonzero(cut) + 1), key=lambda g: g.min())
+    return {tuple(_plain(table[c][g[0]]) for c in keys): g for g in groups}
 
 
 def load_run(run_dir: Path, kinds: Mapping[str, Mapping[str, str]] | None = None) -> RunData:

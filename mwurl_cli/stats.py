@@ -105,10 +105,12 @@ def final_window(episodes: int) -> int:
     return max(1, episodes // 10)
 
 
-def smooth(y: np.ndarray, window: int) -> np.ndarray:
-    """Trailing moving average over `window` points along the last axis (shorter at the start)."""
+def smooth(y: np.ndarray, window: int, at: np.ndarray | None = None) -> np.ndarray:
+    """Trailing moving average over `window` points along the last axis (shorter at the start); at the indices
+    `at` alone where given (the same numbers, without the work for the others)."""
     c = np.cumsum(np.asarray(y, dtype=float), axis=-1)
-    out = c.copy()
-    out[..., window:] = c[..., window:] - c[..., :-window]
-    counts = np.minimum(np.arange(1, y.shape[-1] + 1), window)
-    return out / counts
+    at = np.arange(c.shape[-1]) if at is None else np.asarray(at)
+    out = c[..., at].copy()
+    late = at >= window
+    out[..., late] -= c[..., at[late] - window]
+    return out / np.minimum(at + 1, window)

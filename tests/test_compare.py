@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import ROOT, write
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from matplotlib.figure import Figure
 from typer.testing import CliRunner
 
@@ -235,3 +237,37 @@ def test_compare_after_run_rewrites_nothing_not_even_the_summary(tmp_path):
     assert "summary.csv" in before
     assert CliRunner().invoke(app, ["compare", str(run_dir)]).exit_code == 0
     assert {p.name: p.read_bytes() for p in run_dir.glob("*.csv")} == before
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.data())
+def test_task_rows_finds_each_tasks_rows_however_the_tasks_interleave(data):
+    """Each task's rows in episode order, its own rows in order but cut into pieces interleaved with other tasks'
+    at random (as workers and resumes write them), or in one block each (a finished folder): the same groups as
+    picking every task's rows one by one."""
+    from mwurl_cli.results import task_rows
+
+    n_tasks = data.draw(st.integers(1, 5))
+    tasks = [(m, z, s) for m in ("q", "ac") for z in ("a", "b") for s in (0, 1)][:n_tasks]
+    starts = data.draw(st.lists(st.integers(0, 3), min_size=n_tasks, max_size=n_tasks))
+    lengths = data.draw(st.lists(st.integers(1, 6), min_size=n_tasks, max_size=n_tasks))
+    pieces = []
+    for i, (first, length) in enumerate(zip(starts, lengths, strict=True)):
+        cuts = sorted(data.draw(st.sets(st.integers(1, length - 1), max_size=3)) if length > 1 else [])
+        bounds = [first, *(first + c for c in cuts), first + length]
+        pieces.append([(i, range(a, b)) for a, b in zip(bounds, bounds[1:], strict=False)])
+    order = []
+    while any(pieces):  # each task's pieces in order, tasks taking turns at random
+        i = data.draw(st.sampled_from([k for k, p in enumerate(pieces) if p]))
+        order.append(pieces[i].pop(0))
+    rows = [(i, e) for i, episodes in order for e in episodes]
+    table = {
+        "method": np.array([tasks[i][0] for i, _ in rows], dtype=object),
+        "maze": np.array([tasks[i][1] for i, _ in rows], dtype=object),
+        "seed": np.array([tasks[i][2] for i, _ in rows], dtype=np.int64),
+        "episode": np.array([e for _, e in rows], dtype=np.int64),
+    }
+    got = task_rows(table, ("method", "maze", "seed"))
+    expected = {tasks[i]: [r for r, (j, _) in enumerate(rows) if j == i] for i in range(n_tasks)}
+    assert {k: v.tolist() for k, v in got.items()} == expected
+    assert list(got) == sorted(expected, key=lambda k: expected[k][0])

@@ -569,3 +569,34 @@ def test_no_edit_of_a_complete_folder_compares_to_other_numbers(made, tmp_path_f
 
 def test_signal_module_is_left_as_found():
     assert signal.getsignal(signal.SIGINT) is SIGINT_AT_IMPORT and signal.getsignal(signal.SIGTERM) is SIGTERM_AT_IMPORT
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(piece=st.integers(min_value=1, max_value=5000), cut=st.integers(min_value=0, max_value=10**6))
+def test_the_block_scan_finds_each_tasks_rows_whatever_the_pieces_it_reads(made, monkeypatch, piece, cut):
+    """A finished folder's files read in pieces of any size (the default SCAN_BYTES is every finished folder's
+    check) give each task's count and hash as the manifest records them; a file cut anywhere, or one with a byte
+    changed, does not pass (the line-by-line scan then names the line)."""
+    from mwurl_cli import integrity
+    from mwurl_cli.plan import load_run_config, task_key
+    from mwurl_cli.results import read_manifest
+
+    whole = made[1]
+    manifest, config = read_manifest(whole), load_run_config(whole)
+    order = [task_key(t) for t in plan_tasks(config)]
+    labels = {task_key(t): t.label for t in plan_tasks(config)}
+    monkeypatch.setattr(integrity, "SCAN_BYTES", piece)
+    for name, columns in manifest["files"].items():
+        limit = {k: manifest["tasks"][labels[k]]["rows"].get(name, 0) for k in order}
+        digests = {k: manifest["tasks"][labels[k]]["sha256"].get(name) for k in order}
+        path = whole / name
+        rows = integrity.block_scan(path, columns, order, limit, digests)
+        assert rows is not None and rows.counts == {k: n for k, n in limit.items() if n}
+        assert {k: h.hexdigest() for k, h in rows.hashes.items()} == {k: digests[k] for k in rows.counts}
+        data = path.read_bytes()
+        at = len(data) - 1 - cut % (len(data) - len(",".join(columns)) - 2)  # a byte of a row
+        for damaged in (data[:at], data[:at] + bytes([data[at] ^ 1]) + data[at + 1 :]):
+            other = Path(str(path) + ".damaged")
+            other.write_bytes(damaged)
+            assert integrity.block_scan(other, columns, order, limit, digests) is None
+            other.unlink()

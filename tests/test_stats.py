@@ -58,3 +58,17 @@ def test_properties(x, y):
     assert math.isclose(probability_of_improvement(x, y) + probability_of_improvement(y, x), 1.0)
     _, p = mann_whitney(x, y)
     assert 0.0 <= p <= 1.0
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.lists(st.floats(-1e6, 1e6), min_size=1, max_size=60),
+    st.integers(1, 70),
+    st.lists(st.integers(0, 59), max_size=10),
+)
+def test_smoothing_at_some_points_is_the_whole_curve_there_bit_for_bit(y, window, picked):
+    y = np.array(y)
+    at = np.unique([i for i in picked if i < len(y)]).astype(np.int64)
+    assert smooth(y, window, at).tobytes() == smooth(y, window)[at].tobytes()
+    naive = [np.mean(y[max(0, i - window + 1) : i + 1]) for i in range(len(y))]
+    np.testing.assert_allclose(smooth(y, window), naive, rtol=1e-9, atol=1e-3)
