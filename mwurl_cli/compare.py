@@ -68,11 +68,9 @@ def collect(runs: list[RunData]) -> Comparison:
             label = method if all(e.label != method for e in entries) else f"{method} [{run.path.name}]"
             entry = Entry(label, method, maze, run)
             total = int(run.config.get("episodes", 0))
-            mask = (run.episodes["maze"] == maze) & (run.episodes["method"] == method)
-            for seed in sorted(
-                set(run.evals["seed"][(run.evals["maze"] == maze) & (run.evals["method"] == method)].tolist())
-            ):
-                done = int(np.count_nonzero(mask & (run.episodes["seed"] == seed)))
+            episodes = run.rows_of("episodes")
+            for seed in sorted({s for m, z, s in run.rows_of("evals") if (m, z) == (method, maze)}):
+                done = _count(episodes.get((method, maze, seed), ()))
                 if done < total:
                     notes.append(
                         f"left out seed {seed} of {method} on {maze} from {run.path}: {done} of {total} episodes "
@@ -86,6 +84,10 @@ def collect(runs: list[RunData]) -> Comparison:
         if len(entries) == 1 and not getattr(entries[0].run, "tuning", False):  # a sweep's point is alone
             notes.append(f"{maze}: only {entries[0].label} ran on it, so there is nothing to compare it with")
     return Comparison({m: e for m, e in mazes.items() if e}, notes)
+
+
+def _count(rows: np.ndarray | slice | tuple) -> int:
+    return rows.stop - rows.start if isinstance(rows, slice) else len(rows)
 
 
 def seed_curves(entry: Entry, column: str = "return") -> np.ndarray:

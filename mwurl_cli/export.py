@@ -126,11 +126,12 @@ def _started(manifest: dict) -> float:
 
 
 def _by_task(table: dict[str, np.ndarray]) -> dict[tuple[str, ...], np.ndarray]:
-    """Each task's rows (see `results.task_rows`) by its run's path parts (see the module)."""
+    """Each task's row indices (see `results.task_rows`) by its run's path parts (see the module)."""
     keys = tuple(c for c in ("point", "method", "maze", "seed") if c in table)
     names = {"point": "point-{}", "method": "{}", "maze": "{}", "seed": "seed-{}"}
+    index = np.arange(len(table.get("episode", ())))
     return {
-        tuple(names[c].format(v) for c, v in zip(keys, key, strict=True)): rows
+        tuple(names[c].format(v) for c, v in zip(keys, key, strict=True)): index[rows]
         for key, rows in task_rows(table, keys).items()
     }
 

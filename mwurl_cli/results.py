@@ -329,7 +329,7 @@ def _read_columnar(path: Path, header: list[str], kinds: list[str]) -> dict[str,
             continue
         if kind != "optional" and column.null_count():
             return None
-        values = column.to_numpy()
+        values = column.rechunk().to_numpy()  # one piece first: several are copied piece by piece, 5x slower
         if kind == "float" and not np.isfinite(values).all():
             return None
         data[name] = values.astype(np.int64 if kind == "int" else np.float64, copy=False)
@@ -435,7 +435,7 @@ class RunData:
         path = self.path / "mazes" / f"{maze}.txt"
         return path.read_text(encoding="utf-8") if path.is_file() else None
 
-    def rows_of(self, which: str) -> dict[tuple, np.ndarray]:
+    def rows_of(self, which: str) -> dict[tuple, np.ndarray | slice]:
         """`task_rows(self.episodes or self.evals, (method, maze, seed))`, once per table."""
         if which not in self._rows:
             self._rows[which] = task_rows(getattr(self, which), ("method", "maze", "seed"))
@@ -446,9 +446,10 @@ def _plain(value: Any) -> Any:
     return value.item() if isinstance(value, np.generic) else value
 
 
-def task_rows(table: dict[str, np.ndarray], keys: tuple[str, ...]) -> dict[tuple, np.ndarray]:
-    """The row indices of each task of a table read back (episodes.csv, evals.csv), in episode order, by the values
-    of its `keys` columns (as Python values); tasks in the order they first appear.
+def task_rows(table: dict[str, np.ndarray], keys: tuple[str, ...]) -> dict[tuple, np.ndarray | slice]:
+    """The rows of each task of a table read back (episodes.csv, evals.csv), in episode order, by the values of its
+    `keys` columns (as Python values); tasks in the order they first appear. Rows are a slice where they are one
+    block (`column[rows]` is then a view, not a copy), else an array of indices.
 
     A folder mwurl wrote holds each task's rows in episode order, one after the other (a finished folder after its
     final sort; the audit checks it), so each task is one block: the rows where the episode goes up by one and the
@@ -469,7 +470,7 @@ def task_rows(table: dict[str, np.ndarray], keys: tuple[str, ...]) -> dict[tuple
     tasks = [tuple(_plain(v) for v in row) for row in zip(*(table[c][starts] for c in keys), strict=True)]
     same = all((table[c][starts] == table[c][ends]).all() for c in text)
     if same and len(set(tasks)) == len(tasks):
-        return {task: np.arange(a, b + 1) for task, a, b in zip(tasks, starts, ends, strict=True)}
+        return {task: slice(int(a), int(b) + 1) for task, a, b in zip(tasks, starts, ends, strict=True)}
     codes = [np.unique(table[c], return_inverse=True)[1] for c in keys]
     order = np.lexsort([episode, *reversed(codes)])
     cut = np.zeros(n - 1, dtype=bool)

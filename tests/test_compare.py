@@ -269,5 +269,6 @@ def test_task_rows_finds_each_tasks_rows_however_the_tasks_interleave(data):
     }
     got = task_rows(table, ("method", "maze", "seed"))
     expected = {tasks[i]: [r for r, (j, _) in enumerate(rows) if j == i] for i in range(n_tasks)}
-    assert {k: v.tolist() for k, v in got.items()} == expected
+    index = np.arange(len(rows))
+    assert {k: index[v].tolist() for k, v in got.items()} == expected
     assert list(got) == sorted(expected, key=lambda k: expected[k][0])
