@@ -161,6 +161,9 @@ def main() -> None:
             config.write_text(config_text(case, folder))
             mdp = model(case, folder)
             wall, steps = run_wall(config, folder / "out", None, args.repeats)
+            one = folder / f"{name}-one.yaml"
+            one.write_text(config_text({**case, "episodes": 1, "eval_every": 1}, folder))
+            start_up, _ = run_wall(one, folder / "out", None, args.repeats)
             kernel, native = kernel_rate(mdp, case), c_rate(mdp, case, folder)
             line = (
                 f"{name}: mwurl run {wall:.2f} s, {steps / wall / 1e6:.2f} M steps/s end to end; kernel alone "
@@ -168,6 +171,12 @@ def main() -> None:
             )
             if native:
                 line += f"; C -O2 {native / 1e6:.2f} M steps/s (end to end {steps / wall / native:.2f}x of it)"
+            rest = steps / max(wall - start_up, 1e-9)
+            line += (
+                f"; a one-episode run (start-up, imports, numba's first call, the folder) {start_up:.2f} s, "
+                f"the rest {rest / 1e6:.2f} M steps/s ({rest / kernel:.2f}x the kernel"
+                + (f", {rest / native:.2f}x C)" if native else ")")
+            )
             if args.baseline:
                 before, _ = run_wall(config, folder / "out", args.baseline.resolve(), args.repeats)
                 line += f"; baseline {before:.2f} s ({before / wall:.2f}x slower)"

@@ -49,8 +49,8 @@ def _tasks(config: Config, point: int | None) -> list[Task]:
 
 
 def config_of(config: Config, task: Task) -> Config:
-    """The config a task runs under: its point's in a sweep."""
-    return config if task.point is None else config.points[task.point].config
+    """The config a task runs under: its point's in a sweep (the sweep's config, or already the point's)."""
+    return config if task.point is None or not config.points else config.points[task.point].config
 
 
 def keyed(task: Task, columns: tuple[str, ...]) -> tuple[str, ...]:

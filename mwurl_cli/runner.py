@@ -36,7 +36,7 @@ from mwurl_cli.integrity import (
 )
 from mwurl_cli.mdp import TabularMDP
 from mwurl_cli.methods import column_kinds
-from mwurl_cli.plan import Task, check_config, eval_points, load_run_config, plan_tasks, task_key
+from mwurl_cli.plan import Task, check_config, config_of, eval_points, load_run_config, plan_tasks, task_key
 from mwurl_cli.results import (
     CHECKPOINTS,
     EPISODES_CSV,
@@ -238,7 +238,7 @@ def _execute(
     tasks = list(starts)
     with signals.on_urgent(stop_now):
         try:
-            jobs_ = [(config, t, starts[t]) for t in tasks]
+            jobs_ = [(config_of(config, t), t, starts[t]) for t in tasks]  # a sweep's point's config alone
             executor(jobs, len(tasks), rater, cluster).run(jobs_, lambda i, event: writer.handle(tasks[i], event))
             config = _test_runs(config, writer, starts, jobs, rater, cluster)
             writer.close()
@@ -305,7 +305,7 @@ def _test_runs(
     for t in tasks:
         writer.counts[t.label], writer.hashes[t.label] = {}, {}
     where = executor(jobs, len(tasks), rater, cluster)
-    where.run([(tests, t, None) for t in tasks], lambda i, e: writer.handle(tasks[i], e))
+    where.run([(config_of(tests, t), t, None) for t in tasks], lambda i, e: writer.handle(tasks[i], e))
     return tests
 
 
