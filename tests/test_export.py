@@ -160,7 +160,8 @@ def test_tensorboard_has_a_run_per_task_with_the_evaluation_points_as_scalars(ru
             stretch = [returns[e] for e in range(before, point)]
             if stretch:
                 expected.append((point, np.float32(sum(stretch) / len(stretch))))
-        assert [(e.step, np.float32(e.value)) for e in got["return"]] == pytest.approx(expected, rel=1e-6)
+        assert [e.step for e in got["return"]] == [step for step, _ in expected]
+        np.testing.assert_allclose([e.value for e in got["return"]], [v for _, v in expected], rtol=1e-6)
 
 
 def test_tensorboard_export_again_replaces_its_events_and_a_sweep_leads_with_the_point(tmp_path):
