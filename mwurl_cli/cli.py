@@ -34,7 +34,7 @@ ClusterOption = Annotated[
     typer.Option(
         "--cluster",
         metavar="ADDRESS",
-        help="Run the tasks on a Dask cluster (pip install 'mwurl[dask]'): tcp://host:port, a scheduler file "
+        help="Run the tasks on a Dask cluster (pip install 'mwurl\\[dask]'): tcp://host:port, a scheduler file "
         "(scheduler.json) or local:N (N local worker processes); never changes a result.",
     ),
 ]
@@ -391,14 +391,16 @@ def export(
         str,
         typer.Option(
             "--format",
-            help="parquet (pip install 'mwurl[parquet]') or tensorboard (pip install 'mwurl[tensorboard]').",
+            help="parquet (pip install 'mwurl\\[parquet]') or tensorboard (pip install 'mwurl\\[tensorboard]').",
         ),
     ] = "parquet",
     out: Annotated[Path | None, typer.Option(help="Where the files go (default FOLDER/FORMAT).")] = None,
 ) -> None:
-    """Write FOLDER for other tools: parquet, every CSV as a Parquet file typed as mwurl reads it (polars, pandas,
-    DuckDB); tensorboard, one TensorBoard run per task with its evaluation points as scalars (tensorboard --logdir
-    OUT). The folder is checked first, as mwurl compare checks it; no row changes."""
+    """Write FOLDER for other tools: every CSV as Parquet, or TensorBoard scalars.
+
+    parquet: every CSV as a Parquet file typed as mwurl reads it (polars, pandas, DuckDB). tensorboard: one
+    TensorBoard run per task with its evaluation points as scalars (tensorboard --logdir OUT). The folder is checked
+    first, as mwurl compare checks it; no row changes."""
     from mwurl_cli.export import export_folder
 
     written, notes = export_folder(folder, out, format)

@@ -123,12 +123,14 @@ class Cluster:
 
     def run(self, jobs: list[Any], handle: Any) -> None:
         client, local = connect(self.address)
-        units = _Units(client, jobs, handle, self.address)
+        units = None
         try:
             check_versions(client, self.address)
+            units = _Units(client, jobs, handle, self.address)
             units.run()
         except BaseException:
-            client.cancel(list(units.out))
+            if units is not None:
+                client.cancel(list(units.out))
             raise
         finally:
             client.close()
@@ -209,8 +211,8 @@ class _Units:
                 config, task, _ = self.jobs[i]
                 self.jobs[i] = (config, task, (paused.episodes, paused.state))
                 self.carried[i] = _added(self.carried.get(i, {}), paused.timing)
-        paused = unit[len(results) - 1 : len(results)] if results and results[-1][1] is not None else []
-        self.queue.extendleft(reversed(paused + unit[len(results) :]))  # at the front, in plan order
+        again = unit[len(results) - 1 : len(results)] if results and results[-1][1] is not None else []
+        self.queue.extendleft(reversed(again + unit[len(results) :]))  # at the front, in plan order
 
 
 def _kind(job: Any) -> tuple[str, Any]:

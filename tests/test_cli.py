@@ -30,6 +30,13 @@ def assert_user_error(result, *words: str) -> None:
         assert w in lines[0], lines[0]
 
 
+def test_help_names_the_extras_with_their_brackets():
+    """Help text is rich markup: an extra's name in brackets must be escaped to be shown."""
+    assert "'mwurl[dask]'" in mwurl("run", "--help").output
+    shown = mwurl("export", "--help").output
+    assert "'mwurl[parquet]'" in shown and "'mwurl[tensorboard]'" in shown
+
+
 def test_version_and_help():
     assert mwurl("--version").output.strip() == f"mwurl {__version__}"
     out = mwurl("run", "--help").output
