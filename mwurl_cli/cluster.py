@@ -29,6 +29,7 @@ import logging
 import time
 import uuid
 from collections import deque
+from concurrent.futures import CancelledError
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -161,8 +162,14 @@ class _Units:
                 done, _ = wait(list(self.out), timeout=0.5, return_when="FIRST_COMPLETED")
             except TimeoutError:
                 continue
+            except CancelledError as e:  # mwurl cancels only when it stops: the scheduler dropped them
+                raise self.lost(e) from None
             for future in done:
                 self.finished(future)
+
+    def lost(self, e: BaseException) -> ClusterLost:
+        """A lost connection (OSError, TimeoutError) or tasks the scheduler cancelled when it lost this client."""
+        return ClusterLost(f"--cluster {self.address}: the cluster was lost ({type(e).__name__})")
 
     def submit(self) -> None:
         if time.monotonic() - self.asked > 2:  # workers come and go (an adaptive cluster)
@@ -193,13 +200,20 @@ class _Units:
         return max(1, min(int(GROUP_SECONDS / max(seconds / count, 1e-6)), share))
 
     def finished(self, future: Any) -> None:
+        from distributed import KilledWorker
+
         from mwurl_cli.task_loop import Done
 
         unit = self.out.pop(future)
         try:
             results = future.result()
-        except (OSError, TimeoutError) as e:
-            raise ClusterLost(f"--cluster {self.address}: the cluster was lost ({type(e).__name__})") from None
+        except (OSError, TimeoutError, CancelledError) as e:
+            raise self.lost(e) from None
+        except KilledWorker:
+            raise ClusterLost(
+                f"--cluster {self.address}: the workers running {self.jobs[unit[0]][1].label} died {RETRIES + 1} "
+                "times (out of memory, or killed)"
+            ) from None
         for i, (events, paused, seconds) in zip(unit, results, strict=False):
             for event in events:
                 if isinstance(event, Done) and i in self.carried:

@@ -318,3 +318,29 @@ def test_a_long_task_sends_its_rows_and_checkpoints_while_it_runs(tmp_path):
     resumed = mwurl("resume", folder, "--cluster", "local:2")
     assert resumed.exit_code == 0, resumed.output
     assert files(folder) == files(here(config, tmp_path / "here"))
+
+
+def test_a_unit_whose_workers_keep_dying_or_that_the_scheduler_cancelled_stops_the_run_in_one_line():
+    """After its retries a unit's KilledWorker, and futures the scheduler cancelled when it lost this client, are
+    the cluster lost (one line; the runner keeps the folder resumable), not a traceback."""
+    from concurrent.futures import CancelledError
+
+    from distributed import KilledWorker
+
+    config = quickstart(5)
+    task = plan_tasks(config)[0]
+
+    class Failed:
+        def __init__(self, error):
+            self.error = error
+
+        def result(self):
+            raise self.error
+
+    for error, words in [(KilledWorker("k", "w", cluster.RETRIES), f"died {cluster.RETRIES + 1} times"), (CancelledError(), "lost")]:
+        units = cluster._Units(None, [(config, task, None)], lambda i, e: None, "tcp://x:1")
+        future = Failed(error)
+        units.out[future] = [0]
+        with pytest.raises(cluster.ClusterLost) as e:
+            units.finished(future)
+        assert words in str(e.value) and "\n" not in str(e.value)
