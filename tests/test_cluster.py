@@ -337,7 +337,10 @@ def test_a_unit_whose_workers_keep_dying_or_that_the_scheduler_cancelled_stops_t
         def result(self):
             raise self.error
 
-    for error, words in [(KilledWorker("k", "w", cluster.RETRIES), f"died {cluster.RETRIES + 1} times"), (CancelledError(), "lost")]:
+    for error, words in [
+        (KilledWorker("k", "w", cluster.RETRIES), f"died {cluster.RETRIES + 1} times"),
+        (CancelledError(), "lost"),
+    ]:
         units = cluster._Units(None, [(config, task, None)], lambda i, e: None, "tcp://x:1")
         future = Failed(error)
         units.out[future] = [0]
