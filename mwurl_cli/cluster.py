@@ -95,19 +95,21 @@ class _Kept:
     supersedes the one before); a checkpoint after `deadline` pauses the job there (`_Pause`)."""
 
     def __init__(self, deadline: float):
-        self.events: list[Any] = []
-        self.last: int | None = None
-        self.deadline = deadline
-
-    def __call__(self, event: Any) -> None:
         from mwurl_cli.task_loop import Checkpoint
 
-        if isinstance(event, Checkpoint):
-            if self.last is not None:
-                self.events[self.last] = None
-            self.last = len(self.events)
+        self.events: list[Any] = []
+        self.last: int | None = None
+        self.deadline, self.checkpoint = deadline, Checkpoint
+
+    def __call__(self, event: Any) -> None:
+        if not isinstance(event, self.checkpoint):
+            self.events.append(event)
+            return
+        if self.last is not None:
+            self.events[self.last] = None
+        self.last = len(self.events)
         self.events.append(event)
-        if self.last == len(self.events) - 1 and time.perf_counter() > self.deadline:
+        if time.perf_counter() > self.deadline:
             raise _Pause
 
     def sent(self, ended: bool = False) -> list[Any]:

@@ -282,14 +282,11 @@ def compare_runs(run_dirs: list[Path], out_dir: Path, fmt: str = "png", plots: b
             # Every row accounted for (the audit reads and hashes the files) while the values are parsed: the two
             # share this machine's cores (file reads, hashing and polars' parser run outside the GIL). A bad value
             # is named first, as when one came after the other.
-            with ThreadPoolExecutor(1) as pool:
+            with ThreadPoolExecutor(1) as pool:  # leaving it waits for the audit, whatever load_run raised
                 audit = pool.submit(
                     audit_folder, Path(d), values=False, runnable=False, locked_here=Path(d) in writes_into
                 )
-                try:
-                    runs.append(load_run(Path(d), column_kinds()))  # its values, each bad one named with its line
-                finally:
-                    audit.cancel()
+                runs.append(load_run(Path(d), column_kinds()))  # its values, each bad one named with its line
             try:
                 audit.result()
             except EarlierFolder as e:

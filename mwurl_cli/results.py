@@ -428,7 +428,9 @@ class RunData:
     episodes: dict[str, np.ndarray]
     evals: dict[str, np.ndarray]
     extras: Mapping[str, dict[str, np.ndarray]]
-    _rows: dict[str, dict[tuple, np.ndarray]] = field(default_factory=dict, repr=False, compare=False, kw_only=True)
+    _rows: dict[str, dict[tuple, np.ndarray | slice]] = field(
+        default_factory=dict, repr=False, compare=False, kw_only=True
+    )
 
     def maze_text(self, maze: str) -> str | None:
         """The maze grid as run (the copy kept in the folder), or None when the folder has none."""
