@@ -120,25 +120,36 @@ class _Kept:
 
 @dataclass
 class Cluster:
-    """The executor of `--cluster ADDRESS` (see the module)."""
+    """The executor of `--cluster ADDRESS` (see the module): connected at its first `run`, and to the same cluster
+    for the next (a sweep's test stage) until `close`."""
 
     address: str
+    client: Any = None
+    local: Any = None  # the LocalCluster of local:N
 
     def run(self, jobs: list[Any], handle: Any) -> None:
-        client, local = connect(self.address)
+        if self.client is None:
+            self.client, self.local = connect(self.address)
+            try:
+                check_versions(self.client, self.address)
+            except BaseException:
+                self.close()
+                raise
         units = None
         try:
-            check_versions(client, self.address)
-            units = _Units(client, jobs, handle, self.address)
+            units = _Units(self.client, jobs, handle, self.address)
             units.run()
         except BaseException:
             if units is not None:
-                client.cancel(list(units.out))
+                self.client.cancel(list(units.out))
             raise
-        finally:
+
+    def close(self) -> None:
+        client, local, self.client, self.local = self.client, self.local, None, None
+        if client is not None:
             client.close()
-            if local is not None:
-                local.close()
+        if local is not None:
+            local.close()
 
 
 class _Units:

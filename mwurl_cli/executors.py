@@ -26,12 +26,18 @@ Handle = Callable[[int, Event], None]
 class Executor(Protocol):
     def run(self, jobs: list[Job], handle: Handle) -> None: ...
 
+    def close(self) -> None:
+        """Let go of what runs outlast (a cluster's connection); local executors hold nothing between runs."""
+
 
 @dataclass
 class Here:
     """Every job in this process, in order; `rater` rates the tasks a person rates."""
 
     rater: Rater | None = None
+
+    def close(self) -> None:
+        pass
 
     def run(self, jobs: list[Job], handle: Handle) -> None:
         for i, (config, task, start) in enumerate(jobs):
@@ -49,6 +55,9 @@ class Processes:
     """Jobs in `workers` spawned processes, each job whole in one of them."""
 
     workers: int
+
+    def close(self) -> None:
+        pass
 
     def run(self, jobs: list[Job], handle: Handle) -> None:
         run_pool(_work, jobs, self.workers, handle)

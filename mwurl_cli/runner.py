@@ -20,7 +20,7 @@ from mwurl_cli import __version__, signals
 from mwurl_cli.cluster import ClusterLost
 from mwurl_cli.config import Config, config_to_dict
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.executors import executor
+from mwurl_cli.executors import Executor, executor
 from mwurl_cli.feedback import SessionPaused
 from mwurl_cli.gym_import import check_environments, environments_of, write_maps
 from mwurl_cli.integrity import (
@@ -239,8 +239,12 @@ def _execute(
     with signals.on_urgent(stop_now):
         try:
             jobs_ = [(config_of(config, t), t, starts[t]) for t in tasks]  # a sweep's point's config alone
-            executor(jobs, len(tasks), rater, cluster).run(jobs_, lambda i, event: writer.handle(tasks[i], event))
-            config = _test_runs(config, writer, starts, jobs, rater, cluster)
+            where = executor(jobs, len(tasks), rater, cluster)
+            try:
+                where.run(jobs_, lambda i, event: writer.handle(tasks[i], event))
+                config = _test_runs(config, writer, starts, jobs, rater, where if cluster else None)
+            finally:
+                where.close()
             writer.close()
             data = _complete(config, writer, starts, started)
         except (KeyboardInterrupt, signals.Stop, SessionPaused) as e:
@@ -293,10 +297,11 @@ def _test_runs(
     starts: dict[Task, Any],
     jobs: int | None,
     rater: Rater | None,
-    cluster: str | None,
+    cluster: Executor | None,
 ) -> Config:
-    """After a sweep's tuning: select each method's best point and run it on the test seeds; the config with the
-    test points (the config itself where there is nothing to select, or it was selected before)."""
+    """After a sweep's tuning: select each method's best point and run it on the test seeds (on the tuning's
+    `cluster`, where it ran on one); the config with the test points (the config itself where there is nothing to
+    select, or it was selected before)."""
     tests = _select_points(config, writer)
     if tests is None:
         return config
@@ -304,7 +309,7 @@ def _test_runs(
     starts.update({t: None for t in tasks})
     for t in tasks:
         writer.counts[t.label], writer.hashes[t.label] = {}, {}
-    where = executor(jobs, len(tasks), rater, cluster)
+    where = cluster or executor(jobs, len(tasks), rater)
     where.run([(config_of(tests, t), t, None) for t in tasks], lambda i, e: writer.handle(tasks[i], e))
     return tests
 

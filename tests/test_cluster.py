@@ -95,10 +95,15 @@ def scheduler(tmp_path_factory):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("text", [EVERY, SWEEP], ids=["every-method", "sweep"])
-def test_a_local_cluster_writes_the_rows_of_jobs_1(tmp_path, text):
+def test_a_local_cluster_writes_the_rows_of_jobs_1(tmp_path, text, monkeypatch):
+    """... and a sweep's test stage runs on the cluster its tuning ran on: one connection, one LocalCluster."""
+    connected = []
+    real = cluster.connect
+    monkeypatch.setattr(cluster, "connect", lambda address: connected.append(address) or real(address))
     config = write(tmp_path / "c.yaml", text.format(root=ROOT, episodes=60))
     ran = mwurl("run", config, "--out", tmp_path / "dask", "--cluster", "local:2")
     assert ran.exit_code == 0, ran.output
+    assert connected == ["local:2"]
     assert files(only(tmp_path / "dask")) == files(here(config, tmp_path / "here"))
 
 
