@@ -235,16 +235,9 @@ def _execute(
         if urgent:
             urgent(run_dir, signum)
 
-    tasks = list(starts)
     with signals.on_urgent(stop_now):
         try:
-            jobs_ = [(config_of(config, t), t, starts[t]) for t in tasks]  # a sweep's point's config alone
-            where = executor(jobs, len(tasks), rater, cluster)
-            try:
-                where.run(jobs_, lambda i, event: writer.handle(tasks[i], event))
-                config = _test_runs(config, writer, starts, jobs, rater, where if cluster else None)
-            finally:
-                where.close()
+            config = _stages(config, writer, starts, jobs, rater, cluster)
             writer.close()
             data = _complete(config, writer, starts, started)
         except (KeyboardInterrupt, signals.Stop, SessionPaused) as e:
@@ -274,6 +267,25 @@ def _execute(
             _finish(manifest, run_dir, "failed", started)
             raise
     return RunResult(run_dir, manifest["tasks"], data)
+
+
+def _stages(
+    config: Config,
+    writer: FolderWriter,
+    starts: dict[Task, tuple[int, bytes] | None],
+    jobs: int | None,
+    rater: Rater | None,
+    cluster: str | None,
+) -> Config:
+    """The tasks, each sent with its sweep point's config alone, then a sweep's test stage (on the same cluster);
+    the config with its test points."""
+    tasks = list(starts)
+    where = executor(jobs, len(tasks), rater, cluster)
+    try:
+        where.run([(config_of(config, t), t, starts[t]) for t in tasks], lambda i, e: writer.handle(tasks[i], e))
+        return _test_runs(config, writer, starts, jobs, rater, where if cluster else None)
+    finally:
+        where.close()
 
 
 def _complete(config: Config, writer: FolderWriter, starts: dict[Task, Any], started: float) -> RunData | None:
