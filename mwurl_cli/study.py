@@ -99,7 +99,10 @@ def _only(table: dict[str, np.ndarray], point: int, rename: dict[str, str]) -> d
         mask = points == point
         out = {k: v[mask] for k, v in table.items() if k != "point"}
     if rename and "maze" in out:
-        out["maze"] = np.array([rename.get(m, m) for m in out["maze"].tolist()], dtype=object)
+        maze, named = out["maze"], out["maze"].copy()
+        for m, r in rename.items():  # a point has few mazes: one comparison over the column each
+            named[maze == m] = r
+        out["maze"] = named
     return out
 
 

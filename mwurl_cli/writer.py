@@ -122,18 +122,20 @@ class FolderWriter:
             return None
         out = {}
         for name, per_task in self.values.items():
-            parts = []
-            for task in order:
-                chunks = per_task[task]
-                n = sum(len(c["episode"]) for c in chunks)
-                key = {} if task.point is None else {"point": np.full(n, task.point, dtype=np.int64)}
-                key |= {
-                    "method": np.full(n, task.method, dtype=object),
-                    "maze": np.full(n, task.maze.stem, dtype=object),
-                    "seed": np.full(n, task.seed, dtype=np.int64),
-                }
-                parts.append({**key, **{c: np.concatenate([ch[c] for ch in chunks]) for c in chunks[0]}})
-            out[name] = {c: np.concatenate([p[c] for p in parts]) for c in parts[0]} if parts else {}
+            if not order:
+                out[name] = {}
+                continue
+            chunks = [per_task[task] for task in order]
+            counts = [sum(len(c["episode"]) for c in task_chunks) for task_chunks in chunks]
+            key = {} if order[0].point is None else {"point": [t.point for t in order]}
+            key |= {"method": [t.method for t in order], "maze": [t.maze.stem for t in order]}
+            key |= {"seed": [t.seed for t in order]}
+            columns = {
+                c: np.repeat(np.array(v, dtype=np.int64 if c in ("point", "seed") else object), counts)
+                for c, v in key.items()
+            }
+            flat = [ch for task_chunks in chunks for ch in task_chunks]
+            out[name] = columns | {c: np.concatenate([ch[c] for ch in flat]) for c in flat[0]}
         return out
 
     def close(self) -> None:
