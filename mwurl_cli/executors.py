@@ -60,7 +60,7 @@ class Processes:
         pass
 
     def run(self, jobs: list[Job], handle: Handle) -> None:
-        run_pool(_work, jobs, self.workers, handle)
+        run_pool(_work, jobs, self.workers, handle, kind=lambda job: _kind(job[1]))
 
 
 def local(jobs: int | None, n_tasks: int, rater: Rater | None) -> Executor:
@@ -87,3 +87,8 @@ def _work(job: Job, emit: Emit) -> None:
     """One job in a worker process."""
     config, task, start = job
     run_task(config, task, emit, start)
+
+
+def _kind(task: Task) -> tuple:
+    """Tasks that take about as long as each other: a sweep point's method on a maze, any seed."""
+    return task.point, task.method, str(task.maze)

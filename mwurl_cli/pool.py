@@ -13,8 +13,9 @@ import multiprocessing
 import os
 import signal
 import sys
+import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
@@ -24,17 +25,30 @@ from mwurl_cli.errors import MwurlError
 #: work(job, emit) runs one job in a worker; emit(event) sends an event (any picklable object) to the main process.
 Work = Callable[[Any, Callable[[Any], None]], None]
 
+#: A job whose kind (see run_pool) last took less than this many seconds is handed to a worker before it ends the
+#: job it has, so it never waits for the main process between short jobs (a sweep's thousand tasks of a few
+#: milliseconds). One ahead at most, and only of a kind measured short, so a long job never waits behind another
+#: while a worker is idle.
+SHORT_SECONDS = 0.2
 
-def run_pool(work: Work, jobs: list[Any], n_workers: int, handle: Callable[[int, Any], None]) -> None:
+
+def run_pool(
+    work: Work,
+    jobs: list[Any],
+    n_workers: int,
+    handle: Callable[[int, Any], None],
+    kind: Callable[[Any], Hashable] = lambda job: None,
+) -> None:
     """Run `work(jobs[i], emit)` for every i in `n_workers` processes; `handle(i, event)` gets each event in the
-    main process, in the order the job emitted them. Stops between events on a signal."""
+    main process, in the order the job emitted them. Jobs of the same `kind(job)` are expected to take about as
+    long as each other. Stops between events on a signal."""
     ctx = multiprocessing.get_context("spawn")
-    workers: dict[Connection, tuple[Any, int | None]] = {}
-    upcoming = iter(range(len(jobs)))
+    workers: dict[Connection, _Worker] = {}
+    queue = _Queue(jobs, kind)
 
     def kill_all(signum: int) -> None:
-        for process, _ in workers.values():
-            process.kill()
+        for worker in workers.values():
+            worker.process.kill()
 
     try:
         for _ in range(min(n_workers, len(jobs))):
@@ -42,20 +56,21 @@ def run_pool(work: Work, jobs: list[Any], n_workers: int, handle: Callable[[int,
             process = ctx.Process(target=_serve, args=(there, work, os.getpid()), daemon=True)
             process.start()
             there.close()
-            workers[here] = (process, None)
-            _hand_out(here, workers, upcoming, jobs)
+            workers[here] = _Worker(process, here)
+            queue.hand_out(workers[here])
         with signals.on_urgent(kill_all):
-            _serve_events(workers, upcoming, jobs, handle)
+            _serve_events(workers, queue, handle)
     finally:
         _stop(workers)
 
 
-def _serve_events(workers: dict, upcoming: Any, jobs: list[Any], handle: Callable[[int, Any], None]) -> None:
+def _serve_events(workers: dict, queue: _Queue, handle: Callable[[int, Any], None]) -> None:
     """Pass each worker's events on until every job is done; a worker that ended early is an error."""
-    while any(index is not None for _, index in workers.values()):
+    while any(w.queued for w in workers.values()):
         signals.check()
-        for conn in wait([c for c, (_, i) in workers.items() if i is not None], timeout=0.1):
-            process, index = workers[conn]
+        for conn in wait([c for c, w in workers.items() if w.queued], timeout=0.1):
+            worker = workers[conn]
+            process = worker.process
             try:
                 kind, payload = conn.recv()
             except (EOFError, OSError):
@@ -69,25 +84,54 @@ def _serve_events(workers: dict, upcoming: Any, jobs: list[Any], handle: Callabl
             if kind == "crash":
                 raise RuntimeError(f"a worker process failed:\n{payload}")
             if kind == "end":
-                _hand_out(conn, workers, upcoming, jobs)
+                queue.ended(worker)
+                queue.hand_out(worker)
             else:
-                handle(index, payload)
+                handle(worker.queued[0], payload)
 
 
-def _hand_out(conn: Connection, workers: dict, upcoming: Any, jobs: list[Any]) -> None:
-    process, _ = workers[conn]
-    index = next(upcoming, None)
-    workers[conn] = (process, index)
-    conn.send(None if index is None else jobs[index])
+class _Worker:
+    """A worker process, its pipe, the jobs handed to it (it runs the first) and when that one began."""
+
+    def __init__(self, process: Any, conn: Any):
+        self.process, self.conn, self.queued, self.since = process, conn, [], time.monotonic()
+
+
+class _Queue:
+    """The jobs not yet handed out, in order, and how long each kind of job last took."""
+
+    def __init__(self, jobs: list[Any], kind: Callable[[Any], Hashable]):
+        self.jobs, self.kind, self.next, self.seconds = jobs, kind, 0, {}
+
+    def ended(self, worker: _Worker) -> None:
+        """The worker's first job ended: record its time; the one queued behind it (if any) begins now."""
+        now = time.monotonic()
+        self.seconds[self.kind(self.jobs[worker.queued.pop(0)])] = now - worker.since
+        worker.since = now
+
+    def hand_out(self, worker: _Worker) -> None:
+        """Keep the worker busy: a job when it has none, and one ahead of a kind measured short; None (the end)
+        when it has none and none are left."""
+        while self.next < len(self.jobs) and (not worker.queued or len(worker.queued) == 1 and self._short()):
+            if not worker.queued:
+                worker.since = time.monotonic()
+            worker.queued.append(self.next)
+            worker.conn.send(self.jobs[self.next])
+            self.next += 1
+        if not worker.queued:
+            worker.conn.send(None)
+
+    def _short(self) -> bool:
+        return self.seconds.get(self.kind(self.jobs[self.next]), SHORT_SECONDS) < SHORT_SECONDS
 
 
 def _stop(workers: dict) -> None:
     """End every worker now: a finished one has already left its loop; one still computing is killed."""
-    for conn, (process, index) in workers.items():
-        if process.is_alive() and index is not None:
-            process.kill()
-        conn.close()
-    for process, _ in workers.values():
+    for worker in workers.values():
+        if worker.process.is_alive() and worker.queued:
+            worker.process.kill()
+        worker.conn.close()
+    for process in (w.process for w in workers.values()):
         process.join(2)
         if process.is_alive():  # pragma: no cover - a worker that did not take its last message
             process.kill()
