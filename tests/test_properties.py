@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from mwurl_cli.config import TOP_KEYS, parse_config
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.maze import parse_maze
-from mwurl_cli.mdp import Dynamics, Rewards, build_mdp, evaluate_policy
+from mwurl_cli.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, greedy_policy
 from mwurl_cli.results import format_episode_rows, format_rows
 
 
@@ -117,3 +117,19 @@ def test_fast_episode_rows_are_the_csv_module_s_bytes(key, first, rows):
     columns = [list(c) for c in zip(*rows, strict=True)] if rows else [[], [], [], []]
     expected = format_rows([(*key, first + i, *row) for i, row in enumerate(rows)])
     assert format_episode_rows(key, first, columns) == expected
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.integers(1, 9),
+    st.integers(1, 6),
+    st.lists(st.sampled_from([0.0, -0.0, 1.0, -1.0, 0.5, 2.0, np.nan, np.inf, -np.inf, 1e-300]), min_size=54),
+)
+def test_greedy_policy_is_numpy_s_formula_bit_for_bit(n, m, pool):
+    """The greedy kernel gives the bits of the whole-array formula it replaced: ties, signed zeros, infinities, and a
+    row with a NaN all NaN."""
+    q = np.array(pool[: n * m]).reshape(n, m)
+    with np.errstate(invalid="ignore"):
+        best = q == q.max(axis=1, keepdims=True)
+        expected = best / best.sum(axis=1, keepdims=True)
+    assert greedy_policy(q).tobytes() == expected.tobytes()
