@@ -1,6 +1,7 @@
 """Local worker processes for the runner: one task at a time each, events back over one pipe per worker.
 
-The main process keeps every decision: it hands out tasks, receives each worker's events and writes them, and
+The main process keeps every decision: it hands out tasks (a short one's successor before it ends, see
+SHORT_SECONDS), receives each worker's events and writes them, and
 ends the workers when it stops. Workers ignore SIGINT and SIGTERM (a Ctrl-C reaches the whole process group; the
 main process decides what it means) and die with the main process however it ends, SIGKILL included
 (Linux's parent-death signal, and a check of the parent's pid between tasks elsewhere). A pipe per worker, rather
