@@ -3,7 +3,8 @@
 
 Prints the wall time, the compute inside the kernels and the exact evaluations (from the manifest's per-task
 timings, summed over tasks and divided by the two workers), the share of the wall time outside them (the target:
-under 10%), and the time of the comparison (the target: under 10 s). With --cluster, the same sweep side by side on
+under 10%), the wall time of the same tasks with one episode each (what the sweep costs with nothing to
+compute), and the time of the comparison (the target: under 10 s). With --cluster, the same sweep side by side on
 `--cluster local:2` (a Dask LocalCluster of two workers; pip install '.[dask]'): its wall time, its start-up and
 its cost per task against --jobs 2. Nothing here is a test.
 
@@ -67,10 +68,17 @@ def main() -> None:
         t = time.perf_counter()
         subprocess.run([*mwurl(), "compare", str(folder)], check=True, capture_output=True)
         compare = time.perf_counter() - t
+        empty = Path(tmp) / "empty"
+        config.write_text(CONFIG.format(root=ROOT, episodes=1, seeds=args.seeds))
+        t = time.perf_counter()
+        subprocess.run([*mwurl(), "run", str(config), "--out", empty, "--jobs", "2"], check=True, capture_output=True)
+        floor = time.perf_counter() - t
     print(f"tasks {len(tasks)}, episode rows {rows:,}")
     print(f"mwurl run --jobs 2: wall {wall:.1f} s; kernels {kernel:.1f} s and exact evaluations {evaluation:.1f} s of")
     print(f"  compute over 2 workers = {inside:.1f} s of the wall; outside them {wall - inside:.1f} s, ")
     print(f"  {100 * (wall - inside) / wall:.1f}% of the wall time (target under 10%)")
+    print(f"the same {len(tasks)} tasks of one episode each: {floor:.1f} s (start-up, handing them out, the summary:")
+    print(f"  with nothing to compute, {100 * floor / (floor + inside):.0f}% of the wall would be outside the kernels)")
     print(f"mwurl compare on the folder: {compare:.1f} s (target under 10 s)")
     if args.cluster:
         on_cluster(args, wall, len(tasks))
