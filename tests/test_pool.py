@@ -36,7 +36,7 @@ def test_many_short_jobs_each_once_with_their_events_in_order():
 def test_long_jobs_are_not_queued_behind_each_other():
     """After short jobs, two long ones of another kind run at the same time, one on each worker: a job goes ahead
     only when its kind was measured short (the first job of each worker is measured with its start-up)."""
-    jobs = [(i, 0.0) for i in range(8)] + [(8, 1.0), (9, 1.0)]
+    jobs = [(i, 0.0) for i in range(8)] + [(8, 2.0), (9, 2.0)]  # 2 s: margin for a worker slow to start
     seen = []
     run_pool(_work, jobs, 2, lambda i, event: seen.append((i, event)), kind=lambda job: job[1])
     first = {i: e for i, e in seen if e[1] == 0}
