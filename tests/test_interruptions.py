@@ -18,6 +18,7 @@ from typer.testing import CliRunner
 from mwurl_cli.cli import app
 from mwurl_cli.config import load_config
 from mwurl_cli.runner import Interrupted, resume_experiment, run_experiment
+from mwurl_cli.sweep import load_study
 
 ENV = {**{k: v for k, v in os.environ.items() if not k.startswith("MWURL_")}, "COLUMNS": "200"}
 
@@ -152,6 +153,49 @@ def test_a_second_ctrl_c_stops_at_once_and_the_run_stays_resumable(tmp_path):
     done = subprocess.run([*mwurl_command(), "run", "--resume", str(run_dir)], capture_output=True, text=True, env=ENV)
     assert done.returncode == 0, done.stderr
     assert files(run_dir) == files(whole)
+
+
+#: A sweep of many short tasks (240 of about 15 ms), so that the pool hands each worker its next task ahead.
+MANY_SHORT = f"""\
+name: many
+mazes: [{ROOT}/mazes/frozenlake8.txt]
+dynamics: {{slip: 2/3}}
+rewards: {{step: 0, goal: 1, hole: 0}}
+episodes: 1000
+max_steps: 100
+eval_every: {{log: 10}}
+seeds: 20
+methods:
+  q-learning: {{}}
+sweep:
+  params:
+    methods.q-learning.alpha: [0.1, 0.3, 0.5]
+    methods.q-learning.epsilon: [0.05, 0.1, 0.2, 0.3]
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signals, after", [(1, 0.2), (1, 0.6), (2, 0.3)])
+def test_ctrl_c_among_short_tasks_handed_out_ahead_resumes_exactly(tmp_path, signals, after):
+    """A worker holds a task it has not begun (handed ahead, see pool.SHORT_SECONDS) when Ctrl-C comes, once or
+    twice: the run stops with one line, the task's rows are not half there, and the resume gives the same files."""
+    config = write(tmp_path / "many.yaml", MANY_SHORT)
+    whole = run_experiment(load_study(config), tmp_path / "whole", jobs=2).run_dir
+    proc = start("run", str(config), "--jobs", "2", out=tmp_path / "out")
+    wait_for(lambda: any((p / "episodes.csv").exists() for p in (tmp_path / "out").glob("many-*")))
+    time.sleep(after)
+    for _ in range(signals):
+        proc.send_signal(signal.SIGINT)
+        time.sleep(0.05)
+    _, err = proc.communicate(timeout=30)
+    run_dir = folder_of(tmp_path / "out")
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "resume with: mwurl resume" in err, err
+    wait_for(lambda: not _alive_in_session(proc.pid), 2.0)
+    done = subprocess.run([*mwurl_command(), "resume", str(run_dir)], capture_output=True, text=True, env=ENV)
+    assert done.returncode == 0, done.stderr
+    assert files(run_dir) == files(whole)
+    assert (run_dir / "points.csv").read_bytes() == (whole / "points.csv").read_bytes()
 
 
 def test_workers_end_with_a_killed_run(tmp_path):
