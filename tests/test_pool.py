@@ -79,9 +79,15 @@ def test_one_ahead_only_of_a_kind_measured_short():
 
 
 def test_a_job_s_time_runs_from_when_the_one_before_it_ended():
-    jobs = [("k", 1), ("k", 2)]
+    """A job handed ahead is timed from when the worker ended the one before it, not from when it was sent."""
+    jobs = [("k", 1), ("k", 2), ("k", 3)]
     queue, worker = _Queue(jobs, kind=lambda job: job[0]), _Worker(None, _Conn())
+    queue.seconds["k"] = 0.0
     queue.hand_out(worker)
+    assert worker.queued == [0, 1]  # the second sent with the first
+    time.sleep(0.3)
+    queue.ended(worker)
+    assert 0.3 <= queue.seconds["k"] < 1
     time.sleep(0.05)
     queue.ended(worker)
-    assert 0.05 <= queue.seconds["k"] < 1
+    assert 0.05 <= queue.seconds["k"] < 0.3  # from the first one's end: not the 0.35 s since it was sent
