@@ -18,7 +18,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from mwurl_cli.jit import njit
 
 _ROT7, _ROT45, _SHIFT17 = np.uint64(7), np.uint64(45), np.uint64(17)
 _FIVE, _NINE, _SHIFT11 = np.uint64(5), np.uint64(9), np.uint64(11)

@@ -6,8 +6,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
+from mwurl_cli.jit import njit
 from mwurl_cli.maze import ACTIONS, CLIFF, GOAL, HOLE, MOVES, WALL, Maze
 from mwurl_cli.params import Check, param, prob
 

@@ -11,8 +11,8 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit
 
+from mwurl_cli.jit import njit
 from mwurl_cli.kernels import argmax_random_tie, sample_row, softmax_row
 
 LINEAR, EXP = 0, 1

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from mwurl_cli.jit import njit
 from mwurl_cli.kernels import (
     NEW_EPISODE,
     end_episode,

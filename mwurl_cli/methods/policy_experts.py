@@ -12,9 +12,9 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit
 
 from mwurl_cli.errors import MwurlError
+from mwurl_cli.jit import njit
 from mwurl_cli.kernels import (
     NEW_EPISODE,
     end_episode,

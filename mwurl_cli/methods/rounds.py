@@ -21,8 +21,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from mwurl_cli.jit import njit
 from mwurl_cli.kernels import Model, first_state, sample_row, softmax_row, step, uniform
 from mwurl_cli.mdp import TabularMDP
 
