@@ -90,5 +90,7 @@ def _work(job: Job, emit: Emit) -> None:
 
 
 def _kind(task: Task) -> tuple:
-    """Tasks that take about as long as each other: a sweep point's method on a maze, any seed."""
+    """Tasks that take about as long as each other: a sweep point's method on a maze, any seed. Narrower than the
+    cluster's grouping (method and maze, across points, by their mean): a task handed ahead on the strength of the
+    last one's time must be like it, since a swept key (episodes, max_steps) can make one point's tasks long."""
     return task.point, task.method, str(task.maze)

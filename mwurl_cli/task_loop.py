@@ -194,7 +194,7 @@ def _run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] |
         if due and done < config.episodes:
             _checkpoint(method, mdp, done, clock, evaluate, emit)
     emit(evaluate.final_policy())
-    emit(Done({**clock.timing(), "eval_seconds": evaluate.seconds}))
+    emit(Done(_timing(clock, evaluate)))
 
 
 def _chunk(spec: MethodSpec, method: Method, task: Task, done: int, count: int, clock: _Clock, emit: Emit) -> float:
@@ -216,8 +216,13 @@ def _chunk(spec: MethodSpec, method: Method, task: Task, done: int, count: int, 
 
 
 def _checkpoint(method: Method, mdp: TabularMDP, done: int, clock: _Clock, evaluate: _Evaluator, emit: Emit) -> None:
-    emit(Checkpoint(done, save_state(method, mdp), {**clock.timing(), "eval_seconds": evaluate.seconds}))
+    emit(Checkpoint(done, save_state(method, mdp), _timing(clock, evaluate)))
     clock.since = 0.0
+
+
+def _timing(clock: _Clock, evaluate: _Evaluator) -> dict[str, float]:
+    """A task's compute so far, as the manifest records it: its kernels' and its exact evaluations'."""
+    return {**clock.timing(), "eval_seconds": evaluate.seconds}
 
 
 @lru_cache(maxsize=32)
