@@ -27,10 +27,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from mwurl_cli.maze import load_maze, parse_maze  # noqa: E402
-from mwurl_cli.mdp import Dynamics, Rewards, build_mdp  # noqa: E402
 from mwurl_cli.methods import Setting  # noqa: E402
 from mwurl_cli.methods.q_learning import QLearning, QLearningParams  # noqa: E402
+from mwurl_cli.model.maze import load_maze, parse_maze  # noqa: E402
+from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp  # noqa: E402
 
 HOLES = """\
 S....H.......

@@ -23,7 +23,7 @@ REPEATS = 5
 def cold(entry: str) -> float:
     """A fresh interpreter: import Gymnasium and mwurl's importer, make and convert once; seconds."""
     code = (
-        "import time; t = time.perf_counter(); from mwurl_cli.gym_import import load_gym, parse_source; "
+        "import time; t = time.perf_counter(); from mwurl_cli.model.gym_import import load_gym, parse_source; "
         f"load_gym(parse_source({entry!r}, 'bench')); print(time.perf_counter() - t)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
@@ -32,7 +32,7 @@ def cold(entry: str) -> float:
 
 def warm(entry: str) -> float:
     """Gymnasium already imported: make and convert (the cache cleared each time); seconds."""
-    from mwurl_cli.gym_import import load_gym, parse_source
+    from mwurl_cli.model.gym_import import load_gym, parse_source
 
     times = []
     for _ in range(REPEATS):
@@ -45,7 +45,7 @@ def warm(entry: str) -> float:
 
 def main() -> None:
     print(f"{'environment':<28} {'states':>6} {'cold s (import+make+read)':>26} {'warm s (make+read)':>19}")
-    from mwurl_cli.gym_import import load_gym, parse_source
+    from mwurl_cli.model.gym_import import load_gym, parse_source
 
     for entry in ENVS:
         mdp = load_gym(parse_source(entry, "bench"))

@@ -30,9 +30,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from mwurl_cli.maze import load_maze  # noqa: E402
-from mwurl_cli.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, uniform_policy  # noqa: E402
 from mwurl_cli.methods import REGISTRY, Setting  # noqa: E402
+from mwurl_cli.model.maze import load_maze  # noqa: E402
+from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, uniform_policy  # noqa: E402
 
 #: The reference setting of the issue: tabular Q-learning on slippery FrozenLake 8x8, alpha 0.1, gamma 0.99,
 #: epsilon 0.1, 100-step limit. Every method runs with its defaults otherwise.
@@ -150,8 +150,8 @@ def method_rate(name: str, mdp, gamma: float, max_steps: int, episodes: int, see
 COMPILE = """
 import time, numpy as np
 t = time.perf_counter()
-from mwurl_cli.maze import parse_maze
-from mwurl_cli.mdp import build_mdp, evaluate_policy, uniform_policy
+from mwurl_cli.model.maze import parse_maze
+from mwurl_cli.model.mdp import build_mdp, evaluate_policy, uniform_policy
 from mwurl_cli.methods import REGISTRY, Setting
 imported = time.perf_counter() - t
 mdp = build_mdp(parse_maze("S..\\n.H.\\n..G\\n"))
@@ -178,8 +178,8 @@ def compile_times() -> dict[str, float]:
 
 ENUMERATED = """
 import resource, sys, time, tracemalloc, numpy as np
-from mwurl_cli.maze import parse_maze
-from mwurl_cli.mdp import Rewards, build_mdp
+from mwurl_cli.model.maze import parse_maze
+from mwurl_cli.model.mdp import Rewards, build_mdp
 from mwurl_cli.methods import Setting
 from mwurl_cli.methods.policy_experts import PolicyExperts, PolicyExpertsParams
 mdp = build_mdp(parse_maze("S....\\n.....\\nG####\\n"), rewards=Rewards(step=-1, goal=0))

@@ -162,7 +162,7 @@ def _load(
 
     from mwurl_cli.config import select_methods
     from mwurl_cli.methods import spec_of
-    from mwurl_cli.sweep import load_study, map_points
+    from mwurl_cli.run.sweep import load_study, map_points
 
     cfg = load_study(path, sets, options, sweeps)
     base = select_methods(cfg, methods) if methods else cfg
@@ -199,7 +199,7 @@ def resume(
 
 def _summarize_run(result: Any, wide: bool) -> None:
     """The summary of a run (`runner.RunResult`): from its data in memory when every task ran here, else read back."""
-    from mwurl_cli.compare import compare_runs, summarize_run
+    from mwurl_cli.analysis.compare import compare_runs, summarize_run
 
     run_dir = result.run_dir
     if result.data is not None:
@@ -246,7 +246,7 @@ def _execute(cfg: Any, target: Path, jobs: int | None, cluster: str | None = Non
     """Run a loaded config into a new folder under `target` (or resume the run in folder `target` when cfg is None)
     with a progress display; on Ctrl-C or SIGTERM say where the kept rows are and how to resume, and exit."""
     from mwurl_cli import signals
-    from mwurl_cli.runner import Interrupted, plan_tasks, resumable, resume_experiment, run_experiment
+    from mwurl_cli.run.runner import Interrupted, plan_tasks, resumable, resume_experiment, run_experiment
 
     if jobs is not None and jobs < 1:
         raise MwurlError(f"--jobs {jobs}: must be at least 1")
@@ -254,13 +254,13 @@ def _execute(cfg: Any, target: Path, jobs: int | None, cluster: str | None = Non
     loaded = cfg or resumable(target)[1]
     for warning in loaded.warnings if cfg is not None else ():
         typer.echo(f"warning: {warning}", err=True)
-    from mwurl_cli.sweep import planned_work
+    from mwurl_cli.run.sweep import planned_work
 
     planned = plan_tasks(loaded)
     n_tasks, n_episodes = planned_work(loaded, planned)
     rater = None
     if _is_session(loaded):
-        from mwurl_cli.session import terminal_rater
+        from mwurl_cli.face.session import terminal_rater
 
         rater = terminal_rater
     with (
@@ -349,8 +349,8 @@ def compare(
 ) -> None:
     """Run every method of CONFIG on the same mazes and seeds (or load finished RESULTS_DIRs), then write
     summary.csv and plots/ with learning curves, exact values, final performance and per-method figures."""
-    from mwurl_cli.compare import compare_runs
-    from mwurl_cli.results import create_run_dir
+    from mwurl_cli.analysis.compare import compare_runs
+    from mwurl_cli.folder.results import create_run_dir
 
     if format not in ("png", "svg", "pdf"):
         raise MwurlError(f"--format {format}: must be png, svg or pdf")
@@ -401,7 +401,7 @@ def export(
     parquet: every CSV as a Parquet file typed as mwurl reads it (polars, pandas, DuckDB). tensorboard: one
     TensorBoard run per task with its evaluation points as scalars (tensorboard --logdir OUT). The folder is checked
     first, as mwurl compare checks it; no row changes."""
-    from mwurl_cli.export import export_folder
+    from mwurl_cli.analysis.export import export_folder
 
     written, notes = export_folder(folder, out, format)
     for note in notes:
@@ -431,7 +431,7 @@ def check(
             raise MwurlError("--set and --sweep apply to a config; a results folder is checked as it was run")
         _check_folder(target)
         return
-    from mwurl_cli.runner import check_config, plan_tasks
+    from mwurl_cli.run.runner import check_config, plan_tasks
 
     cfg = _load(target, set_ or [], {}, None, None, sweep or [])
     mdps = check_config(cfg)
@@ -452,7 +452,7 @@ def check(
 
 
 def _check_folder(run_dir: Path) -> None:
-    from mwurl_cli.audit import audit_folder
+    from mwurl_cli.folder.audit import audit_folder
 
     found = audit_folder(run_dir)
     for note in found.notes:
@@ -492,10 +492,10 @@ def show(
     from rich.console import Console
 
     from mwurl_cli.config import load_config
-    from mwurl_cli.gym_import import is_gym, load_gym, parse_source, time_limit
-    from mwurl_cli.maze import load_maze
-    from mwurl_cli.mdp import Dynamics, Rewards, build_mdp, greedy_policy, optimal_values
-    from mwurl_cli.render import render_maze, render_policy, render_table
+    from mwurl_cli.face.render import render_maze, render_policy, render_table
+    from mwurl_cli.model.gym_import import is_gym, load_gym, parse_source, time_limit
+    from mwurl_cli.model.maze import load_maze
+    from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp, greedy_policy, optimal_values
 
     console = Console()
     cfg = load_config(config) if config else None

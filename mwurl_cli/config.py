@@ -12,8 +12,8 @@ from typing import Any
 import yaml
 
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.gym_import import GymSource, is_gym, parse_source, time_limit
-from mwurl_cli.mdp import Dynamics, Rewards
+from mwurl_cli.model.gym_import import GymSource, is_gym, parse_source, time_limit
+from mwurl_cli.model.mdp import Dynamics, Rewards
 from mwurl_cli.params import Check, coerce, fields_of, param
 
 #: Bounds on what a config may ask for, so that `check` refuses a run that could not fit in memory or finish, and

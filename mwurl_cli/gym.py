@@ -24,9 +24,9 @@ import numpy as np
 from gymnasium import spaces
 
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.gym_import import MAZE_ENV_ID, register
-from mwurl_cli.maze import CLIFF, GOAL, HOLE, START, WALL, load_maze
-from mwurl_cli.mdp import Dynamics, Rewards, build_mdp
+from mwurl_cli.model.gym_import import MAZE_ENV_ID, register
+from mwurl_cli.model.maze import CLIFF, GOAL, HOLE, START, WALL, load_maze
+from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp
 
 ENV_ID = MAZE_ENV_ID
 CELL_PIXELS = 16

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
-from mwurl_cli.maze import load_maze
-from mwurl_cli.mdp import Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
 from mwurl_cli.methods import Setting
 from mwurl_cli.methods.actor_critic import ActorCritic, ActorCriticParams
+from mwurl_cli.model.maze import load_maze
+from mwurl_cli.model.mdp import Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
 
 MDP = build_mdp(load_maze(ROOT / "mazes" / "dyna-maze.txt"), rewards=Rewards(step=-1, goal=0))
 

@@ -9,14 +9,14 @@ from conftest import ROOT
 from typer.testing import CliRunner
 
 from mwurl_cli.cli import app
-from mwurl_cli.maze import load_maze
-from mwurl_cli.mdp import Dynamics, Rewards, build_mdp, evaluate_policy
+from mwurl_cli.folder.results import read_csv
 from mwurl_cli.methods import Setting
 from mwurl_cli.methods.base import model_of
 from mwurl_cli.methods.policy_experts import PolicyExperts, PolicyExpertsParams
 from mwurl_cli.methods.q_learning import QLearning, QLearningParams
 from mwurl_cli.methods.rounds import RoundLaw, exact_value, simulated_value
-from mwurl_cli.results import read_csv
+from mwurl_cli.model.maze import load_maze
+from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp, evaluate_policy
 
 TINY = build_mdp(load_maze(ROOT / "mazes" / "tiny.txt"), Dynamics(slip=0.1), Rewards(step=-1, goal=0, hole=-10))
 H, N_ROUND, GAMMA = 30, 7, 0.95

@@ -14,9 +14,9 @@ import pytest
 from conftest import ROOT, mwurl_command, write
 from test_cli import assert_user_error, mwurl
 
-from mwurl_cli import cluster, task_loop
-from mwurl_cli.plan import plan_tasks
-from mwurl_cli.task_loop import Checkpoint, Done, Rows, run_task
+from mwurl_cli.run import cluster, task_loop
+from mwurl_cli.run.plan import plan_tasks
+from mwurl_cli.run.task_loop import Checkpoint, Done, Rows, run_task
 
 CSVS = ("episodes.csv", "evals.csv", "policies.csv", "experts.csv", "feedback.csv", "diagnostics.csv", "points.csv")
 EVERY = """\

@@ -16,13 +16,13 @@ from hypothesis import strategies as st
 from matplotlib.figure import Figure
 from typer.testing import CliRunner
 
+from mwurl_cli.analysis.compare import collect, compare_runs, figure_data
 from mwurl_cli.cli import app
-from mwurl_cli.compare import collect, compare_runs, figure_data
 from mwurl_cli.config import load_config
+from mwurl_cli.figures.plots import colours, plot_exact, plot_learning_curves
+from mwurl_cli.folder.results import load_run, write_manifest
 from mwurl_cli.methods import column_kinds
-from mwurl_cli.plots import colours, plot_exact, plot_learning_curves
-from mwurl_cli.results import load_run, write_manifest
-from mwurl_cli.runner import run_experiment
+from mwurl_cli.run.runner import run_experiment
 
 CONFIG = f"""\
 name: cmp
@@ -245,7 +245,7 @@ def test_task_rows_finds_each_tasks_rows_however_the_tasks_interleave(data):
     """Each task's rows in episode order, its own rows in order but cut into pieces interleaved with other tasks'
     at random (as workers and resumes write them), or in one block each (a finished folder): the same groups as
     picking every task's rows one by one."""
-    from mwurl_cli.results import task_rows
+    from mwurl_cli.folder.results import task_rows
 
     n_tasks = data.draw(st.integers(1, 5))
     tasks = [(m, z, s) for m in ("q", "ac") for z in ("a", "b") for s in (0, 1)][:n_tasks]

@@ -6,8 +6,8 @@ import numpy as np
 from conftest import ROOT
 
 from mwurl_cli.config import load_config
-from mwurl_cli.results import read_csv
-from mwurl_cli.runner import run_experiment
+from mwurl_cli.folder.results import read_csv
+from mwurl_cli.run.runner import run_experiment
 
 
 def test_windy_q_learning_finds_the_optimum_in_every_seed_and_returns_about_17(tmp_path):

@@ -12,8 +12,8 @@ from conftest import THREE_METHODS, write
 from typer.testing import CliRunner
 
 from mwurl_cli.cli import app
+from mwurl_cli.folder.results import read_csv
 from mwurl_cli.methods import column_kinds
-from mwurl_cli.results import read_csv
 
 
 @pytest.fixture(scope="module")
@@ -105,7 +105,7 @@ def _same(a: dict, b: dict) -> None:
 
 
 def test_large_files_are_read_by_polars_with_the_csv_modules_values(tmp_path, monkeypatch):
-    import mwurl_cli.results as results
+    import mwurl_cli.folder.results as results
 
     config = write(tmp_path / "big.yaml", BIG)
     assert CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "out")]).exit_code == 0
@@ -191,7 +191,7 @@ def test_without_tensorboardx_it_says_how_to_get_it(run_dir, monkeypatch):
 
 def test_rows_out_of_order_are_grouped_as_rows_in_order(run_dir):
     """An interrupted folder's rows need not be in plan order: each task's rows are found, in episode order."""
-    from mwurl_cli.export import _by_task
+    from mwurl_cli.analysis.export import _by_task
 
     table = read_csv(run_dir / "episodes.csv")
     shuffled = np.random.default_rng(0).permutation(len(table["episode"]))

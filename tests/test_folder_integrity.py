@@ -22,13 +22,13 @@ from hypothesis import strategies as st
 from interruptions import files
 from typer.testing import CliRunner
 
-from mwurl_cli import runner, task_loop
 from mwurl_cli.cli import app
 from mwurl_cli.config import load_config
-from mwurl_cli.feedback import parse_rating
-from mwurl_cli.integrity import LOCK, FolderLock, checkpoint_path
-from mwurl_cli.results import CsvLog, manifest_checksum
-from mwurl_cli.runner import Interrupted, plan_tasks, resume_experiment, run_experiment
+from mwurl_cli.folder.integrity import LOCK, FolderLock, checkpoint_path
+from mwurl_cli.folder.results import CsvLog, manifest_checksum
+from mwurl_cli.methods.feedback import parse_rating
+from mwurl_cli.run import runner, task_loop
+from mwurl_cli.run.runner import Interrupted, plan_tasks, resume_experiment, run_experiment
 
 #: How this process handled SIGINT and SIGTERM before any test here ran (a shell runs a background job with SIGINT
 #: ignored): the tests must leave them so.
@@ -577,9 +577,9 @@ def test_the_block_scan_finds_each_tasks_rows_whatever_the_pieces_it_reads(made,
     """A finished folder's files read in pieces of any size (the default SCAN_BYTES is every finished folder's
     check) give each task's count and hash as the manifest records them; a file cut anywhere, or one with a byte
     changed, does not pass (the line-by-line scan then names the line)."""
-    from mwurl_cli import integrity
-    from mwurl_cli.plan import load_run_config, task_key
-    from mwurl_cli.results import read_manifest
+    from mwurl_cli.folder import integrity
+    from mwurl_cli.folder.results import read_manifest
+    from mwurl_cli.run.plan import load_run_config, task_key
 
     whole = made[1]
     manifest, config = read_manifest(whole), load_run_config(whole)

@@ -9,11 +9,11 @@ from conftest import ROOT
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mwurl_cli.maze import load_maze, parse_maze
-from mwurl_cli.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, uniform_policy
 from mwurl_cli.methods import Setting
 from mwurl_cli.methods.grid_experts import GridExperts, GridExpertsParams, _apply
-from mwurl_cli.mwu import LINEAR
+from mwurl_cli.methods.mwu import LINEAR
+from mwurl_cli.model.maze import load_maze, parse_maze
+from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, uniform_policy
 
 
 def make(text="S..G\n", max_steps=20, seed=0, slip=0.0, **params):

@@ -14,12 +14,12 @@ from conftest import ROOT, write
 from test_cli import assert_user_error, mwurl
 
 import mwurl_cli.gym  # noqa: F401 - registers mwurl/Maze-v0
-from mwurl_cli.gym_import import check_environments, environments_of, load_gym, parse_source
-from mwurl_cli.maze import load_maze
-from mwurl_cli.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, greedy_policy, optimal_values
+from mwurl_cli.face.render import render_episode
 from mwurl_cli.methods import REGISTRY
 from mwurl_cli.methods.reward_strategies import goal_distances
-from mwurl_cli.render import render_episode
+from mwurl_cli.model.gym_import import check_environments, environments_of, load_gym, parse_source
+from mwurl_cli.model.maze import load_maze
+from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, greedy_policy, optimal_values
 
 CLIFF = str(ROOT / "mazes" / "cliff.txt")
 
@@ -94,8 +94,8 @@ def test_the_traps_of_p_are_handled():
 def test_taxis_episodes_start_from_its_distribution():
     """A learner's episodes start where initial_state_distrib says: every start state, about equally often."""
     taxi = gym_model("gym:Taxi-v4")
-    from mwurl_cli.kernels import first_state, seed_state
     from mwurl_cli.methods.base import model_of
+    from mwurl_cli.model.kernels import first_state, seed_state
 
     model, rng = model_of(taxi), seed_state(np.random.SeedSequence(3))
     drawn = np.array([first_state(model, rng) for _ in range(30_000)])
@@ -297,9 +297,9 @@ methods:
 @pytest.mark.slow
 @pytest.mark.parametrize("period", [None, 0.0])  # the default checkpoint period, and one after every chunk
 def test_an_interrupted_gym_run_resumes_to_the_same_rows(tmp_path, monkeypatch, period):
-    from mwurl_cli import task_loop
     from mwurl_cli.config import load_config
-    from mwurl_cli.runner import Interrupted, resume_experiment, run_experiment
+    from mwurl_cli.run import task_loop
+    from mwurl_cli.run.runner import Interrupted, resume_experiment, run_experiment
 
     config = load_config(write(tmp_path / "taxi.yaml", RESUMED))
     ref = run_experiment(config, tmp_path / "ref", jobs=1).run_dir

@@ -17,8 +17,8 @@ from typer.testing import CliRunner
 
 from mwurl_cli.cli import app
 from mwurl_cli.config import load_config
-from mwurl_cli.runner import Interrupted, resume_experiment, run_experiment
-from mwurl_cli.sweep import load_study
+from mwurl_cli.run.runner import Interrupted, resume_experiment, run_experiment
+from mwurl_cli.run.sweep import load_study
 
 ENV = {**{k: v for k, v in os.environ.items() if not k.startswith("MWURL_")}, "COLUMNS": "200"}
 

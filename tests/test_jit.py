@@ -9,7 +9,7 @@ import sys
 from conftest import THREE_METHODS, write
 
 from mwurl_cli.config import load_config
-from mwurl_cli.runner import run_experiment
+from mwurl_cli.run.runner import run_experiment
 
 
 def _python(code: str) -> str:
@@ -43,8 +43,8 @@ def test_a_run_in_this_process_compiles_kernels_that_call_kernels_of_other_modul
     """q-learning's kernel inlines kernels.py's step and first_state and its own module's epsilon_at; sarsa's
     imports epsilon_at from q_learning: after the first call every stand-in is a numba dispatcher everywhere."""
     out = _python(
-        "import sys\nfrom mwurl_cli import jit\nfrom mwurl_cli.methods import q_learning, sarsa\n"
-        "from mwurl_cli import kernels\nprint('before:', 'numba' in sys.modules)\n"
+        "import sys\nfrom mwurl_cli.model import jit\nfrom mwurl_cli.methods import q_learning, sarsa\n"
+        "from mwurl_cli.model import kernels\nprint('before:', 'numba' in sys.modules)\n"
         "print(q_learning.epsilon_at(5, q_learning.QHyper(0.1, 0.9, 0.5, 0.1, 10, 20)))\n"
         "from numba.core.registry import CPUDispatcher\n"
         "print('after:', all(isinstance(f, CPUDispatcher) for f in (q_learning.run_q_learning, sarsa.epsilon_at,"
@@ -58,7 +58,7 @@ def test_a_run_in_this_process_compiles_kernels_that_call_kernels_of_other_modul
 
 def test_first_calls_from_threads_at_once_all_get_their_numbers():
     out = _python(
-        "import threading\nimport numpy as np\nfrom mwurl_cli import mdp\n"
+        "import threading\nimport numpy as np\nfrom mwurl_cli.model import mdp\n"
         "q = np.array([[1.0, 2.0], [3.0, 3.0]])\nresults, errors = [], []\n"
         "def go():\n    try:\n        results.append(mdp.greedy_policy(q).tolist())\n"
         "    except Exception as e:\n        errors.append(repr(e))\n"

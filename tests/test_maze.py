@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.maze import load_maze, parse_maze
+from mwurl_cli.model.maze import load_maze, parse_maze
 
 
 @pytest.mark.parametrize("path", MAZES, ids=lambda p: p.stem)

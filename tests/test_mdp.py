@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from conftest import CORRIDOR, GRIDWORLD4, MAZES, ROOT
 
-from mwurl_cli.maze import load_maze, parse_maze
-from mwurl_cli.mdp import (
+from mwurl_cli.model.maze import load_maze, parse_maze
+from mwurl_cli.model.mdp import (
     EVENT_BUMP,
     EVENT_CLIFF,
     EVENT_HOLE,

@@ -14,9 +14,9 @@ from conftest import ROOT
 from typer.testing import CliRunner
 
 from mwurl_cli.cli import app
-from mwurl_cli.maze import load_maze
-from mwurl_cli.mdp import Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
 from mwurl_cli.methods import REGISTRY, Setting
+from mwurl_cli.model.maze import load_maze
+from mwurl_cli.model.mdp import Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
 
 #: Parameters with which each method must learn the 5x5 room (step -1, 100-step horizon) in 300 episodes.
 LEARNING = {
@@ -90,8 +90,8 @@ def test_rows_do_not_depend_on_how_a_run_is_cut_into_calls(name):
 
 SCRIPT = """
 import json, sys, numpy as np
-from mwurl_cli.maze import parse_maze
-from mwurl_cli.mdp import Dynamics, build_mdp
+from mwurl_cli.model.maze import parse_maze
+from mwurl_cli.model.mdp import Dynamics, build_mdp
 from mwurl_cli.methods import REGISTRY, Setting
 mdp = build_mdp(parse_maze("S.H\\n..G\\n"), Dynamics(slip=0.2))
 result = {}

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mwurl_cli import mwu
-from mwurl_cli.kernels import seed_state
+from mwurl_cli.methods import mwu
+from mwurl_cli.model.kernels import seed_state
 
 
 def test_two_experts_linear_by_hand():

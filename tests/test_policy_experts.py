@@ -9,11 +9,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.maze import load_maze, parse_maze
-from mwurl_cli.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
 from mwurl_cli.methods import Setting
+from mwurl_cli.methods.mwu import softmax_rows
 from mwurl_cli.methods.policy_experts import EXPERTS, PolicyExperts, PolicyExpertsParams
-from mwurl_cli.mwu import softmax_rows
+from mwurl_cli.model.maze import load_maze, parse_maze
+from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
 
 TINY = build_mdp(load_maze(ROOT / "mazes" / "tiny.txt"), rewards=Rewards(step=-1, goal=0, hole=-10))
 

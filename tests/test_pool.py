@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import time
 
-from mwurl_cli.pool import SHORT_SECONDS, _Queue, _Worker, run_pool
+from mwurl_cli.run.pool import SHORT_SECONDS, _Queue, _Worker, run_pool
 
 
 def _work(job, emit):

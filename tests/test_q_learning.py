@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from conftest import CORRIDOR, ROOT
 
-from mwurl_cli.kernels import argmax_random_tie, seed_state, uniform
-from mwurl_cli.maze import load_maze, parse_maze
-from mwurl_cli.mdp import Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
 from mwurl_cli.methods import Setting
 from mwurl_cli.methods.q_learning import QHyper, QLearning, QLearningParams, epsilon_at
+from mwurl_cli.model.kernels import argmax_random_tie, seed_state, uniform
+from mwurl_cli.model.maze import load_maze, parse_maze
+from mwurl_cli.model.mdp import Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
 
 
 def make(text=CORRIDOR, max_steps=50, episodes=10, seed=0, **params):
@@ -107,8 +107,8 @@ def test_learns_the_quickstart_maze():
 
 SCRIPT = """
 import json, numpy as np
-from mwurl_cli.maze import parse_maze
-from mwurl_cli.mdp import Dynamics, build_mdp
+from mwurl_cli.model.maze import parse_maze
+from mwurl_cli.model.mdp import Dynamics, build_mdp
 from mwurl_cli.methods import Setting
 from mwurl_cli.methods.q_learning import QLearning, QLearningParams
 mdp = build_mdp(parse_maze("S..\\n.H.\\n..G\\n"), Dynamics(slip=0.2))

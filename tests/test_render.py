@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from conftest import ROOT
 
-from mwurl_cli.maze import load_maze, parse_maze
-from mwurl_cli.mdp import Dynamics, build_mdp
-from mwurl_cli.render import episode_facts, render_episode, render_maze, render_weights
+from mwurl_cli.face.render import episode_facts, render_episode, render_maze, render_weights
+from mwurl_cli.model.maze import load_maze, parse_maze
+from mwurl_cli.model.mdp import Dynamics, build_mdp
 
 UP, RIGHT, DOWN, LEFT = range(4)
 

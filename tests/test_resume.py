@@ -14,11 +14,11 @@ import pytest
 from conftest import ROOT, mwurl_command, write
 from typer.testing import CliRunner
 
-from mwurl_cli import task_loop
 from mwurl_cli.cli import app
 from mwurl_cli.config import load_config
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.runner import Interrupted, resume_experiment, run_experiment
+from mwurl_cli.run import task_loop
+from mwurl_cli.run.runner import Interrupted, resume_experiment, run_experiment
 
 #: Long enough (several seconds) to be stopped in the middle; every method, so every kind of state is checkpointed.
 CONFIG = f"""\

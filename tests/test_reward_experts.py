@@ -12,13 +12,13 @@ from hypothesis import strategies as st
 
 from mwurl_cli.config import load_config
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.feedback import RoundInfo, parse_rating, read_ratings
-from mwurl_cli.maze import parse_maze
-from mwurl_cli.mdp import Dynamics, Rewards, build_mdp
 from mwurl_cli.methods import Setting
+from mwurl_cli.methods.feedback import RoundInfo, parse_rating, read_ratings
 from mwurl_cli.methods.reward_experts import FEEDBACK, RewardExperts, RewardExpertsParams, strategy_losses
 from mwurl_cli.methods.reward_strategies import goal_distances, strategy_rewards
-from mwurl_cli.runner import run_experiment
+from mwurl_cli.model.maze import parse_maze
+from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp
+from mwurl_cli.run.runner import run_experiment
 
 UP, RIGHT, DOWN, LEFT = range(4)
 

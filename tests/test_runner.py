@@ -14,9 +14,9 @@ from typer.testing import CliRunner
 from mwurl_cli.cli import app
 from mwurl_cli.config import load_config
 from mwurl_cli.errors import MwurlError
+from mwurl_cli.folder.results import create_run_dir, read_csv
 from mwurl_cli.methods import column_kinds
-from mwurl_cli.results import create_run_dir, read_csv
-from mwurl_cli.runner import eval_points, run_experiment
+from mwurl_cli.run.runner import eval_points, run_experiment
 
 
 def rows(path):
@@ -62,7 +62,7 @@ def test_seed_rows_do_not_depend_on_other_seeds_order_or_jobs(small_config, tmp_
 
 
 def test_speed_leaves_out_the_first_call_that_compiles(small_config, tmp_path):
-    from mwurl_cli.compare import compare_runs
+    from mwurl_cli.analysis.compare import compare_runs
 
     run_dir = run(load_config(small_config), tmp_path / "res", jobs=1)
     tasks = json.loads((run_dir / "manifest.json").read_text())["tasks"]
@@ -186,7 +186,7 @@ def test_the_summary_is_the_same_from_memory_and_read_back(tmp_path, monkeypatch
     """mwurl run keeps a short run's rows in memory for its summary; a run past writer.KEPT_ROWS (5 million rows by
     default, lowered here) reads its folder back. Each gives the summary.csv that mwurl compare DIR writes (the two
     runs' timings differ, so each is compared with its own folder's)."""
-    from mwurl_cli import writer
+    from mwurl_cli.run import writer
 
     config = tmp_path / "log.yaml"
     config.write_text(LOG_CONFIG)

@@ -8,11 +8,11 @@ from conftest import ROOT
 from typer.testing import CliRunner
 
 from mwurl_cli.cli import app
-from mwurl_cli.maze import parse_maze
-from mwurl_cli.mdp import Dynamics, Rewards, build_mdp
+from mwurl_cli.folder.results import read_csv
 from mwurl_cli.methods import Setting
 from mwurl_cli.methods.sarsa import ExpectedSarsa, Sarsa, SarsaParams
-from mwurl_cli.results import read_csv
+from mwurl_cli.model.maze import parse_maze
+from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp
 
 ROOM = "S...\n.H..\n...G\n"
 

@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mwurl_cli.stats import bootstrap_band, bootstrap_ci, iqm, mann_whitney, probability_of_improvement, smooth
+from mwurl_cli.analysis.stats import bootstrap_band, bootstrap_ci, iqm, mann_whitney, probability_of_improvement, smooth
 
 
 def test_iqm_drops_a_quarter_at_each_end():

@@ -12,9 +12,9 @@ import pytest
 from conftest import ROOT, write
 from test_cli import assert_user_error, mwurl
 
-from mwurl_cli import task_loop
-from mwurl_cli.runner import Interrupted, resume_experiment, run_experiment
-from mwurl_cli.sweep import load_study
+from mwurl_cli.run import task_loop
+from mwurl_cli.run.runner import Interrupted, resume_experiment, run_experiment
+from mwurl_cli.run.sweep import load_study
 
 BASE = f"""\
 name: study
@@ -135,9 +135,9 @@ def test_overlapping_test_seeds_are_refused(tmp_path):
 def test_the_figures_plot_what_sweep_csv_holds(selected):
     from matplotlib.figure import Figure
 
-    from mwurl_cli.plots import plot_heatmap, plot_sensitivity
-    from mwurl_cli.results import load_run
-    from mwurl_cli.study import heatmaps, seed_measures, sensitivity, sweep_rows
+    from mwurl_cli.analysis.study import heatmaps, seed_measures, sensitivity, sweep_rows
+    from mwurl_cli.figures.plots import plot_heatmap, plot_sensitivity
+    from mwurl_cli.folder.results import load_run
 
     mwurl("compare", selected)
     run = load_run(selected)

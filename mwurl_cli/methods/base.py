@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from mwurl_cli.kernels import EpisodeLog, Model
-from mwurl_cli.mdp import TabularMDP
+from mwurl_cli.model.kernels import EpisodeLog, Model
+from mwurl_cli.model.mdp import TabularMDP
 
 #: Per-episode arrays every method returns from `run_episodes`, in this column order.
 EPISODE_FIELDS = ("return", "discounted_return", "steps", "goal")

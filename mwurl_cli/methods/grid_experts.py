@@ -7,8 +7,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mwurl_cli.jit import njit
-from mwurl_cli.kernels import (
+from mwurl_cli.methods.base import Log, Method, MethodSpec, Setting, episode_log, model_of
+from mwurl_cli.methods.mwu import RULES, eta_warnings, log_factor, max_min_loss, softmax_rows
+from mwurl_cli.model.jit import njit
+from mwurl_cli.model.kernels import (
     NEW_EPISODE,
     end_episode,
     first_state,
@@ -20,9 +22,7 @@ from mwurl_cli.kernels import (
     step,
     tally,
 )
-from mwurl_cli.mdp import TabularMDP
-from mwurl_cli.methods.base import Log, Method, MethodSpec, Setting, episode_log, model_of
-from mwurl_cli.mwu import RULES, eta_warnings, log_factor, max_min_loss, softmax_rows
+from mwurl_cli.model.mdp import TabularMDP
 from mwurl_cli.params import Check, param
 
 #: One row per episode and metric: the mean entropy of the visited states' experts, the share of states signalled.

@@ -14,8 +14,18 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.jit import njit
-from mwurl_cli.kernels import (
+from mwurl_cli.methods.base import FigureSpec, Log, Method, MethodSpec, Setting, episode_buffers, episode_log, model_of
+from mwurl_cli.methods.mwu import EXP, RULES, eta_warnings, regret_bound, softmax_rows, update
+from mwurl_cli.methods.rounds import (
+    EXACT_LIMIT,
+    EXACT_STATES_POLICIES,
+    RoundLaw,
+    exact_value,
+    simulated_episodes,
+    simulated_value,
+)
+from mwurl_cli.model.jit import njit
+from mwurl_cli.model.kernels import (
     NEW_EPISODE,
     end_episode,
     first_state,
@@ -27,17 +37,7 @@ from mwurl_cli.kernels import (
     tally,
     uniform,
 )
-from mwurl_cli.mdp import TabularMDP, evaluate_policy, optimal_values
-from mwurl_cli.methods.base import FigureSpec, Log, Method, MethodSpec, Setting, episode_buffers, episode_log, model_of
-from mwurl_cli.methods.rounds import (
-    EXACT_LIMIT,
-    EXACT_STATES_POLICIES,
-    RoundLaw,
-    exact_value,
-    simulated_episodes,
-    simulated_value,
-)
-from mwurl_cli.mwu import EXP, RULES, eta_warnings, regret_bound, softmax_rows, update
+from mwurl_cli.model.mdp import TabularMDP, evaluate_policy, optimal_values
 from mwurl_cli.params import Check, param
 
 #: One row per round: its losses (the sampled policy's, and the expectation under p_t), the cumulative regret

@@ -7,8 +7,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mwurl_cli.jit import njit
-from mwurl_cli.kernels import (
+from mwurl_cli.methods.base import Method, MethodSpec, Setting, episode_log, model_of
+from mwurl_cli.model.jit import njit
+from mwurl_cli.model.kernels import (
     NEW_EPISODE,
     end_episode,
     epsilon_greedy,
@@ -19,8 +20,7 @@ from mwurl_cli.kernels import (
     step,
     tally,
 )
-from mwurl_cli.mdp import TabularMDP, greedy_policy
-from mwurl_cli.methods.base import Method, MethodSpec, Setting, episode_log, model_of
+from mwurl_cli.model.mdp import TabularMDP, greedy_policy
 from mwurl_cli.params import Check, param, prob
 
 

@@ -11,13 +11,13 @@ from typing import Any
 import numpy as np
 
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.feedback import FeedbackSource, Oracle, Replay, RoundInfo, read_ratings
-from mwurl_cli.mdp import TabularMDP
 from mwurl_cli.methods import actor_critic, q_learning
 from mwurl_cli.methods.base import FigureSpec, Log, Method, MethodSpec, Setting, episode_buffers
+from mwurl_cli.methods.feedback import FeedbackSource, Oracle, Replay, RoundInfo, read_ratings
+from mwurl_cli.methods.mwu import RULES, eta_warnings, probabilities, update
 from mwurl_cli.methods.q_learning import QLearningParams
 from mwurl_cli.methods.reward_strategies import STRATEGIES, strategy_rewards
-from mwurl_cli.mwu import RULES, eta_warnings, probabilities, update
+from mwurl_cli.model.mdp import TabularMDP
 from mwurl_cli.params import Check, param, prob
 
 #: One row per round and strategy: the rating H (empty: skipped), the strategy's loss and weight before and after.

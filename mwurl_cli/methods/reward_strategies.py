@@ -6,8 +6,8 @@ from collections import deque
 
 import numpy as np
 
-from mwurl_cli.maze import CLIFF, GOAL, HOLE, MOVES, WALL
-from mwurl_cli.mdp import EVENT_BUMP, EVENT_CLIFF, EVENT_HOLE, TabularMDP
+from mwurl_cli.model.maze import CLIFF, GOAL, HOLE, MOVES, WALL
+from mwurl_cli.model.mdp import EVENT_BUMP, EVENT_CLIFF, EVENT_HOLE, TabularMDP
 
 STRATEGIES = {
     "task": "the maze's own reward",

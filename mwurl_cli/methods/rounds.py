@@ -22,9 +22,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mwurl_cli.jit import njit
-from mwurl_cli.kernels import Model, first_state, sample_row, softmax_row, step, uniform
-from mwurl_cli.mdp import TabularMDP
+from mwurl_cli.model.jit import njit
+from mwurl_cli.model.kernels import Model, first_state, sample_row, softmax_row, step, uniform
+from mwurl_cli.model.mdp import TabularMDP
 
 #: Largest S x N x H computed exactly (states x enumerated policies x horizon), and largest S x N (its arrays hold
 #: a few S x N x K floats: about 300 MB at this size).
@@ -72,7 +72,7 @@ class RoundLaw(NamedTuple):
 
 def simulated_value(model: Model, law: RoundLaw, seq: np.random.SeedSequence, episodes: int = SIMULATED):
     """(value, success probability, standard error of the value) of the round process, by simulation."""
-    from mwurl_cli.kernels import seed_state
+    from mwurl_cli.model.kernels import seed_state
 
     out = np.zeros((episodes, 2))
     simulate_rounds(model, law, seed_state(seq), out)

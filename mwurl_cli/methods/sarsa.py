@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mwurl_cli.jit import njit
-from mwurl_cli.kernels import NEW_EPISODE, end_episode, epsilon_greedy, first_state, max_row, record, step, tally
 from mwurl_cli.methods.base import MethodSpec, episode_log, model_of
 from mwurl_cli.methods.q_learning import QLearning, QLearningParams, epsilon_at, q_hyper
+from mwurl_cli.model.jit import njit
+from mwurl_cli.model.kernels import NEW_EPISODE, end_episode, epsilon_greedy, first_state, max_row, record, step, tally
 from mwurl_cli.params import Check, param
 
 

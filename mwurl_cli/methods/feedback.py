@@ -16,7 +16,7 @@ from typing import Protocol
 import numpy as np
 
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.mdp import TabularMDP, evaluate_policy, optimal_values, uniform_policy
+from mwurl_cli.model.mdp import TabularMDP, evaluate_policy, optimal_values, uniform_policy
 
 
 class SessionPaused(Exception):

@@ -11,7 +11,7 @@ import io
 import pickle
 from typing import Any
 
-from mwurl_cli.mdp import TabularMDP
+from mwurl_cli.model.mdp import TabularMDP
 
 
 def save_state(method: Any, mdp: TabularMDP) -> bytes:

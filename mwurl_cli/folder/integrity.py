@@ -26,8 +26,7 @@ import yaml
 
 from mwurl_cli.config import Config
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.plan import Task, config_of, eval_points, plan_tasks, task_key
-from mwurl_cli.results import (
+from mwurl_cli.folder.results import (
     CHECKPOINTS,
     CONFIG_YAML,
     EPISODES_CSV,
@@ -39,6 +38,7 @@ from mwurl_cli.results import (
     parse_key,
     write_atomic,
 )
+from mwurl_cli.run.plan import Task, config_of, eval_points, plan_tasks, task_key
 
 LOCK = ".owner.lock"
 FORMAT = 3  # 2: manifests that record identity, headers and row counts; 3: evals.csv with the behaviour columns

@@ -71,8 +71,8 @@ _worker_versions = versions
 def _remote(unit: tuple[list[Any], dict[str, str], float]) -> list[tuple[list[Any], Any, float]]:
     """A unit on a worker: per job run, (its events, the checkpoint it paused at or None, its seconds); jobs after
     the segment's end are not started (the list is shorter)."""
-    from mwurl_cli import plan
-    from mwurl_cli.task_loop import run_task
+    from mwurl_cli.run import plan
+    from mwurl_cli.run.task_loop import run_task
 
     jobs, texts, segment = unit
     plan.SUPPLIED.update(texts)
@@ -95,7 +95,7 @@ class _Kept:
     supersedes the one before); a checkpoint after `deadline` pauses the job there (`_Pause`)."""
 
     def __init__(self, deadline: float):
-        from mwurl_cli.task_loop import Checkpoint
+        from mwurl_cli.run.task_loop import Checkpoint
 
         self.events: list[Any] = []
         self.last: int | None = None
@@ -215,7 +215,7 @@ class _Units:
     def finished(self, future: Any) -> None:
         from distributed import KilledWorker
 
-        from mwurl_cli.task_loop import Done
+        from mwurl_cli.run.task_loop import Done
 
         unit = self.out.pop(future)
         try:
@@ -256,7 +256,7 @@ def _added(before: dict[str, float], after: dict[str, float]) -> dict[str, float
 
 def _texts(jobs: list[Any]) -> dict[str, str]:
     """The text of every maze file the jobs run on, by path as the tasks name it."""
-    from mwurl_cli.maze import maze_text
+    from mwurl_cli.model.maze import maze_text
 
     paths = {str(job[1].maze) for job in jobs if isinstance(job[1].maze, Path)}
     return {p: maze_text(p) for p in sorted(paths)}

@@ -9,8 +9,8 @@ from typing import Any, TextIO
 from rich.console import Console
 
 from mwurl_cli import signals
-from mwurl_cli.feedback import RoundInfo, SessionPaused, parse_rating
-from mwurl_cli.render import episode_facts, render_episode, render_weights
+from mwurl_cli.face.render import episode_facts, render_episode, render_weights
+from mwurl_cli.methods.feedback import RoundInfo, SessionPaused, parse_rating
 
 QUESTION = "How satisfied are you, from -1 (completely unsatisfied) to 1 (completely satisfied)?"
 ACCEPTED = "type a number from -1 to 1 (such as 0.5, -1, +.3), s to skip this round, q to quit, ? for help"

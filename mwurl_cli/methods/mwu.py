@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from mwurl_cli.jit import njit
-from mwurl_cli.kernels import argmax_random_tie, sample_row, softmax_row
+from mwurl_cli.model.jit import njit
+from mwurl_cli.model.kernels import argmax_random_tie, sample_row, softmax_row
 
 LINEAR, EXP = 0, 1
 RULES = {"linear": LINEAR, "exp": EXP}

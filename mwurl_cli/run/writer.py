@@ -10,10 +10,10 @@ from typing import Any
 
 import numpy as np
 
-from mwurl_cli.integrity import checkpoint_path, write_checkpoint
-from mwurl_cli.plan import Task
-from mwurl_cli.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, CsvLog, write_manifest
-from mwurl_cli.task_loop import Checkpoint, Done, Event, Rows
+from mwurl_cli.folder.integrity import checkpoint_path, write_checkpoint
+from mwurl_cli.folder.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, CsvLog, write_manifest
+from mwurl_cli.run.plan import Task
+from mwurl_cli.run.task_loop import Checkpoint, Done, Event, Rows
 
 #: The most episodes.csv rows kept in memory for the summary (about 40 bytes each); a longer run's summary reads
 #: its folder back instead.

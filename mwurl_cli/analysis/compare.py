@@ -12,11 +12,11 @@ from typing import Any
 import numpy as np
 
 from mwurl_cli import signals
-from mwurl_cli.integrity import EarlierFolder, FolderLock
+from mwurl_cli.analysis.stats import bootstrap_ci, final_window, iqm, mann_whitney, probability_of_improvement
+from mwurl_cli.analysis.study import heatmaps, is_sweep, seed_measures, sensitivity, sweep_rows, views, write_sweep
+from mwurl_cli.folder.integrity import EarlierFolder, FolderLock
+from mwurl_cli.folder.results import POLICY_TABLE_CSV, RunData, load_run, write_summary
 from mwurl_cli.methods import column_kinds, spec_of
-from mwurl_cli.results import POLICY_TABLE_CSV, RunData, load_run, write_summary
-from mwurl_cli.stats import bootstrap_ci, final_window, iqm, mann_whitney, probability_of_improvement
-from mwurl_cli.study import heatmaps, is_sweep, seed_measures, sensitivity, sweep_rows, views, write_sweep
 
 #: Settings that must agree for two runs on the same maze to be compared.
 MODEL_KEYS = ("dynamics", "rewards", "gamma", "max_steps")
@@ -273,7 +273,7 @@ class CompareResult:
 
 def compare_runs(run_dirs: list[Path], out_dir: Path, fmt: str = "png", plots: bool = True) -> CompareResult:
     """Load results folders, summarize them into out_dir/summary.csv and draw out_dir/plots/; no CSV row changes."""
-    from mwurl_cli.audit import audit_folder
+    from mwurl_cli.folder.audit import audit_folder
 
     notes, runs = [], []
     writes_into = [Path(d) for d in run_dirs if Path(d).resolve() == Path(out_dir).resolve()]
@@ -321,11 +321,11 @@ def _summarize_into(
         write_sweep(out_dir, table, "" if len(sweeps) == 1 else run.path.name)
         report += run.manifest.get("report", [])
         if plots:
-            from mwurl_cli.plots import draw_sweep
+            from mwurl_cli.figures.plots import draw_sweep
 
             figures += draw_sweep(sensitivity(run, table, measures), heatmaps(run, table), out_dir / "plots", fmt)
     if plots:
-        from mwurl_cli.plots import draw_comparison
+        from mwurl_cli.figures.plots import draw_comparison
 
         # a sweep's tuning points are drawn by its sweep figures, not one comparison each
         drawn = {m: es for m, es in comparison.mazes.items() if not all(getattr(e.run, "tuning", False) for e in es)}

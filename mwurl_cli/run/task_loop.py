@@ -17,13 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from mwurl_cli.checkpoint import restore_state, save_state
 from mwurl_cli.config import Config
-from mwurl_cli.maze import ACTIONS
-from mwurl_cli.mdp import TabularMDP, evaluate_policy, optimal_values, stationary_reference
-from mwurl_cli.methods import EPISODE_FIELDS, Method, MethodSpec, spec_of
-from mwurl_cli.plan import Task, config_of, eval_points, keyed, prepare_mdp, seed_sequence, setting_of, task_key
-from mwurl_cli.results import (
+from mwurl_cli.folder.checkpoint import restore_state, save_state
+from mwurl_cli.folder.results import (
     EPISODE_COLUMNS,
     EPISODES_CSV,
     EVAL_COLUMNS,
@@ -35,6 +31,10 @@ from mwurl_cli.results import (
     format_episode_rows,
     format_rows,
 )
+from mwurl_cli.methods import EPISODE_FIELDS, Method, MethodSpec, spec_of
+from mwurl_cli.model.maze import ACTIONS
+from mwurl_cli.model.mdp import TabularMDP, evaluate_policy, optimal_values, stationary_reference
+from mwurl_cli.run.plan import Task, config_of, eval_points, keyed, prepare_mdp, seed_sequence, setting_of, task_key
 
 #: A running task checkpoints its method at most this often (seconds of its own compute: kernels and exact
 #: evaluations), after the rows of a chunk;

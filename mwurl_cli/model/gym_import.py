@@ -33,8 +33,8 @@ import numpy as np
 import yaml
 
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.maze import ACTIONS, Maze
-from mwurl_cli.mdp import EVENT_BUMP, EVENT_GOAL, EVENT_HOLE, EVENT_NONE, REWARD_MAX, TabularMDP
+from mwurl_cli.model.maze import ACTIONS, Maze
+from mwurl_cli.model.mdp import EVENT_BUMP, EVENT_GOAL, EVENT_HOLE, EVENT_NONE, REWARD_MAX, TabularMDP
 
 PREFIX = "gym:"
 #: Action names of the environments whose actions are known; any other has a0, a1, ...

@@ -6,10 +6,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.integrity import check_identity, check_manifest, inspect_rows, leftovers, manifest_path, owner_of
+from mwurl_cli.folder.integrity import check_identity, check_manifest, inspect_rows, leftovers, manifest_path, owner_of
+from mwurl_cli.folder.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, read_csv, read_manifest
 from mwurl_cli.methods import column_kinds
-from mwurl_cli.plan import check_config, load_run_config, plan_tasks
-from mwurl_cli.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, read_csv, read_manifest
+from mwurl_cli.run.plan import check_config, load_run_config, plan_tasks
 
 
 @dataclass

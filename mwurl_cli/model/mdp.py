@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mwurl_cli.jit import njit
-from mwurl_cli.maze import ACTIONS, CLIFF, GOAL, HOLE, MOVES, WALL, Maze
+from mwurl_cli.model.jit import njit
+from mwurl_cli.model.maze import ACTIONS, CLIFF, GOAL, HOLE, MOVES, WALL, Maze
 from mwurl_cli.params import Check, param, prob
 
 N_ACTIONS = 4

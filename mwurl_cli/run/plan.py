@@ -14,12 +14,12 @@ import numpy as np
 
 from mwurl_cli.config import HORIZON_STATES_MAX, Config
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.gym_import import GymSource, load_gym
-from mwurl_cli.maze import load_maze, parse_maze
-from mwurl_cli.mdp import Dynamics, Rewards, TabularMDP, build_mdp
+from mwurl_cli.folder.results import CONFIG_YAML
 from mwurl_cli.methods import Setting, spec_of
-from mwurl_cli.results import CONFIG_YAML
-from mwurl_cli.sweep import load_study, with_tests
+from mwurl_cli.model.gym_import import GymSource, load_gym
+from mwurl_cli.model.maze import load_maze, parse_maze
+from mwurl_cli.model.mdp import Dynamics, Rewards, TabularMDP, build_mdp
+from mwurl_cli.run.sweep import load_study, with_tests
 
 
 @dataclass(frozen=True)

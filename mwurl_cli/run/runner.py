@@ -17,13 +17,9 @@ from pathlib import Path
 from typing import Any
 
 from mwurl_cli import __version__, signals
-from mwurl_cli.cluster import ClusterLost
 from mwurl_cli.config import Config, config_to_dict
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.executors import Executor, executor
-from mwurl_cli.feedback import SessionPaused
-from mwurl_cli.gym_import import check_environments, environments_of, write_maps
-from mwurl_cli.integrity import (
+from mwurl_cli.folder.integrity import (
     FORMAT,
     FolderLock,
     check_identity,
@@ -34,10 +30,7 @@ from mwurl_cli.integrity import (
     leftovers,
     manifest_path,
 )
-from mwurl_cli.mdp import TabularMDP
-from mwurl_cli.methods import column_kinds
-from mwurl_cli.plan import Task, check_config, config_of, eval_points, load_run_config, plan_tasks, task_key
-from mwurl_cli.results import (
+from mwurl_cli.folder.results import (
     CHECKPOINTS,
     EPISODES_CSV,
     EVALS_CSV,
@@ -51,9 +44,16 @@ from mwurl_cli.results import (
     write_config,
     write_manifest,
 )
-from mwurl_cli.sweep import report, selection, with_tests, write_points
-from mwurl_cli.task_loop import Rater
-from mwurl_cli.writer import FolderWriter, Progress
+from mwurl_cli.methods import column_kinds
+from mwurl_cli.methods.feedback import SessionPaused
+from mwurl_cli.model.gym_import import check_environments, environments_of, write_maps
+from mwurl_cli.model.mdp import TabularMDP
+from mwurl_cli.run.cluster import ClusterLost
+from mwurl_cli.run.executors import Executor, executor
+from mwurl_cli.run.plan import Task, check_config, config_of, eval_points, load_run_config, plan_tasks, task_key
+from mwurl_cli.run.sweep import report, selection, with_tests, write_points
+from mwurl_cli.run.task_loop import Rater
+from mwurl_cli.run.writer import FolderWriter, Progress
 
 __all__ = [
     "Interrupted",

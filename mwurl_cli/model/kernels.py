@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mwurl_cli.jit import njit
+from mwurl_cli.model.jit import njit
 
 _ROT7, _ROT45, _SHIFT17 = np.uint64(7), np.uint64(45), np.uint64(17)
 _FIVE, _NINE, _SHIFT11 = np.uint64(5), np.uint64(9), np.uint64(11)

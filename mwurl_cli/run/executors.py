@@ -15,9 +15,9 @@ from typing import Protocol
 from mwurl_cli import signals
 from mwurl_cli.config import Config
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.plan import Task
-from mwurl_cli.pool import run_pool
-from mwurl_cli.task_loop import Emit, Event, Rater, run_task
+from mwurl_cli.run.plan import Task
+from mwurl_cli.run.pool import run_pool
+from mwurl_cli.run.task_loop import Emit, Event, Rater, run_task
 
 Job = tuple[Config, Task, tuple[int, bytes] | None]
 Handle = Callable[[int, Event], None]
@@ -77,7 +77,7 @@ def executor(jobs: int | None, n_tasks: int, rater: Rater | None, cluster: str |
             raise MwurlError(
                 f"--cluster {cluster}: a person rates a method of this config; run it here, not on a cluster"
             )
-        from mwurl_cli.cluster import Cluster
+        from mwurl_cli.run.cluster import Cluster
 
         return Cluster(cluster)
     return local(jobs, n_tasks, rater)

@@ -13,9 +13,9 @@ from typing import Any
 import numpy as np
 import yaml
 
+from mwurl_cli.analysis.stats import bootstrap_ci, final_window
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.results import POINTS_CSV, RunData, write_atomic
-from mwurl_cli.stats import bootstrap_ci, final_window
+from mwurl_cli.folder.results import POINTS_CSV, RunData, write_atomic
 
 SWEEP_CSV = "sweep.csv"
 #: Interim performance: the mean exact value over the evaluation points in the first INTERIM of the episodes (after

@@ -24,9 +24,8 @@ from typing import Any
 import numpy as np
 
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.integrity import EarlierFolder, FolderLock
-from mwurl_cli.methods import column_kinds
-from mwurl_cli.results import (
+from mwurl_cli.folder.integrity import EarlierFolder, FolderLock
+from mwurl_cli.folder.results import (
     EPISODE_COLUMNS,
     EPISODES_CSV,
     EVAL_COLUMNS_2,
@@ -36,6 +35,7 @@ from mwurl_cli.results import (
     read_csv,
     task_rows,
 )
+from mwurl_cli.methods import column_kinds
 
 FORMATS = ("parquet", "tensorboard")
 #: evals.csv columns written as TensorBoard scalars (see the module).
@@ -45,8 +45,8 @@ SCALARS = ("value", "success", "gap", "optimal", "stationary", "behaviour_value"
 def export_folder(run_dir: Path, out_dir: Path | None = None, fmt: str = "parquet") -> tuple[list[Path], list[str]]:
     """Write `run_dir` in format `fmt` under `out_dir` (default `run_dir/<fmt>`); returns the files written and
     notes (such as a folder of an earlier mwurl, exported without its row audit)."""
-    from mwurl_cli.audit import audit_folder
-    from mwurl_cli.results import load_run
+    from mwurl_cli.folder.audit import audit_folder
+    from mwurl_cli.folder.results import load_run
 
     if fmt not in FORMATS:
         raise MwurlError(f"--format {fmt}: must be one of {', '.join(FORMATS)}")

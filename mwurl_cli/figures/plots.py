@@ -21,8 +21,8 @@ from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from mwurl_cli import signals
-from mwurl_cli.maze import CLIFF, GOAL, HOLE, START, WALL, parse_maze  # noqa: E402
-from mwurl_cli.stats import bootstrap_band, bootstrap_ci, iqm, smooth  # noqa: E402
+from mwurl_cli.analysis.stats import bootstrap_band, bootstrap_ci, iqm, smooth  # noqa: E402
+from mwurl_cli.model.maze import CLIFF, GOAL, HOLE, START, WALL, parse_maze  # noqa: E402
 
 #: Okabe-Ito colours (distinguishable with colour-vision deficiencies), brown in place of black (the optimum's line).
 PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#8C564B", "#56B4E9", "#F0E442")

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from rich.text import Text
 
-from mwurl_cli.maze import ACTIONS, CLIFF, GOAL, HOLE, START, WALL, Maze
-from mwurl_cli.mdp import EVENT_BUMP, EVENT_CLIFF, EVENT_GOAL, EVENT_HOLE
+from mwurl_cli.model.maze import ACTIONS, CLIFF, GOAL, HOLE, START, WALL, Maze
+from mwurl_cli.model.mdp import EVENT_BUMP, EVENT_CLIFF, EVENT_GOAL, EVENT_HOLE
 
 _CELL_STYLE = {
     WALL: ("██", "grey50"),

@@ -30,10 +30,10 @@ from typing import Any
 import numpy as np
 import yaml
 
+from mwurl_cli.analysis.study import point_scores, shown_value
 from mwurl_cli.config import Config, _Where, parse_override, parse_raw, read_config_text, validate_raw
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.results import POINTS_CSV, write_atomic
-from mwurl_cli.study import point_scores, shown_value
+from mwurl_cli.folder.results import POINTS_CSV, write_atomic
 
 SWEEP_KEYS = ("method", "samples", "seed", "params", "select")
 RANGE_KEYS = ("min", "max", "log", "int")

@@ -1,0 +1,1 @@
+"""What a person sees: progress, the summary table, rich renderables, the human rating session."""

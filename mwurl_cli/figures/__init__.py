@@ -1,0 +1,1 @@
+"""matplotlib figures drawn from plain data (arrays and labels); one palette keyed by method name."""

@@ -1,0 +1,1 @@
+"""Mazes and models: maze files, the tabular MDP and its exact evaluation, Gymnasium models, kernel building blocks."""
