@@ -1,5 +1,5 @@
 # §4.3 with a person in the loop: you rate the agent after every round of 5 episodes on the cliff walk.
-# Start it with `mwurl run configs/human-feedback.yaml`; q or Ctrl-D saves it, `mwurl run --resume FOLDER` goes on.
+# Start it with `mwurl run configs/human-feedback.yaml`; q or Ctrl-D saves it, `mwurl resume FOLDER` goes on.
 name: human-feedback
 mazes: [mazes/cliff.txt]
 dynamics: {cliff: teleport}

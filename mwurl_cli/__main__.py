@@ -12,9 +12,7 @@ def main() -> None:
     code: int | str | None = 0
     try:
         with signals.on_urgent(lambda signum: signals.say("interrupted")):  # what a second signal says, at least
-            from mwurl_cli.cli import app
-
-            app()  # typer's standalone mode ends in SystemExit, with the command's exit code
+            code = _run()
     except SystemExit as e:
         code = e.code
     finally:
@@ -22,9 +20,27 @@ def main() -> None:
     signum = signals.requested()
     if signum is not None and code in (0, None):
         # A short command (check, show, methods) that finished before it looked at the signal: it was asked to stop.
-        sys.stderr.write("interrupted\n")
+        sys.stderr.write(signals.stopped_line() + "\n")
         code = signals.exit_code(signum)
     sys.exit(code)
+
+
+def _run() -> int | None:
+    """The command line; a usage error (an unknown option, a value not among an option's choices) is one line."""
+    import typer
+
+    from mwurl_cli.cli import app
+
+    try:
+        return app(standalone_mode=False)
+    except typer.TyperException as e:  # click's usage errors
+        where = e.ctx.command_path if getattr(e, "ctx", None) else "mwurl"
+        message = " ".join(e.format_message().replace("Value error, ", "").split())
+        sys.stderr.write(f"error: {where}: {message} (see {where} --help)\n")
+        return getattr(e, "exit_code", 2)
+    except typer.Abort:
+        sys.stderr.write("aborted\n")
+        return 1
 
 
 if __name__ == "__main__":

@@ -55,7 +55,7 @@ class MazeEnv(gymnasium.Env):
         rewards: dict[str, float] | None = None,
         render_mode: str | None = None,
     ):
-        from mwurl_cli.config import _Where, validate_section
+        from mwurl_cli.config.load import _Where, validate_section
 
         where = _Where(f"{ENV_ID}({maze})", None)
         dynamics = validate_section(Dynamics, {"slip": slip, "wind": wind, "cliff": cliff}, ("dynamics",), where)

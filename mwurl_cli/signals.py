@@ -35,6 +35,8 @@ class _State:
     immediate: int = 0
     said: bool = False
     urgent: list[Callable[[int], None]] = []
+    lines: list[str] = []  # what a stop means at this moment, innermost last (see `saying`)
+    line: str | None = None  # the innermost of them when the first signal came
 
 
 _state = _State()
@@ -85,6 +87,22 @@ def on_urgent(callback: Callable[[int], None]) -> Iterator[None]:
         _state.urgent.remove(callback)
 
 
+@contextmanager
+def saying(line: str) -> Iterator[None]:
+    """While this block runs, `line` is what a stop means (the run's folder, what is kept): a command that ends on its
+    own after a first signal came here prints it (see `stopped_line`) instead of a bare "interrupted"."""
+    _state.lines.append(line)
+    try:
+        yield
+    finally:
+        _state.lines.remove(line)
+
+
+def stopped_line() -> str:
+    """The line for a command that finished after a signal asked it to stop (`saying`'s, where one was active)."""
+    return _state.line or "interrupted"
+
+
 def say(line: str) -> None:
     """From an urgent callback: the one line the stopped command prints (the first callback to say wins)."""
     if not _state.said:
@@ -100,6 +118,7 @@ def exit_code(signum: int) -> int:
 def _handle(signum: int, frame: Any) -> None:
     if _state.signum is None:
         _state.signum = signum
+        _state.line = _state.lines[-1] if _state.lines else None
         if _state.immediate:
             raise Stop(signum)
         return

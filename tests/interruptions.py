@@ -231,7 +231,7 @@ def _resume_and_compare(trial: Trial, out: Path, reference: dict[str, bytes]) ->
         return f"{run_dir} has no manifest: neither absent nor resumable"
     if json.loads(manifest.read_text())["status"] != "complete":
         done = subprocess.run(
-            [*mwurl(), "run", "--resume", str(run_dir), "--jobs", str(trial.jobs)],
+            [*mwurl(), "resume", str(run_dir), "--jobs", str(trial.jobs)],
             capture_output=True,
             text=True,
             timeout=120,

@@ -14,8 +14,8 @@ import pytest
 from conftest import ROOT, mwurl_command, write
 from test_cli import assert_user_error, mwurl
 
+from mwurl_cli.config.plan import make_plan
 from mwurl_cli.run import cluster, task_loop
-from mwurl_cli.run.plan import plan_tasks
 from mwurl_cli.run.task_loop import Checkpoint, Done, Rows, run_task
 
 CSVS = ("episodes.csv", "evals.csv", "policies.csv", "experts.csv", "feedback.csv", "diagnostics.csv", "points.csv")
@@ -201,7 +201,7 @@ def test_an_interrupted_client_resumes_on_the_cluster_and_a_lost_scheduler_is_on
 
 
 def quickstart(episodes: int):
-    from mwurl_cli.config import load_config
+    from mwurl_cli.config.load import load_config
 
     return load_config(ROOT / "configs" / "quickstart.yaml", options={"episodes": (episodes, "--episodes")})
 
@@ -220,7 +220,7 @@ def test_a_unit_on_a_worker_runs_its_tasks_from_the_maze_text_it_carries(tmp_pat
     """What a worker runs is run_task itself, on the maze text sent with the unit: the events of a local run, with
     the maze file nowhere on the worker's disk."""
     config = quickstart(20)
-    tasks = plan_tasks(config)[:3]
+    tasks = make_plan(config).tasks[:3]
     elsewhere = {t: dataclasses.replace(t, maze=tmp_path / "not-here" / t.maze.name) for t in tasks}
     texts = {str(elsewhere[t].maze): t.maze.read_text() for t in tasks}
     results = cluster._remote(([(config, elsewhere[t], None) for t in tasks], texts, 60.0))
@@ -239,7 +239,7 @@ def test_a_task_paused_at_each_checkpoint_goes_on_to_the_rows_of_one_run(monkeyp
     the next goes on from it; the rows add up to those of one run, the steps of the segments to its steps."""
     monkeypatch.setattr(task_loop, "CHECKPOINT_SECONDS", 0.0)
     config = quickstart(300)
-    task = plan_tasks(config)[0]
+    task = make_plan(config).tasks[0]
     whole = here_events(config, task)
     start, got, segments, timing = None, [], 0, {}
     while True:
@@ -265,7 +265,7 @@ def test_short_tasks_go_to_the_workers_in_groups():
 
     config = quickstart(10)
     config = dataclasses.replace(config, seeds=tuple(range(40)))
-    jobs = [(config, t, None) for t in plan_tasks(config)]
+    jobs = [(config, t, None) for t in make_plan(config).tasks]
     got: dict[int, list] = {}
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as lc:
         with Client(lc) as client:
@@ -333,7 +333,7 @@ def test_a_unit_whose_workers_keep_dying_or_that_the_scheduler_cancelled_stops_t
     from distributed import KilledWorker
 
     config = quickstart(5)
-    task = plan_tasks(config)[0]
+    task = make_plan(config).tasks[0]
 
     class Failed:
         def __init__(self, error):

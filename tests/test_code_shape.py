@@ -100,3 +100,54 @@ def test_no_kernel_takes_more_than_ten_parameters():
     assert len(kernels) > 10, "the kernels were not found"
     wide = [f"{m}.{fn.name}: {len(fn.args.args)}" for m, fn in kernels if len(fn.args.args) > MAX_KERNEL_PARAMETERS]
     assert not wide, wide
+
+
+#: The package's layers, top first: a module imports only from its own folder and from layers below its own (imports
+#: run one way: the command line and the face, then the run, the analysis and the folder, the config, the methods,
+#: the model, and the base). figures is fed plain data from above and imports only the model and the base.
+LAYERS = (
+    ("top", ("mwurl_cli.cli", "mwurl_cli.__main__", "mwurl_cli.gym")),
+    ("face", ("mwurl_cli.face",)),
+    ("run", ("mwurl_cli.run",)),
+    ("analysis", ("mwurl_cli.analysis",)),
+    ("folder", ("mwurl_cli.folder",)),
+    ("config", ("mwurl_cli.config",)),
+    ("methods", ("mwurl_cli.methods",)),
+    ("figures", ("mwurl_cli.figures",)),
+    ("model", ("mwurl_cli.model",)),
+    ("base", ("mwurl_cli", "mwurl_cli.params", "mwurl_cli.errors", "mwurl_cli.signals")),
+)
+#: Layers that sit beside each other rather than above: neither imports the other.
+BESIDE = {("methods", "figures")}
+
+
+def layer_of(module: str) -> tuple[int, str]:
+    for rank, (name, prefixes) in enumerate(LAYERS):
+        if any(module == p or (module.startswith(p + ".") and p != "mwurl_cli") for p in prefixes):
+            return rank, name
+    raise AssertionError(f"{module} is in no layer of tests/test_code_shape.py")
+
+
+def against_the_grain(graph: dict[str, set[str]]) -> list[str]:
+    wrong = []
+    for module, targets in graph.items():
+        rank, name = layer_of(module)
+        for target in targets:
+            their_rank, theirs = layer_of(target)
+            if theirs == name:
+                continue
+            if their_rank <= rank or (name, theirs) in BESIDE or (theirs == "figures" and rank > 1):
+                wrong.append(f"{module} ({name}) -> {target} ({theirs})")
+    return sorted(wrong)
+
+
+def test_the_layer_rule_finds_an_arrow_against_the_grain():
+    assert against_the_grain({"mwurl_cli.folder.integrity": {"mwurl_cli.run.runner"}})
+    assert against_the_grain({"mwurl_cli.analysis.compare": {"mwurl_cli.figures.plots"}})
+    assert not against_the_grain({"mwurl_cli.run.runner": {"mwurl_cli.folder.results", "mwurl_cli.model.mdp"}})
+
+
+def test_imports_run_one_way_through_the_layers():
+    trees = modules()
+    graph = {name: imports(name, tree, set(trees)) for name, tree in trees.items()}
+    assert not against_the_grain(graph), "\n".join(against_the_grain(graph))

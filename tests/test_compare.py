@@ -5,24 +5,27 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
+import subprocess
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT, write
+from conftest import ROOT, mwurl_command, write
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from matplotlib.figure import Figure
 from typer.testing import CliRunner
 
-from mwurl_cli.analysis.compare import collect, compare_runs, figure_data
+from mwurl_cli.analysis.compare import compare_runs
+from mwurl_cli.analysis.comparison import collect
+from mwurl_cli.analysis.figure_data import figure_data
 from mwurl_cli.cli import app
-from mwurl_cli.config import load_config
-from mwurl_cli.figures.plots import colours, plot_exact, plot_learning_curves
+from mwurl_cli.config.load import load_config
+from mwurl_cli.figures.learning import plot_returns, plot_value
 from mwurl_cli.folder.results import load_run, write_manifest
 from mwurl_cli.methods import column_kinds
-from mwurl_cli.run.runner import run_experiment
+from mwurl_cli.run.runner import RunOptions, run_experiment
 
 CONFIG = f"""\
 name: cmp
@@ -42,7 +45,7 @@ methods:
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory) -> Path:
     base = tmp_path_factory.mktemp("cmp")
-    return run_experiment(load_config(write(base / "c.yaml", CONFIG)), base / "results", jobs=1).run_dir
+    return run_experiment(load_config(write(base / "c.yaml", CONFIG)), base / "results", RunOptions(jobs=1)).run_dir
 
 
 def table(path: Path) -> list[dict[str, str]]:
@@ -54,7 +57,7 @@ def digest(folder: Path) -> dict[str, str]:
 
 
 def test_summary_equals_a_recomputation_from_the_csvs(run_dir):
-    result = compare_runs([run_dir], run_dir, plots=False)
+    result = compare_runs([run_dir], run_dir, figures=False)
     episodes, evals = table(run_dir / "episodes.csv"), table(run_dir / "evals.csv")
     returns, last, first = defaultdict(lambda: defaultdict(list)), defaultdict(dict), defaultdict(dict)
     for r in episodes:
@@ -88,8 +91,8 @@ def test_summary_equals_a_recomputation_from_the_csvs(run_dir):
 def test_plotted_lines_are_the_csv_means(run_dir):
     mazes = figure_data(collect([load_run(run_dir, column_kinds())]))
     (open5,) = [m for m in mazes if m.maze == "open5"]
-    ax = plot_exact(open5.curves, colours(mazes), "value", optimal=open5.optimal, ax=Figure().subplots())
-    lines = {line.get_label(): line for line in ax.get_lines()}
+    ax = plot_value(open5.curves, open5.optimal, 0, ax=Figure().subplots())
+    lines = {line.get_label().lstrip("_"): line for line in ax.get_lines()}
     deployed = {c.label for c in open5.curves}
     assert deployed | {"optimal"} <= set(lines) and len(open5.curves) >= 3
     assert set(lines) - deployed - {"optimal"} == {
@@ -117,7 +120,7 @@ def test_plotted_lines_are_the_csv_means(run_dir):
         np.testing.assert_allclose(line.get_ydata(), means, atol=1e-12)
     optimal = {float(r["optimal"]) for r in evals if r["maze"] == "open5"}
     assert len(optimal) == 1 and lines["optimal"].get_ydata()[0] == optimal.pop()
-    ax = plot_learning_curves(open5.curves, colours(mazes), window=1, ax=Figure().subplots())
+    ax = plot_returns(open5.curves, 1, ax=Figure().subplots())
     episodes = table(run_dir / "episodes.csv")
     q = [float(r["return"]) for r in episodes if r["maze"] == "open5" and r["method"] == "q-learning"]
     by_episode = np.array(q).reshape(3, 60)  # seeds in order, episodes in order (one worker)
@@ -148,12 +151,12 @@ def test_two_folders_with_different_methods_and_what_is_left_out(run_dir, tmp_pa
     methods = CONFIG[CONFIG.index("methods:") :]
     other_config = CONFIG.replace(methods, "methods:\n  actor-critic: {}\n  q-learning: {alpha: 0.2}\n")
     other = run_experiment(
-        load_config(write(tmp_path / "o.yaml", other_config), ["seeds=2"]), tmp_path / "r", jobs=1
+        load_config(write(tmp_path / "o.yaml", other_config), ["seeds=2"]), tmp_path / "r", RunOptions(jobs=1)
     ).run_dir
     changed = run_experiment(
         load_config(write(tmp_path / "m.yaml", CONFIG.replace("max_steps: 40", "max_steps: 30")), ["seeds=1"]),
         tmp_path / "r",
-        jobs=1,
+        RunOptions(jobs=1),
     ).run_dir
     out = tmp_path / "cmp"
     result = CliRunner().invoke(app, ["compare", str(run_dir), str(other), str(changed), "--out", str(out)])
@@ -177,7 +180,7 @@ def test_unfinished_seeds_are_left_out_and_said(run_dir, tmp_path):
     manifest["status"] = "interrupted"
     del manifest["tasks"]["q-learning/open5/seed 2"]  # as a run stopped in that task, before its first checkpoint
     write_manifest(copy, manifest)
-    result = compare_runs([copy], copy, plots=False)
+    result = compare_runs([copy], copy, figures=False)
     assert any("left out seed 2 of q-learning on open5" in n and "30 of 60 episodes" in n for n in result.notes)
     row = next(r for r in result.rows if r["maze"] == "open5" and r["method"] == "q-learning")
     assert row["seeds"] == 2
@@ -210,10 +213,13 @@ def test_corrupt_folders_give_one_clear_line(run_dir, tmp_path, damage, words):
 def test_not_a_results_folder_and_bad_format(tmp_path):
     result = CliRunner().invoke(app, ["compare", str(tmp_path)])
     assert result.exit_code == 2 and "not a results folder" in result.output
-    result = CliRunner().invoke(app, ["compare", str(tmp_path), "--format", "gif"])
-    assert result.exit_code == 2 and "--format gif: must be png, svg or pdf" in result.output
+    done = subprocess.run(
+        [*mwurl_command(), "compare", str(tmp_path), "--format", "gif"], capture_output=True, text=True
+    )
+    assert done.returncode == 2 and done.stdout == "" and len(done.stderr.splitlines()) == 1, done.stderr
+    assert "error: mwurl compare: Invalid value for '--format': 'gif' is not one of 'png', 'svg', 'pdf'" in done.stderr
     result = CliRunner().invoke(app, ["compare", str(tmp_path / "nothing")])
-    assert result.exit_code == 2 and "no such file or folder" in result.output
+    assert result.exit_code == 2 and "no such config file or results folder" in result.output
 
 
 @pytest.mark.slow

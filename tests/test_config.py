@@ -6,7 +6,7 @@ import pytest
 import yaml
 from conftest import ROOT, write
 
-from mwurl_cli.config import config_to_dict, load_config, parse_config, parse_override, select_methods
+from mwurl_cli.config.load import config_to_dict, load_config, parse_config, parse_override, select_methods
 from mwurl_cli.errors import MwurlError
 
 BASE = f"""\

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 from conftest import ROOT
 
-from mwurl_cli.config import load_config
+from mwurl_cli.config.load import load_config
 from mwurl_cli.folder.results import read_csv
-from mwurl_cli.run.runner import run_experiment
+from mwurl_cli.run.runner import RunOptions, run_experiment
 
 
 def test_windy_q_learning_finds_the_optimum_in_every_seed_and_returns_about_17(tmp_path):
-    run_dir = run_experiment(load_config(ROOT / "configs" / "windy.yaml"), tmp_path, jobs=2).run_dir
+    run_dir = run_experiment(load_config(ROOT / "configs" / "windy.yaml"), tmp_path, RunOptions(jobs=2)).run_dir
     evals = read_csv(run_dir / "evals.csv")
     mine = (evals["method"] == "q-learning") & (evals["episode"] == 300)
     assert mine.sum() == 5 and np.all(evals["gap"][mine] == 0.0) and np.all(evals["optimal"][mine] == -15.0)
@@ -21,7 +21,7 @@ def test_windy_q_learning_finds_the_optimum_in_every_seed_and_returns_about_17(t
 
 
 def test_frozenlake_q_learning_reaches_the_goal_in_every_seed(tmp_path):
-    run_dir = run_experiment(load_config(ROOT / "configs" / "q-learning.yaml"), tmp_path, jobs=2).run_dir
+    run_dir = run_experiment(load_config(ROOT / "configs" / "q-learning.yaml"), tmp_path, RunOptions(jobs=2)).run_dir
     evals = read_csv(run_dir / "evals.csv")
     last = evals["episode"] == 30000
     assert last.sum() == 4 and np.all(evals["success"][last] > 0.75)

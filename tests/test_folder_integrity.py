@@ -23,12 +23,13 @@ from interruptions import files
 from typer.testing import CliRunner
 
 from mwurl_cli.cli import app
-from mwurl_cli.config import load_config
+from mwurl_cli.config.load import load_config
+from mwurl_cli.config.plan import load_run_config, make_plan
 from mwurl_cli.folder.integrity import LOCK, FolderLock, checkpoint_path
 from mwurl_cli.folder.results import CsvLog, manifest_checksum
 from mwurl_cli.methods.feedback import parse_rating
 from mwurl_cli.run import runner, task_loop
-from mwurl_cli.run.runner import Interrupted, plan_tasks, resume_experiment, run_experiment
+from mwurl_cli.run.runner import Interrupted, RunOptions, resume_experiment, run_experiment
 
 #: How this process handled SIGINT and SIGTERM before any test here ran (a shell runs a background job with SIGINT
 #: ignored): the tests must leave them so.
@@ -70,7 +71,7 @@ def made(tmp_path_factory):
     """A config, its uninterrupted run, and the same run stopped in its fourth task with checkpoints written."""
     base = tmp_path_factory.mktemp("folders")
     config = write(base / "folder.yaml", CONFIG)
-    whole = run_experiment(load_config(config), base / "whole", jobs=1).run_dir
+    whole = run_experiment(load_config(config), base / "whole", RunOptions(jobs=1)).run_dir
     seen = [0]
 
     def stop(task, kind, n):
@@ -82,7 +83,7 @@ def made(tmp_path_factory):
     task_loop.CHECKPOINT_SECONDS = 0.0  # a checkpoint after every chunk; tests/test_interruptions.py runs the default
     try:
         with pytest.raises(Interrupted) as e:
-            run_experiment(load_config(config), base / "stopped", jobs=1, progress=stop)
+            run_experiment(load_config(config), base / "stopped", RunOptions(jobs=1, progress=stop))
     finally:
         task_loop.CHECKPOINT_SECONDS = saved
     assert list((e.value.run_dir / "checkpoints").glob("*.ckpt"))
@@ -100,7 +101,7 @@ def stopped(made, tmp_path) -> Path:
 
 
 def test_the_stopped_fixture_resumes_exactly(made, stopped):
-    resume_experiment(stopped, jobs=1)
+    resume_experiment(stopped, RunOptions(jobs=1))
     assert files(stopped) == files(made[1])
 
 
@@ -127,7 +128,7 @@ def test_a_folder_has_one_owner_and_a_killed_owner_leaves_no_claim(tmp_path):
         assert time.time() < deadline
         time.sleep(0.02)
     (run_dir,) = list((tmp_path / "out").glob("folder-*"))
-    for args in (["run", "--resume"], ["compare"], ["check"]):
+    for args in (["resume"], ["compare"], ["check"]):
         other = subprocess.run([*mwurl_command(), *args, str(run_dir)], capture_output=True, text=True, env=ENV)
         assert other.returncode == 2, other.stderr
         assert f"in use by another mwurl (pid {proc.pid} on " in other.stderr and "Traceback" not in other.stderr
@@ -135,7 +136,7 @@ def test_a_folder_has_one_owner_and_a_killed_owner_leaves_no_claim(tmp_path):
     proc.communicate()
     assert (run_dir / LOCK).exists()  # the stale lock file of the killed owner
     assert cli("check", run_dir).exit_code == 1
-    done = subprocess.run([*mwurl_command(), "run", "--resume", str(run_dir)], capture_output=True, text=True, env=ENV)
+    done = subprocess.run([*mwurl_command(), "resume", str(run_dir)], capture_output=True, text=True, env=ENV)
     assert done.returncode == 0, done.stderr
     assert cli("check", run_dir).exit_code == 0 and not (run_dir / LOCK).exists()
 
@@ -145,14 +146,14 @@ def test_two_resumes_at_once_one_runs_the_other_is_refused(made, stopped):
     before = snapshot(stopped)
     with FolderLock(stopped, "mwurl run --resume (held by the test)"):
         other = subprocess.run(
-            [*mwurl_command(), "run", "--resume", str(stopped), "--jobs", "1"], capture_output=True, text=True, env=ENV
+            [*mwurl_command(), "resume", str(stopped), "--jobs", "1"], capture_output=True, text=True, env=ENV
         )
     assert other.returncode == 2 and f"in use by another mwurl (pid {os.getpid()} on " in other.stderr, other.stderr
     assert "Traceback" not in other.stderr and snapshot(stopped) == before
     # Started together, either the second finds the folder owned or (when the first is that quick) complete.
     procs = [
         subprocess.Popen(
-            [*mwurl_command(), "run", "--resume", str(stopped), "--jobs", "1"],
+            [*mwurl_command(), "resume", str(stopped), "--jobs", "1"],
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
@@ -183,9 +184,9 @@ eval_every: 1000
 methods: {{grid-experts: {{}}}}
 """,
     )
-    labels = [t.label for t in plan_tasks(load_config(config))]
+    labels = [t.label for t in make_plan(load_config(config)).tasks]
     assert checkpoint_path(tmp_path, labels[0]) != checkpoint_path(tmp_path, labels[1])
-    whole = run_experiment(load_config(config), tmp_path / "whole", jobs=1).run_dir
+    whole = run_experiment(load_config(config), tmp_path / "whole", RunOptions(jobs=1)).run_dir
     monkeypatch.setattr(task_loop, "CHECKPOINT_SECONDS", 0.0)
     seen = [0]
 
@@ -195,25 +196,25 @@ methods: {{grid-experts: {{}}}}
             raise KeyboardInterrupt
 
     with pytest.raises(Interrupted) as e:
-        run_experiment(load_config(config), tmp_path / "stopped", jobs=1, progress=stop)
+        run_experiment(load_config(config), tmp_path / "stopped", RunOptions(jobs=1, progress=stop))
     (ckpt,) = list((e.value.run_dir / "checkpoints").glob("*.ckpt"))
     assert ckpt == checkpoint_path(e.value.run_dir, labels[0])
     at = json.loads(ckpt.read_bytes().split(b"\n")[1])["episodes"]
     # Once both names led to one file, and the second maze's task started from the first one's state.
-    _, starts = resume_experiment(e.value.run_dir, jobs=1)
+    starts = resume_experiment(e.value.run_dir, RunOptions(jobs=1)).starts
     assert {t.label: k for t, k in starts.items()} == {labels[0]: at, labels[1]: 0} and 0 < at < 20000
     assert files(e.value.run_dir) == files(whole)
 
 
 def test_a_checkpoint_copied_from_another_task_is_refused(made, stopped):
-    config = runner.load_run_config(stopped)
-    labels = [t.label for t in plan_tasks(config)]
+    config = load_run_config(stopped)
+    labels = [t.label for t in make_plan(config).tasks]
     (mine,) = [p for p in (stopped / "checkpoints").glob("*.ckpt")]
     owner = next(label for label in labels if checkpoint_path(stopped, label) == mine)
     other = labels[-1]
     shutil.copy(mine, checkpoint_path(stopped, other))
     before = snapshot(stopped)
-    refused(cli("run", "--resume", stopped), f"the checkpoint of {owner!r}, not of {other!r}")
+    refused(cli("resume", stopped), f"the checkpoint of {owner!r}, not of {other!r}")
     assert snapshot(stopped) == before
 
 
@@ -236,13 +237,13 @@ def test_resume_refuses_an_edited_config(stopped, old, new, words):
     text = path.read_text()
     assert old in text
     path.write_text(text.replace(old, new, 1))
-    assert_refused_untouched(stopped, ["run", "--resume", stopped], f"{path}: ", words)
+    assert_refused_untouched(stopped, ["resume", stopped], f"{path}: ", words)
 
 
 def test_resume_refuses_an_edited_maze(stopped):
     maze = stopped / "mazes" / "open5.txt"
     maze.write_text(maze.read_text().replace(".", "#", 1))
-    assert_refused_untouched(stopped, ["run", "--resume", stopped], f"{maze}: changed since the run started")
+    assert_refused_untouched(stopped, ["resume", stopped], f"{maze}: changed since the run started")
     assert list((stopped / "checkpoints").glob("*.ckpt"))  # the refusal kept the checkpoint
 
 
@@ -270,7 +271,7 @@ def _cut_finished(path: Path) -> None:
 )
 def test_resume_refuses_rows_that_are_not_all_there(stopped, edit, words):
     edit(stopped)
-    assert_refused_untouched(stopped, ["run", "--resume", stopped], words)
+    assert_refused_untouched(stopped, ["resume", stopped], words)
 
 
 def test_appends_are_on_disk_before_the_checkpoint_that_counts_them(made):
@@ -336,7 +337,7 @@ def _manifest(d: Path, change, checksum: bool = True) -> None:
 )
 def test_damaged_state_is_one_line_and_nothing_is_rewritten(stopped, edit, words):
     edit(stopped)
-    assert_refused_untouched(stopped, ["run", "--resume", stopped], words)
+    assert_refused_untouched(stopped, ["resume", stopped], words)
 
 
 # --- 6. a full disk ---------------------------------------------------------------------------------------------
@@ -360,7 +361,7 @@ def test_a_full_disk_stops_the_run_with_one_line_and_resume_is_exact(made, tmp_p
     assert str(run_dir) in line
     assert json.loads((run_dir / "manifest.json").read_text())["status"] == "interrupted"
     monkeypatch.setattr(CsvLog, "append", real)  # space freed
-    assert cli("run", "--resume", run_dir).exit_code == 0
+    assert cli("resume", run_dir).exit_code == 0
     assert files(run_dir) == files(whole)
 
 
@@ -372,12 +373,11 @@ def test_a_full_disk_during_the_final_sort_leaves_no_partial_file(made, tmp_path
         raise OSError(errno.ENOSPC, "No space left on device", "episodes.csv")
 
     monkeypatch.setattr(runner, "sort_rows", full)
-    monkeypatch.setattr(runner, "sort_blocks", full)  # a fresh run's sort
     refused(cli("run", config, "--out", tmp_path / "out", "--jobs", "2"), "No space left on device")
     (run_dir,) = list((tmp_path / "out").iterdir())
     assert not [p for p in run_dir.rglob("*.tmp")]
     monkeypatch.setattr(runner, "sort_rows", real)
-    assert cli("run", "--resume", run_dir).exit_code == 0
+    assert cli("resume", run_dir).exit_code == 0
     assert files(run_dir) == files(whole)
 
 
@@ -491,7 +491,7 @@ def test_leftover_temporary_files_are_noted_by_check_and_removed_by_resume(made,
     (stopped / ".episodes.csv.123.tmp").write_text("half")
     result = cli("check", stopped)
     assert result.exit_code == 1 and "left by an interrupted write" in result.output
-    assert cli("run", "--resume", stopped).exit_code == 0
+    assert cli("resume", stopped).exit_code == 0
     assert not list(stopped.rglob("*.tmp")) and not (stopped / "checkpoints").exists()
     assert files(stopped) == files(made[1])
 
@@ -545,7 +545,7 @@ EDITS = st.tuples(
 def test_no_edit_of_a_stopped_folder_resumes_to_other_rows(made, tmp_path_factory, edit):
     folder = Path(shutil.copytree(made[2], tmp_path_factory.mktemp("edit") / "f"))
     _edit(folder, *edit)
-    result = cli("run", "--resume", folder, "--jobs", "1")
+    result = cli("resume", folder, "--jobs", "1")
     if result.exit_code != 0:
         refused(result)
     else:
@@ -579,12 +579,11 @@ def test_the_block_scan_finds_each_tasks_rows_whatever_the_pieces_it_reads(made,
     changed, does not pass (the line-by-line scan then names the line)."""
     from mwurl_cli.folder import integrity
     from mwurl_cli.folder.results import read_manifest
-    from mwurl_cli.run.plan import load_run_config, task_key
 
     whole = made[1]
     manifest, config = read_manifest(whole), load_run_config(whole)
-    order = [task_key(t) for t in plan_tasks(config)]
-    labels = {task_key(t): t.label for t in plan_tasks(config)}
+    order = [t.key for t in make_plan(config).tasks]
+    labels = {t.key: t.label for t in make_plan(config).tasks}
     monkeypatch.setattr(integrity, "SCAN_BYTES", piece)
     for name, columns in manifest["files"].items():
         limit = {k: manifest["tasks"][labels[k]]["rows"].get(name, 0) for k in order}

@@ -297,12 +297,12 @@ methods:
 @pytest.mark.slow
 @pytest.mark.parametrize("period", [None, 0.0])  # the default checkpoint period, and one after every chunk
 def test_an_interrupted_gym_run_resumes_to_the_same_rows(tmp_path, monkeypatch, period):
-    from mwurl_cli.config import load_config
+    from mwurl_cli.config.load import load_config
     from mwurl_cli.run import task_loop
-    from mwurl_cli.run.runner import Interrupted, resume_experiment, run_experiment
+    from mwurl_cli.run.runner import Interrupted, RunOptions, resume_experiment, run_experiment
 
     config = load_config(write(tmp_path / "taxi.yaml", RESUMED))
-    ref = run_experiment(config, tmp_path / "ref", jobs=1).run_dir
+    ref = run_experiment(config, tmp_path / "ref", RunOptions(jobs=1)).run_dir
     if period is not None:
         monkeypatch.setattr(task_loop, "CHECKPOINT_SECONDS", period)
     seen = [0]
@@ -313,7 +313,7 @@ def test_an_interrupted_gym_run_resumes_to_the_same_rows(tmp_path, monkeypatch, 
             raise KeyboardInterrupt
 
     with pytest.raises(Interrupted) as e:
-        run_experiment(config, tmp_path / "cut", jobs=1, progress=stop_after)
-    resume_experiment(e.value.run_dir, jobs=1)
+        run_experiment(config, tmp_path / "cut", RunOptions(jobs=1, progress=stop_after))
+    resume_experiment(e.value.run_dir, RunOptions(jobs=1))
     for name in ("episodes.csv", "evals.csv", "feedback.csv", "policies.csv", "policy-table.csv", "config.yaml"):
         assert (e.value.run_dir / name).read_bytes() == (ref / name).read_bytes(), name

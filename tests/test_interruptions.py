@@ -16,9 +16,9 @@ from interruptions import _alive_in_session, files, run_schedule
 from typer.testing import CliRunner
 
 from mwurl_cli.cli import app
-from mwurl_cli.config import load_config
-from mwurl_cli.run.runner import Interrupted, resume_experiment, run_experiment
-from mwurl_cli.run.sweep import load_study
+from mwurl_cli.config.load import load_config
+from mwurl_cli.config.sweep import load_study
+from mwurl_cli.run.runner import Interrupted, RunOptions, resume_experiment, run_experiment
 
 ENV = {**{k: v for k, v in os.environ.items() if not k.startswith("MWURL_")}, "COLUMNS": "200"}
 
@@ -108,7 +108,7 @@ def test_ctrl_c_while_kernels_compile_from_an_empty_cache_is_not_swallowed(tmp_p
     line = one_line(err)
     if "resume with" in line:
         done = subprocess.run(
-            [*mwurl_command(), "run", "--resume", str(folder_of(tmp_path / "out"))],
+            [*mwurl_command(), "resume", str(folder_of(tmp_path / "out"))],
             capture_output=True,
             text=True,
             env=ENV,
@@ -119,16 +119,16 @@ def test_ctrl_c_while_kernels_compile_from_an_empty_cache_is_not_swallowed(tmp_p
 def test_resume_before_the_first_checkpoint_writes_no_row_twice(tmp_path):
     """Defect 2: a task stopped after its evaluation at episode 0 but before any checkpoint, at the default period."""
     config = write(tmp_path / "short.yaml", SHORT)
-    whole = run_experiment(load_config(config), tmp_path / "whole", jobs=1).run_dir
+    whole = run_experiment(load_config(config), tmp_path / "whole", RunOptions(jobs=1)).run_dir
 
     def stop_at_second_task(task, kind, n):
         if kind == "evals" and task.method == "grid-experts":
             raise KeyboardInterrupt
 
     with pytest.raises(Interrupted) as e:
-        run_experiment(load_config(config), tmp_path / "stopped", jobs=1, progress=stop_at_second_task)
+        run_experiment(load_config(config), tmp_path / "stopped", RunOptions(jobs=1, progress=stop_at_second_task))
     assert not (e.value.run_dir / "checkpoints").exists()  # stopped before any checkpoint
-    resume_experiment(e.value.run_dir, jobs=1)
+    resume_experiment(e.value.run_dir, RunOptions(jobs=1))
     assert files(e.value.run_dir) == files(whole)
 
 
@@ -136,7 +136,7 @@ def test_resume_before_the_first_checkpoint_writes_no_row_twice(tmp_path):
 def test_a_second_ctrl_c_stops_at_once_and_the_run_stays_resumable(tmp_path):
     """Defect 4: two SIGINTs a fraction of a second apart, with --jobs 2."""
     config = write(tmp_path / "short.yaml", SHORT.replace("episodes: 300", "episodes: 3000"))
-    whole = run_experiment(load_config(config), tmp_path / "whole", jobs=2).run_dir
+    whole = run_experiment(load_config(config), tmp_path / "whole", RunOptions(jobs=2)).run_dir
     proc = start("run", str(config), "--jobs", "2", out=tmp_path / "out")
     wait_for(lambda: any((p / "episodes.csv").exists() for p in (tmp_path / "out").glob("short-*")))
     proc.send_signal(signal.SIGINT)
@@ -150,7 +150,7 @@ def test_a_second_ctrl_c_stops_at_once_and_the_run_stays_resumable(tmp_path):
     run_dir = folder_of(tmp_path / "out")
     assert json.loads((run_dir / "manifest.json").read_text())["status"] == "interrupted"
     wait_for(lambda: not _alive_in_session(proc.pid), 2.0)
-    done = subprocess.run([*mwurl_command(), "run", "--resume", str(run_dir)], capture_output=True, text=True, env=ENV)
+    done = subprocess.run([*mwurl_command(), "resume", str(run_dir)], capture_output=True, text=True, env=ENV)
     assert done.returncode == 0, done.stderr
     assert files(run_dir) == files(whole)
 
@@ -180,7 +180,7 @@ def test_ctrl_c_among_short_tasks_handed_out_ahead_resumes_exactly(tmp_path, sig
     """A worker holds a task it has not begun (handed ahead, see pool.SHORT_SECONDS) when Ctrl-C comes, once or
     twice: the run stops with one line, the task's rows are not half there, and the resume gives the same files."""
     config = write(tmp_path / "many.yaml", MANY_SHORT)
-    whole = run_experiment(load_study(config), tmp_path / "whole", jobs=2).run_dir
+    whole = run_experiment(load_study(config), tmp_path / "whole", RunOptions(jobs=2)).run_dir
     proc = start("run", str(config), "--jobs", "2", out=tmp_path / "out")
     wait_for(lambda: any((p / "episodes.csv").exists() for p in (tmp_path / "out").glob("many-*")))
     time.sleep(after)
@@ -253,7 +253,7 @@ def test_stopped_while_figures_are_drawn_keeps_a_complete_run(tmp_path):
 
 def test_check_a_sound_an_interrupted_and_a_damaged_folder(tmp_path):
     config = write(tmp_path / "short.yaml", SHORT)
-    sound = run_experiment(load_config(config), tmp_path / "a", jobs=1).run_dir
+    sound = run_experiment(load_config(config), tmp_path / "a", RunOptions(jobs=1)).run_dir
     result = CliRunner().invoke(app, ["check", str(sound)])
     assert result.exit_code == 0 and "complete; 6 runs, every row accounted for" in result.output
 
@@ -262,7 +262,7 @@ def test_check_a_sound_an_interrupted_and_a_damaged_folder(tmp_path):
             raise KeyboardInterrupt
 
     with pytest.raises(Interrupted) as e:
-        run_experiment(load_config(config), tmp_path / "b", jobs=1, progress=stop)
+        run_experiment(load_config(config), tmp_path / "b", RunOptions(jobs=1, progress=stop))
     result = CliRunner().invoke(app, ["check", str(e.value.run_dir)])
     assert result.exit_code == 1, result.output
     assert "3 of 6 runs finished" in result.output and f"resume with: mwurl resume {e.value.run_dir}" in result.output
@@ -280,7 +280,7 @@ def test_check_a_sound_an_interrupted_and_a_damaged_folder(tmp_path):
 def test_a_damaged_folder_is_refused_by_compare_with_its_line(tmp_path):
     """Defect 3: duplicate rows, or seeds with different evaluation points, are one located line, exit 2."""
     config = write(tmp_path / "short.yaml", SHORT)
-    run_dir = run_experiment(load_config(config), tmp_path / "a", jobs=1).run_dir
+    run_dir = run_experiment(load_config(config), tmp_path / "a", RunOptions(jobs=1)).run_dir
     episodes = (run_dir / "episodes.csv").read_text().splitlines(keepends=True)
     (run_dir / "episodes.csv").write_text("".join([*episodes[:10], episodes[9], *episodes[10:]]))
     result = CliRunner().invoke(app, ["compare", str(run_dir)])

@@ -10,7 +10,7 @@ from conftest import ROOT
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from mwurl_cli.config import TOP_KEYS, parse_config
+from mwurl_cli.config.load import TOP_KEYS, parse_config
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.folder.results import format_episode_rows, format_rows
 from mwurl_cli.model.maze import parse_maze

@@ -15,10 +15,10 @@ from conftest import ROOT, mwurl_command, write
 from typer.testing import CliRunner
 
 from mwurl_cli.cli import app
-from mwurl_cli.config import load_config
+from mwurl_cli.config.load import load_config
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.run import task_loop
-from mwurl_cli.run.runner import Interrupted, resume_experiment, run_experiment
+from mwurl_cli.run.runner import Interrupted, RunOptions, resume_experiment, run_experiment
 
 #: Long enough (several seconds) to be stopped in the middle; every method, so every kind of state is checkpointed.
 CONFIG = f"""\
@@ -47,13 +47,13 @@ def files(run_dir: Path) -> dict[str, bytes]:
 def reference(tmp_path_factory) -> tuple[Path, Path]:
     base = tmp_path_factory.mktemp("ref")
     config = write(base / "long.yaml", CONFIG)
-    return config, run_experiment(load_config(config), base / "results", jobs=2).run_dir
+    return config, run_experiment(load_config(config), base / "results", RunOptions(jobs=2)).run_dir
 
 
 @pytest.mark.slow
 def test_reruns_and_jobs_give_byte_identical_csvs(reference, tmp_path):
     config, ref = reference
-    one = run_experiment(load_config(config), tmp_path, jobs=1).run_dir
+    one = run_experiment(load_config(config), tmp_path, RunOptions(jobs=1)).run_dir
     assert files(one) == files(ref)
 
 
@@ -69,11 +69,12 @@ def test_in_process_interrupt_then_resume_is_exact(reference, tmp_path, monkeypa
             raise KeyboardInterrupt
 
     with pytest.raises(Interrupted) as e:
-        run_experiment(load_config(config), tmp_path, jobs=1, progress=stop_after)
+        run_experiment(load_config(config), tmp_path, RunOptions(jobs=1, progress=stop_after))
     run_dir = e.value.run_dir
     assert json.loads((run_dir / "manifest.json").read_text())["status"] == "interrupted"
     assert any((run_dir / "checkpoints").iterdir())
-    result, starts = resume_experiment(run_dir, jobs=1)
+    result = resume_experiment(run_dir, RunOptions(jobs=1))
+    starts = result.starts
     assert any(k > 0 for k in starts.values())  # continued from checkpoints, not from scratch
     assert files(run_dir) == files(ref)
     assert json.loads((run_dir / "manifest.json").read_text())["status"] == "complete"
@@ -114,7 +115,7 @@ def test_stopped_subprocess_resumes_to_the_uninterrupted_rows(reference, tmp_pat
     else:
         assert proc.returncode == -signal.SIGKILL
     done = subprocess.run(
-        [*mwurl_command(), "run", "--resume", str(run_dir), "--jobs", "2"],
+        [*mwurl_command(), "resume", str(run_dir), "--jobs", "2"],
         env=env,
         capture_output=True,
         text=True,
@@ -126,14 +127,15 @@ def test_stopped_subprocess_resumes_to_the_uninterrupted_rows(reference, tmp_pat
 
 def test_resume_errors_through_the_cli(reference, tmp_path):
     _, ref = reference
-    result = CliRunner().invoke(app, ["run", "--resume", str(ref)])
+    result = CliRunner().invoke(app, ["resume", str(ref)])
     assert result.exit_code == 2 and "already complete; nothing to resume" in result.output
-    result = CliRunner().invoke(app, ["run", "--resume", str(tmp_path)])
+    result = CliRunner().invoke(app, ["resume", str(tmp_path)])
     assert result.exit_code == 2 and "not a results folder" in result.output
-    result = CliRunner().invoke(app, ["run", "--resume", str(ref), str(ROOT / "configs" / "quickstart.yaml")])
-    assert result.exit_code == 2 and "--resume takes the folder's own config" in result.output
-    result = CliRunner().invoke(app, ["run"])
-    assert result.exit_code == 2 and "give a CONFIG" in result.output
+    result = CliRunner().invoke(app, ["resume", str(ref), str(ROOT / "configs" / "quickstart.yaml")])
+    assert result.exit_code == 2 and "unexpected extra argument" in result.output.lower()
+    result = CliRunner().invoke(app, ["run", str(ref)])
+    assert result.exit_code == 2 and f"{ref}: is a folder; give a config file" in result.output
+    assert f"mwurl resume {ref}" in result.output
 
 
 @pytest.mark.slow
@@ -144,10 +146,10 @@ def test_a_long_stretch_between_evaluations_checkpoints_inside_and_resumes_exact
         tmp_path / "one-stretch.yaml",
         CONFIG.replace("eval_every: 50", "eval_every: 2000").replace("episodes: 2000", "episodes: 300"),
     )
-    whole = run_experiment(load_config(config), tmp_path / "whole", jobs=1).run_dir
+    whole = run_experiment(load_config(config), tmp_path / "whole", RunOptions(jobs=1)).run_dir
     monkeypatch.setattr(task_loop, "CHUNK_SECONDS", 0.0)  # one episode per call
     monkeypatch.setattr(task_loop, "CHECKPOINT_SECONDS", 0.0)
-    cut = run_experiment(load_config(config), tmp_path / "cut", jobs=1).run_dir
+    cut = run_experiment(load_config(config), tmp_path / "cut", RunOptions(jobs=1)).run_dir
     assert files(cut) == files(whole)
     seen = [0]
 
@@ -157,7 +159,8 @@ def test_a_long_stretch_between_evaluations_checkpoints_inside_and_resumes_exact
             raise KeyboardInterrupt
 
     with pytest.raises(Interrupted) as e:
-        run_experiment(load_config(config), tmp_path / "stopped", jobs=1, progress=stop_after)
-    result, starts = resume_experiment(e.value.run_dir, jobs=1)
+        run_experiment(load_config(config), tmp_path / "stopped", RunOptions(jobs=1, progress=stop_after))
+    result = resume_experiment(e.value.run_dir, RunOptions(jobs=1))
+    starts = result.starts
     assert any(0 < k < 300 for k in starts.values())  # continued from inside the stretch
     assert files(result.run_dir) == files(whole)

@@ -10,7 +10,7 @@ from conftest import ROOT, write
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mwurl_cli.config import load_config
+from mwurl_cli.config.load import load_config
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.methods import Setting
 from mwurl_cli.methods.feedback import RoundInfo, parse_rating, read_ratings
@@ -18,7 +18,7 @@ from mwurl_cli.methods.reward_experts import FEEDBACK, RewardExperts, RewardExpe
 from mwurl_cli.methods.reward_strategies import goal_distances, strategy_rewards
 from mwurl_cli.model.maze import parse_maze
 from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp
-from mwurl_cli.run.runner import run_experiment
+from mwurl_cli.run.runner import RunOptions, run_experiment
 
 UP, RIGHT, DOWN, LEFT = range(4)
 
@@ -94,7 +94,7 @@ def test_oracle_moves_weight_to_the_maze_s_own_reward(tmp_path):
     """configs/reward-experts.yaml, as its comment promises over its seeds: the oracle's ratings move the weight to
     `task` (against a strategy paying +1 per step) in every seed."""
     cfg = load_config(ROOT / "configs" / "reward-experts.yaml")
-    run_dir = run_experiment(cfg, tmp_path, jobs=2).run_dir
+    run_dir = run_experiment(cfg, tmp_path, RunOptions(jobs=2)).run_dir
     rows = list(csv.DictReader(open(run_dir / "feedback.csv")))
     last = max(int(r["round"]) for r in rows)
     final = [float(r["weight_after"]) for r in rows if r["strategy"] == "task" and int(r["round"]) == last]
@@ -104,7 +104,7 @@ def test_oracle_moves_weight_to_the_maze_s_own_reward(tmp_path):
 def test_replay_reproduces_an_oracle_run(tmp_path):
     short = ["seeds=2", "episodes=300", "eval_every=50", "methods.reward-experts.feedback_every=50"]
     cfg = load_config(ROOT / "configs" / "reward-experts.yaml", short)
-    first = run_experiment(cfg, tmp_path / "a", jobs=1).run_dir
+    first = run_experiment(cfg, tmp_path / "a", RunOptions(jobs=1)).run_dir
     replay = load_config(
         ROOT / "configs" / "reward-experts.yaml",
         [
@@ -113,7 +113,7 @@ def test_replay_reproduces_an_oracle_run(tmp_path):
             f"methods.reward-experts.replay_file={first / 'feedback.csv'}",
         ],
     )
-    second = run_experiment(replay, tmp_path / "b", jobs=1).run_dir
+    second = run_experiment(replay, tmp_path / "b", RunOptions(jobs=1)).run_dir
     for name in ("episodes.csv", "evals.csv", "feedback.csv"):
         assert sorted(open(first / name)) == sorted(open(second / name))
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,11 +13,12 @@ from conftest import ROOT
 from typer.testing import CliRunner
 
 from mwurl_cli.cli import app
-from mwurl_cli.config import load_config
+from mwurl_cli.config.load import load_config
+from mwurl_cli.config.plan import eval_points
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.folder.results import create_run_dir, read_csv
+from mwurl_cli.folder.results import place_folder, read_csv
 from mwurl_cli.methods import column_kinds
-from mwurl_cli.run.runner import eval_points, run_experiment
+from mwurl_cli.run.runner import RunOptions, run_experiment
 
 
 def rows(path):
@@ -25,7 +27,7 @@ def rows(path):
 
 
 def run(config, out, **kw):
-    return run_experiment(config, out, **kw).run_dir
+    return run_experiment(config, out, RunOptions(**kw)).run_dir
 
 
 def test_results_folder_layout(small_config, tmp_path):
@@ -61,24 +63,31 @@ def test_seed_rows_do_not_depend_on_other_seeds_order_or_jobs(small_config, tmp_
         assert len(seed1) > 0
 
 
-def test_speed_leaves_out_the_first_call_that_compiles(small_config, tmp_path):
+def test_speed_is_the_tasks_own_compute_without_compiling(small_config, tmp_path):
     from mwurl_cli.analysis.compare import compare_runs
 
     run_dir = run(load_config(small_config), tmp_path / "res", jobs=1)
-    tasks = json.loads((run_dir / "manifest.json").read_text())["tasks"]
-    for t in tasks.values():
-        assert 0 < t["first_call_steps"] < t["steps"] and 0 < t["first_call_seconds"] < t["seconds"]
-    warm = sum(t["steps"] - t["first_call_steps"] for t in tasks.values())
-    seconds = sum(t["seconds"] - t["first_call_seconds"] for t in tasks.values())
-    (row,) = compare_runs([run_dir], tmp_path / "cmp", plots=False).rows
-    assert row["steps_per_second"] == pytest.approx(warm / seconds, rel=1e-12)
-    assert row["wall_seconds"] == pytest.approx(sum(t["seconds"] for t in tasks.values()), rel=1e-12)
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    tasks = manifest["tasks"]
+    assert manifest["kernels"]["processes"] == 1 and manifest["kernels"]["seconds"] > 0
+    for t in tasks.values():  # the warm-up compiled (or loaded) every kernel before the first task
+        assert t["compile_seconds"] == 0 and t["steps"] > 0 and t["seconds"] > 0
+    steps, seconds = sum(t["steps"] for t in tasks.values()), sum(t["seconds"] for t in tasks.values())
+    (row,) = compare_runs([run_dir], tmp_path / "cmp", figures=False).rows
+    assert row["steps_per_second"] == pytest.approx(steps / seconds, rel=1e-12)
+    assert row["wall_seconds"] == pytest.approx(seconds, rel=1e-12)
 
 
 def test_never_overwrites_a_results_folder(tmp_path):
-    first = create_run_dir(tmp_path, "x", now=0)
-    second = create_run_dir(tmp_path, "x", now=0)
-    assert first != second and first.exists() and second.exists()
+    def filled() -> Path:
+        tmp = tmp_path / f".x.{len(list(tmp_path.iterdir()))}.partial"
+        tmp.mkdir()
+        (tmp / "a").write_text("a")
+        return tmp
+
+    first = place_folder(tmp_path, "x", filled(), now=0)
+    second = place_folder(tmp_path, "x", filled(), now=0)
+    assert first != second and (first / "a").exists() and (second / "a").exists()
 
 
 def test_unwritable_output(tmp_path, small_config):

@@ -71,7 +71,7 @@ def test_a_person_rates_quits_resumes_and_the_session_replays(tmp_path):
     assert ratings_of(run_dir) == accepted  # exactly the accepted ratings, nothing for the round that was quit
 
     # Resume: round 6 comes back, then Ctrl-D at the prompt saves again; a second resume finishes the session.
-    child = spawn("run", "--resume", str(run_dir))
+    child = spawn("resume", str(run_dir))
     child.expect(PROMPT)
     assert child.match.group(1) == "6"
     child.sendline("-0.2")
@@ -157,7 +157,7 @@ def test_ctrl_c_in_the_middle_of_a_round_and_at_the_prompt_leave_a_resumable_ses
     assert child.exitstatus == 130
     (run_dir,) = list(out.iterdir())
     assert not (run_dir / "feedback.csv").exists() or ratings_of(run_dir) == []  # no round was finished
-    child = spawn("run", "--resume", str(run_dir))
+    child = spawn("resume", str(run_dir))
     child.expect(r"rating for round (\d+)/2 ", timeout=120)
     assert child.match.group(1) == "1"
     child.sendintr()  # Ctrl-C at the prompt
@@ -165,7 +165,7 @@ def test_ctrl_c_in_the_middle_of_a_round_and_at_the_prompt_leave_a_resumable_ses
     child.expect(pexpect.EOF)
     child.close()
     assert child.exitstatus == 130
-    child = spawn("run", "--resume", str(run_dir))
+    child = spawn("resume", str(run_dir))
     child.expect(r"rating for round 1/2 ", timeout=120)
     child.sendline("1")
     child.expect(r"rating for round 2/2 ", timeout=120)
@@ -179,7 +179,10 @@ def test_ctrl_c_in_the_middle_of_a_round_and_at_the_prompt_leave_a_resumable_ses
 @pytest.mark.parametrize(
     "args, words",
     [
-        (["--feedback", "telepathy"], "--feedback telepathy: must be human, oracle or replay"),
+        (
+            ["--feedback", "telepathy"],
+            "error: mwurl run: Invalid value for '--feedback': 'telepathy' is not one of 'human', 'oracle', 'replay'",
+        ),
     ],
 )
 def test_bad_feedback_option(args, words, tmp_path):

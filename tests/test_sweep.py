@@ -12,9 +12,9 @@ import pytest
 from conftest import ROOT, write
 from test_cli import assert_user_error, mwurl
 
+from mwurl_cli.config.sweep import load_study
 from mwurl_cli.run import task_loop
-from mwurl_cli.run.runner import Interrupted, resume_experiment, run_experiment
-from mwurl_cli.run.sweep import load_study
+from mwurl_cli.run.runner import Interrupted, RunOptions, resume_experiment, run_experiment
 
 BASE = f"""\
 name: study
@@ -136,7 +136,7 @@ def test_the_figures_plot_what_sweep_csv_holds(selected):
     from matplotlib.figure import Figure
 
     from mwurl_cli.analysis.study import heatmaps, seed_measures, sensitivity, sweep_rows
-    from mwurl_cli.figures.plots import plot_heatmap, plot_sensitivity
+    from mwurl_cli.figures.sweep import plot_heatmap, plot_sensitivity
     from mwurl_cli.folder.results import load_run
 
     mwurl("compare", selected)
@@ -165,7 +165,7 @@ def test_the_figures_plot_what_sweep_csv_holds(selected):
 
 def test_jobs_and_interruptions_change_no_row(selected, tmp_path, monkeypatch):
     study = load_study(write(tmp_path / "select.yaml", SELECT))
-    one = run_experiment(study, tmp_path / "one", jobs=1).run_dir
+    one = run_experiment(study, tmp_path / "one", RunOptions(jobs=1)).run_dir
     names = ("episodes.csv", "evals.csv", "policies.csv", "points.csv", "config.yaml")
     for name in names:
         assert (one / name).read_bytes() == (selected / name).read_bytes(), name
@@ -180,10 +180,10 @@ def test_jobs_and_interruptions_change_no_row(selected, tmp_path, monkeypatch):
                 raise KeyboardInterrupt
 
         with pytest.raises(Interrupted) as e:
-            run_experiment(study, tmp_path / f"cut{stop_at}{period}", jobs=1, progress=stop_after)
+            run_experiment(study, tmp_path / f"cut{stop_at}{period}", RunOptions(jobs=1, progress=stop_after))
         checked = mwurl("check", e.value.run_dir)
         assert checked.exit_code == 1 and "resume with" in checked.output, checked.output
-        resume_experiment(e.value.run_dir, jobs=1)
+        resume_experiment(e.value.run_dir, RunOptions(jobs=1))
         for name in names:
             assert (e.value.run_dir / name).read_bytes() == (selected / name).read_bytes(), (stop_at, period, name)
 

@@ -26,14 +26,14 @@ def iqm(x: np.ndarray, axis: int = 0) -> np.ndarray:
 def bootstrap_ci(
     x: np.ndarray, statistic=np.mean, rng: np.random.Generator | None = None, n_boot: int = N_BOOT, level: float = LEVEL
 ) -> tuple[float, float]:
-    """Percentile bootstrap interval of `statistic` over seeds x (n,); (nan, nan) for one seed (no interval)."""
+    """Percentile bootstrap interval of `statistic` over seeds x (n,); (nan, nan) for one seed (no interval).
+    `statistic(samples, axis=1)` is computed for all resamples at once (np.mean, np.median and `iqm` take axis)."""
     x = np.asarray(x, dtype=float)
     if len(x) < 2:
         return math.nan, math.nan
     rng = rng if rng is not None else np.random.Generator(np.random.PCG64(0))
     samples = x[rng.integers(0, len(x), size=(n_boot, len(x)))]
-    stats = np.apply_along_axis(statistic, 1, samples) if statistic is not np.mean else samples.mean(axis=1)
-    lo, hi = np.quantile(stats, [(1 - level) / 2, (1 + level) / 2])
+    lo, hi = np.quantile(statistic(samples, axis=1), [(1 - level) / 2, (1 + level) / 2])
     return float(lo), float(hi)
 
 
@@ -44,9 +44,9 @@ def bootstrap_band(
     n = curves.shape[0]
     if n < 2:
         return np.full(curves.shape[1], np.nan), np.full(curves.shape[1], np.nan)
-    means = np.empty((n_boot, curves.shape[1]))
-    for b in range(n_boot):
-        means[b] = curves[rng.integers(0, n, size=n)].mean(axis=0)
+    draws = rng.integers(0, n, size=(n_boot, n))
+    step = max(1, 4_000_000 // (n * max(1, curves.shape[1])))  # resamples at a time: about 32 MB of them
+    means = np.concatenate([curves[draws[i : i + step]].mean(axis=1) for i in range(0, n_boot, step)])
     lo, hi = np.quantile(means, [(1 - level) / 2, (1 + level) / 2], axis=0)
     return lo, hi
 

@@ -14,6 +14,7 @@ import numpy as np
 import yaml
 
 from mwurl_cli.analysis.stats import bootstrap_ci, final_window
+from mwurl_cli.config.sweep import shown_value
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.folder.results import POINTS_CSV, RunData, write_atomic
 
@@ -199,11 +200,6 @@ def sweep_rows(run: RunData, measures: dict[tuple, list[dict[str, float]]], seed
                 row["optimal"] = seeds[0]["optimal"]
                 rows.append(row)
     return rows
-
-
-def shown_value(value: Any) -> str:
-    """A swept value as points.csv, the report and the messages write it: one line of YAML."""
-    return yaml.safe_dump(value, default_flow_style=True, width=10**6).strip().removesuffix("...").strip()
 
 
 def _cell(value: Any) -> Any:

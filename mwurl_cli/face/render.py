@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from rich.text import Text
 
-from mwurl_cli.model.maze import ACTIONS, CLIFF, GOAL, HOLE, START, WALL, Maze
+from mwurl_cli.model.maze import ACTIONS, CLIFF, END_CELLS, GOAL, HOLE, START, WALL, Maze
 from mwurl_cli.model.mdp import EVENT_BUMP, EVENT_CLIFF, EVENT_GOAL, EVENT_HOLE
 
 _CELL_STYLE = {
@@ -41,7 +41,7 @@ def render_policy(mdp, values: np.ndarray, policy: np.ndarray) -> Text:
     for r, row in enumerate(mdp.maze.rows):
         for c, ch in enumerate(row):
             s = mdp.state_of_cell[r, c]
-            if ch in (WALL, GOAL, HOLE, CLIFF) or s < 0:
+            if ch in (WALL, *END_CELLS) or s < 0:
                 glyph, style = _CELL_STYLE[ch]
                 text.append(glyph, style=style)
                 continue
@@ -92,11 +92,11 @@ def render_episode(mdp, trace: np.ndarray, width: int) -> Text:
         for c, ch in enumerate(row):
             if ch == WALL:
                 text.append("█" if compact else "██", style="grey50")
-            elif ch in (GOAL, HOLE, CLIFF) and (r, c) in entered:
+            elif ch in END_CELLS and (r, c) in entered:
                 text.append(
                     ch if compact else ch + "*", style="bold white on green" if ch == GOAL else "bold white on red"
                 )
-            elif ch in (GOAL, HOLE, CLIFF):
+            elif ch in END_CELLS:
                 glyph, style = _CELL_STYLE[ch]
                 text.append(glyph[0] if compact else glyph, style=style)
             elif (r, c) in arrows:

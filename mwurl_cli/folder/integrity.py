@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from mwurl_cli.config import Config
+from mwurl_cli.config.plan import Plan, Task
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.folder.results import (
     CHECKPOINTS,
@@ -38,14 +38,13 @@ from mwurl_cli.folder.results import (
     parse_key,
     write_atomic,
 )
-from mwurl_cli.run.plan import Task, config_of, eval_points, plan_tasks, task_key
 
 LOCK = ".owner.lock"
 FORMAT = 3  # 2: manifests that record identity, headers and row counts; 3: evals.csv with the behaviour columns
 STATUSES = ("running", "complete", "interrupted", "failed")
 CHECKPOINT_MAGIC = b"mwurl checkpoint 2\n"
 
-TaskKey = tuple  # (method, maze, seed), led by the point in a sweep: see plan.task_key
+TaskKey = tuple  # (method, maze, seed), led by the point in a sweep: see config.plan.Task.key
 
 
 class EarlierFolder(MwurlError):
@@ -66,6 +65,7 @@ class FolderLock:
         self.path, self.command, self._fd = Path(run_dir) / LOCK, command, None
 
     def acquire(self) -> FolderLock:
+        check_lock_file(self.path.parent)
         while True:
             try:
                 fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
@@ -103,6 +103,17 @@ class FolderLock:
         """The folder was renamed while locked (a new run's folder is made under a temporary name)."""
         self.path = Path(run_dir) / LOCK
 
+    def where(self) -> Path | None:
+        """The folder the held lock file is in now, wherever the folder was moved (Linux), or None when the lock
+        file was removed or this system cannot tell."""
+        if self._fd is None:
+            return None
+        try:
+            target = os.readlink(f"/proc/self/fd/{self._fd}")
+        except OSError:
+            return None
+        return None if target.endswith(" (deleted)") else Path(target).parent
+
     def release(self) -> None:
         if self._fd is None:
             return
@@ -118,6 +129,14 @@ class FolderLock:
 
     def __exit__(self, *exc: object) -> None:
         self.release()
+
+
+def check_lock_file(run_dir: Path) -> None:
+    """Refuse a folder whose lock file is something else (a directory, a link): nothing could take it."""
+    path = Path(run_dir) / LOCK
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        kind = "a link" if path.is_symlink() else "a directory" if path.is_dir() else "not a regular file"
+        raise MwurlError(f"{path}: {kind}, not mwurl's lock file; remove it, then run the command again")
 
 
 def describe_owner(lock_path: Path) -> str:
@@ -487,24 +506,23 @@ class FolderRows:
 
     def hashes_of(self, task: Task) -> dict[str, Any]:
         """The running SHA-256 of each file's kept rows of an unfinished task, for the writer to go on with."""
-        return {name: rows.hashes[task_key(task)] for name, rows in self.files.items() if task_key(task) in rows.hashes}
+        return {name: rows.hashes[task.key] for name, rows in self.files.items() if task.key in rows.hashes}
 
 
-def inspect_rows(run_dir: Path, config: Config, manifest: dict[str, Any]) -> FolderRows:
+def inspect_rows(run_dir: Path, plan: Plan, manifest: dict[str, Any]) -> FolderRows:
     """Account for every row of the folder: a finished task's rows must be exactly those the manifest counts, an
     unfinished one's at least those its checkpoint covers (none without one). The first discrepancy raises
     MwurlError naming the file, the line or the task, and what to do."""
-    plan = {task_key(t): t for t in plan_tasks(config)}
+    tasks = plan.by_key
     finished, starts, expected, digests = set(), {}, {}, {}
-    for key, task in plan.items():
+    for key, task in tasks.items():
         done = manifest["tasks"].get(task.label)
         if done is not None:
             finished.add(key)
             expected[key], digests[key] = done["rows"], done["sha256"]
             continue
         path = checkpoint_path(run_dir, task.label)
-        episodes = config_of(config, task).episodes
-        starts[task] = read_checkpoint(path, task.label, episodes) if path.is_file() else None
+        starts[task] = read_checkpoint(path, task.label, plan.episodes(task)) if path.is_file() else None
         expected[key], digests[key] = (starts[task].rows, starts[task].digests) if starts[task] else ({}, {})
     files, keep = {}, {}
     for name in {n for rows in expected.values() for n in rows} - set(manifest["files"]):
@@ -519,16 +537,16 @@ def inspect_rows(run_dir: Path, config: Config, manifest: dict[str, Any]) -> Fol
             if lost:
                 raise MwurlError(f"{path}: missing, but it held {lost} counted rows; restore it, or start a new run")
             continue
-        scanned = block_scan(path, columns, list(plan), limit, {k: d.get(name) for k, d in digests.items()})
+        scanned = block_scan(path, columns, list(tasks), limit, {k: d.get(name) for k, d in digests.items()})
         if scanned is None:  # not every row where and as the run wrote it: read line by line, to say where
-            due = {key: eval_points(config_of(config, t)) for key, t in plan.items()} if name == EVALS_CSV else None
-            scanned = scan_file(path, columns, set(plan), due.__getitem__ if due else None, limit)
+            due = (lambda key: plan.eval_points(tasks[key])) if name == EVALS_CSV else None
+            scanned = scan_file(path, columns, set(tasks), due, limit)
         if scanned.partial and manifest["status"] == "complete":
             raise MwurlError(f"{path}: its last line is cut short in a complete run; the file was damaged")
         for key, want in limit.items():
             have = scanned.counts.get(key, 0)
             if have < want or (key in finished and have != want):
-                label = plan[key].label
+                label = tasks[key].label
                 what = "the finished task wrote" if key in finished else "its checkpoint covers"
                 fix = (
                     "restore the file, or start a new run"
@@ -540,7 +558,7 @@ def inspect_rows(run_dir: Path, config: Config, manifest: dict[str, Any]) -> Fol
                 )
             if want and scanned.hashes[key].hexdigest() != digests[key].get(name):
                 raise MwurlError(
-                    f"{path}: the rows of {plan[key].label} differ from those the run wrote (their SHA-256 "
+                    f"{path}: the rows of {tasks[key].label} differ from those the run wrote (their SHA-256 "
                     "does not match); the file was edited: restore it, or start a new run"
                 )
         files[name], keep[name] = scanned, {k: v for k, v in limit.items() if k not in finished}

@@ -15,15 +15,10 @@ from typing import Any
 import numpy as np
 import yaml
 
+from mwurl_cli.config.load import CONFIG_YAML
 from mwurl_cli.errors import MwurlError
 
-EPISODES_CSV, EVALS_CSV, MANIFEST, CONFIG_YAML, SUMMARY_CSV = (
-    "episodes.csv",
-    "evals.csv",
-    "manifest.json",
-    "config.yaml",
-    "summary.csv",
-)
+EPISODES_CSV, EVALS_CSV, MANIFEST, SUMMARY_CSV = "episodes.csv", "evals.csv", "manifest.json", "summary.csv"
 KEY_COLUMNS = ("method", "maze", "seed", "episode")
 EPISODE_COLUMNS = (*KEY_COLUMNS, "return", "discounted_return", "steps", "goal")
 #: value, success, gap: of the deployed policy; behaviour_*: of what the method does while it learns (the
@@ -67,20 +62,19 @@ CHECKPOINTS = "checkpoints"
 POINTS_CSV = "points.csv"
 
 
-def create_run_dir(base: Path, name: str, now: float | None = None) -> Path:
-    """A new folder ``base/<name>-<YYYYmmdd-HHMMSS>``; a suffix -2, -3, ... keeps it from replacing another."""
+def place_folder(base: Path, name: str, tmp: Path, now: float | None = None) -> Path:
+    """Rename the filled folder `tmp` to ``base/<name>-<YYYYmmdd-HHMMSS>``; a suffix -2, -3, ... keeps it from
+    replacing another (a rename never replaces a folder that is not empty)."""
     stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(now))
-    try:
-        base.mkdir(parents=True, exist_ok=True)
-        for i in range(1, 1000):
-            path = base / (f"{name}-{stamp}" if i == 1 else f"{name}-{stamp}-{i}")
-            try:
-                path.mkdir()
-                return path
-            except FileExistsError:
-                continue
-    except OSError as e:
-        raise MwurlError(f"{base}: cannot create the results folder ({e.strerror or e})") from None
+    for i in range(1, 1000):
+        path = base / (f"{name}-{stamp}" if i == 1 else f"{name}-{stamp}-{i}")
+        if path.exists():
+            continue
+        try:
+            os.rename(tmp, path)
+            return path
+        except OSError:
+            continue
     raise MwurlError(f"{base}: too many results folders named {name}-{stamp}")  # pragma: no cover
 
 
@@ -130,46 +124,56 @@ def key_label(key: tuple) -> str:
     return where if len(key) == 3 else f"point {key[0]}/{where}"
 
 
-def sort_rows(run_dir: Path, order: dict[tuple, int], names: list[str]) -> None:
-    """After a run: put the rows of each named CSV in plan order (maze, method, seed), each task's rows as
-    produced, so a run gives byte-identical files however its tasks were scheduled, interrupted or resumed."""
+def sort_rows(run_dir: Path, plan: Any, names: list[str], blocks: dict[str, list] | None = None) -> None:
+    """After a run: put the rows of each named CSV in plan order (`plan.rank`; a task's rows as produced), so a run
+    gives byte-identical files however its tasks were scheduled, interrupted or resumed. Each file is rewritten as
+    its header and then each task's byte ranges in plan order: `blocks` (file -> (task, offset, length) per append)
+    where the writer made and located every append (a fresh run), else found by `task_blocks`. A file already in
+    plan order is left as it is."""
     for name in names:
         path = run_dir / name
         if not path.is_file():
             continue
-        text = path.read_text(encoding="utf-8")
-        header, _, body = text.partition("\n")
-        k = key_width(header)
-        # Rows come in blocks of one task each: a task's key is read only where a line's prefix changes.
-        buckets: dict[int, list[str]] = {}
-        keys: list[int] = []
-        prefix, rows = "\0", []
-        for line in body.splitlines(keepends=True):
+        found = blocks.get(name, []) if blocks is not None else task_blocks(path, plan)
+        ranks = [plan.rank[task] for task, _, _ in found]
+        if all(a <= b for a, b in zip(ranks, ranks[1:], strict=False)):
+            continue
+        ordered = sorted(range(len(found)), key=lambda i: (ranks[i], i))
+        copy_ranges(path, [found[i][1:] for i in ordered])
+
+
+def task_blocks(path: Path, plan: Any) -> list[tuple[Any, int, int]]:
+    """(task, byte offset, length) of each run of consecutive rows of one task in a CSV file; a task's key is read
+    only where a line's prefix changes (rows come in blocks of one task each)."""
+    out: list[tuple[Any, int, int]] = []
+    with open(path, "rb") as f:
+        header = f.readline()
+        k = key_width(header.decode("utf-8"))
+        offset, prefix, task = len(header), b"\0", None
+        for line in f:
             if not line.startswith(prefix):
-                if '"' in line:  # a quoted field: let the csv module split it
-                    r = next(csv.reader([line]))
-                    prefix = "\0"
+                text = line.decode("utf-8")
+                if '"' in text:  # a quoted field: let the csv module split it
+                    fields, prefix = next(csv.reader([text])), b"\0"
                 else:
-                    r = line.split(",", k)
-                    prefix = ",".join(r[:k]) + ","
-                rank = order.get(parse_key(r, k), -1)
-                rows = buckets.setdefault(rank, [])
-                keys.append(rank)
-            rows.append(line)
-        if all(a <= b for a, b in zip(keys, keys[1:], strict=False)):
-            continue  # already in plan order (one worker)
-        write_atomic(path, header + "\n" + "".join("".join(buckets[k]) for k in sorted(buckets)))
+                    fields = text.split(",", k)
+                    prefix = (",".join(fields[:k]) + ",").encode("utf-8")
+                task = plan.by_key[parse_key(fields, k)]
+                out.append((task, offset, 0))
+            last = out[-1]
+            out[-1] = (last[0], last[1], last[2] + len(line))
+            offset += len(line)
+    return out
 
 
-def sort_blocks(path: Path, blocks: list[tuple[int, int]]) -> None:
-    """Rewrite a CSV file as its header and then the byte ranges `blocks` (offset, length), in that order: the final
-    sort of a run whose every append this process made and located (see writer.FolderWriter.blocks), with no line
-    parsed and the file never held in memory; atomic, like `write_atomic`."""
+def copy_ranges(path: Path, ranges: list[tuple[int, int]]) -> None:
+    """Rewrite a CSV file as its header and then the byte ranges (offset, length), in that order, never holding the
+    file in memory; atomic, like `write_atomic`."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         with open(path, "rb") as src, open(tmp, "wb") as out:
             out.write(src.readline())
-            for offset, length in blocks:
+            for offset, length in ranges:
                 out.write(os.pread(src.fileno(), length, offset))
             out.flush()
             os.fsync(out.fileno())

@@ -94,14 +94,15 @@ class Log:
 class FigureSpec:
     """A figure a method draws from one of its logs, one per maze and method label in `mwurl compare`.
 
-    draw(table, ax, palette) gets the rows of that method label on that maze (column arrays, every finished seed)
-    and draws on a matplotlib Axes with the comparison's colours; it imports nothing from matplotlib itself, so a
-    method module stays cheap to import. The file is <maze>-<label>-<suffix>.<format>."""
+    draw(table, ax, colour, params) gets the rows of that method label on that maze (column arrays, every finished
+    seed), the label's colour in every figure and its parameters as the folder's config holds them (plain data),
+    and draws on a matplotlib Axes; it imports nothing from matplotlib itself, so a method module stays cheap to
+    import. The file is <maze>-<label>-<suffix>.<format>."""
 
     suffix: str
     log: str
     title: str
-    draw: Callable[[dict[str, np.ndarray], Any, tuple[str, ...]], None]
+    draw: Callable[[dict[str, np.ndarray], Any, str, dict[str, Any]], None]
 
 
 def never(params: Any) -> bool:

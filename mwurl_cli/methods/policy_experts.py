@@ -488,24 +488,20 @@ def _score_round(G, x, h, stats, picked, actions, visits, steps, log, row):  # p
     log[row, 6] = h.eta * stats[2] + h.log_n / h.eta  # AHK Theorem 2.3
 
 
-def draw_regret(experts: dict[str, np.ndarray], ax: Any, palette: tuple[str, ...]) -> None:
-    """The cumulative regret against the best policy in hindsight and the theorem's bound, one line per seed."""
+def draw_regret(experts: dict[str, np.ndarray], ax: Any, colour: str, params: dict[str, Any]) -> None:
+    """The cumulative regret against the best policy in hindsight and the bound of the rule's theorem (AHK Theorem
+    2.1 for the linear rule, 2.3 for the exponential one), one line per seed."""
+    exp = params.get("update", "linear") == "exp"
+    bound = "AHK Thm 2.3: eta sum p.m^2 + ln N / eta" if exp else "AHK Thm 2.1: eta sum |m(i*)| + ln N / eta"
     for i, seed in enumerate(np.unique(experts["seed"])):
         sel = experts["seed"] == seed
         rounds = experts["round"][sel]
-        ax.plot(rounds, experts["regret"][sel], color=palette[0], lw=1, alpha=0.8, label="regret" if i == 0 else None)
-        ax.plot(
-            rounds,
-            experts["bound"][sel],
-            color=palette[1],
-            lw=1,
-            ls="--",
-            alpha=0.8,
-            label="bound: eta sum|m(i*)| + ln N / eta" if i == 0 else None,
-        )
+        ax.plot(rounds, experts["regret"][sel], color=colour, lw=0.9, alpha=0.8, label="regret" if i == 0 else None)
+        label = f"bound ({bound})" if i == 0 else None
+        ax.plot(rounds, experts["bound"][sel], color="0.35", lw=0.9, ls=(0, (4, 2)), alpha=0.8, label=label)
     ax.set(xlabel="round", ylabel="cumulative loss difference")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="upper left")
+    ax.grid(True)
+    ax.legend(loc="upper left", fontsize=6)
 
 
 def check(mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, source: str) -> None:

@@ -214,22 +214,26 @@ class RewardExperts(Method):
         return out
 
 
-def draw_weights(feedback: dict[str, np.ndarray], ax: Any, palette: tuple[str, ...]) -> None:
+#: Colours of the strategies in the weights figure (Tol's bright scheme: apart from the methods' own).
+STRATEGY_COLOURS = ("#4477AA", "#EE6677", "#228833", "#CCBB44", "#66CCEE", "#AA3377")
+
+
+def draw_weights(feedback: dict[str, np.ndarray], ax: Any, colour: str, params: dict[str, Any]) -> None:
     """The normalized strategy weights after each round (mean over seeds), and the ratings given."""
     rounds = np.unique(feedback["round"])
     for k, name in enumerate(dict.fromkeys(feedback["strategy"].tolist())):
         sel = feedback["strategy"] == name
         mean = [feedback["weight_after"][sel & (feedback["round"] == r)].mean() for r in rounds]
-        ax.plot(rounds, mean, color=palette[k % len(palette)], lw=1.5, label=f"weight of {name}")
+        ax.plot(rounds, mean, color=STRATEGY_COLOURS[k % len(STRATEGY_COLOURS)], lw=1.2, label=f"weight of {name}")
     twin = ax.twinx()
     first = feedback["strategy"] == feedback["strategy"][0]
-    twin.scatter(feedback["round"][first], feedback["rating"][first], s=8, color="grey", alpha=0.6, label="rating H")
+    twin.scatter(feedback["round"][first], feedback["rating"][first], s=5, color=colour, alpha=0.6, label="rating H")
     twin.set(ylabel="rating H", ylim=(-1.1, 1.1))
     ax.set(xlabel="round", ylabel="normalized weight (mean over seeds)", ylim=(-0.02, 1.02))
     lines, labels = ax.get_legend_handles_labels()
     more, more_labels = twin.get_legend_handles_labels()
-    ax.legend(lines + more, labels + more_labels, loc="center right")
-    ax.grid(alpha=0.3)
+    ax.legend(lines + more, labels + more_labels, loc="center right", fontsize=6)
+    ax.grid(True)
 
 
 def rated_by(params: RewardExpertsParams, source: str) -> RewardExpertsParams:

@@ -10,8 +10,9 @@ from mwurl_cli.errors import MwurlError
 
 WALL, FREE, START, GOAL, HOLE, CLIFF = "#", ".", "S", "G", "H", "C"
 ALPHABET = "#.FSGHC"
-#: Cells that end an episode when entered (a cliff does only with ``cliff: terminate``).
-TERMINAL_CELLS = (GOAL, HOLE)
+#: Cells no episode stays in: entering a goal or a hole ends it, entering a cliff sends the agent back to the start
+#: (or ends it, with ``cliff: terminate``). Their states are terminal in the model; renderers mark them.
+END_CELLS = (GOAL, HOLE, CLIFF)
 #: Actions 0..3 and their (row, column) moves.
 ACTIONS = ("up", "right", "down", "left")
 MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1))

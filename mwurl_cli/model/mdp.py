@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mwurl_cli.model.jit import njit
-from mwurl_cli.model.maze import ACTIONS, CLIFF, GOAL, HOLE, MOVES, WALL, Maze
+from mwurl_cli.model.maze import ACTIONS, CLIFF, END_CELLS, GOAL, HOLE, MOVES, WALL, Maze
 from mwurl_cli.params import Check, param, prob
 
 N_ACTIONS = 4
@@ -137,7 +137,7 @@ def build_mdp(maze: Maze, dynamics: Dynamics | None = None, rewards: Rewards | N
     reward = np.zeros((n, N_ACTIONS, N_OUTCOMES))
     event = np.zeros((n, N_ACTIONS, N_OUTCOMES), dtype=np.int8)
     kinds = [maze.rows[r][c] for r, c in cells]
-    terminal = np.array([k in (GOAL, HOLE, CLIFF) for k in kinds])
+    terminal = np.array([k in END_CELLS for k in kinds])
     goal = np.array([k == GOAL for k in kinds])
     start = int(state_of_cell[maze.start])
     p = dynamics.slip

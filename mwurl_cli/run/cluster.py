@@ -25,10 +25,13 @@ hands to the folder's writer as it would a local worker's, in order.
 
 from __future__ import annotations
 
+import json
 import logging
+import threading
 import time
 import uuid
 from collections import deque
+from collections.abc import Callable
 from concurrent.futures import CancelledError
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,8 +42,8 @@ from mwurl_cli.errors import MwurlError
 
 #: How often a unit lost with its worker is run again before the run stops.
 RETRIES = 3
-#: Seconds to wait for a scheduler that does not answer.
-CONNECT_SECONDS = 5
+#: Seconds to wait for a scheduler that does not answer, and for a LocalCluster's workers to start.
+CONNECT_SECONDS, LOCAL_SECONDS = 5, 120
 #: Short tasks are grouped into units of about this many seconds of work (see the module).
 GROUP_SECONDS = 1.0
 #: A worker returns what it has done after about this many seconds; a longer task goes on from its checkpoint.
@@ -71,7 +74,7 @@ _worker_versions = versions
 def _remote(unit: tuple[list[Any], dict[str, str], float]) -> list[tuple[list[Any], Any, float]]:
     """A unit on a worker: per job run, (its events, the checkpoint it paused at or None, its seconds); jobs after
     the segment's end are not started (the list is shorter)."""
-    from mwurl_cli.run import plan
+    from mwurl_cli.config import plan
     from mwurl_cli.run.task_loop import run_task
 
     jobs, texts, segment = unit
@@ -120,21 +123,36 @@ class _Kept:
 
 @dataclass
 class Cluster:
-    """The executor of `--cluster ADDRESS` (see the module): connected at its first `run`, and to the same cluster
-    for the next (a sweep's test stage) until `close`."""
+    """The executor of `--cluster ADDRESS` (see the module): connected by `connect` (before a folder is made), and
+    to the same cluster for every `run` (a sweep's test stage) until `close`."""
 
     address: str
     client: Any = None
     local: Any = None  # the LocalCluster of local:N
 
+    def connect(self) -> None:
+        if self.client is not None:
+            return
+        self.client, self.local = waited(lambda: connect(self.address), _deadline(self.address), self.address)
+        try:
+            waited(lambda: check_versions(self.client, self.address), CONNECT_SECONDS * 4, self.address)
+        except BaseException:
+            self.close()
+            raise
+
+    def describe(self) -> dict[str, Any]:
+        """The scheduler, its dashboard and its workers (as they were when the run started)."""
+        info = self.client.scheduler_info() if self.client is not None else {}
+        return {
+            "kind": "dask",
+            "address": self.address,
+            "scheduler": info.get("address", ""),
+            "dashboard": self.client.dashboard_link if self.client is not None else "",
+            "workers": len(info.get("workers", {})),
+        }
+
     def run(self, jobs: list[Any], handle: Any) -> None:
-        if self.client is None:
-            self.client, self.local = connect(self.address)
-            try:
-                check_versions(self.client, self.address)
-            except BaseException:
-                self.close()
-                raise
+        self.connect()
         units = None
         try:
             units = _Units(self.client, jobs, handle, self.address)
@@ -262,6 +280,35 @@ def _texts(jobs: list[Any]) -> dict[str, str]:
     return {p: maze_text(p) for p in sorted(paths)}
 
 
+def _deadline(address: str) -> float:
+    """How long reaching `address` may take: a LocalCluster starts its worker processes, a scheduler answers."""
+    return LOCAL_SECONDS if address.startswith("local:") else CONNECT_SECONDS * 2
+
+
+def waited(work: Callable[[], Any], seconds: float, address: str) -> Any:
+    """work() run in a thread of its own while this one looks at the signals (a first Ctrl-C stops the wait at once)
+    and the clock: past `seconds`, one MwurlError. Its exception, if it raised one, is raised here."""
+    out: dict[str, Any] = {}
+
+    def go() -> None:
+        try:
+            out["value"] = work()
+        except BaseException as e:  # noqa: BLE001 - handed to the waiting thread
+            out["error"] = e
+
+    thread = threading.Thread(target=go, name="mwurl-cluster-wait", daemon=True)
+    thread.start()
+    until = time.monotonic() + seconds
+    while thread.is_alive():
+        signals.check()
+        if time.monotonic() > until:
+            raise MwurlError(f"--cluster {address}: no answer within {seconds:g} s; is the scheduler running there?")
+        thread.join(0.1)
+    if "error" in out:
+        raise out["error"]
+    return out["value"]
+
+
 def connect(address: str) -> tuple[Any, Any]:
     """(client, LocalCluster or None) for an address; one MwurlError when there is no such cluster."""
     try:
@@ -288,7 +335,7 @@ def connect(address: str) -> tuple[Any, Any]:
             )
             return Client(local), local
         if address.endswith(".json"):
-            return Client(scheduler_file=address, timeout=CONNECT_SECONDS), None
+            return Client(_scheduler_address(address), timeout=CONNECT_SECONDS), None
         return Client(address, timeout=CONNECT_SECONDS), None
     except MwurlError:
         raise
@@ -296,6 +343,23 @@ def connect(address: str) -> tuple[Any, Any]:
         if local is not None:
             local.close()
         raise MwurlError(f"--cluster {address}: no scheduler answers there ({type(e).__name__}: {e})") from None
+
+
+def _scheduler_address(path: str) -> str:
+    """The address in a scheduler file (as `dask scheduler --scheduler-file` writes it); a file that is not there or
+    names no address is one MwurlError (Dask itself would wait for the file forever)."""
+    try:
+        info = json.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise MwurlError(
+            f"--cluster {path}: no such scheduler file; start the scheduler with dask scheduler --scheduler-file "
+            f"{path} first"
+        ) from None
+    except (OSError, ValueError) as e:
+        raise MwurlError(f"--cluster {path}: not a readable scheduler file ({e})") from None
+    if not isinstance(info, dict) or not isinstance(info.get("address"), str):
+        raise MwurlError(f"--cluster {path}: the scheduler file names no address")
+    return info["address"]
 
 
 def check_versions(client: Any, address: str) -> None:

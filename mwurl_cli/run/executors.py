@@ -1,8 +1,11 @@
-"""Where tasks run. An executor runs jobs (config, task, checkpoint to start from) and hands each job's events,
-in order, to `handle(job index, event)` in the main process, where the one writer applies them.
+"""Where tasks run. An executor runs jobs (config, task, checkpoint to start from) and hands each job's events, in
+order, to `handle(job index, event)` in the main process, where the one writer applies them; an event of no job
+(a process's kernels are ready, `task_loop.Warmed`) comes with index -1.
 
 Two local executors: `Here` (this process, one task after the other: one job at a time, or a person's session)
-and `Processes` (worker processes, see `pool`). A signal stops either between events (see `signals`).
+and `Processes` (worker processes, see `pool`); and `cluster.Cluster` (Dask). A signal stops any of them between
+events (see `signals`). Every process that runs tasks first warms up the kernels of their methods (see
+`task_loop.warm_up`), so that compiling is a phase of its own, outside every task's time.
 """
 
 from __future__ import annotations
@@ -10,20 +13,27 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 from mwurl_cli import signals
-from mwurl_cli.config import Config
+from mwurl_cli.config.load import Config
+from mwurl_cli.config.plan import Plan, Task
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.run.plan import Task
 from mwurl_cli.run.pool import run_pool
-from mwurl_cli.run.task_loop import Emit, Event, Rater, run_task
+from mwurl_cli.run.task_loop import Emit, Event, Rater, representatives, run_task, warm_up
 
 Job = tuple[Config, Task, tuple[int, bytes] | None]
 Handle = Callable[[int, Event], None]
 
 
 class Executor(Protocol):
+    def connect(self) -> None:
+        """Reach what the tasks will run on (a cluster's scheduler) before any folder is made; local ones have
+        nothing to reach."""
+
+    def describe(self) -> dict[str, Any]:
+        """What ran the tasks, for the manifest: {"kind": "here" | "processes" | "dask", ...}."""
+
     def run(self, jobs: list[Job], handle: Handle) -> None: ...
 
     def close(self) -> None:
@@ -35,11 +45,22 @@ class Here:
     """Every job in this process, in order; `rater` rates the tasks a person rates."""
 
     rater: Rater | None = None
+    warmed: bool = False
+
+    def connect(self) -> None:
+        pass
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "here", "workers": 1}
 
     def close(self) -> None:
         pass
 
     def run(self, jobs: list[Job], handle: Handle) -> None:
+        if jobs and not self.warmed:
+            signals.check()
+            handle(-1, warm_up(representatives(jobs)))
+            self.warmed = True
         for i, (config, task, start) in enumerate(jobs):
             signals.check()
 
@@ -52,41 +73,53 @@ class Here:
 
 @dataclass
 class Processes:
-    """Jobs in `workers` spawned processes, each job whole in one of them."""
+    """Jobs in `workers` spawned processes, each job whole in one of them; each worker warms up the kernels of
+    every method of the jobs before its first."""
 
     workers: int
+
+    def connect(self) -> None:
+        pass
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "processes", "workers": self.workers}
 
     def close(self) -> None:
         pass
 
     def run(self, jobs: list[Job], handle: Handle) -> None:
-        run_pool(_work, jobs, self.workers, handle, kind=lambda job: _kind(job[1]))
+        prelude = representatives(jobs)
+        run_pool(_work, jobs, self.workers, handle, kind=lambda job: _kind(job[1]), prelude=(_warm, prelude))
 
 
-def local(jobs: int | None, n_tasks: int, rater: Rater | None) -> Executor:
-    """--jobs N on this machine: N processes (default: one per core), here when one, or when a person rates (a
-    person at this terminal is one, so a session runs its tasks one after the other)."""
-    n = 1 if rater else max(1, min(jobs or os.cpu_count() or 1, n_tasks))
-    return Here(rater) if n == 1 else Processes(n)
-
-
-def executor(jobs: int | None, n_tasks: int, rater: Rater | None, cluster: str | None = None) -> Executor:
-    """--cluster ADDRESS (a Dask cluster, see `cluster`) where given, else `local`."""
-    if cluster:
-        if rater is not None:
+def executor(options: Any, plan: Plan) -> Executor:
+    """Where `options` (`runner.RunOptions`) send the plan's tasks: --cluster ADDRESS (a Dask cluster, see
+    `cluster`) where given, else --jobs N on this machine: N processes (default: one per core), here when one, or
+    when a person rates (a person at this terminal is one, so a session runs its tasks one after the other)."""
+    if options.jobs is not None and options.jobs < 1:
+        raise MwurlError(f"--jobs {options.jobs}: must be at least 1")
+    rated = plan.rated()
+    if options.cluster:
+        if rated:
             raise MwurlError(
-                f"--cluster {cluster}: a person rates a method of this config; run it here, not on a cluster"
+                f"--cluster {options.cluster}: a person rates a method of this config; run it here, not on a cluster"
             )
         from mwurl_cli.run.cluster import Cluster
 
-        return Cluster(cluster)
-    return local(jobs, n_tasks, rater)
+        return Cluster(options.cluster)
+    n = 1 if rated else max(1, min(options.jobs or os.cpu_count() or 1, len(plan.tasks)))
+    return Here(options.rater if rated else None) if n == 1 else Processes(n)
 
 
 def _work(job: Job, emit: Emit) -> None:
     """One job in a worker process."""
     config, task, start = job
     run_task(config, task, emit, start)
+
+
+def _warm(jobs: list[tuple[Config, Task]], emit: Emit) -> None:
+    """A worker's warm-up, before its first job."""
+    emit(warm_up(jobs))
 
 
 def _kind(task: Task) -> tuple:

@@ -39,10 +39,12 @@ def run_pool(
     n_workers: int,
     handle: Callable[[int, Any], None],
     kind: Callable[[Any], Hashable] = lambda job: None,
+    prelude: tuple[Work, Any] | None = None,
 ) -> None:
     """Run `work(jobs[i], emit)` for every i in `n_workers` processes; `handle(i, event)` gets each event in the
     main process, in the order the job emitted them. Jobs of the same `kind(job)` are expected to take about as
-    long as each other. Stops between events on a signal."""
+    long as each other. `prelude` = (fn, arg): each worker runs fn(arg, emit) before its first job, and its events
+    come to `handle(-1, event)`. Stops between events on a signal."""
     ctx = multiprocessing.get_context("spawn")
     workers: dict[Connection, _Worker] = {}
     queue = _Queue(jobs, kind)
@@ -54,7 +56,7 @@ def run_pool(
     try:
         for _ in range(min(n_workers, len(jobs))):
             here, there = ctx.Pipe()
-            process = ctx.Process(target=_serve, args=(there, work, os.getpid()), daemon=True)
+            process = ctx.Process(target=_serve, args=(there, work, os.getpid(), prelude), daemon=True)
             process.start()
             there.close()
             workers[here] = _Worker(process, here)
@@ -87,6 +89,9 @@ def _serve_events(workers: dict, queue: _Queue, handle: Callable[[int, Any], Non
             if kind == "end":
                 queue.ended(worker)
                 queue.hand_out(worker)
+            elif kind == "ready":
+                worker.since = time.monotonic()  # its first job begins after its warm-up
+                handle(-1, payload)
             else:
                 handle(worker.queued[0], payload)
 
@@ -139,11 +144,13 @@ def _stop(workers: dict) -> None:
             process.join(2)
 
 
-def _serve(conn: Connection, work: Work, parent: int) -> None:
-    """A worker's loop: take a job, run it, send its events; None or a closed pipe ends it."""
+def _serve(conn: Connection, work: Work, parent: int, prelude: tuple[Work, Any] | None = None) -> None:
+    """A worker's loop: its prelude, then take a job, run it, send its events; None or a closed pipe ends it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     _die_with_parent(parent)
+    if prelude is not None and not _guarded(conn, lambda: prelude[0](prelude[1], lambda e: conn.send(("ready", e)))):
+        return
     while True:
         try:
             job = conn.recv()
@@ -151,20 +158,31 @@ def _serve(conn: Connection, work: Work, parent: int) -> None:
             return
         if job is None or os.getppid() != parent:
             return
+
+        def step(job: Any = job) -> None:
+            work(job, lambda event: conn.send(("event", event)))
+            conn.send(("end", None))
+
+        if not _guarded(conn, step):
+            return
+
+
+def _guarded(conn: Connection, step: Callable[[], None]) -> bool:
+    """Run a worker's step; False after an error it reported to the main process (the worker then ends)."""
+    try:
         try:
-            try:
-                work(job, lambda event: conn.send(("event", event)))
-                conn.send(("end", None))
-            except MwurlError as e:
-                conn.send(("error", str(e)))
-                return
-            except (BrokenPipeError, ConnectionResetError):
-                raise
-            except BaseException:  # noqa: BLE001 - a bug: its traceback goes to the main process
-                conn.send(("crash", traceback.format_exc()))
-                return
-        except OSError:  # the main process is gone (its death signal is on the way): end quietly
-            os._exit(1)
+            step()
+            return True
+        except MwurlError as e:
+            conn.send(("error", str(e)))
+            return False
+        except (BrokenPipeError, ConnectionResetError):
+            raise
+        except BaseException:  # noqa: BLE001 - a bug: its traceback goes to the main process
+            conn.send(("crash", traceback.format_exc()))
+            return False
+    except OSError:  # the main process is gone (its death signal is on the way): end quietly
+        os._exit(1)
 
 
 def _die_with_parent(parent: int) -> None:

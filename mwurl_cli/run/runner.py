@@ -1,7 +1,9 @@
-"""Runs and resumes: a config's tasks into a new results folder, or an interrupted folder's unfinished tasks.
+"""Runs and resumes: a config's plan into a new results folder, or an interrupted folder's unfinished tasks.
 
-The parts: `plan` (what the config asks for), `task_loop` (one task as events), `executors` (where tasks run),
-`writer` (the one writer of a folder), `integrity` (what a folder must hold), `signals` (stopping cleanly).
+The parts: `config.plan` (what the config asks for, resolved once), `task_loop` (one task as events), `executors`
+(where tasks run), `writer` (the one writer of a folder), `folder.audit` (what a folder must hold before it is
+trusted), `signals` (stopping cleanly). Everything that can be refused is checked before a folder exists: the config
+and its models, the plan's size, the cluster's address, the room for the folder's first files.
 """
 
 from __future__ import annotations
@@ -12,73 +14,70 @@ import shutil
 import signal
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from mwurl_cli import __version__, signals
-from mwurl_cli.config import Config, config_to_dict
+from mwurl_cli.config.load import Config, config_to_dict
+from mwurl_cli.config.plan import Plan, Task, check_config, make_plan
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.folder.integrity import (
-    FORMAT,
-    FolderLock,
-    check_identity,
-    check_manifest,
-    folder_identity,
-    inspect_rows,
-    keep_rows,
-    leftovers,
-    manifest_path,
-)
+from mwurl_cli.folder.audit import open_folder
+from mwurl_cli.folder.integrity import FORMAT, FolderLock, folder_identity, inspect_rows, keep_rows, leftovers
 from mwurl_cli.folder.results import (
     CHECKPOINTS,
-    EPISODES_CSV,
     EVALS_CSV,
     LazyCsvs,
     RunData,
     copy_mazes,
+    place_folder,
     read_csv,
-    read_manifest,
-    sort_blocks,
     sort_rows,
     write_config,
     write_manifest,
 )
 from mwurl_cli.methods import column_kinds
 from mwurl_cli.methods.feedback import SessionPaused
-from mwurl_cli.model.gym_import import check_environments, environments_of, write_maps
+from mwurl_cli.model.gym_import import environments_of, write_maps
 from mwurl_cli.model.mdp import TabularMDP
 from mwurl_cli.run.cluster import ClusterLost
 from mwurl_cli.run.executors import Executor, executor
-from mwurl_cli.run.plan import Task, check_config, config_of, eval_points, load_run_config, plan_tasks, task_key
-from mwurl_cli.run.sweep import report, selection, with_tests, write_points
+from mwurl_cli.run.selection import report, selection, write_points
 from mwurl_cli.run.task_loop import Rater
 from mwurl_cli.run.writer import FolderWriter, Progress
 
-__all__ = [
-    "Interrupted",
-    "RunResult",
-    "check_config",
-    "eval_points",
-    "load_run_config",
-    "plan_tasks",
-    "resumable",
-    "resume_experiment",
-    "run_experiment",
-]
-
 
 class Interrupted(Exception):
-    """The run was stopped by Ctrl-C or SIGTERM (signum 2, 15), or a person paused the session (signum None);
-    finished rows are on disk and the manifest says so."""
+    """The run was stopped by Ctrl-C or SIGTERM (signum 2, 15); finished rows are on disk and the manifest says so."""
 
-    def __init__(self, run_dir: Path, signum: int | None):
+    def __init__(self, run_dir: Path, signum: int):
         super().__init__(f"interrupted; finished rows are in {run_dir}")
         self.run_dir, self.signum = run_dir, signum
 
-    @property
-    def paused(self) -> bool:
-        return self.signum is None
+
+class Paused(Exception):
+    """A person paused the rating session (q or Ctrl-D): it is saved, and `mwurl resume` goes on from there."""
+
+    def __init__(self, run_dir: Path):
+        super().__init__(f"session saved in {run_dir}")
+        self.run_dir = run_dir
+
+
+#: Called by a second signal, which ends the process at once, after the folder was marked interrupted.
+Urgent = Callable[[Path, int], None]
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How a run runs, never what it computes: where its tasks go, what it reports, who rates."""
+
+    jobs: int | None = None  # worker processes on this machine (default: one per core)
+    cluster: str | None = None  # a Dask cluster's address (see `cluster`); wins over jobs
+    command: str = ""  # the command line, for the manifest and the folder's lock
+    progress: Progress | None = None
+    rater: Rater | None = None  # the rater of a task a person rates (the terminal's)
+    urgent: Urgent | None = None
+    overrides: dict[str, Any] = field(default_factory=dict)  # --set, --sweep and the like, for the manifest
 
 
 @dataclass
@@ -90,304 +89,289 @@ class RunResult:
     #: The folder's data as `results.load_run` would read it, when every task ran whole in this command (its summary
     #: needs no reading back); None after a resume.
     data: RunData | None = None
+    #: Per task resumed, the episodes it started from (a resume only).
+    starts: dict[Task, int] = field(default_factory=dict)
 
 
-#: Called by a second signal, which ends the process at once, after the folder was marked interrupted.
-Urgent = Callable[[Path, int], None]
+def run_experiment(config: Config, out: Path = Path("results"), options: RunOptions = RunOptions()) -> RunResult:
+    """Run every task of the config into a new results folder under `out`.
 
-
-def run_experiment(
-    config: Config,
-    out: Path = Path("results"),
-    jobs: int | None = None,
-    command: str = "",
-    progress: Progress | None = None,
-    rater: Rater | None = None,
-    urgent: Urgent | None = None,
-    cluster: str | None = None,
-) -> RunResult:
-    """Run every task of the config into a new results folder (on a Dask cluster with `cluster`, see `cluster`);
-    returns the folder.
-
-    `progress(task, kind, n)` is called with kind "episodes" (n episodes finished) and "done". The folder is made
-    under a temporary name and appears whole (config, mazes, manifest, owner lock), so it is either not there or
-    resumable.
-    """
+    The folder is made under a temporary name and appears whole (config, mazes, manifest, owner lock), so it is
+    either not there or resumable; nothing is made before the config, its models, the plan, the cluster and the room
+    on the disk have been checked."""
     mdps = check_config(config)
-    signals.check()
-    data = config_to_dict(config)
-    tmp = Path(out) / f".{config.name}.{os.getpid()}.partial"
-    with signals.on_urgent(lambda signum: shutil.rmtree(tmp, ignore_errors=True)):
-        lock, manifest = _make_folder(tmp, config, data, command, mdps)
-        run_dir = place_run_dir(Path(out), config.name, tmp)
-        lock.moved_to(run_dir)
+    plan = make_plan(config)
+    where = executor(options, plan)
     try:
-        counts = {t.label: {} for t in plan_tasks(config)}
-        hashes: dict[str, dict[str, Any]] = {t.label: {} for t in plan_tasks(config)}
-        writer = FolderWriter(run_dir, manifest, counts, hashes, progress, _prefix(config))
-        return _execute(config, writer, {t: None for t in plan_tasks(config)}, jobs, rater, urgent, cluster)
-    finally:
-        lock.release()
-
-
-def _prefix(config: Config) -> tuple[str, ...]:
-    return ("point",) if config.points else ()
-
-
-def _make_folder(
-    tmp: Path, config: Config, data: dict[str, Any], command: str, mdps: list[TabularMDP]
-) -> tuple[FolderLock, dict[str, Any]]:
-    try:
-        shutil.rmtree(tmp, ignore_errors=True)
-        tmp.mkdir(parents=True)
-    except OSError as e:
-        raise MwurlError(f"{tmp.parent}: cannot create the results folder ({e.strerror or e})") from None
-    lock = FolderLock(tmp, command).acquire()
-    write_config(tmp, data)
-    every = [config, *(p.config for p in config.points)]
-    copy_mazes(tmp, list(dict.fromkeys(m for c in every for m in c.mazes if isinstance(m, Path))))
-    if config.points:
-        write_points(tmp, config)
-    write_maps(tmp, [m for m in mdps if m.source is not None])
-    manifest: dict[str, Any] = {
-        "format": FORMAT,
-        "version": __version__,
-        "command": command,
-        "seeds": list(config.seeds),
-        "status": "running",
-        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "identity": folder_identity(tmp, data),
-        "files": {},
-        "tasks": {},
-    }
-    if environments := environments_of(mdps):
-        manifest["environments"] = environments
-    write_manifest(tmp, manifest)
-    return lock, manifest
-
-
-def resume_experiment(
-    run_dir: Path,
-    jobs: int | None = None,
-    command: str = "",
-    progress: Progress | None = None,
-    rater: Rater | None = None,
-    urgent: Urgent | None = None,
-    cluster: str | None = None,
-) -> tuple[RunResult, dict[Task, int]]:
-    """Finish an interrupted run in its own folder: the tasks not done, each from its last checkpoint.
-
-    The folder is checked first (its owner, config and mazes against their hashes, every kept row against the
-    counts the manifest and checkpoints record); rows written after a task's checkpoint, and a last row cut short
-    by a kill, are dropped, so every row ends up on disk exactly once and equal to the row of a run that was
-    never interrupted. Returns the result and, per task resumed, the episodes it started from.
-    """
-    with FolderLock(Path(run_dir), command):
-        manifest, config = resumable(run_dir)
-        folder = inspect_rows(run_dir, config, manifest)
-        for name in folder.files:
-            keep_rows(run_dir / name, folder.keep.get(name, {}), folder.finished)
-        for path in leftovers(run_dir):
-            path.unlink(missing_ok=True)
-        starts = {t: ((c.episodes, c.state) if c else None) for t, c in folder.starts.items()}
-        counts = {t.label: dict(c.rows) if c else {} for t, c in folder.starts.items()}
-        hashes = {t.label: folder.hashes_of(t) if c else {} for t, c in folder.starts.items()}
-        manifest.setdefault("resumed", []).append({"at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": command})
-        manifest["status"] = "running"
-        write_manifest(run_dir, manifest)
-        writer = FolderWriter(run_dir, manifest, counts, hashes, progress, _prefix(config))
-        result = _execute(config, writer, starts, jobs, rater, urgent, cluster)
-    return result, {t: (s[0] if s else 0) for t, s in starts.items()}
-
-
-def resumable(run_dir: Path) -> tuple[dict[str, Any], Config]:
-    """The manifest and config of a folder that can be resumed: not complete, its manifest of the right shape, its
-    config and mazes as they were when the run started, its config still valid; else one MwurlError."""
-    manifest = check_manifest(manifest_path(run_dir), read_manifest(run_dir))
-    if manifest["status"] == "complete":
-        raise MwurlError(f"{run_dir}: the run is already complete; nothing to resume")
-    check_identity(run_dir, manifest["identity"])
-    config = load_run_config(run_dir, manifest.get("selection"))
-    check_environments(run_dir, manifest.get("environments", {}), environments_of(check_config(config)))
-    return manifest, config
-
-
-def _execute(
-    config: Config,
-    writer: FolderWriter,
-    starts: dict[Task, tuple[int, bytes] | None],
-    jobs: int | None,
-    rater: Rater | None = None,
-    urgent: Urgent | None = None,
-    cluster: str | None = None,
-) -> RunResult:
-    """Run the given tasks into the writer's folder (here, in local workers, or on `cluster`); rows are written in
-    this process only, checkpoints after the rows they cover.
-
-    A signal stops the work between kernel calls (see `signals`); a second one marks the manifest interrupted,
-    ends the workers and exits at once. A disk that fills or a folder that cannot be written stops the run the
-    same way, with one MwurlError."""
-    run_dir, manifest, started = writer.run_dir, writer.manifest, time.perf_counter()
-
-    def stop_now(signum: int) -> None:
-        writer.close()
-        _finish(manifest, run_dir, "interrupted", started)
-        if urgent:
-            urgent(run_dir, signum)
-
-    with signals.on_urgent(stop_now):
+        where.connect()
+        signals.check()
+        data = config_to_dict(config)
+        tmp = Path(out) / f".{config.name}.{os.getpid()}.partial"
+        with signals.on_urgent(lambda signum: shutil.rmtree(tmp, ignore_errors=True)):
+            lock, manifest = _make_folder(tmp, plan, data, options, mdps, where)
+            run_dir = place_folder(Path(out), config.name, tmp)
+            lock.moved_to(run_dir)
         try:
-            config = _stages(config, writer, starts, jobs, rater, cluster)
-            writer.close()
-            data = _complete(config, writer, starts, started)
-        except (KeyboardInterrupt, signals.Stop, SessionPaused) as e:
-            writer.close()
-            _finish(manifest, run_dir, "interrupted", started)
-            signum = None if isinstance(e, SessionPaused) else getattr(e, "signum", signal.SIGINT)
-            raise Interrupted(run_dir, signum) from None
-        except ClusterLost as e:
-            writer.close()
-            _finish(manifest, run_dir, "interrupted", started)
-            raise MwurlError(
-                f"{e}; the run stopped with its rows kept: resume with: mwurl resume {shlex.quote(str(run_dir))} "
-                "--cluster ADDRESS (or here, without --cluster)"
-            ) from None
-        except OSError as e:
-            writer.close()
-            try:
-                _finish(manifest, run_dir, "interrupted", started)
-            except OSError:
-                pass
-            raise MwurlError(
-                f"{e.filename or run_dir}: cannot write ({e.strerror or e}); the run stopped with its rows kept: make "
-                f"room or fix the folder, then resume with: mwurl resume {shlex.quote(str(run_dir))}"
-            ) from None
-        except BaseException:
-            writer.close()
-            _finish(manifest, run_dir, "failed", started)
-            raise
-    return RunResult(run_dir, manifest["tasks"], data)
-
-
-def _stages(
-    config: Config,
-    writer: FolderWriter,
-    starts: dict[Task, tuple[int, bytes] | None],
-    jobs: int | None,
-    rater: Rater | None,
-    cluster: str | None,
-) -> Config:
-    """The tasks, each sent with its sweep point's config alone, then a sweep's test stage (on the same cluster);
-    the config with its test points."""
-    tasks = list(starts)
-    where = executor(jobs, len(tasks), rater, cluster)
-    try:
-        where.run([(config_of(config, t), t, starts[t]) for t in tasks], lambda i, e: writer.handle(tasks[i], e))
-        return _test_runs(config, writer, starts, jobs, rater, where if cluster else None)
+            writer = FolderWriter(run_dir, manifest, plan, {}, {}, options.progress)
+            return _execute(plan, writer, {t: None for t in plan.tasks}, where, options, lock)
+        finally:
+            lock.release()
     finally:
         where.close()
 
 
-def _complete(config: Config, writer: FolderWriter, starts: dict[Task, Any], started: float) -> RunData | None:
-    """After the last task: the files in plan order, the manifest complete; the run's data in memory when every
-    task ran whole in this command."""
-    run_dir, manifest = writer.run_dir, writer.manifest
-    whole = set(starts) == set(plan_tasks(config)) and all(s is None for s in starts.values())
-    # A file whose rows all came here in plan order (one worker, a fresh run) is already sorted; one whose rows all
-    # came here is sorted from where each append went.
-    if whole:
-        for name in writer.unordered(plan_tasks(config)):
-            sort_blocks(run_dir / name, writer.in_order(name, plan_tasks(config)))
-    _tidy(config, run_dir, [] if whole else list(manifest["files"]))
-    _finish(manifest, run_dir, "complete", started)
-    return _in_memory(config, writer) if whole else None
+def _make_folder(
+    tmp: Path, plan: Plan, data: dict[str, Any], options: RunOptions, mdps: list[TabularMDP], where: Executor
+) -> tuple[FolderLock, dict[str, Any]]:
+    """The new folder's first files under the temporary name `tmp`; a folder that could not be made whole (a full
+    disk, a folder that cannot be written) is removed, and the reason is one MwurlError."""
+    config = plan.config
+    every = [config, *(p.config for p in config.points)]
+    mazes = list(dict.fromkeys(m for c in every for m in c.mazes if isinstance(m, Path)))
+    _check_room(tmp.parent, data, mazes)
+    lock = None
+    try:
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir(parents=True)
+        lock = FolderLock(tmp, options.command).acquire()
+        write_config(tmp, data)
+        copy_mazes(tmp, mazes)
+        if config.points:
+            write_points(tmp, config)
+        write_maps(tmp, [m for m in mdps if m.source is not None])
+        manifest = _new_manifest(tmp, plan, data, options, mdps, where)
+        write_manifest(tmp, manifest)
+    except OSError as e:
+        if lock is not None:
+            lock.release()
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise MwurlError(
+            f"{tmp.parent}: cannot create the results folder ({e.strerror or e}); nothing was kept"
+        ) from None
+    return lock, manifest
 
 
-def _test_runs(
-    config: Config,
+#: Room a new folder needs beyond its first files before the run starts (its rows need more, as they come: a disk
+#: that fills later stops the run resumable).
+ROOM_BYTES = 1 << 20
+
+
+def _check_room(base: Path, data: dict[str, Any], mazes: list[Path]) -> None:
+    """Refuse to start where the disk has no room for the folder's first files."""
+    existing = next((p for p in (base, *base.parents) if p.exists()), Path("."))
+    try:
+        free = shutil.disk_usage(existing).free
+    except OSError:
+        return
+    need = ROOM_BYTES + len(repr(data)) + sum(p.stat().st_size for p in mazes if p.is_file())
+    if free < need:
+        raise MwurlError(f"{base}: {free} bytes free on its disk; a results folder needs at least {need} to start")
+
+
+def _new_manifest(
+    tmp: Path, plan: Plan, data: dict[str, Any], options: RunOptions, mdps: list[TabularMDP], where: Executor
+) -> dict[str, Any]:
+    manifest: dict[str, Any] = {
+        "format": FORMAT,
+        "version": __version__,
+        "command": options.command,
+        "seeds": list(plan.config.seeds),
+        "status": "running",
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "identity": folder_identity(tmp, data),
+        "executor": where.describe(),
+        "files": {},
+        "tasks": {},
+    }
+    if options.overrides:
+        manifest["overrides"] = options.overrides
+    if environments := environments_of(mdps):
+        manifest["environments"] = environments
+    return manifest
+
+
+def resume_experiment(run_dir: Path, options: RunOptions = RunOptions()) -> RunResult:
+    """Finish an interrupted run in its own folder: the tasks not done, each from its last checkpoint.
+
+    The folder is checked first, as `mwurl check` checks it (`folder.audit.open_folder`: its owner, config and mazes
+    against their hashes, every kept row against the counts the manifest and checkpoints record); rows written after
+    a task's checkpoint, and a last row cut short by a kill, are dropped, so every row ends up on disk exactly once
+    and equal to the row of a run that was never interrupted."""
+    run_dir = Path(run_dir)
+    with FolderLock(run_dir, options.command) as lock:
+        opened = open_folder(run_dir, locked_here=True)
+        if opened.manifest["status"] == "complete":
+            raise MwurlError(f"{run_dir}: the run is already complete; nothing to resume")
+        manifest, plan = opened.manifest, opened.plan
+        folder = inspect_rows(run_dir, plan, manifest)
+        where = executor(options, plan)
+        try:
+            where.connect()  # before any byte of the folder changes
+            for name in folder.files:
+                keep_rows(run_dir / name, folder.keep.get(name, {}), folder.finished)
+            for path in leftovers(run_dir):
+                path.unlink(missing_ok=True)
+            starts = {t: ((c.episodes, c.state) if c else None) for t, c in folder.starts.items()}
+            counts = {t.label: dict(c.rows) if c else {} for t, c in folder.starts.items()}
+            hashes = {t.label: folder.hashes_of(t) if c else {} for t, c in folder.starts.items()}
+            resumed = {"at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": options.command}
+            manifest.setdefault("resumed", []).append({**resumed, "executor": where.describe()})
+            manifest["status"] = "running"
+            write_manifest(run_dir, manifest)
+            writer = FolderWriter(run_dir, manifest, plan, counts, hashes, options.progress)
+            result = _execute(plan, writer, starts, where, options, lock)
+        finally:
+            where.close()
+    result.starts = {t: (s[0] if s else 0) for t, s in starts.items()}
+    return result
+
+
+def _execute(
+    plan: Plan,
     writer: FolderWriter,
-    starts: dict[Task, Any],
-    jobs: int | None,
-    rater: Rater | None,
-    cluster: Executor | None,
-) -> Config:
-    """After a sweep's tuning: select each method's best point and run it on the test seeds (on the tuning's
-    `cluster`, where it ran on one); the config with the test points (the config itself where there is nothing to
-    select, or it was selected before)."""
-    tests = _select_points(config, writer)
+    starts: dict[Task, tuple[int, bytes] | None],
+    where: Executor,
+    options: RunOptions,
+    lock: FolderLock,
+) -> RunResult:
+    """Run the given tasks into the writer's folder; rows are written in this process only, checkpoints after the
+    rows they cover. However it ends, the manifest says how (complete, interrupted or failed), in one place.
+
+    A signal stops the work between kernel calls (see `signals`); a second one marks the manifest interrupted,
+    ends the workers and exits at once. A disk that fills or a folder that cannot be written stops the run the
+    same way, with one MwurlError."""
+    started = time.perf_counter()
+    writer.begin(plan, starts)
+
+    def stop_now(signum: int) -> None:
+        writer.close()
+        _finish(writer, "interrupted", started)
+        if options.urgent:
+            options.urgent(writer.run_dir, signum)
+
+    with signals.on_urgent(stop_now):
+        try:
+            plan = _stages(plan, writer, starts, where)
+            writer.close()
+            data = _complete(plan, writer, starts, started)
+        except BaseException as e:  # noqa: BLE001 - every way a run ends is recorded here, then raised on
+            writer.close()
+            status, raised = _ending(e, writer, lock)
+            try:
+                _finish(writer, status, started)
+            except OSError:
+                pass
+            if raised is e:
+                raise
+            raise raised from None
+    return RunResult(writer.run_dir, writer.manifest["tasks"], data)
+
+
+def _ending(e: BaseException, writer: FolderWriter, lock: FolderLock) -> tuple[str, BaseException]:
+    """The manifest status of a run that ended with `e`, and what to raise for it."""
+    if isinstance(e, KeyboardInterrupt | signals.Stop):
+        return "interrupted", Interrupted(writer.run_dir, getattr(e, "signum", signal.SIGINT))
+    if isinstance(e, SessionPaused):
+        return "interrupted", Paused(writer.run_dir)
+    resume = f"mwurl resume {shlex.quote(str(writer.run_dir))}"
+    if isinstance(e, ClusterLost):
+        return "interrupted", MwurlError(
+            f"{e}; the run stopped with its rows kept: resume with: {resume} --cluster ADDRESS (or here, without "
+            "--cluster)"
+        )
+    if isinstance(e, OSError):
+        if not writer.run_dir.is_dir():
+            return "interrupted", _moved(writer, lock)
+        return "interrupted", MwurlError(
+            f"{e.filename or writer.run_dir}: cannot write ({e.strerror or e}); the run stopped with its rows kept: "
+            f"make room or fix the folder, then resume with: {resume}"
+        )
+    return "failed", e
+
+
+def _moved(writer: FolderWriter, lock: FolderLock) -> MwurlError:
+    """The folder was moved (or removed) while the run wrote it: follow it where it went, so that its manifest says
+    interrupted there and the resume command names it."""
+    old, now = writer.run_dir, lock.where()
+    if now is None:
+        return MwurlError(f"{old}: the results folder was removed while the run wrote it; nothing can be resumed")
+    writer.run_dir = now
+    lock.moved_to(now)
+    return MwurlError(
+        f"{old}: the results folder was moved to {now} while the run wrote it; the run stopped with its rows kept: "
+        f"resume with: mwurl resume {shlex.quote(str(now))}"
+    )
+
+
+def _stages(plan: Plan, writer: FolderWriter, starts: dict[Task, Any], where: Executor) -> Plan:
+    """The tasks, each sent with its sweep point's config alone, then a sweep's test stage (on the same executor);
+    the plan with its test points."""
+    _run(plan, writer, list(starts), starts, where)
+    tests = _select_points(plan, writer)
     if tests is None:
-        return config
-    tasks = [t for t in plan_tasks(tests) if t.point >= len(config.points)]
-    starts.update({t: None for t in tasks})
-    for t in tasks:
-        writer.counts[t.label], writer.hashes[t.label] = {}, {}
-    where = cluster or executor(jobs, len(tasks), rater)
-    where.run([(config_of(tests, t), t, None) for t in tasks], lambda i, e: writer.handle(tasks[i], e))
+        return plan
+    new = list(tests.tasks[len(plan.tasks) :])
+    starts.update({t: None for t in new})
+    writer.begin(tests, {t: None for t in new})
+    _run(tests, writer, new, starts, where)
     return tests
 
 
-def _select_points(config: Config, writer: FolderWriter) -> Config | None:
+def _run(plan: Plan, writer: FolderWriter, tasks: list[Task], starts: dict[Task, Any], where: Executor) -> None:
+    jobs = [(plan.config_of(t), t, starts[t]) for t in tasks]
+    where.run(jobs, lambda i, e: writer.handle(tasks[i], e) if i >= 0 else writer.note(e))
+
+
+def _select_points(plan: Plan, writer: FolderWriter) -> Plan | None:
     """After a sweep's tuning points, once: each method's best point (recorded in the manifest, with the report)
-    and the config with its test points; None where there is nothing to select or it was selected before."""
+    and the plan with its test points; None where there is nothing to select or it was selected before."""
+    config = plan.config
     if not config.points or not (config.sweep or {}).get("select") or "selection" in writer.manifest:
         return None
     for log in writer.logs.values():
         log.sync()
     chosen = selection(config, read_csv(writer.run_dir / EVALS_CSV, kinds=column_kinds().get(EVALS_CSV)))
-    tests = with_tests(config, chosen)
+    tests = plan.with_selection(chosen)
     writer.manifest["selection"] = chosen
-    writer.manifest["report"] = report(tests, chosen)
-    write_points(writer.run_dir, tests)
+    writer.manifest["report"] = report(tests.config, chosen)
+    write_points(writer.run_dir, tests.config)
     write_manifest(writer.run_dir, writer.manifest)
     return tests
 
 
-def _in_memory(config: Config, writer: FolderWriter) -> RunData | None:
-    tables = writer.tables(plan_tasks(config))
-    if tables is None:
-        return None
-    extras = {n: writer.run_dir / n for n in writer.manifest["files"] if n not in (EPISODES_CSV, EVALS_CSV)}
-    return RunData(
-        writer.run_dir,
-        config_to_dict(config),
-        writer.manifest,
-        tables[EPISODES_CSV],
-        tables[EVALS_CSV],
-        LazyCsvs(extras, column_kinds()),
-    )
-
-
-def _tidy(config: Config, run_dir: Path, names: list[str]) -> None:
-    """After the last task: the rows of the files `names` in plan order, no leftover files, no empty checkpoints
-    folder."""
-    order = {task_key(t): i for i, t in enumerate(plan_tasks(config))}
-    sort_rows(run_dir, order, names)
+def _complete(plan: Plan, writer: FolderWriter, starts: dict[Task, Any], started: float) -> RunData | None:
+    """After the last task: the files in plan order, the manifest complete; the run's data in memory when every
+    task ran whole in this command."""
+    run_dir, manifest = writer.run_dir, writer.manifest
+    whole = set(starts) == set(plan.tasks) and all(s is None for s in starts.values())
+    sort_rows(run_dir, plan, list(manifest["files"]), writer.blocks if whole else None)
     for path in leftovers(run_dir):
         path.unlink(missing_ok=True)
     if (run_dir / CHECKPOINTS).is_dir() and not any((run_dir / CHECKPOINTS).iterdir()):
         (run_dir / CHECKPOINTS).rmdir()
+    _finish(writer, "complete", started)
+    return _in_memory(plan, writer) if whole else None
 
 
-def place_run_dir(base: Path, name: str, tmp: Path, now: float | None = None) -> Path:
-    """Rename the filled folder `tmp` to ``base/<name>-<YYYYmmdd-HHMMSS>`` (a suffix -2, -3, ... keeps it from
-    replacing another)."""
-    stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(now))
-    for i in range(1, 1000):
-        path = base / (f"{name}-{stamp}" if i == 1 else f"{name}-{stamp}-{i}")
-        if path.exists():
-            continue
-        try:
-            os.rename(tmp, path)
-            return path
-        except OSError:
-            continue
-    raise MwurlError(f"{base}: too many results folders named {name}-{stamp}")  # pragma: no cover
+def _in_memory(plan: Plan, writer: FolderWriter) -> RunData | None:
+    tables = writer.tables(plan)
+    if tables is None:
+        return None
+    names = writer.manifest["files"]
+    extras = {n: writer.run_dir / n for n in names if n not in tables}
+    return RunData(
+        writer.run_dir,
+        config_to_dict(plan.config),
+        writer.manifest,
+        *tables.values(),
+        LazyCsvs(extras, column_kinds()),
+    )
 
 
-def _finish(manifest: dict[str, Any], run_dir: Path, status: str, started: float) -> None:
-    manifest.update(
+def _finish(writer: FolderWriter, status: str, started: float) -> None:
+    writer.manifest.update(
         status=status,
         finished=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         wall_seconds=round(time.perf_counter() - started, 3),
     )
-    write_manifest(run_dir, manifest)
+    write_manifest(writer.run_dir, writer.manifest)

@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from mwurl_cli.config import Config
+from mwurl_cli.config.load import Config
+from mwurl_cli.config.plan import Task, config_of, eval_points, prepare_mdp, seed_sequence, setting_of
 from mwurl_cli.folder.checkpoint import restore_state, save_state
 from mwurl_cli.folder.results import (
     EPISODE_COLUMNS,
@@ -32,9 +33,10 @@ from mwurl_cli.folder.results import (
     format_rows,
 )
 from mwurl_cli.methods import EPISODE_FIELDS, Method, MethodSpec, spec_of
+from mwurl_cli.model.jit import compile_seconds, mark_warm
+from mwurl_cli.signals import check as check_signals
 from mwurl_cli.model.maze import ACTIONS
 from mwurl_cli.model.mdp import TabularMDP, evaluate_policy, optimal_values, stationary_reference
-from mwurl_cli.run.plan import Task, config_of, eval_points, keyed, prepare_mdp, seed_sequence, setting_of, task_key
 
 #: A running task checkpoints its method at most this often (seconds of its own compute: kernels and exact
 #: evaluations), after the rows of a chunk;
@@ -75,7 +77,17 @@ class Done:
     timing: dict[str, float] = field(default_factory=dict)
 
 
-Event = Rows | Checkpoint | Done
+@dataclass(frozen=True)
+class Warmed:
+    """A process's kernels are ready for the tasks it will run (see `warm_up`): the seconds that took, and of them
+    the seconds numba spent compiling (0 when every kernel came from its cache)."""
+
+    seconds: float
+    compile_seconds: float
+    methods: int
+
+
+Event = Rows | Checkpoint | Done | Warmed
 Emit = Callable[[Event], None]
 #: rater(task, mdp) -> the rater of a task a person rates (see MethodSpec.person).
 Rater = Callable[[Task, TabularMDP], Any]
@@ -128,27 +140,29 @@ def _merged(group: list[Rows]) -> Rows:
 
 @dataclass
 class _Clock:
-    """Compute time of a task: all of it, since the last checkpoint, and its first call (which compiles kernels)."""
+    """Compute time of a task (kernels and exact evaluations): all of it, since the last checkpoint, and the time
+    numba spent compiling during it, which is left out of both (a kernel compiles once per machine, not per task)."""
 
     busy: float = 0.0
     since: float = 0.0
     steps: int = 0
-    first_call: tuple[int, float] | None = None
+    compiling: float = 0.0
 
-    def add(self, steps: int, took: float) -> None:
-        self.busy += took
-        self.since += took
+    def add(self, steps: int, took: float, compiled: float) -> None:
+        self.busy += took - compiled
+        self.since += took - compiled
         self.steps += steps
-        self.first_call = self.first_call or (steps, took)
+        self.compiling += compiled
 
     def timing(self) -> dict[str, float]:
-        first_steps, first_seconds = self.first_call or (0, 0.0)
-        return {
-            "steps": self.steps,
-            "seconds": self.busy,
-            "first_call_steps": first_steps,
-            "first_call_seconds": first_seconds,
-        }
+        return {"steps": self.steps, "seconds": self.busy, "compile_seconds": self.compiling}
+
+
+def timed(fn: Callable[[], Any]) -> tuple[Any, float, float]:
+    """fn(), the seconds it took and the seconds of them numba spent compiling."""
+    c0, t0 = compile_seconds(), time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - t0, compile_seconds() - c0
 
 
 def build_method(config: Config, task: Task, mdp: TabularMDP, rater: Rater | None) -> tuple[MethodSpec, Method]:
@@ -199,20 +213,18 @@ def _run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] |
 
 def _chunk(spec: MethodSpec, method: Method, task: Task, done: int, count: int, clock: _Clock, emit: Emit) -> float:
     """Run `count` episodes from `done`; emit their rows and the method's log rows; returns the seconds taken."""
-    t0 = time.perf_counter()
-    out = method.run_episodes(done, count)
-    took = time.perf_counter() - t0
-    clock.add(int(out["steps"].sum()), took)
-    key = task_key(task)
+    out, took, compiled = timed(lambda: method.run_episodes(done, count))
+    clock.add(int(out["steps"].sum()), took, compiled)
+    key = task.key
     text = format_episode_rows(key, done, [out[f].tolist() for f in EPISODE_FIELDS])
     values = {"episode": np.arange(done, done + count), **{f: out[f] for f in EPISODE_FIELDS}}
-    emit(Rows(EPISODES_CSV, keyed(task, EPISODE_COLUMNS), text, count, episodes=count, values=values))
+    emit(Rows(EPISODES_CSV, task.keyed(EPISODE_COLUMNS), text, count, episodes=count, values=values))
     logs = {log.file: log for log in spec.logs}
     for name, rows in method.drain_logs().items():
         if rows:
-            full = keyed(task, (*KEY_COLUMNS[:3], *logs[name].names))
+            full = task.keyed((*KEY_COLUMNS[:3], *logs[name].names))
             emit(Rows(name, full, format_rows([(*key, *row) for row in rows]), len(rows)))
-    return took
+    return took - compiled
 
 
 def _checkpoint(method: Method, mdp: TabularMDP, done: int, clock: _Clock, evaluate: _Evaluator, emit: Emit) -> None:
@@ -221,8 +233,45 @@ def _checkpoint(method: Method, mdp: TabularMDP, done: int, clock: _Clock, evalu
 
 
 def _timing(clock: _Clock, evaluate: _Evaluator) -> dict[str, float]:
-    """A task's compute so far, as the manifest records it: its kernels' and its exact evaluations'."""
-    return {**clock.timing(), "eval_seconds": evaluate.seconds}
+    """A task's compute so far, as the manifest records it: its kernels' and its exact evaluations', and apart from
+    both the seconds numba spent compiling during the task (0 where the process was warmed up first)."""
+    timing = clock.timing()
+    return {
+        **timing,
+        "eval_seconds": evaluate.seconds,
+        "compile_seconds": timing["compile_seconds"] + evaluate.compiled,
+    }
+
+
+def representatives(jobs: list[tuple[Config, Task, Any]]) -> list[tuple[Config, Task]]:
+    """One job per method (its first) of `jobs`: what `warm_up` runs."""
+    first: dict[str, tuple[Config, Task]] = {}
+    for config, task, _ in jobs:
+        first.setdefault(task.method, (config, task))
+    return list(first.values())
+
+
+def warm_up(jobs: list[tuple[Config, Task]]) -> Warmed:
+    """Each method of `jobs` run for one episode on its maze with a state of its own that is then dropped, evaluated
+    exactly, its final policy taken: every kernel its tasks call is compiled (or loaded from numba's cache) now, so
+    that no task's time holds it and a progress display's estimate starts after it. No row comes of it."""
+    c0, t0 = compile_seconds(), time.perf_counter()
+    for config, task in jobs:
+        check_signals()  # between methods: compiling one method's kernels takes seconds on an empty cache
+        config = config_of(config, task)
+        mdp = prepare_mdp(config, task.maze)
+        spec, params = spec_of(task.method), config.params_of(task.method)
+        if spec.person(params):  # nobody is asked: the simulated person stands in
+            params = spec.rate_with(params, "oracle")
+        method = spec.build(mdp, params, setting_of(config), seed_sequence(config, task.seed))
+        method.run_episodes(0, 1)
+        method.drain_logs()
+        check_signals()
+        evaluate = _Evaluator(config, mdp, task)
+        evaluate.point(method, 1)
+        evaluate.final_policy()
+    mark_warm()
+    return Warmed(time.perf_counter() - t0, compile_seconds() - c0, len(jobs))
 
 
 @lru_cache(maxsize=32)
@@ -237,12 +286,14 @@ class _Evaluator:
     """The exact evaluation of a task's policy at each point, against the optimum and the stationary reference."""
 
     def __init__(self, config: Config, mdp: TabularMDP, task: Task):
-        t0 = time.perf_counter()
-        self.config, self.mdp, self.task, self.key = config, mdp, task, task_key(task)
-        self.optimal, self.stationary = references(mdp, config.gamma, config.max_steps)
+        self.config, self.mdp, self.task, self.key = config, mdp, task, task.key
+        #: the exact computations (optimum, reference, every evaluation) and the compiling they caused
+        (self.optimal, self.stationary), took, self.compiled = timed(
+            lambda: references(mdp, config.gamma, config.max_steps)
+        )
+        self.seconds = took - self.compiled
         self.last: tuple[Any, Any] | None = None
         self.memo: dict[str, tuple[bytes, Any]] = {}
-        self.seconds = time.perf_counter() - t0  # the exact computations: optimum, reference, every evaluation
 
     def evaluate(self, policy: Any, which: str) -> Any:
         """The exact evaluation of `policy`; when it is bitwise the policy `which` had at the last point (late in
@@ -250,9 +301,9 @@ class _Evaluator:
         key = policy.tobytes()
         if which in self.memo and self.memo[which][0] == key:
             return self.memo[which][1]
-        t0 = time.perf_counter()
-        ev = evaluate_policy(self.mdp, policy, self.config.gamma, self.config.max_steps)
-        self.seconds += time.perf_counter() - t0
+        ev, took, compiled = timed(lambda: evaluate_policy(self.mdp, policy, self.config.gamma, self.config.max_steps))
+        self.seconds += took - compiled
+        self.compiled += compiled
         self.memo[which] = (key, ev)
         return ev
 
@@ -273,7 +324,7 @@ class _Evaluator:
         )
         k = len(self.key)
         values = {name: np.array([np.nan if v == "" else v]) for name, v in zip(EVAL_COLUMNS[3:], row[k:], strict=True)}
-        return Rows(EVALS_CSV, keyed(self.task, EVAL_COLUMNS), format_rows([row]), 1, values=values)
+        return Rows(EVALS_CSV, self.task.keyed(EVAL_COLUMNS), format_rows([row]), 1, values=values)
 
     def behaviour(self, method: Method, done: int, deployed: Any) -> tuple[float, float, float | str]:
         """(value, success, standard error or "" when exact) of what the method does while it learns."""
@@ -299,12 +350,12 @@ class _Evaluator:
                 for s, (r, c) in enumerate(m.cells)
                 if r >= 0
             ]
-            columns = keyed(self.task, (*KEY_COLUMNS[:3], *POLICY_COLUMNS))
+            columns = self.task.keyed((*KEY_COLUMNS[:3], *POLICY_COLUMNS))
             return Rows("policies.csv", columns, format_rows(rows), len(rows))
         best = policy.argmax(axis=1)
         rows = [
             (*self.key, s, m.label(s), float(ev.values[s]), m.actions[a], float(policy[s, a]))
             for s, a in enumerate(best)
         ]
-        columns = keyed(self.task, (*KEY_COLUMNS[:3], *POLICY_TABLE_COLUMNS))
+        columns = self.task.keyed((*KEY_COLUMNS[:3], *POLICY_TABLE_COLUMNS))
         return Rows(POLICY_TABLE_CSV, columns, format_rows(rows), len(rows))

@@ -6,14 +6,14 @@ import hashlib
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
+from mwurl_cli.config.plan import Plan, Task
 from mwurl_cli.folder.integrity import checkpoint_path, write_checkpoint
 from mwurl_cli.folder.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, CsvLog, write_manifest
-from mwurl_cli.run.plan import Task
-from mwurl_cli.run.task_loop import Checkpoint, Done, Event, Rows
+from mwurl_cli.run.task_loop import Checkpoint, Done, Event, Rows, Warmed
 
 #: The most episodes.csv rows kept in memory for the summary (about 40 bytes each); a longer run's summary reads
 #: its folder back instead.
@@ -25,9 +25,38 @@ KEPT_ROWS = 5_000_000
 #: `mwurl resume`, its rows dropped first: the folder stays exact.
 MANIFEST_SECONDS = 1.0
 
-#: progress(task, kind, n): kind "episodes" (n episodes finished), "evals", "rows" (a method's log), "checkpoint"
-#: or "done" (n = 0).
-Progress = Callable[[Task, str, int], None]
+
+class Progress(Protocol):
+    """What a progress display is told: the work in all and what is already done (`start`, again for a sweep's
+    test stage), that a process's kernels are ready (`ready`), and each event of a task: `progress(task, kind, n)`
+    with kind "episodes" (n episodes finished), "evals", "rows" (a method's log), "checkpoint" or "done" (n = 0)."""
+
+    def start(self, tasks: int, episodes: int, done_tasks: int, done_episodes: int, session: bool = False) -> None:
+        """`session`: a person rates some task at this terminal."""
+
+    def ready(self, event: Warmed) -> None: ...
+
+    def __call__(self, task: Task, kind: str, n: int) -> None: ...
+
+
+class _Callback:
+    """A plain callable progress(task, kind, n) as a `Progress` that ignores the rest."""
+
+    def __init__(self, fn: Callable[[Task, str, int], None]):
+        self.fn = fn
+
+    def start(self, tasks: int, episodes: int, done_tasks: int, done_episodes: int, session: bool = False) -> None:
+        pass
+
+    def ready(self, event: Warmed) -> None:
+        pass
+
+    def __call__(self, task: Task, kind: str, n: int) -> None:
+        self.fn(task, kind, n)
+
+
+def as_progress(progress: Progress | Callable[[Task, str, int], None] | None) -> Progress | None:
+    return progress if progress is None or hasattr(progress, "start") else _Callback(progress)
 
 
 class FolderWriter:
@@ -38,22 +67,42 @@ class FolderWriter:
         self,
         run_dir: Path,
         manifest: dict[str, Any],
+        plan: Plan,
         counts: dict[str, dict[str, int]],
         hashes: dict[str, dict[str, Any]],
         progress: Progress | None,
-        prefix: tuple[str, ...] = (),
     ):
-        self.run_dir, self.manifest, self.counts, self.progress = run_dir, manifest, counts, progress
+        self.run_dir, self.manifest, self.counts, self.progress = run_dir, manifest, counts, as_progress(progress)
         self.hashes = hashes  # task label -> file -> running SHA-256 of the rows written
         self.logs: dict[str, CsvLog] = {}
-        self.arrivals: dict[str, list[Task]] = {}  # file -> the tasks in the order their rows came
         self.blocks: dict[str, list[tuple[Task, int, int]]] = {}  # file -> (task, byte offset, length) per append
         #: file -> task -> the numeric columns of its rows, for the summary (see `tables`)
         self.values: dict[str, dict[Task, list[dict[str, Any]]]] | None = {EPISODES_CSV: {}, EVALS_CSV: {}}
         self.kept = 0
         self.saved = time.monotonic()  # when the manifest was last written
-        self.open(EPISODES_CSV, (*prefix, *EPISODE_COLUMNS))  # prefix: ("point",) in a sweep
-        self.open(EVALS_CSV, (*prefix, *EVAL_COLUMNS))
+        self.open(EPISODES_CSV, (*plan.prefix, *EPISODE_COLUMNS))  # prefix: ("point",) in a sweep
+        self.open(EVALS_CSV, (*plan.prefix, *EVAL_COLUMNS))
+
+    def begin(self, plan: Plan, starts: dict[Task, tuple[int, bytes] | None]) -> None:
+        """Tasks about to run (from their checkpoints, or their start); the progress display learns what is done."""
+        for task in starts:
+            self.counts.setdefault(task.label, {})
+            self.hashes.setdefault(task.label, {})
+        if self.progress is not None:
+            finished = [t for t in plan.tasks if t.label in self.manifest["tasks"]]
+            resumed = sum(s[0] for s in starts.values() if s is not None)
+            total_tasks, total_episodes = plan.work()
+            done = plan.work(finished)[1] + resumed
+            self.progress.start(total_tasks, total_episodes, len(finished), done, session=plan.rated())
+
+    def note(self, event: Warmed) -> None:
+        """An event of no task: a worker's kernels are ready (compiled, or loaded from the cache)."""
+        kernels = self.manifest.setdefault("kernels", {"seconds": 0.0, "compile_seconds": 0.0, "processes": 0})
+        kernels["seconds"] = round(max(kernels["seconds"], event.seconds), 3)
+        kernels["compile_seconds"] = round(max(kernels["compile_seconds"], event.compile_seconds), 3)
+        kernels["processes"] += 1
+        if self.progress is not None:
+            self.progress.ready(event)
 
     def open(self, name: str, columns: tuple[str, ...]) -> CsvLog:
         if name not in self.logs:
@@ -71,9 +120,6 @@ class FolderWriter:
             )
             rows[event.file] = rows.get(event.file, 0) + event.count
             hashes.setdefault(event.file, hashlib.sha256()).update(event.text.encode("utf-8"))
-            seen = self.arrivals.setdefault(event.file, [])
-            if not seen or seen[-1] != task:
-                seen.append(task)
             if event.values is not None and self.values is not None:
                 self.values[event.file].setdefault(task, []).append(event.values)
                 self.kept += event.count
@@ -98,29 +144,13 @@ class FolderWriter:
         if self.progress:
             self.progress(task, kind, event.episodes if isinstance(event, Rows) else 0)
 
-    def unordered(self, order: list[Task]) -> set[str]:
-        """The files whose rows this writer did not receive one task after the other in `order`."""
-        rank = {t: i for i, t in enumerate(order)}
-        return {
-            name
-            for name, seen in self.arrivals.items()
-            if len(set(seen)) != len(seen) or any(rank[a] > rank[b] for a, b in zip(seen, seen[1:], strict=False))
-        }
-
-    def in_order(self, name: str, order: list[Task]) -> list[tuple[int, int]]:
-        """The byte ranges of a file's appends in plan `order`, each task's in the order they came (every row of
-        the file must have come through this writer: a fresh run that ran whole)."""
-        rank = {t: i for i, t in enumerate(order)}
-        ranked = sorted(range(len(self.blocks.get(name, []))), key=lambda i: (rank[self.blocks[name][i][0]], i))
-        return [self.blocks[name][i][1:] for i in ranked]
-
-    def tables(self, order: list[Task]) -> dict[str, dict[str, np.ndarray]] | None:
+    def tables(self, plan: Plan) -> dict[str, dict[str, np.ndarray]] | None:
         """episodes.csv and evals.csv as `results.read_csv` would read them back, from the rows this writer wrote
         (every task must have run whole here): the same columns and values, tasks in `order`; None when the run
         was too long to keep them (KEPT_ROWS)."""
         if self.values is None:
             return None
-        out = {}
+        out, order = {}, list(plan.tasks)
         for name, per_task in self.values.items():
             if not order:
                 out[name] = {}

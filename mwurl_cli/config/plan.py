@@ -1,25 +1,27 @@
-"""What a config asks for: its tasks (maze x method x seed), their models, seeds and evaluation points.
+"""What a config asks for, resolved once per command: its tasks (maze x method x seed, point by point in a sweep),
+their order and keys, their configs, episodes and evaluation points, and the models of its mazes.
 
-Everything here is decided before anything runs, and is the same for a run, a resume and a check.
+Everything here is decided before anything runs, and is the same for a run, a resume, a check and a comparison: the
+runner executes a `Plan`, the writer orders its files by it, the folder's checks account for its rows by it.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
-from functools import lru_cache
+from dataclasses import dataclass, field
+from functools import cached_property, lru_cache
 from pathlib import Path
 
 import numpy as np
 
-from mwurl_cli.config import HORIZON_STATES_MAX, Config
+from mwurl_cli.config.load import CONFIG_YAML, HORIZON_STATES_MAX, Config, _Where
+from mwurl_cli.config.sweep import frozen, load_study, select_of, with_tests
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.folder.results import CONFIG_YAML
 from mwurl_cli.methods import Setting, spec_of
 from mwurl_cli.model.gym_import import GymSource, load_gym
 from mwurl_cli.model.maze import load_maze, parse_maze
 from mwurl_cli.model.mdp import Dynamics, Rewards, TabularMDP, build_mdp
-from mwurl_cli.run.sweep import load_study, with_tests
+from mwurl_cli.signals import check as check_signals
 
 
 @dataclass(frozen=True)
@@ -29,33 +31,114 @@ class Task:
     method: str
     maze: Path | GymSource
     seed: int
-    point: int | None = None  # a sweep's point (see `sweep`); None in a plain run
+    point: int | None = None  # a sweep's point (see `config.sweep`); None in a plain run
 
     @property
     def label(self) -> str:
+        """How messages, the manifest and checkpoints name the task: method/maze/seed k (led by its point)."""
         where = f"{self.method}/{self.maze.stem}/seed {self.seed}"
         return where if self.point is None else f"point {self.point}/{where}"
 
+    @property
+    def key(self) -> tuple:
+        """How the task's rows are keyed in every CSV: (method, maze, seed), led by the point in a sweep."""
+        key = (self.method, self.maze.stem, self.seed)
+        return key if self.point is None else (self.point, *key)
 
-def plan_tasks(config: Config) -> list[Task]:
-    """Every maze x method x seed of the config, in that order; in a sweep, those of every point, point by point."""
-    if config.points:
-        return [t for p in config.points for t in _tasks(p.config, p.id)]
-    return _tasks(config, None)
+    def keyed(self, columns: tuple[str, ...]) -> tuple[str, ...]:
+        """A file's columns for this task's rows: led by `point` in a sweep."""
+        return columns if self.point is None else ("point", *columns)
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A config's tasks in plan order (maze, method, seed; point by point in a sweep), made once by `make_plan`."""
+
+    config: Config
+    tasks: tuple[Task, ...]
+    _points: dict[int | None, list[int]] = field(default_factory=dict, repr=False)
+
+    @cached_property
+    def rank(self) -> dict[Task, int]:
+        return {t: i for i, t in enumerate(self.tasks)}
+
+    @cached_property
+    def by_label(self) -> dict[str, Task]:
+        return {t.label: t for t in self.tasks}
+
+    @cached_property
+    def by_key(self) -> dict[tuple, Task]:
+        return {t.key: t for t in self.tasks}
+
+    @property
+    def prefix(self) -> tuple[str, ...]:
+        """The columns leading every file of the folder: ("point",) in a sweep."""
+        return ("point",) if self.config.points else ()
+
+    def config_of(self, task: Task) -> Config:
+        """The config a task runs under: its point's in a sweep."""
+        return config_of(self.config, task)
+
+    def episodes(self, task: Task) -> int:
+        return self.config_of(task).episodes
+
+    def eval_points(self, task: Task) -> list[int]:
+        """The task's evaluation points (computed once per sweep point)."""
+        if task.point not in self._points:
+            self._points[task.point] = eval_points(self.config_of(task))
+        return self._points[task.point]
+
+    def rated(self) -> bool:
+        """Whether a person rates some task of the plan at the terminal (a session: its tasks run here, in turn)."""
+        return any(spec_of(t.method).person(self.config_of(t).params_of(t.method)) for t in self.tasks)
+
+    def with_selection(self, chosen: list[dict]) -> Plan:
+        """The plan with a sweep's test points (each selected method's best point on the test seeds) after its tasks."""
+        return make_plan(with_tests(self.config, chosen))
+
+    def work(self, tasks: list[Task] | None = None) -> tuple[int, int]:
+        """(tasks, episodes) that running `tasks` (default: all) will do, with the test runs a sweep's selection will
+        add when it has not selected yet."""
+        tasks = list(self.tasks) if tasks is None else tasks
+        episodes = sum(self.episodes(t) for t in tasks)
+        select = (self.config.sweep or {}).get("select")
+        if not select or any(p.phase == "test" for p in self.config.points):
+            return len(tasks), episodes
+        extra_tasks, extra_episodes = test_stage(self.config)
+        return len(tasks) + extra_tasks, episodes + extra_episodes
+
+
+def make_plan(config: Config) -> Plan:
+    """Every maze x method x seed of the config, in that order; in a sweep, those of every point, point by point.
+    The number of tasks was bounded when the config was read (see `config.load.TASKS_MAX`)."""
+    if not config.points:
+        return Plan(config, tuple(_tasks(config, None)))
+    tasks: list[Task] = []
+    for p in config.points:
+        check_signals()  # a sweep of many points: a Ctrl-C stops here
+        tasks += _tasks(p.config, p.id)
+    return Plan(config, tuple(tasks))
 
 
 def _tasks(config: Config, point: int | None) -> list[Task]:
     return [Task(m, maze, k, point) for maze in config.mazes for m in config.method_names for k in config.seeds]
 
 
+def test_stage(config: Config) -> tuple[int, int]:
+    """(tasks, episodes) of a sweep's test stage: one run per selected (model values, method, maze) per test seed."""
+    _, seeds = select_of(config.sweep.get("select"), _Where(config.source, None), config)
+    groups = {}
+    for p in config.points:
+        model = frozen(tuple((k, v) for k, v in p.values if not k.startswith("methods.")))
+        for m in p.methods:
+            for maze in p.config.mazes:
+                groups[model, m, maze.stem] = p.config.episodes
+    return len(groups) * len(seeds), sum(groups.values()) * len(seeds)
+
+
 def config_of(config: Config, task: Task) -> Config:
     """The config a task runs under: its point's in a sweep (the sweep's config, or already the point's)."""
     return config if task.point is None or not config.points else config.points[task.point].config
-
-
-def keyed(task: Task, columns: tuple[str, ...]) -> tuple[str, ...]:
-    """A file's columns for a task's rows: led by `point` in a sweep (see `task_key`)."""
-    return columns if task.point is None else ("point", *columns)
 
 
 def prepare_mdp(config: Config, maze_path: Path | GymSource) -> TabularMDP:
@@ -72,7 +155,7 @@ def prepare_mdp(config: Config, maze_path: Path | GymSource) -> TabularMDP:
     return _built(config.source, Path(maze_path), stamp, config.dynamics, config.rewards)
 
 
-#: Maze texts by path, supplied with the tasks where the files may not be (a Dask worker: see `cluster`); a path
+#: Maze texts by path, supplied with the tasks where the files may not be (a Dask worker: see `run.cluster`); a path
 #: here is never read from disk.
 SUPPLIED: dict[str, str] = {}
 
@@ -93,6 +176,7 @@ def check_config(config: Config) -> list[TabularMDP]:
     if config.points:
         found: dict[str, TabularMDP] = {}
         for p in config.points:
+            check_signals()
             for m in check_config(p.config):
                 found.setdefault(m.name, m)
         return list(found.values())
@@ -149,12 +233,6 @@ def _kept_mazes(config: Config, run_dir: Path) -> Config:
         for p in config.mazes
     )
     return dataclasses.replace(config, mazes=mazes)
-
-
-def task_key(task: Task) -> tuple:
-    """How a task's rows are keyed in every CSV: (method, maze, seed), led by the point in a sweep."""
-    key = (task.method, task.maze.stem, task.seed)
-    return key if task.point is None else (task.point, *key)
 
 
 def setting_of(config: Config) -> Setting:

@@ -12,6 +12,7 @@ from typing import Any
 import yaml
 
 from mwurl_cli.errors import MwurlError
+from mwurl_cli.methods import REGISTRY
 from mwurl_cli.model.gym_import import GymSource, is_gym, parse_source, time_limit
 from mwurl_cli.model.mdp import Dynamics, Rewards
 from mwurl_cli.params import Check, coerce, fields_of, param
@@ -25,6 +26,11 @@ MAX_STEPS_MAX = 10_000_000  # the episode length limit, also the horizon of exac
 SEEDS_MAX = 100_000
 STEPS_MAX = 10**12  # episodes x max_steps: environment steps one task may take
 HORIZON_STATES_MAX = 10**10  # max_steps x states: the work of one exact evaluation
+#: Tasks (mazes x methods x seeds, summed over a sweep's points and its test stage): each is a line of the manifest
+#: and a few kilobytes of the plan, so this bounds what `check` and a run hold before anything runs.
+TASKS_MAX = 100_000
+#: Where a results folder keeps the resolved config it was run with.
+CONFIG_YAML = "config.yaml"
 
 
 @dataclass(frozen=True)
@@ -309,8 +315,6 @@ def validate_section(cls: type, raw: Any, path: tuple[str, ...], where: _Where) 
     for name, f in fields.items():
         check = f.metadata["check"]
         if check.kind == "section":  # parameters of another method, named by a sibling field (reward-experts' learner)
-            from mwurl_cli.methods import REGISTRY
-
             owner = kwargs.get(check.section_of, fields[check.section_of].default)
             kwargs[name] = validate_section(REGISTRY[owner].params, raw.get(name), (*path, name), where)
     try:
@@ -320,8 +324,6 @@ def validate_section(cls: type, raw: Any, path: tuple[str, ...], where: _Where) 
 
 
 def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
-    from mwurl_cli.methods import REGISTRY
-
     for key in raw:
         if key not in TOP_KEYS:
             raise _unknown(key, list(TOP_KEYS), (), where)
@@ -383,8 +385,6 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
 def select_methods(config: Config, names: list[str]) -> Config:
     """Keep only the named methods (`--method`): a config key (q-learning, policy-experts@q-star) or a registered
     name, which keeps all its variants or, when the config has none, runs it with its defaults."""
-    from mwurl_cli.methods import REGISTRY
-
     chosen: dict[str, Any] = {}
     for name in names:
         matches = [(k, p) for k, p in config.methods if k == name or k.partition("@")[0] == name]
@@ -401,8 +401,6 @@ def select_methods(config: Config, names: list[str]) -> Config:
 
 def _methods(methods_raw: dict, where: _Where, base_dir: Path) -> list[tuple[str, Any]]:
     """The config's methods, each key a registered name (or name@variant) with its validated parameters."""
-    from mwurl_cli.methods import REGISTRY
-
     methods = []
     for name, params in methods_raw.items():
         base, _, variant = str(name).partition("@")

@@ -18,9 +18,7 @@ one swept method (or, together, the methods none of whose keys is swept) under o
 from __future__ import annotations
 
 import copy
-import csv
 import dataclasses
-import io
 import itertools
 import math
 from dataclasses import dataclass
@@ -30,10 +28,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from mwurl_cli.analysis.study import point_scores, shown_value
-from mwurl_cli.config import Config, _Where, parse_override, parse_raw, read_config_text, validate_raw
+from mwurl_cli.config.load import Config, _Where, parse_override, parse_raw, read_config_text, validate_raw
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.folder.results import POINTS_CSV, write_atomic
 
 SWEEP_KEYS = ("method", "samples", "seed", "params", "select")
 RANGE_KEYS = ("min", "max", "log", "int")
@@ -133,7 +129,7 @@ def check_spec(block: Any, where: _Where, base: Config) -> Spec:
     if not isinstance(params, dict) or not params:
         raise MwurlError(f"{at('params')}: sweep.params must map dotted keys (as --set takes them) to values")
     checked = tuple((str(k), _values(str(k), v, method, where, base)) for k, v in params.items())
-    metric, test_seeds = _select(block.get("select"), where, base)
+    metric, test_seeds = select_of(block.get("select"), where, base)
     return Spec(method, samples or 0, seed, checked, metric, test_seeds)
 
 
@@ -166,7 +162,7 @@ def _values(key: str, value: Any, method: str, where: _Where, base: Config) -> A
     raise MwurlError(f"{at}: sweep key {key} must be a list of values (or, for random, a range {{min, max}})")
 
 
-def _select(block: Any, where: _Where, base: Config) -> tuple[str | None, tuple[int, ...]]:
+def select_of(block: Any, where: _Where, base: Config) -> tuple[str | None, tuple[int, ...]]:
     if block is None:
         return None, ()
     at = where.value(("sweep", "select"))
@@ -229,7 +225,7 @@ def tuning_points(spec: Spec, raw: dict, where: _Where, base_dir: Path, base: Co
         for methods, choices in sorted(groups, key=lambda g: base.method_names.index(g[0][0])):
             for choice in choices if isinstance(choices, list) else [choices]:
                 point_values = (*values.items(), *choice.items())
-                ident = (tuple(methods), _frozen(point_values))
+                ident = (tuple(methods), frozen(point_values))
                 if ident in seen:  # a random draw that repeats a point, or the plain group of a repeated draw
                     continue
                 seen.add(ident)
@@ -240,14 +236,19 @@ def tuning_points(spec: Spec, raw: dict, where: _Where, base_dir: Path, base: Co
     return points
 
 
-def _frozen(values: tuple) -> tuple:
+def shown_value(value: Any) -> str:
+    """A swept value as points.csv, the report and the messages write it: one line of YAML."""
+    return yaml.safe_dump(value, default_flow_style=True, width=10**6).strip().removesuffix("...").strip()
+
+
+def frozen(values: tuple) -> tuple:
     return tuple((k, yaml.safe_dump(v, default_flow_style=True)) for k, v in values)
 
 
 def _point_config(raw: dict, where: _Where, base_dir: Path, pid: int, values: tuple, methods: list[str]) -> Config:
     """The resolved config of one point: the base with its values set (errors name the point and key) and only
     its methods."""
-    from mwurl_cli.config import _assign
+    from mwurl_cli.config.load import _assign
 
     mine = copy.deepcopy(raw)
     here = copy.copy(where)
@@ -257,39 +258,6 @@ def _point_config(raw: dict, where: _Where, base_dir: Path, pid: int, values: tu
         _assign(mine, tuple(key.split(".")), value, here, f"{where.source}: sweep point {pid} ({shown})")
     mine["methods"] = {m: mine["methods"][m] for m in methods}
     return validate_raw(mine, here, base_dir)
-
-
-def selection(config: Config, evals: dict[str, np.ndarray]) -> list[dict[str, Any]]:
-    """Each method's best tuning point per maze and combination of model values, by the sweep's metric over the
-    tuning seeds (mean over seeds; ties go to the lower point id), with the runner-up: what the manifest keeps and
-    `with_tests` reruns. `evals`: evals.csv as columns."""
-    spec_metric, test_seeds = _select(config.sweep.get("select"), _Where(config.source, None), config)
-    scores = point_scores(evals, spec_metric)
-    groups: dict[tuple, list[tuple[float, int]]] = {}
-    for p in config.points:
-        if p.phase != "tune":
-            continue
-        model = tuple((k, shown_value(v)) for k, v in p.values if not k.startswith("methods."))
-        for method in p.methods:
-            for maze in p.config.mazes:
-                if (p.id, method, maze.stem) in scores:
-                    groups.setdefault((model, method, maze.stem), []).append((scores[p.id, method, maze.stem], p.id))
-    chosen = []
-    for (_, method, maze), ranked in groups.items():
-        ranked.sort(key=lambda x: (-x[0], x[1]))
-        (best, winner), runner = ranked[0], (ranked[1] if len(ranked) > 1 else None)
-        chosen.append(
-            {
-                "method": method,
-                "maze": maze,
-                "point": winner,
-                "metric": spec_metric,
-                "score": best,
-                "runner_up": None if runner is None else {"point": runner[1], "score": runner[0]},
-                "test_seeds": list(test_seeds),
-            }
-        )
-    return chosen
 
 
 def with_tests(config: Config, chosen: list[dict[str, Any]]) -> Config:
@@ -304,49 +272,6 @@ def with_tests(config: Config, chosen: list[dict[str, Any]]) -> Config:
         test_config = dataclasses.replace(winner.config, mazes=mazes, methods=methods, seeds=tuple(c["test_seeds"]))
         tests.append(Point(len(tune) + j, "test", winner.values, test_config, of=winner.id))
     return dataclasses.replace(config, points=(*tune, *tests))
-
-
-def report(config: Config, chosen: list[dict[str, Any]]) -> list[str]:
-    """One line per selection: which point won, its score on the tuning seeds, and by how much."""
-    lines = []
-    for c in chosen:
-        won = config.points[c["point"]]
-        what = ", ".join(f"{k}={shown_value(v)}" for k, v in won.values) or "its only point"
-        line = f"{c['maze']}, {c['method']}: point {c['point']} ({what}) won on the tuning seeds, {c['metric']} "
-        line += f"{c['score']:.6g}"
-        if c["runner_up"] is not None:
-            r = config.points[c["runner_up"]["point"]]
-            rv = ", ".join(f"{k}={shown_value(v)}" for k, v in r.values)
-            line += f", {c['score'] - c['runner_up']['score']:.4g} ahead of point {r.id} ({rv})"
-        lines.append(line + f"; rerun on test seeds {_seed_range(c['test_seeds'])}")
-    return lines
-
-
-def _seed_range(seeds: list[int]) -> str:
-    if seeds == list(range(seeds[0], seeds[0] + len(seeds))):
-        return f"{seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else str(seeds[0])
-    return ", ".join(map(str, seeds))
-
-
-def write_points(run_dir: Path, config: Config) -> None:
-    """points.csv: point, phase, the tuning point a test point reruns, its methods, its seeds, each swept key."""
-    keys = [k for k, _ in check_spec(config.sweep, _Where(config.source, None), config).params]
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["point", "phase", "of", "methods", "seeds", *keys])
-    for p in config.points:
-        values = dict(p.values)
-        w.writerow(
-            [
-                p.id,
-                p.phase,
-                "" if p.of is None else p.of,
-                " ".join(p.methods),
-                _seed_range(list(p.config.seeds)),
-                *(shown_value(values[k]) if k in values else "" for k in keys),
-            ]
-        )
-    write_atomic(run_dir / POINTS_CSV, buf.getvalue())
 
 
 def map_points(config: Config, change: Any, keep: Any = None) -> Config:
@@ -368,20 +293,3 @@ def map_points(config: Config, change: Any, keep: Any = None) -> Config:
     if not points:
         raise MwurlError(f"{config.source}: no point of the sweep runs the methods chosen")
     return dataclasses.replace(change(config), points=tuple(points))
-
-
-def planned_work(config: Config, tasks: list[Any]) -> tuple[int, int]:
-    """(tasks, episodes) a run of `tasks` will do, with the test runs a sweep's selection will add."""
-    configs = {p.id: p.config for p in config.points}
-    episodes = sum(configs[t.point].episodes if t.point is not None else config.episodes for t in tasks)
-    select = (config.sweep or {}).get("select")
-    if not select or any(p.phase == "test" for p in config.points):
-        return len(tasks), episodes
-    _, seeds = _select(select, _Where(config.source, None), config)
-    groups = {}
-    for p in config.points:
-        model = _frozen(tuple((k, v) for k, v in p.values if not k.startswith("methods.")))
-        for m in p.methods:
-            for maze in p.config.mazes:
-                groups[model, m, maze.stem] = p.config.episodes
-    return len(tasks) + len(groups) * len(seeds), episodes + sum(groups.values()) * len(seeds)

@@ -1,0 +1,100 @@
+"""Results folders -> what is comparable: every (maze, method) of the runs grouped by maze, and each entry's rows."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mwurl_cli.analysis.stats import final_window
+from mwurl_cli.analysis.study import is_sweep, views
+from mwurl_cli.folder.results import RunData
+
+#: Settings that must agree for two runs on the same maze to be compared.
+MODEL_KEYS = ("dynamics", "rewards", "gamma", "max_steps")
+
+
+@dataclass
+class Entry:
+    """One method on one maze from one results folder, under the label shown in tables and legends."""
+
+    label: str
+    method: str
+    maze: str
+    run: RunData
+    seeds: list[int] = field(default_factory=list)
+
+
+@dataclass
+class Comparison:
+    """What `compare` found: entries grouped by maze (in order), and notes on what was left out and why."""
+
+    mazes: dict[str, list[Entry]]
+    notes: list[str]
+
+
+def collect(runs: list[RunData]) -> Comparison:
+    """Group every (maze, method) of the runs by maze; keep what is comparable and say what was left out.
+
+    Runs on the same maze must share its model (dynamics, rewards, gamma, max_steps); a later run that differs is
+    left out for that maze. The same method in two folders gets the folder's name in its label. Seeds that did not
+    finish every episode (an interrupted run) are left out of the statistics.
+    """
+    mazes: dict[str, list[Entry]] = {}
+    model: dict[str, tuple[str, Any]] = {}
+    notes: list[str] = []
+    for run in [v for r in runs for v in (views(r) if is_sweep(r) else [r])]:  # a sweep: its points, see study
+        pairs = dict.fromkeys(zip(run.evals["maze"].tolist(), run.evals["method"].tolist(), strict=True))
+        for maze, method in pairs:
+            signature = tuple(repr(run.config.get(k)) for k in MODEL_KEYS)
+            first = model.setdefault(maze, (run.path.name, signature))
+            if first[1] != signature:
+                differs = [k for k, a, b in zip(MODEL_KEYS, first[1], signature, strict=True) if a != b]
+                notes.append(
+                    f"left out {method} on {maze} from {run.path}: its {', '.join(differs)} differ from {first[0]}'s"
+                )
+                continue
+            entries = mazes.setdefault(maze, [])
+            label = method if all(e.label != method for e in entries) else f"{method} [{run.path.name}]"
+            entry = Entry(label, method, maze, run)
+            total = int(run.config.get("episodes", 0))
+            episodes = run.rows_of("episodes")
+            for seed in sorted({s for m, z, s in run.rows_of("evals") if (m, z) == (method, maze)}):
+                done = _count(episodes.get((method, maze, seed), ()))
+                if done < total:
+                    notes.append(
+                        f"left out seed {seed} of {method} on {maze} from {run.path}: {done} of {total} episodes "
+                        "(unfinished)"
+                    )
+                else:
+                    entry.seeds.append(seed)
+            if entry.seeds:
+                entries.append(entry)
+    for maze, entries in mazes.items():
+        if len(entries) == 1 and not getattr(entries[0].run, "tuning", False):  # a sweep's point is alone
+            notes.append(f"{maze}: only {entries[0].label} ran on it, so there is nothing to compare it with")
+    return Comparison({m: e for m, e in mazes.items() if e}, notes)
+
+
+def _count(rows: np.ndarray | slice | tuple) -> int:
+    return rows.stop - rows.start if isinstance(rows, slice) else len(rows)
+
+
+def seed_curves(entry: Entry, column: str = "return") -> np.ndarray:
+    """Per-episode values (n_seeds, n_episodes) of one entry's finished seeds."""
+    rows = entry.run.rows_of("episodes")
+    return np.array([entry.run.episodes[column][rows[(entry.method, entry.maze, seed)]] for seed in entry.seeds])
+
+
+def seed_evals(entry: Entry, column: str) -> tuple[np.ndarray, np.ndarray]:
+    """Evaluation points (n_points,) and the exact `column` at each (n_seeds, n_points)."""
+    ev, index = entry.run.evals, entry.run.rows_of("evals")
+    rows = [index[(entry.method, entry.maze, seed)] for seed in entry.seeds]
+    return ev["episode"][rows[-1]], np.array([ev[column][r] for r in rows])
+
+
+def final_returns(entry: Entry) -> np.ndarray:
+    """Each finished seed's mean return over the last tenth of its episodes, shape (n_seeds,)."""
+    curves = seed_curves(entry)
+    return curves[:, -final_window(curves.shape[1]) :].mean(axis=1)

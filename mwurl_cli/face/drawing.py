@@ -1,0 +1,71 @@
+"""`mwurl compare` as a person sees it: the comparison computed (`analysis.compare`), its figures drawn from the plain
+data it returns (`figures`), the summary table printed; a signal stops it between figures with one line."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import typer
+
+from mwurl_cli.analysis.compare import CompareResult, compare_runs
+from mwurl_cli.errors import MwurlError
+from mwurl_cli.face.running import finished_line, stoppable, title
+from mwurl_cli.face.table import print_summary
+
+
+def compare_folders(dirs: list[Path], out: Path | None, fmt: str, wide: bool, ran: bool = False) -> None:
+    """Compare results folders into `out` (one folder alone: into itself; several: a new results/compare-<stamp>,
+    made only once every folder was read) and draw the figures."""
+    target = dirs[0] if len(dirs) == 1 and out is None else _new_folder(out or Path("results"))
+    line = finished_line(dirs[0]) if ran else _compare_line(target)
+    result = stoppable(line, lambda: _compared(dirs, target, fmt))
+    for note in result.notes:
+        typer.echo(f"note: {note}", err=True)
+    print_summary(result.rows, title(result), wide)
+    typer.echo(f"summary: {result.summary}")
+    for path in result.figures:
+        typer.echo(f"figure: {path}")
+
+
+def _compared(dirs: list[Path], target: Path | Callable[[], Path], fmt: str) -> CompareResult:
+    result = compare_runs(dirs, target)
+    result.figures = draw(result, result.out_dir / "plots", fmt)
+    return result
+
+
+def draw(result: CompareResult, folder: Path, fmt: str) -> list[Path]:
+    """Every figure of a comparison; returns the files written."""
+    from mwurl_cli.figures.draw import draw_comparison, draw_sweep
+
+    paths: list[Path] = []
+    for panels, heats in result.sweeps:
+        paths += draw_sweep(panels, heats, folder, fmt)
+    return paths + draw_comparison(result.mazes, folder, fmt)
+
+
+def _new_folder(base: Path) -> Callable[[], Path]:
+    """A function that makes base/compare-<YYYYmmdd-HHMMSS> (-2, -3, ... beside one made in the same second)."""
+
+    def make() -> Path:
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        try:
+            base.mkdir(parents=True, exist_ok=True)
+            for i in range(1, 1000):
+                path = base / (f"compare-{stamp}" if i == 1 else f"compare-{stamp}-{i}")
+                try:
+                    path.mkdir()
+                    return path
+                except FileExistsError:
+                    continue
+        except OSError as e:
+            raise MwurlError(f"{base}: cannot create the comparison's folder ({e.strerror or e})") from None
+        raise MwurlError(f"{base}: too many folders named compare-{stamp}")  # pragma: no cover
+
+    return make
+
+
+def _compare_line(out_dir: Path | Callable[[], Path]) -> str:
+    where = f" in {out_dir}" if isinstance(out_dir, Path) else ""
+    return f"interrupted: no results folder was changed; the summary and figures{where} may be incomplete"

@@ -1,0 +1,143 @@
+"""The reference a user looks things up in: `mwurl methods [NAME]` (every method's parameters) and `mwurl config`
+(every key of a config, the maze format); docs/config.md is `mwurl config --markdown`, so the two never differ."""
+
+from __future__ import annotations
+
+import difflib
+from typing import Any
+
+import yaml
+from rich.console import Console
+from rich.table import Table
+
+from mwurl_cli.config.load import TOP_KEYS, Settings, to_plain
+from mwurl_cli.config.sweep import METRICS
+from mwurl_cli.errors import MwurlError
+from mwurl_cli.methods import REGISTRY
+from mwurl_cli.model.maze import ALPHABET
+from mwurl_cli.model.mdp import Dynamics, Rewards
+from mwurl_cli.params import fields_of
+
+Row = tuple[str, str, str, str]  # key, default, accepted values, meaning
+
+
+def shown(value: Any) -> str:
+    """A default as a config writes it: one line of YAML."""
+    text = yaml.safe_dump(to_plain(value), default_flow_style=True, width=10_000, sort_keys=False)
+    return text.strip().removesuffix("...").strip()
+
+
+def rows_of(cls: type, prefix: str = "") -> list[Row]:
+    """A parameter dataclass's fields as reference rows (its defaults, checks and one-line docs)."""
+    return [
+        (prefix + name, shown(f.default), f.metadata["check"].describe(), f.metadata["doc"])
+        for name, f in fields_of(cls).items()
+    ]
+
+
+def method_sections(names: list[str] | None = None) -> list[tuple[str, list[Row]]]:
+    """(title, rows) per method: all of them, or those named (a name that is not a method: one MwurlError)."""
+    for name in names or []:
+        if name.partition("@")[0] not in REGISTRY:
+            near = difflib.get_close_matches(name, list(REGISTRY), n=1)
+            hint = f"; did you mean {near[0]!r}?" if near else ""
+            raise MwurlError(f"mwurl methods {name}: no such method{hint} (methods: {', '.join(REGISTRY)})")
+    specs = [REGISTRY[n.partition("@")[0]] for n in names] if names else list(REGISTRY.values())
+    return [(f"{spec.name} — {spec.summary}", rows_of(spec.params)) for spec in specs]
+
+
+#: The keys of a config that are no scalar setting, in the order of TOP_KEYS.
+STRUCTURED: dict[str, Row] = {
+    "mazes": (
+        "mazes",
+        "(required)",
+        "a maze file, gym:ID?key=value&..., or a list of them",
+        "the mazes every method runs on; a path is found in the working directory, the config's folder or its parent",
+    ),
+    "dynamics": ("dynamics", "{}", "a mapping (see dynamics below)", "how the agent moves on a maze file"),
+    "rewards": ("rewards", "{}", "a mapping (see rewards below)", "the reward of a transition on a maze file"),
+    "seeds": (
+        "seeds",
+        "1",
+        "a count (1 to 100000) or a list of distinct indices >= 0",
+        "the seed indices: a count N is 0..N-1; seed k draws from SeedSequence([seed, k])",
+    ),
+    "methods": (
+        "methods",
+        "(required)",
+        "a mapping of method names (or name@variant) to their parameters",
+        "the methods to run; mwurl methods NAME lists a method's parameters",
+    ),
+    "sweep": ("sweep", "null", "a mapping (see sweep below)", "turns the config into a parameter study"),
+}
+
+SWEEP: list[Row] = [
+    ("sweep.method", "grid", "grid | random", "every combination of the values, or `samples` random draws"),
+    ("sweep.samples", "(random only)", "an integer >= 1", "the points a random sweep draws"),
+    ("sweep.seed", "0", "an integer >= 0", "the seed of a random sweep's draws"),
+    (
+        "sweep.params",
+        "(required)",
+        "dotted keys (as --set takes them) -> a list of values, or (random) {min, max, log, int}",
+        "what to sweep; keys under methods.NAME. sweep that method alone",
+    ),
+    (
+        "sweep.select.metric",
+        "auc",
+        " | ".join(METRICS),
+        "; ".join(f"{k}: {v}" for k, v in METRICS.items()),
+    ),
+    (
+        "sweep.select.test_seeds",
+        "(required with select)",
+        "a count or a list of seed indices",
+        "each method's best point is rerun on these seeds, which never overlap the tuning seeds",
+    ),
+]
+
+MAZE: list[Row] = [
+    ("#", "", "wall", "outside the grid counts as wall; a move into a wall leaves the agent in place"),
+    (". or F", "", "free cell", "F is read as . so that FrozenLake maps load unchanged"),
+    ("S", "", "start", "exactly one"),
+    ("G", "", "goal", "one or more; entering one ends the episode"),
+    ("H", "", "hole", "entering one ends the episode"),
+    ("C", "", "cliff", "entering one costs rewards.cliff, then back to S (dynamics.cliff: teleport) or the end"),
+]
+
+
+def config_sections() -> list[tuple[str, list[Row]]]:
+    """(title, rows) of every part of a config, and of the maze format."""
+    settings = {row[0]: row for row in rows_of(Settings)}
+    top = [settings.get(k) or STRUCTURED[k] for k in TOP_KEYS]
+    return [
+        ("config: top-level keys", top),
+        ("dynamics", rows_of(Dynamics, "dynamics.")),
+        ("rewards", rows_of(Rewards, "rewards.")),
+        ("sweep", SWEEP),
+        (f"maze files: one row of cells per line ({' '.join(ALPHABET)})", MAZE),
+    ]
+
+
+def print_sections(sections: list[tuple[str, list[Row]]], headers: tuple[str, ...]) -> None:
+    console = Console()
+    for title, rows in sections:
+        table = Table(title=title, title_justify="left")
+        for col in headers:
+            table.add_column(col, overflow="fold")
+        for row in rows:
+            table.add_row(*row)
+        console.print(table)
+
+
+def markdown(sections: list[tuple[str, list[Row]]], headers: tuple[str, ...]) -> str:
+    """The sections as Markdown tables (docs/config.md)."""
+    out = []
+    for title, rows in sections:
+        out += [f"## {title}", "", "| " + " | ".join(headers) + " |", "| " + " | ".join("---" for _ in headers) + " |"]
+        out += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rows]
+        out.append("")
+    return "\n".join(out)
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|") if text else ""

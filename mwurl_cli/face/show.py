@@ -1,0 +1,47 @@
+"""`mwurl show`: a maze drawn on the terminal, with its exact optimal values and a greedy policy on request."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def show_maze(maze: str, values: bool = False, config: Path | None = None) -> None:
+    """Draw MAZE; with `values` also its exact optimal values and an optimal policy. A gym: environment is drawn
+    from its map where it has one (FrozenLake, CliffWalking), else listed state by state (Taxi)."""
+    import numpy as np
+    from rich.console import Console
+
+    from mwurl_cli.config.load import load_config
+    from mwurl_cli.face.render import render_maze, render_policy, render_table
+    from mwurl_cli.model.gym_import import is_gym, load_gym, parse_source, time_limit
+    from mwurl_cli.model.maze import load_maze
+    from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp, greedy_policy, optimal_values
+
+    console = Console()
+    cfg = load_config(config) if config else None
+    if is_gym(maze):
+        source = parse_source(maze, "mwurl show")
+        mdp = load_gym(source)
+        default_horizon = time_limit(source, "mwurl show") or 200
+    else:
+        mdp = build_mdp(load_maze(maze), cfg.dynamics if cfg else Dynamics(), cfg.rewards if cfg else Rewards())
+        default_horizon = 200
+    starts = f"start {mdp.label(mdp.start)}" if len(mdp.start_states) == 1 else f"{len(mdp.start_states)} starts"
+    facts = f"{mdp.n_states} states, {mdp.n_actions} actions ({', '.join(mdp.actions)}), {starts}"
+    if mdp.maze is not None:
+        facts = f"{mdp.maze.height}x{mdp.maze.width}, {facts}"
+    if not values:
+        if mdp.maze is not None:
+            console.print(render_maze(mdp.maze))
+        else:
+            console.print(render_table(mdp, np.zeros(mdp.n_states), np.ones((mdp.n_states, mdp.n_actions))))
+        console.print(f"{mdp.name}: {facts}")
+        return
+    gamma, horizon = (cfg.gamma, cfg.max_steps) if cfg else (1.0, default_horizon)
+    v, q = optimal_values(mdp, gamma, horizon)
+    console.print(render_policy(mdp, v, greedy_policy(q)))
+    console.print(f"{mdp.name}: {facts}")
+    console.print(
+        f"optimal value from the start {mdp.from_start(v):.6g} (gamma {gamma:g}, horizon {horizon}); "
+        "arrows: a best first action, + where several tie; red = low value, green = high"
+    )

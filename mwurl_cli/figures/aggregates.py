@@ -1,0 +1,92 @@
+"""rliable's views of a maze (Agarwal et al. 2021, "Deep RL at the edge of the statistical precipice"), on the final
+exact value of each method's deployed policy over its seeds: interval estimates of the median, IQM and mean and of
+the exact optimality gap; the performance profile; the probability of improvement of the best method over each
+other; the sample-efficiency curve. Each `plot_*` draws on the Axes given (or new ones) and returns them."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+
+from mwurl_cli.figures.style import COLUMN, INTERVAL, OPTIMAL, PAGE, look, new_figure
+
+METRICS = ("Median", "IQM", "Mean", "Optimality gap")
+
+
+def plot_interval_estimates(curves: list[Any], axes: list[Axes]) -> list[Axes]:
+    """One panel per metric: each method's point estimate (a tick) and 95% interval (a bar), one row per method."""
+    labels = [c.label for c in curves]
+    for ax, metric in zip(axes, METRICS, strict=True):
+        for i, c in enumerate(curves):
+            e, style = c.estimates[metric], look(c.label)
+            if np.isfinite(e.lo):
+                ax.barh(i, e.hi - e.lo, left=e.lo, height=0.6, color=style.colour, alpha=0.75, lw=0)
+            ax.plot([e.point, e.point], [i - 0.35, i + 0.35], color="black", lw=1.2, solid_capstyle="butt")
+        ax.set_yticks(range(len(labels)), labels if ax is axes[0] else [])
+        ax.set_ylim(len(labels) - 0.5, -0.5)
+        ax.set_xlabel("exact optimality gap" if metric == "Optimality gap" else "final exact value")
+        ax.set_title(metric)
+        ax.grid(True, axis="x")
+        ax.margins(x=0.08)
+    return axes
+
+
+def aggregates_figure(m: Any) -> Any:
+    fig = new_figure(PAGE, 0.75 + 0.24 * len(m.curves))
+    axes = list(fig.subplots(1, 4))
+    plot_interval_estimates(m.curves, axes)
+    fig.suptitle(f"{m.maze}: the deployed policy's exact value at the end, {m.seeds}; tick: estimate, bar: {INTERVAL}")
+    return fig
+
+
+def plot_profile(m: Any, *, ax: Axes | None = None) -> Axes:
+    """The fraction of seeds whose final exact value is above tau, for every tau, with its band."""
+    ax = ax if ax is not None else new_figure(COLUMN, 2.4).subplots()
+    _, bands = m.profile
+    for c in m.curves:
+        band, style = bands[c.label], look(c.label)
+        ax.step(band.x, band.mean, where="post", label=c.label, **style.line())
+        if band.lo is not None:
+            ax.fill_between(band.x, band.lo, band.hi, step="post", color=style.colour, alpha=0.12, lw=0)
+    ax.axvline(m.optimal, **OPTIMAL)
+    ax.set(xlabel="final exact value tau", ylabel="fraction of seeds above tau", ylim=(-0.02, 1.02))
+    ax.set_title(f"{m.maze}: performance profile ({m.seeds})")
+    ax.grid(True)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6)
+    return ax
+
+
+def plot_improvement(m: Any, *, ax: Axes | None = None) -> Axes:
+    """P(best > other) for a seed of each, with its interval, one row per other method."""
+    ax = ax if ax is not None else new_figure(COLUMN, 0.7 + 0.24 * max(1, len(m.improvement))).subplots()
+    others = list(m.improvement)
+    for i, label in enumerate(others):
+        e = m.improvement[label]
+        if np.isfinite(e.lo):
+            ax.barh(i, e.hi - e.lo, left=e.lo, height=0.6, color=look(label).colour, alpha=0.75, lw=0)
+        ax.plot([e.point, e.point], [i - 0.35, i + 0.35], color="black", lw=1.2)
+    ax.axvline(0.5, color="0.5", lw=0.6, ls=(0, (2, 2)))
+    ax.set_yticks(range(len(others)), [f"{m.best} > {label}" for label in others])
+    ax.set_ylim(len(others) - 0.5, -0.5)
+    ax.set(xlim=(0, 1), xlabel="probability of improvement")
+    ax.set_title(f"{m.maze}: P(a seed of {m.best} ends higher), {m.seeds}")
+    ax.grid(True, axis="x")
+    return ax
+
+
+def plot_efficiency(m: Any, *, ax: Axes | None = None) -> Axes:
+    """IQM over seeds of the exact value at each evaluation point, with its band (rliable's sample efficiency)."""
+    ax = ax if ax is not None else new_figure(COLUMN, 2.4).subplots()
+    for c in m.curves:
+        band, style = c.efficiency, look(c.label)
+        ax.plot(band.x, band.mean, label=c.label, **style.line())
+        if band.lo is not None:
+            ax.fill_between(band.x, band.lo, band.hi, color=style.colour, alpha=0.15, lw=0, rasterized=True)
+    ax.axhline(m.optimal, **OPTIMAL)
+    ax.set(xlabel="episode", ylabel="IQM of the exact value")
+    ax.set_title(f"{m.maze}: sample efficiency ({m.seeds})")
+    ax.grid(True)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6)
+    return ax

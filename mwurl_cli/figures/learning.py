@@ -1,0 +1,119 @@
+"""Learning curves of one maze: the return per episode, the exact value and the exact success probability of each
+method's deployed policy; each `plot_*` draws on one Axes (ax=None makes one) and returns it.
+
+Curves come with their intervals computed (`analysis.figure_data`): a band is the 95% interval of the mean over
+seeds; with few seeds the exact panels draw each seed as a thin line instead (a band over five seeds that disagree
+spans the whole range and says less than the seeds themselves). A method whose curve lies far below (or above) the
+others does not squash them: the axis is set from the others, and the cut is written on the panel.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+
+from mwurl_cli.figures.style import COLUMN, INTERVAL, OPTIMAL, PAGE, look, new_figure
+
+BAND_ALPHA, SEED_ALPHA = 0.15, 0.3
+
+
+def _axes(ax: Axes | None) -> Axes:
+    return ax if ax is not None else new_figure(COLUMN, 2.4).subplots()
+
+
+def _band(ax: Axes, band: Any, label: str) -> None:
+    style = look(label)
+    ax.plot(band.x, band.mean, label=label, **style.line())
+    if band.lo is not None:
+        ax.fill_between(band.x, band.lo, band.hi, color=style.colour, alpha=BAND_ALPHA, lw=0, rasterized=True)
+
+
+def _seeds(ax: Axes, x: np.ndarray, mean: np.ndarray, seeds: np.ndarray, label: str) -> None:
+    """Each seed as a thin line, the mean over them as the method's line."""
+    style = look(label)
+    ax.plot(x, seeds.T, color=style.colour, lw=0.5, alpha=SEED_ALPHA, ls=style.dashes)
+    ax.plot(x, mean, label=label, **style.line())
+
+
+def plot_returns(curves: list[Any], window: int, *, ax: Axes | None = None) -> Axes:
+    """The maze's own return per episode, the trailing mean over `window` episodes, mean over seeds and its band."""
+    ax = _axes(ax)
+    for c in curves:
+        _band(ax, c.returns, c.label)
+    _robust_limits(ax, {c.label: c.returns.mean for c in curves})
+    ax.set(xlabel="episode", ylabel=f"return, mean of {window} episode{'s' if window > 1 else ''}")
+    ax.set_title("Return per episode")
+    ax.grid(True)
+    return ax
+
+
+def plot_value(curves: list[Any], optimal: float, seed_lines: int, *, ax: Axes | None = None) -> Axes:
+    """The exact value of each method's deployed policy, and (thin dotted) of its behaviour while learning."""
+    ax = _axes(ax)
+    for c in curves:
+        if c.seeds <= seed_lines:
+            _seeds(ax, c.value.x, c.value.mean, c.value_seeds, c.label)
+        else:
+            _band(ax, c.value, c.label)
+        if c.behaviour is not None:
+            label = f"_{c.label}: behaviour"  # a leading _ keeps it out of the legend
+            ax.plot(c.value.x, c.behaviour, color=look(c.label).colour, lw=0.8, ls=(0, (1, 1.2)), label=label)
+    ax.axhline(optimal, **OPTIMAL)
+    _robust_limits(ax, {c.label: c.value.mean for c in curves}, floor=optimal)
+    ax.set(xlabel="episode", ylabel="exact value")
+    ax.set_title("Exact value (dotted: behaviour)")
+    ax.grid(True)
+    return ax
+
+
+def plot_success(curves: list[Any], seed_lines: int, *, ax: Axes | None = None) -> Axes:
+    """The exact probability that each method's deployed policy reaches a goal within max_steps."""
+    ax = _axes(ax)
+    for c in curves:
+        if c.seeds <= seed_lines:
+            _seeds(ax, c.success.x, c.success.mean, c.success_seeds, c.label)
+        else:
+            _band(ax, c.success, c.label)
+    ax.set(xlabel="episode", ylabel="P(goal within max_steps)", ylim=(-0.02, 1.02))
+    ax.set_title("Exact success probability")
+    ax.grid(True)
+    return ax
+
+
+def _robust_limits(ax: Axes, lines: dict[str, np.ndarray], floor: float | None = None) -> None:
+    """Set the y-range from the bulk of the methods: a method whose line lies far outside the others' range (more
+    than twice that range beyond it) is cut, and the cut is named on the panel."""
+    late = {k: v[len(v) // 10 :] for k, v in lines.items() if len(v)}
+    if len(late) < 3:
+        return
+    lows = sorted((float(v.min()), k) for k, v in late.items())
+    highs = sorted((float(v.max()), k) for k, v in late.items())
+    bulk_lo, bulk_hi = lows[1][0], highs[-2][0]
+    span = max(bulk_hi - bulk_lo, abs(floor or 0) * 0.05, 1e-9)
+    cut_lo = lows[0][0] < bulk_lo - 2 * span
+    cut_hi = highs[-1][0] > bulk_hi + 2 * span
+    if not (cut_lo or cut_hi):
+        return
+    lo = (bulk_lo if cut_lo else lows[0][0]) - 0.15 * span
+    hi = (bulk_hi if cut_hi else highs[-1][0]) + 0.15 * span
+    if floor is not None:
+        hi = max(hi, floor + 0.1 * span)
+    ax.set_ylim(lo, hi)
+    notes = [f"{lows[0][1]} below (down to {lows[0][0]:.4g})"] * cut_lo + [f"{highs[-1][1]} above"] * cut_hi
+    ax.text(0.01, 0.02, "off the axis: " + "; ".join(notes), transform=ax.transAxes, fontsize=6, color="0.3")
+
+
+def learning_figure(m: Any, seed_lines: int) -> Any:
+    """The three learning panels of a maze side by side, with one legend of the methods below them."""
+    fig = new_figure(PAGE, 2.55)
+    a, b, c = fig.subplots(1, 3)
+    plot_returns(m.curves, m.window, ax=a)
+    plot_value(m.curves, m.optimal, seed_lines, ax=b)
+    plot_success(m.curves, seed_lines, ax=c)
+    handles, labels = b.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 4))
+    shown = "thin lines each seed" if all(cv.seeds <= seed_lines for cv in m.curves) else "bands the interval"
+    fig.suptitle(f"{m.maze}: {m.seeds}; lines are means over seeds; return band: {INTERVAL}; exact panels: {shown}")
+    return fig

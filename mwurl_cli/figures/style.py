@@ -1,0 +1,111 @@
+"""One look for every figure: a colour per method name (the same in every figure, maze, folder and run), a line style
+per variant of a method, fonts and sizes a paper's column takes, and the one place where figures are saved.
+
+Colours are Paul Tol's "muted" scheme, distinguishable with the common colour-vision deficiencies, one per method
+by its name (never by its position in a figure, so a method keeps its colour when another is added or removed).
+A variant of a method (`policy-experts@q-star`, or the same method from another folder, `q-learning [run-b]`) has
+its method's colour and a line style of its own, chosen by its name: variants read as one family, and past the ten
+colours it is the line style that tells entries apart.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+from matplotlib.figure import Figure  # noqa: E402
+
+from mwurl_cli import signals  # noqa: E402
+
+#: A colour per method, by its name (Tol's muted scheme).
+COLOURS = {
+    "q-learning": "#332288",  # indigo
+    "sarsa": "#CC6677",  # rose
+    "expected-sarsa": "#44AA99",  # teal
+    "actor-critic": "#DDAA33",  # sand, darkened for lines on white
+    "policy-experts": "#882255",  # wine
+    "grid-experts": "#117733",  # green
+    "reward-experts": "#88CCEE",  # cyan
+    "mirror-descent": "#AA4499",  # purple
+}
+#: Colours of methods this table does not name, chosen by a hash of the name.
+SPARE = ("#999933", "#555555")
+#: Line styles of a method's variants (solid is the method itself), chosen by a hash of the variant's name.
+DASHES = ((0, (5, 2)), (0, (1, 1.5)), (0, (6, 2, 1.5, 2)), (0, (11, 3)), (0, (3, 1.5, 1, 1.5, 1, 1.5)))
+#: Widths in inches: one column of a two-column paper, and the whole page.
+COLUMN, PAGE = 3.4, 7.0
+#: Fonts and lines a paper takes at those widths (8 pt text, fonts embedded in PDF, text kept as text in SVG).
+RC = {
+    "font.size": 8,
+    "axes.titlesize": 8,
+    "axes.labelsize": 8,
+    "legend.fontsize": 7,
+    "xtick.labelsize": 7,
+    "ytick.labelsize": 7,
+    "figure.titlesize": 8.5,
+    "lines.linewidth": 1.2,
+    "axes.linewidth": 0.6,
+    "grid.linewidth": 0.4,
+    "grid.alpha": 0.35,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "legend.frameon": False,
+    "pdf.fonttype": 42,
+    "svg.fonttype": "none",
+    "savefig.dpi": 200,
+}
+INTERVAL = "95% percentile-bootstrap interval over seeds"
+OPTIMAL = {"color": "black", "lw": 0.8, "ls": (0, (4, 2)), "label": "optimal"}
+
+
+@dataclass(frozen=True)
+class Look:
+    """How one method label is drawn: its colour and line style."""
+
+    colour: str
+    dashes: Any  # "-" or an (offset, pattern) pair
+
+    def line(self) -> dict[str, Any]:
+        """Keyword arguments of Axes.plot for this label."""
+        return {"color": self.colour, "ls": self.dashes}
+
+
+def method_of(label: str) -> str:
+    """The method a label names: policy-experts@q-star and `policy-experts [run-b]` are policy-experts."""
+    return label.partition(" [")[0].partition("@")[0]
+
+
+def look(label: str) -> Look:
+    """The colour of the label's method and, for a variant, a line style of its own."""
+    method = method_of(label)
+    colour = COLOURS.get(method) or SPARE[_hash(method) % len(SPARE)]
+    return Look(colour, "-" if label == method else DASHES[_hash(label) % len(DASHES)])
+
+
+def _hash(text: str) -> int:
+    return int.from_bytes(hashlib.sha256(text.encode("utf-8")).digest()[:4], "big")
+
+
+def new_figure(width: float, height: float) -> Figure:
+    """A figure of the given size in inches (see COLUMN, PAGE), laid out by matplotlib's constrained layout."""
+    return Figure(figsize=(width, height), layout="constrained")
+
+
+def save_figure(fig: Figure, path: Path) -> Path:
+    """Write a figure; the one place where figures are saved (and where a Ctrl-C stops the drawing)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with matplotlib.rc_context(RC):
+        fig.savefig(path)
+    signals.check()
+    return path
+
+
+def slug(label: str) -> str:
+    """A label as part of a file name."""
+    return "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in label).strip("-")
