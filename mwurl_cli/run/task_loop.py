@@ -34,9 +34,9 @@ from mwurl_cli.folder.results import (
 )
 from mwurl_cli.methods import EPISODE_FIELDS, Method, MethodSpec, spec_of
 from mwurl_cli.model.jit import compile_seconds, mark_warm
-from mwurl_cli.signals import check as check_signals
 from mwurl_cli.model.maze import ACTIONS
 from mwurl_cli.model.mdp import TabularMDP, evaluate_policy, optimal_values, stationary_reference
+from mwurl_cli.signals import check as check_signals
 
 #: A running task checkpoints its method at most this often (seconds of its own compute: kernels and exact
 #: evaluations), after the rows of a chunk;
