@@ -9,6 +9,7 @@ def main() -> None:
     from mwurl_cli import signals
 
     signals.install()
+    signals.moment("started")
     code: int | str | None = 0
     try:
         with signals.on_urgent(lambda signum: signals.say("interrupted")):  # what a second signal says, at least

@@ -66,7 +66,7 @@ def coerce(value: Any, check: Check) -> tuple[Any, str | None]:
         return (None, None) if check.nullable else (None, f"must be {check.describe()}, not null")
     if check.kind in ("floats", "ints"):
         if not isinstance(value, list):
-            return None, f"must be {check.describe()}; got {value!r}"
+            return None, f"must be {check.describe()}; got {shown(value)}"
         out = []
         for item in value:
             one, why = coerce(item, dataclasses.replace(check, kind=check.kind[:-1], nullable=False))
@@ -81,7 +81,7 @@ def coerce(value: Any, check: Check) -> tuple[Any, str | None]:
             or not pairs
             or not all(isinstance(p, (list, tuple)) and len(p) == 2 for p in pairs)
         ):
-            return None, f"must be {check.describe()}, such as {{{check.choices[0]}: 1.0}}; got {value!r}"
+            return None, f"must be {check.describe()}, such as {{{check.choices[0]}: 1.0}}; got {shown(value)}"
         out = []
         for key, number in pairs:
             if key not in check.choices:
@@ -94,42 +94,57 @@ def coerce(value: Any, check: Check) -> tuple[Any, str | None]:
     if check.kind == "schedule":  # every k episodes, or {log: N}: kept as ("log", N)
         if isinstance(value, dict):
             if set(value) != {"log"}:
-                return None, f"must be {check.describe()}; got {value!r}"
+                return None, f"must be {check.describe()}; got {shown(value)}"
             n, why = coerce(value["log"], Check("int", 2, 10_000))
             return (None, f"log {why}") if why else (("log", n), None)
         return coerce(value, Check("int", 1, None))
     if check.kind == "bool":
-        return (value, None) if isinstance(value, bool) else (None, f"must be true or false; got {value!r}")
+        return (value, None) if isinstance(value, bool) else (None, f"must be true or false; got {shown(value)}")
     if check.kind == "str":
         if not isinstance(value, str) or (check.choices and value not in check.choices):
-            return None, f"must be one of {check.describe()}; got {value!r}"
+            return None, f"must be one of {check.describe()}; got {shown(value)}"
         return value, None
     number = _number(value)
+    if number is _TOO_LARGE:
+        return None, f"must be {check.describe()}; got {shown(value)}, too large for a number"
     if number is None or isinstance(value, bool):
-        return None, f"must be {check.describe()}; got {value!r}"
+        return None, f"must be {check.describe()}; got {shown(value)}"
     if check.kind == "int":
         if number != int(number):
-            return None, f"must be {check.describe()}; got {value!r}"
+            return None, f"must be {check.describe()}; got {shown(value)}"
         number = int(number)
     if not math.isfinite(number):
-        return None, f"must be {check.describe()}; got {value!r}"
+        return None, f"must be {check.describe()}; got {shown(value)}"
     if check.lo is not None and (number < check.lo or (check.lo_open and number == check.lo)):
-        return None, f"must be {check.describe()}; got {value!r}"
+        return None, f"must be {check.describe()}; got {shown(value)}"
     if check.hi is not None and (number > check.hi or (check.hi_open and number == check.hi)):
-        return None, f"must be {check.describe()}; got {value!r}"
+        return None, f"must be {check.describe()}; got {shown(value)}"
     return number, None
 
 
-def _number(value: Any) -> float | None:
-    """A float from an int, a float, or text such as '2/3' or '0.5'; None when it is not a number."""
-    if isinstance(value, (int, float)):
-        return float(value)
-    if isinstance(value, str):
-        try:
+#: What `_number` returns for a number beyond a float's range (1e400, a 400-digit integer).
+_TOO_LARGE: Any = object()
+
+
+def _number(value: Any) -> Any:
+    """A float from an int, a float, or text such as '2/3' or '0.5'; None when it is not a number, `_TOO_LARGE`
+    (an infinity that is not one) when it is beyond a float's range."""
+    try:
+        if isinstance(value, (int, float)):
+            return float(value)
+        if isinstance(value, str):
             return float(Fraction(value.strip()))
-        except (ValueError, ZeroDivisionError):
-            return None
+    except (ValueError, ZeroDivisionError):
+        return None
+    except OverflowError:
+        return _TOO_LARGE
     return None
+
+
+def shown(value: Any) -> str:
+    """A value in a message, cut short where it is long (a 400-digit integer, a mapping of a thousand keys)."""
+    text = repr(value)
+    return text if len(text) <= 40 else f"{text[:20]}...({len(text)} characters)"
 
 
 def fields_of(cls: type) -> dict[str, dataclasses.Field]:

@@ -110,6 +110,18 @@ def say(line: str) -> None:
         os.write(2, (line + "\n").encode("utf-8", "replace"))
 
 
+#: Set (to anything) by tests that must hit a moment of a command with a signal: each moment named by `moment` is
+#: then said on stderr as "moment: NAME", so a test waits for the line instead of guessing a delay.
+MOMENTS = "MWURL_TEST_MOMENTS"
+
+
+def moment(name: str) -> None:
+    """Say that the command reached `name` (start-up, waiting for a cluster, the folder made, ...) where a test asked
+    for it (see MOMENTS); nothing otherwise."""
+    if os.environ.get(MOMENTS):
+        os.write(2, f"moment: {name}\n".encode())
+
+
 def exit_code(signum: int) -> int:
     """What a shell expects of a process stopped by `signum`: 130 for SIGINT, 143 for SIGTERM."""
     return 128 + int(signum)

@@ -15,7 +15,7 @@ from mwurl_cli.errors import MwurlError
 from mwurl_cli.methods import REGISTRY
 from mwurl_cli.model.gym_import import GymSource, is_gym, parse_source, time_limit
 from mwurl_cli.model.mdp import Dynamics, Rewards
-from mwurl_cli.params import Check, coerce, fields_of, param
+from mwurl_cli.params import Check, coerce, fields_of, param, shown
 
 #: Bounds on what a config may ask for, so that `check` refuses a run that could not fit in memory or finish, and
 #: no return can overflow: a config is data, and a typo (1e12 for 1e2) must not take the machine down.
@@ -203,7 +203,7 @@ def parse_raw(
         )
     for expr in overrides:
         key, value = parse_override(expr)
-        _assign(raw, key, value, where, f"--set {expr}")
+        _assign(raw, key, value, where, f"--set {expr if len(expr) <= 80 else expr[:60] + '...'}")
     for dotted, value in (options or {}).items():
         if value is not None:
             _assign(raw, tuple(dotted.split(".")), value[0], where, value[1])
@@ -341,6 +341,12 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
             f"(methods: {{q-learning: {{alpha: 0.1}}}}); available: {', '.join(REGISTRY)}"
         )
     methods = _methods(methods_raw, where, base_dir)
+    tasks = len(mazes) * len(methods) * len(seeds)
+    if tasks > TASKS_MAX:
+        raise MwurlError(
+            f"{where.value(('seeds',))}: {len(mazes)} maze(s) x {len(methods)} method(s) x {len(seeds)} seed(s) = "
+            f"{tasks} tasks; a run holds at most {TASKS_MAX} (use fewer seeds or methods, or split the study)"
+        )
     if "name" not in raw:
         settings = dataclasses.replace(settings, name=Path(where.source).stem)
     if not NAME.fullmatch(settings.name):
@@ -475,10 +481,10 @@ def _gym_max_steps(mazes: tuple[Path | GymSource, ...], where: _Where) -> int | 
 def _seeds(value: Any, where: _Where) -> tuple[int, ...]:
     at = where.value(("seeds",))
     if isinstance(value, bool):
-        raise MwurlError(f"{at}: seeds must be a count (5) or a list of seed indices ([0, 3, 7]); got {value!r}")
+        raise MwurlError(f"{at}: seeds must be a count (5) or a list of seed indices ([0, 3, 7]); got {shown(value)}")
     if isinstance(value, int):
         if not 1 <= value <= SEEDS_MAX:
-            raise MwurlError(f"{at}: seeds must be a count from 1 to {SEEDS_MAX}; got {value}")
+            raise MwurlError(f"{at}: seeds must be a count from 1 to {SEEDS_MAX}; got {shown(value)}")
         return tuple(range(value))
     if isinstance(value, list) and len(value) > SEEDS_MAX:
         raise MwurlError(f"{at}: seeds lists {len(value)} indices; at most {SEEDS_MAX}")
@@ -491,7 +497,7 @@ def _seeds(value: Any, where: _Where) -> tuple[int, ...]:
             raise MwurlError(f"{at}: seeds lists an index twice: {value}")
         return tuple(value)
     raise MwurlError(
-        f"{at}: seeds must be a count (5) or a list of distinct seed indices >= 0 ([0, 3, 7]); got {value!r}"
+        f"{at}: seeds must be a count (5) or a list of distinct seed indices >= 0 ([0, 3, 7]); got {shown(value)}"
     )
 
 

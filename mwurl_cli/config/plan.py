@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mwurl_cli.config.load import CONFIG_YAML, HORIZON_STATES_MAX, Config, _Where
-from mwurl_cli.config.sweep import frozen, load_study, select_of, with_tests
+from mwurl_cli.config.load import CONFIG_YAML, HORIZON_STATES_MAX, Config
+from mwurl_cli.config.sweep import load_study, test_stage, with_tests
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.methods import Setting, spec_of
 from mwurl_cli.model.gym_import import GymSource, load_gym
@@ -122,18 +122,6 @@ def make_plan(config: Config) -> Plan:
 
 def _tasks(config: Config, point: int | None) -> list[Task]:
     return [Task(m, maze, k, point) for maze in config.mazes for m in config.method_names for k in config.seeds]
-
-
-def test_stage(config: Config) -> tuple[int, int]:
-    """(tasks, episodes) of a sweep's test stage: one run per selected (model values, method, maze) per test seed."""
-    _, seeds = select_of(config.sweep.get("select"), _Where(config.source, None), config)
-    groups = {}
-    for p in config.points:
-        model = frozen(tuple((k, v) for k, v in p.values if not k.startswith("methods.")))
-        for m in p.methods:
-            for maze in p.config.mazes:
-                groups[model, m, maze.stem] = p.config.episodes
-    return len(groups) * len(seeds), sum(groups.values()) * len(seeds)
 
 
 def config_of(config: Config, task: Task) -> Config:

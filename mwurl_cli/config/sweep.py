@@ -28,8 +28,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from mwurl_cli.config.load import Config, _Where, parse_override, parse_raw, read_config_text, validate_raw
+from mwurl_cli.config.load import TASKS_MAX, Config, _Where, parse_override, parse_raw, read_config_text, validate_raw
 from mwurl_cli.errors import MwurlError
+from mwurl_cli.signals import check as check_signals
 
 SWEEP_KEYS = ("method", "samples", "seed", "params", "select")
 RANGE_KEYS = ("min", "max", "log", "int")
@@ -91,7 +92,27 @@ def load_study(
         return base
     spec = check_spec(base.sweep, where, base)
     raw = {k: v for k, v in raw.items() if k != "sweep"}
-    return dataclasses.replace(base, points=tuple(tuning_points(spec, raw, where, base_dir, base)))
+    study = dataclasses.replace(base, points=tuple(tuning_points(spec, raw, where, base_dir, base)))
+    tuning = sum(len(p.config.mazes) * len(p.methods) * len(p.config.seeds) for p in study.points)
+    testing = test_stage(study)[0] if spec.metric else 0
+    if tuning + testing > TASKS_MAX:
+        raise MwurlError(
+            f"{where.value(('sweep',))}: {len(study.points)} points, {tuning} tuning tasks and {testing} test tasks; "
+            f"a run holds at most {TASKS_MAX} tasks (sweep fewer values, or use fewer seeds)"
+        )
+    return study
+
+
+def test_stage(config: Config) -> tuple[int, int]:
+    """(tasks, episodes) of a sweep's test stage: one run per selected (model values, method, maze) per test seed."""
+    _, seeds = select_of(config.sweep.get("select"), _Where(config.source, None), config)
+    groups = {}
+    for p in config.points:
+        model = frozen(tuple((k, v) for k, v in p.values if not k.startswith("methods.")))
+        for m in p.methods:
+            for maze in p.config.mazes:
+                groups[model, m, maze.stem] = p.config.episodes
+    return len(groups) * len(seeds), sum(groups.values()) * len(seeds)
 
 
 def _cli_sweep(expr: str) -> tuple[str, list[Any]]:
@@ -219,7 +240,9 @@ def tuning_points(spec: Spec, raw: dict, where: _Where, base_dir: Path, base: Co
         ]
     seen: set[tuple] = set()
     points: list[Point] = []
+    tasks = 0
     for values, per_method in plan:
+        check_signals()  # a sweep of many points: a Ctrl-C stops here
         groups = [([m], mine) for m, mine in zip(own, per_method, strict=True) if mine is not None]
         groups += [(plain, [{}])] if plain else []
         for methods, choices in sorted(groups, key=lambda g: base.method_names.index(g[0][0])):
@@ -231,6 +254,12 @@ def tuning_points(spec: Spec, raw: dict, where: _Where, base_dir: Path, base: Co
                 seen.add(ident)
                 config = _point_config(raw, where, base_dir, len(points), point_values, methods)
                 points.append(Point(len(points), "tune", point_values, config))
+                tasks += len(config.mazes) * len(config.methods) * len(config.seeds)
+                if tasks > TASKS_MAX:
+                    raise MwurlError(
+                        f"{where.value(('sweep',))}: more than {TASKS_MAX} tasks in its first {len(points)} points; "
+                        "a run holds at most that: sweep fewer values, or use fewer seeds"
+                    )
                 if len(points) > POINTS_MAX:
                     raise MwurlError(f"{where.value(('sweep',))}: more than {POINTS_MAX} points; sweep fewer values")
     return points

@@ -47,6 +47,7 @@ def execute(
         rater=terminal_rater,
         urgent=urgent,
         overrides=overrides or {},
+        announce=announce,
     )
     with signals.on_urgent(lambda signum: signals.say(NOTHING_WRITTEN)), signals.saying(NOTHING_WRITTEN):
         try:
@@ -75,6 +76,15 @@ def execute(
         except BaseException:
             display.stop()
             raise
+
+
+def announce(where: dict[str, Any]) -> None:
+    """Where a cluster's tasks run: its scheduler, workers and dashboard (what a Dask user looks at first)."""
+    if where.get("kind") == "dask":
+        typer.echo(
+            f"cluster: scheduler {where['scheduler']}, {where['workers']} worker(s); dashboard {where['dashboard']}",
+            err=True,
+        )
 
 
 def interrupted_line(run_dir: Path) -> str:
@@ -108,6 +118,7 @@ def summarize(result: RunResult, wide: bool = False) -> None:
     from mwurl_cli.analysis.compare import compare_runs, summarize_run
 
     run_dir = result.run_dir
+    signals.moment("summary")
     with signals.saying(finished_line(run_dir)):
         if result.data is not None:
             summary = stoppable(finished_line(run_dir), lambda: summarize_run(result.data))

@@ -148,6 +148,73 @@ def _parses(gym: Any, env_id: str) -> bool:
     return True
 
 
+def check_kwargs(source: GymSource, at: str) -> None:
+    """Refuse make kwargs the environment does not take, of a type its signature does not state (a bool parameter
+    takes true or false only: Gymnasium would read the text `maybe` as true), and `render_mode` (mwurl reads a model,
+    it never watches one)."""
+    import inspect
+
+    spec = spec_of(source, at)
+    if not isinstance(spec.entry_point, str):
+        return
+    try:
+        creator = _gymnasium().envs.registration.load_env_creator(spec.entry_point)
+        parameters = inspect.signature(creator).parameters
+    except (ImportError, AttributeError, ValueError, TypeError):  # a creator mwurl cannot inspect: Gymnasium decides
+        return
+    where = source.text if at in ("", source.text) else f"{at}: {source.text}"
+    named = {k: p for k, p in parameters.items() if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+    free = any(p.kind is p.VAR_KEYWORD for p in parameters.values())
+    for key, value in source.kwargs:
+        if key == "render_mode":
+            raise MwurlError(
+                f"{at}: {source.text!r}: render_mode is for watching an environment; mwurl reads its model"
+            )
+        if key not in named:
+            if free:
+                continue
+            valid = ", ".join(k for k in named if k not in ("self", "render_mode"))
+            raise MwurlError(f"{where}: {source.id} takes no keyword {key!r} (it takes: {valid})")
+        expected = _kind_of(named[key])
+        if expected is not None and not _is_kind(value, expected):
+            raise MwurlError(
+                f"{where}: {key}={_shown(value)} is not of type {expected.__name__} ({key} of {source.id} is "
+                f"{_describe(named[key])})"
+            )
+
+
+def _kind_of(parameter: Any) -> type | None:
+    """The scalar type a make kwarg must have: its annotation's, else its default's (None where neither says)."""
+    annotation = parameter.annotation
+    if isinstance(annotation, str):  # postponed annotations: the text names the type
+        text = annotation.replace(" ", "")
+        for kind in (bool, int, float, str):
+            if text in (kind.__name__, f"{kind.__name__}|None", f"None|{kind.__name__}"):
+                return kind
+        return None
+    for kind in (bool, int, float, str):
+        if annotation is kind:
+            return kind
+    default = parameter.default
+    return type(default) if isinstance(default, bool | int | float | str) else None
+
+
+def _is_kind(value: Any, kind: type) -> bool:
+    if value is None:
+        return True  # Gymnasium's own default handling
+    if kind is bool:
+        return isinstance(value, bool)
+    if kind is float:
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    return isinstance(value, kind) and not (kind is int and isinstance(value, bool))
+
+
+def _describe(parameter: Any) -> str:
+    annotation = parameter.annotation
+    shown = annotation if isinstance(annotation, str) else getattr(annotation, "__name__", str(annotation))
+    return f"{shown} (default {parameter.default!r})" if parameter.default is not parameter.empty else str(shown)
+
+
 def time_limit(source: GymSource, at: str) -> int | None:
     """The environment's registered time limit (max_episode_steps), or None."""
     return spec_of(source, at).max_episode_steps
@@ -158,7 +225,7 @@ def load_gym(source: GymSource, at: str = "") -> TabularMDP:
     """The exact model of the environment (see the module); anything it cannot use raises MwurlError naming `at`."""
     gym = _gymnasium()
     where = f"{at}: {source.text}" if at else source.text
-    spec_of(source, at or source.text)
+    check_kwargs(source, at or source.text)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

@@ -298,6 +298,7 @@ def waited(work: Callable[[], Any], seconds: float, address: str) -> Any:
 
     thread = threading.Thread(target=go, name="mwurl-cluster-wait", daemon=True)
     thread.start()
+    signals.moment("waiting for the cluster")
     until = time.monotonic() + seconds
     while thread.is_alive():
         signals.check()

@@ -59,10 +59,12 @@ class Here:
     def run(self, jobs: list[Job], handle: Handle) -> None:
         if jobs and not self.warmed:
             signals.check()
+            signals.moment("kernels")
             handle(-1, warm_up(representatives(jobs)))
             self.warmed = True
         for i, (config, task, start) in enumerate(jobs):
             signals.check()
+            signals.moment("task")
 
             def emit(event: Event, i: int = i) -> None:
                 handle(i, event)

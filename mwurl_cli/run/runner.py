@@ -78,6 +78,7 @@ class RunOptions:
     rater: Rater | None = None  # the rater of a task a person rates (the terminal's)
     urgent: Urgent | None = None
     overrides: dict[str, Any] = field(default_factory=dict)  # --set, --sweep and the like, for the manifest
+    announce: Callable[[dict[str, Any]], None] | None = None  # told where the tasks run, once connected
 
 
 @dataclass
@@ -103,14 +104,14 @@ def run_experiment(config: Config, out: Path = Path("results"), options: RunOpti
     plan = make_plan(config)
     where = executor(options, plan)
     try:
-        where.connect()
-        signals.check()
+        _connect(where, options)
         data = config_to_dict(config)
         tmp = Path(out) / f".{config.name}.{os.getpid()}.partial"
         with signals.on_urgent(lambda signum: shutil.rmtree(tmp, ignore_errors=True)):
             lock, manifest = _make_folder(tmp, plan, data, options, mdps, where)
             run_dir = place_folder(Path(out), config.name, tmp)
             lock.moved_to(run_dir)
+        signals.moment("folder made")
         try:
             writer = FolderWriter(run_dir, manifest, plan, {}, {}, options.progress)
             return _execute(plan, writer, {t: None for t in plan.tasks}, where, options, lock)
@@ -118,6 +119,13 @@ def run_experiment(config: Config, out: Path = Path("results"), options: RunOpti
             lock.release()
     finally:
         where.close()
+
+
+def _connect(where: Executor, options: RunOptions) -> None:
+    where.connect()
+    signals.check()
+    if options.announce:
+        options.announce(where.describe())
 
 
 def _make_folder(
@@ -206,7 +214,7 @@ def resume_experiment(run_dir: Path, options: RunOptions = RunOptions()) -> RunR
         folder = inspect_rows(run_dir, plan, manifest)
         where = executor(options, plan)
         try:
-            where.connect()  # before any byte of the folder changes
+            _connect(where, options)  # before any byte of the folder changes
             for name in folder.files:
                 keep_rows(run_dir / name, folder.keep.get(name, {}), folder.finished)
             for path in leftovers(run_dir):
