@@ -30,12 +30,13 @@ def main() -> int:
     parser.add_argument("--trials", type=int, default=200)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--keep", type=Path, help="keep the folders here (default: a temporary folder, removed)")
+    parser.add_argument("--exit-within", type=float, default=2.0, help="a stop slower than this is a problem")
     args = parser.parse_args()
     base = args.keep or Path(tempfile.mkdtemp(prefix="mwurl-interruptions-"))
     base.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     try:
-        outcomes = run_schedule(args.seed, args.trials, base, log=lambda line: print(line, flush=True))
+        outcomes = run_schedule(args.seed, args.trials, base, lambda line: print(line, flush=True), args.exit_within)
     finally:
         if args.keep is None:
             shutil.rmtree(base, ignore_errors=True)

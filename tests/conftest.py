@@ -99,15 +99,15 @@ class Process:
     def _read_out(self) -> None:
         self.out = self.popen.stdout.read()
 
-    def wait_for(self, text: str, timeout: float = PATIENCE) -> str:
-        """The first line of stderr that holds `text`, waited for; an AssertionError (with stderr) if the process
-        ends without printing it, or after `timeout` seconds (a hang)."""
+    def wait_for(self, text: str, count: int = 1, timeout: float = PATIENCE) -> str:
+        """The `count`-th line of stderr that holds `text`, waited for; an AssertionError (with stderr) if the
+        process ends without printing it, or after `timeout` seconds (a hang)."""
         until = time.monotonic() + timeout
         with self.changed:
             while True:
-                for line in self.lines:
-                    if line is not None and text in line:
-                        return line
+                found = [line for line in self.lines if line is not None and text in line]
+                if len(found) >= count:
+                    return found[count - 1]
                 if self.lines and self.lines[-1] is None:
                     raise AssertionError(f"ended without {text!r}:\n" + "\n".join(self.lines[:-1]))
                 if time.monotonic() > until:
@@ -141,7 +141,8 @@ def spawn(tmp_path):
     started: list[Process] = []
 
     def start(*args, env: dict | None = None, cwd: Path | None = None) -> Process:
-        environment = {**os.environ, "MWURL_TEST_MOMENTS": "1", **(env or {})}
+        inherited = {k: v for k, v in os.environ.items() if not k.startswith("MWURL_")}
+        environment = {**inherited, "MWURL_TEST_MOMENTS": "1", **(env or {})}
         popen = subprocess.Popen(
             [*mwurl_command(), *map(str, args)],
             stdout=subprocess.PIPE,

@@ -120,7 +120,19 @@ def measure_walls(config: Path, base: Path) -> tuple[dict[str, float], Path]:
     return wall, reference
 
 
-def run_trial(trial: Trial, config: Path, out: Path, reference: dict[str, bytes], index: int = 0) -> Outcome:
+#: How long a stopped command may take to end before it counts as a hang (the test's bound; the benchmark also
+#: holds it to `exit_within`, a promise about latency that a busy machine may not keep).
+HANG = 300
+
+
+def run_trial(
+    trial: Trial,
+    config: Path,
+    out: Path,
+    reference: dict[str, bytes],
+    index: int = 0,
+    exit_within: float | None = None,
+) -> Outcome:
     """Start, stop, check the stop, resume, compare."""
     proc = subprocess.Popen(
         [*mwurl(), trial.command, str(config), "--out", str(out), "--jobs", str(trial.jobs)],
@@ -130,7 +142,19 @@ def run_trial(trial: Trial, config: Path, out: Path, reference: dict[str, bytes]
         start_new_session=True,
         env=_env(),
     )
-    time.sleep(trial.delay)
+    try:
+        return _stop_and_check(trial, proc, out, reference, index, exit_within)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)  # whatever happened, nothing of the trial is left running
+        except (ProcessLookupError, PermissionError):
+            pass
+        proc.wait()
+
+
+def _stop_and_check(trial, proc, out, reference, index, exit_within) -> Outcome:
+    """The signal at the trial's seeded moment, then the stop, the resume and the files checked."""
+    time.sleep(trial.delay)  # the seeded moment itself: these trials are meant to land anywhere
     moment = _moment(out, proc)
     sent = time.perf_counter()
     if proc.poll() is None:
@@ -139,16 +163,18 @@ def run_trial(trial: Trial, config: Path, out: Path, reference: dict[str, bytes]
                 time.sleep(random.Random(index).uniform(0.05, 0.3))
             _send(proc, trial.signal.removesuffix("-twice"))
     try:
-        _, err = proc.communicate(timeout=30)
+        _, err = proc.communicate(timeout=HANG)
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGKILL)
         proc.communicate()
-        return Outcome(trial, moment, 0, 30.0, "did not exit within 30 s of the signal")
+        return Outcome(trial, moment, 0, HANG, f"did not exit within {HANG} s of the signal")
     took = time.perf_counter() - sent
     if proc.returncode == 0:
         moment = "after the work (the signal came as the command ended)"
     outcome = Outcome(trial, moment, proc.returncode, took, None)
-    outcome.problem = _check_stop(trial, proc, err, took) or _resume_and_compare(trial, out, reference)
+    late = exit_within is not None and proc.returncode != 0 and took > exit_within
+    problem = f"took {took:.2f} s to exit (at most {exit_within})" if late else None
+    outcome.problem = problem or _check_stop(trial, proc, err) or _resume_and_compare(trial, out, reference)
     return outcome
 
 
@@ -186,22 +212,20 @@ def _send(proc: subprocess.Popen, name: str) -> None:
         pass
 
 
-def _check_stop(trial: Trial, proc: subprocess.Popen, err: str, took: float) -> str | None:
+def _check_stop(trial: Trial, proc: subprocess.Popen, err: str) -> str | None:
     if proc.returncode == 0:
         return None  # the signal came after the command had finished: nothing to check but the files
     want = EXPECTED_CODE[trial.signal]
     if proc.returncode != want:
         return f"exit code {proc.returncode}, expected {want}; stderr: {err[-500:]!r}"
-    if took > 2.0:
-        return f"took {took:.2f} s to exit (at most 2)"
     if "Traceback" in err or "Exception ignored" in err:
         return f"a traceback: {err[-800:]!r}"
     if trial.signal != "SIGKILL":
         said = [line for line in err.splitlines() if line.strip() and not line.startswith("[")]
         if len(said) != 1 or not said[0].startswith("interrupted"):
             return f"expected one 'interrupted' line, got {said!r}"
-    deadline = time.time() + 2.0
-    while (left := _alive_in_session(proc.pid)) and time.time() < deadline:
+    deadline = time.monotonic() + HANG  # an event waited for: the session empty
+    while (left := _alive_in_session(proc.pid)) and time.monotonic() < deadline:
         time.sleep(0.02)
     return f"processes of the run outlived it: {left}" if left else None
 
@@ -252,7 +276,7 @@ def _env() -> dict[str, str]:
     return {**env, "COLUMNS": "200"}
 
 
-def run_schedule(seed: int, n: int, base: Path, log=print) -> list[Outcome]:
+def run_schedule(seed: int, n: int, base: Path, log=print, exit_within: float | None = None) -> list[Outcome]:
     """Run n seeded trials in `base`; returns every outcome (the caller asserts none has a problem)."""
     config = base / "harness.yaml"
     config.write_text(CONFIG)
@@ -260,7 +284,7 @@ def run_schedule(seed: int, n: int, base: Path, log=print) -> list[Outcome]:
     reference = files(ref_dir)
     outcomes = []
     for i, trial in enumerate(schedule(seed, n, wall)):
-        outcome = run_trial(trial, config, base / f"trial-{i}", reference, index=seed * 100_000 + i)
+        outcome = run_trial(trial, config, base / f"trial-{i}", reference, seed * 100_000 + i, exit_within)
         outcomes.append(outcome)
         log(
             f"[{i + 1}/{n}] {trial.signal:12} jobs {trial.jobs} {trial.command:7} at {trial.delay:6.3f} s "

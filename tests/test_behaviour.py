@@ -65,6 +65,7 @@ def brute_force(mdp, agent, n, gamma, horizon):
     return value(0, mdp.start, None)
 
 
+@pytest.mark.slow
 def test_the_rounds_exact_value_is_the_brute_force_over_the_256_policies():
     agent = trained(n=N_ROUND, eta=0.2)
     assert len(agent.logw) == 256 and np.ptp(agent.logw) > 0.1  # learnt, not uniform
@@ -75,6 +76,7 @@ def test_the_rounds_exact_value_is_the_brute_force_over_the_256_policies():
     assert evaluate_policy(TINY, agent.policy(), GAMMA, H).value > value + 1
 
 
+@pytest.mark.slow
 def test_the_exact_value_is_what_the_method_s_own_rounds_return_on_average():
     """With eta so small that the weights stay put, the method's own episodes are draws of the round process."""
     agent = trained(episodes=1, n=N_ROUND, eta=1e-12)
@@ -138,6 +140,7 @@ def test_q_learning_behaves_epsilon_greedily_and_deploys_the_greedy_policy():
     np.testing.assert_allclose(agent.behaviour(500), 0.1 / 4 + 0.9 * greedy)
 
 
+@pytest.mark.slow
 def test_evals_csv_holds_both_through_the_cli(tmp_path):
     result = CliRunner().invoke(
         app,

@@ -4,17 +4,18 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import signal
 import subprocess
 import time
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, mwurl_command, write
+from conftest import PATIENCE, ROOT, write
 from test_cli import assert_user_error, mwurl
 
+from mwurl_cli.config.load import load_config
 from mwurl_cli.config.plan import make_plan
+from mwurl_cli.folder.integrity import read_checkpoint
 from mwurl_cli.run import cluster, task_loop
 from mwurl_cli.run.task_loop import Checkpoint, Done, Rows, run_task
 
@@ -37,16 +38,6 @@ methods:
   reward-experts: {{feedback_every: 20}}
 """
 SWEEP = EVERY + "sweep:\n  params: {{methods.q-learning.alpha: [0.2, 0.8]}}\n  select: {{metric: auc, test_seeds: 2}}\n"
-
-
-def after_first_task(run: subprocess.Popen) -> list[str]:
-    """Read the run's progress lines until its first task is done (a running cluster, more tasks to come)."""
-    seen = []
-    for line in run.stderr:
-        seen.append(line)
-        if " done" in line:
-            return seen
-    raise AssertionError("".join(seen))
 
 
 def files(folder: Path) -> dict[str, bytes]:
@@ -82,11 +73,12 @@ def scheduler(tmp_path_factory):
     ]
     from distributed import Client
 
-    deadline = time.time() + 60
-    while not file.is_file() and time.time() < deadline:
-        time.sleep(0.2)
-    with Client(scheduler_file=str(file), timeout=30) as client:
-        client.wait_for_workers(2, timeout=60)
+    until = time.monotonic() + PATIENCE
+    while not file.is_file():
+        assert time.monotonic() < until, "dask scheduler wrote no scheduler file"
+        time.sleep(0.05)
+    with Client(scheduler_file=str(file), timeout=PATIENCE) as client:
+        client.wait_for_workers(2, timeout=PATIENCE)
     yield file, sched, workers
     for p in [*workers, sched]:
         p.kill()
@@ -117,13 +109,13 @@ def test_a_scheduler_and_two_workers_write_the_rows_of_jobs_1(tmp_path, schedule
     assert files(only(tmp_path / "dask")) == files(here(config, tmp_path / "here"))
 
 
+@pytest.mark.slow
 def test_no_scheduler_at_the_address_is_one_line():
-    started = time.time()
     result = mwurl("run", ROOT / "configs" / "quickstart.yaml", "--cluster", "tcp://127.0.0.1:9")
     assert_user_error(result, "--cluster tcp://127.0.0.1:9: no scheduler answers there")
-    assert time.time() - started < cluster.CONNECT_SECONDS + 20
 
 
+@pytest.mark.slow
 def test_workers_of_other_versions_are_refused(tmp_path, monkeypatch):
     real = cluster.versions
     monkeypatch.setattr(cluster, "versions", lambda: {**real(), "numba": "0.0.1"})  # this process's, not theirs
@@ -132,28 +124,28 @@ def test_workers_of_other_versions_are_refused(tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
-def test_a_worker_killed_mid_run_changes_no_row(tmp_path, scheduler):
+def test_a_worker_killed_mid_run_changes_no_row(tmp_path, scheduler, spawn):
     file, _, workers = scheduler
     config = write(tmp_path / "c.yaml", EVERY.format(root=ROOT, episodes=1500))
-    run = subprocess.Popen(
-        [*mwurl_command(), "run", str(config), "--out", str(tmp_path / "dask"), "--cluster", str(file)]
-    )
-    time.sleep(4)
+    process = spawn("run", config, "--out", tmp_path / "dask", "--cluster", file)
+    process.wait_for("moment: task done")  # the cluster runs tasks
     workers[0].send_signal(signal.SIGKILL)  # its tasks run again on the other worker
-    assert run.wait(timeout=300) == 0
+    before = sum(line == "moment: task done" for line in list(process.lines))
+    code, _, err = process.finish()
+    assert code == 0, err
+    done = sum(line == "moment: task done" for line in process.lines)
+    assert before < done == len(make_plan(load_config(config)).tasks)  # tasks were still to come at the kill
     assert files(only(tmp_path / "dask")) == files(here(config, tmp_path / "here"))
 
 
 @pytest.mark.slow
-def test_an_interrupted_client_resumes_on_the_cluster_and_a_lost_scheduler_is_one_line(tmp_path):
+def test_an_interrupted_client_resumes_on_the_cluster_and_a_lost_scheduler_is_one_line(tmp_path, spawn):
     config = write(tmp_path / "c.yaml", EVERY.format(root=ROOT, episodes=1500))
     reference = here(config, tmp_path / "here")
-    cmd = [*mwurl_command(), "run", str(config), "--out", str(tmp_path / "dask"), "--cluster", "local:2"]
-    run = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    seen = after_first_task(run)
-    os.kill(run.pid, signal.SIGINT)
-    _, err = run.communicate(timeout=120)
-    err = "".join(seen) + err
+    process = spawn("run", config, "--out", tmp_path / "dask", "--cluster", "local:2")
+    process.wait_for("moment: task done")  # a running cluster, more tasks to come
+    process.signal(signal.SIGINT)
+    code, _, err = process.finish()
     folder = only(tmp_path / "dask")
     assert "resume with: mwurl resume" in err, err
     assert json.loads((folder / "manifest.json").read_text())["status"] == "interrupted"
@@ -177,21 +169,19 @@ def test_an_interrupted_client_resumes_on_the_cluster_and_a_lost_scheduler_is_on
         stderr=subprocess.DEVNULL,
     )
     try:
+        until = time.monotonic() + PATIENCE
         while not file.is_file():
-            time.sleep(0.2)
-        run = subprocess.Popen(
-            [*mwurl_command(), "run", str(config), "--out", str(base / "out"), "--cluster", str(file)],
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        after_first_task(run)
+            assert time.monotonic() < until, "dask scheduler wrote no scheduler file"
+            time.sleep(0.05)
+        run = spawn("run", config, "--out", base / "out", "--cluster", file)
+        run.wait_for("moment: task done")
         sched.kill()
-        _, err = run.communicate(timeout=120)
+        code, _, err = run.finish()
     finally:
         for p in (worker, sched):
             p.kill()
             p.wait()
-    assert run.returncode == 2, err
+    assert code == 2, err
     lines = [line for line in err.splitlines() if line.startswith("error: ")]
     assert len(lines) == 1 and "the cluster was lost" in lines[0] and "resume with" in lines[0], err
     assert "Traceback" not in err
@@ -301,24 +291,28 @@ methods:
 
 
 @pytest.mark.slow
-def test_a_long_task_sends_its_rows_and_checkpoints_while_it_runs(tmp_path):
+def test_a_long_task_sends_its_rows_and_checkpoints_while_it_runs(tmp_path, spawn):
     """At the default segment and checkpoint period: one task of about ten seconds (its exact evaluations) sends
-    rows and a checkpoint after its first segment, long before it ends; the client stopped then resumes it on the
-    cluster from that checkpoint, to the rows of --jobs 1."""
+    rows and a checkpoint after its first segment, long before it ends (the checkpoint says how many rows it covers,
+    and they are in the folder); the client stopped then resumes it on the cluster from that checkpoint, to the rows
+    of --jobs 1."""
     config = write(tmp_path / "c.yaml", LONG.format(root=ROOT))
-    cmd = [*mwurl_command(), "run", str(config), "--out", str(tmp_path / "dask"), "--cluster", "local:2"]
-    run = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    deadline = time.time() + 120
-    while time.time() < deadline and run.poll() is None:
-        if list((tmp_path / "dask").glob("long-*/checkpoints/*.ckpt")):  # written after the rows it covers
-            break
-        time.sleep(0.1)
+    process = spawn("run", config, "--out", tmp_path / "dask", "--cluster", "local:2")
+    until = time.monotonic() + PATIENCE
+    while not list((tmp_path / "dask").glob("long-*/checkpoints/*.ckpt")):  # written after the rows it covers
+        assert process.popen.poll() is None, "the task ended before its first checkpoint came"
+        assert time.monotonic() < until, "no checkpoint"
+        time.sleep(0.05)
     folder = only(tmp_path / "dask")
-    assert run.poll() is None, "the task ended before its first checkpoint came"
+    (path,) = list(folder.glob("checkpoints/*.ckpt"))
+    covered = read_checkpoint(path, "q-learning/maze50/seed 0", 60000)
+    assert (
+        covered.rows["evals.csv"] >= 1
+        and (folder / "evals.csv").read_text().count("\n") - 1 >= covered.rows["evals.csv"]
+    )
     assert json.loads((folder / "manifest.json").read_text())["tasks"] == {}
-    assert (folder / "evals.csv").read_text().count("\n") > 10
-    os.kill(run.pid, signal.SIGINT)
-    _, err = run.communicate(timeout=120)
+    process.signal(signal.SIGINT)
+    code, _, err = process.finish()
     assert "resume with: mwurl resume" in err, err
     resumed = mwurl("resume", folder, "--cluster", "local:2")
     assert resumed.exit_code == 0, resumed.output

@@ -245,6 +245,7 @@ def test_compare_after_run_rewrites_nothing_not_even_the_summary(tmp_path):
     assert {p.name: p.read_bytes() for p in run_dir.glob("*.csv")} == before
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(st.data())
 def test_task_rows_finds_each_tasks_rows_however_the_tasks_interleave(data):

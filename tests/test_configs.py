@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from conftest import ROOT
 
 from mwurl_cli.config.load import load_config
@@ -10,6 +11,7 @@ from mwurl_cli.folder.results import read_csv
 from mwurl_cli.run.runner import RunOptions, run_experiment
 
 
+@pytest.mark.slow
 def test_windy_q_learning_finds_the_optimum_in_every_seed_and_returns_about_17(tmp_path):
     run_dir = run_experiment(load_config(ROOT / "configs" / "windy.yaml"), tmp_path, RunOptions(jobs=2)).run_dir
     evals = read_csv(run_dir / "evals.csv")
@@ -20,6 +22,7 @@ def test_windy_q_learning_finds_the_optimum_in_every_seed_and_returns_about_17(t
     assert -18.5 < episodes["return"][late].mean() < -16.5  # the epsilon-greedy policy of Q* takes 17.05 steps
 
 
+@pytest.mark.slow
 def test_frozenlake_q_learning_reaches_the_goal_in_every_seed(tmp_path):
     run_dir = run_experiment(load_config(ROOT / "configs" / "q-learning.yaml"), tmp_path, RunOptions(jobs=2)).run_dir
     evals = read_csv(run_dir / "evals.csv")

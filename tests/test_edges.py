@@ -32,8 +32,19 @@ methods:
 
 
 def mwurl(*args, cwd: Path | None = None) -> tuple[int, str, str]:
+    """The installed command in a process of its own, as a user runs it."""
     done = subprocess.run([*mwurl_command(), *map(str, args)], capture_output=True, text=True, cwd=cwd)
     return done.returncode, done.stdout, done.stderr
+
+
+def cli(*args) -> tuple[int, str, str]:
+    """The same command line in this process (typer's runner): what it prints, without a process's start-up."""
+    from typer.testing import CliRunner
+
+    from mwurl_cli.cli import app
+
+    result = CliRunner().invoke(app, [str(a) for a in args])
+    return result.exit_code, result.stdout, result.stderr
 
 
 def one_error(code: int, err: str, *words: str) -> str:
@@ -50,19 +61,27 @@ def probe(tmp_path) -> Path:
     return write(tmp_path / "probe.yaml", PROBE)
 
 
-@pytest.mark.parametrize(
-    "address, words",
-    [
-        ("no-such-dir/scheduler.json", ["no such scheduler file", "dask scheduler --scheduler-file"]),
-        ("tcp://127.0.0.1:1", ["no scheduler answers there"]),
-        ("local:0", ["local:N needs a number of workers N >= 1"]),
-        ("dead.json", ["no scheduler answers there"]),
-    ],
-)
-def test_a_cluster_that_is_not_there_is_one_line_and_no_folder(probe, tmp_path, address, words):
+CLUSTERS = [
+    ("no-such-dir/scheduler.json", ["no such scheduler file", "dask scheduler --scheduler-file"]),
+    ("local:0", ["local:N needs a number of workers N >= 1"]),
+    pytest.param("tcp://127.0.0.1:1", ["no scheduler answers there"], marks=pytest.mark.slow),  # Dask's 5 s
+    pytest.param("dead.json", ["no scheduler answers there"], marks=pytest.mark.slow),
+]
+
+
+@pytest.mark.parametrize("address, words", CLUSTERS)
+def test_a_cluster_that_is_not_there_is_one_line_and_no_folder(probe, tmp_path, address, words, monkeypatch):
     write(tmp_path / "dead.json", json.dumps({"address": "tcp://127.0.0.1:1", "type": "Scheduler"}))
-    code, _, err = mwurl("run", probe, "--cluster", address, "--out", tmp_path / "out", cwd=tmp_path)
+    monkeypatch.chdir(tmp_path)
+    code, _, err = cli("run", probe, "--cluster", address, "--out", tmp_path / "out")
     one_error(code, err, f"--cluster {address}", *words)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_a_missing_scheduler_file_through_the_installed_command(probe, tmp_path):
+    code, _, err = mwurl("run", probe, "--cluster", "no-such-dir/scheduler.json", "--out", tmp_path / "out")
+    one_error(code, err, "no such scheduler file")
     assert not (tmp_path / "out").exists()
 
 
@@ -115,7 +134,7 @@ def test_no_room_for_the_first_files_is_refused_before_anything_is_made(probe, t
     "key", ["methods.q-learning.epsilon", "rewards.step", "gamma", "dynamics.slip", "episodes", "seed"]
 )
 def test_numbers_too_large_for_a_float_are_one_line_naming_the_key(tmp_path, key, value):
-    code, _, err = mwurl("check", ROOT / "configs" / "quickstart.yaml", "--set", f"{key}={value}")
+    code, _, err = cli("check", ROOT / "configs" / "quickstart.yaml", "--set", f"{key}={value}")
     one_error(code, err, key, "too large for a number")
 
 
@@ -125,6 +144,7 @@ def test_a_number_too_large_in_a_config_file_names_its_line(tmp_path):
     one_error(code, err, "big.yaml:", "episodes must be an integer", "too large for a number")
 
 
+@pytest.mark.slow
 def test_a_plan_too_large_to_hold_is_refused_with_its_count_and_the_bound(tmp_path):
     code, _, err = mwurl("check", ROOT / "configs" / "all-methods.yaml", "--set", "seeds=100000")
     one_error(code, err, "2 maze(s) x 7 method(s) x 100000 seed(s) = 1400000 tasks", "at most 100000")
@@ -137,6 +157,7 @@ def test_a_plan_too_large_to_hold_is_refused_with_its_count_and_the_bound(tmp_pa
     one_error(code, err, "more than 100000 tasks in its first", "a run holds at most that")
 
 
+@pytest.mark.slow
 def test_a_refused_comparison_makes_no_folder(tmp_path):
     bad = tmp_path / "bad"
     bad.mkdir()
@@ -160,6 +181,7 @@ def stopped(probe, tmp_path) -> Path:
     return e.value.run_dir
 
 
+@pytest.mark.slow
 def test_a_lock_file_that_is_a_folder_is_refused_alike_by_check_and_resume(stopped):
     (stopped / ".owner.lock").mkdir()
     for command in ("check", "resume"):
@@ -170,6 +192,7 @@ def test_a_lock_file_that_is_a_folder_is_refused_alike_by_check_and_resume(stopp
     assert code == 1 and "resume with" in out
 
 
+@pytest.mark.slow
 def test_a_folder_in_use_is_refused_alike_by_check_and_resume(stopped):
     from mwurl_cli.folder.integrity import FolderLock
 
@@ -206,7 +229,7 @@ def test_a_folder_moved_while_its_run_writes_is_followed_where_it_went(tmp_path,
 )
 def test_gymnasium_keywords_are_checked_against_the_environment(tmp_path, entry, words):
     config = write(tmp_path / "g.yaml", f"mazes: ['{entry}']\nmethods:\n  q-learning: {{}}\n")
-    code, _, err = mwurl("check", config)
+    code, _, err = cli("check", config)
     one_error(code, err, *words)
 
 

@@ -104,6 +104,7 @@ def _same(a: dict, b: dict) -> None:
             assert a[k].tobytes() == b[k].tobytes(), k  # bit for bit, -0.0 and NaN included
 
 
+@pytest.mark.slow
 def test_large_files_are_read_by_polars_with_the_csv_modules_values(tmp_path, monkeypatch):
     import mwurl_cli.folder.results as results
 
@@ -164,6 +165,7 @@ def test_tensorboard_has_a_run_per_task_with_the_evaluation_points_as_scalars(ru
         np.testing.assert_allclose([e.value for e in got["return"]], [v for _, v in expected], rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_tensorboard_export_again_replaces_its_events_and_a_sweep_leads_with_the_point(tmp_path):
     from conftest import ROOT
 

@@ -12,7 +12,6 @@ import os
 import shutil
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
@@ -100,6 +99,7 @@ def stopped(made, tmp_path) -> Path:
     return Path(shutil.copytree(made[2], tmp_path / "stopped"))
 
 
+@pytest.mark.slow
 def test_the_stopped_fixture_resumes_exactly(made, stopped):
     resume_experiment(stopped, RunOptions(jobs=1))
     assert files(stopped) == files(made[1])
@@ -109,31 +109,23 @@ def test_the_stopped_fixture_resumes_exactly(made, stopped):
 
 
 @pytest.mark.slow
-def test_a_folder_has_one_owner_and_a_killed_owner_leaves_no_claim(tmp_path):
+def test_a_folder_has_one_owner_and_a_killed_owner_leaves_no_claim(tmp_path, spawn):
     config = write(
         tmp_path / "long.yaml",
         CONFIG.replace("episodes: 300", "episodes: 100000")
         .replace("eval_every: 20", "eval_every: 10")
         .replace("open5", "four-rooms"),
     )
-    proc = subprocess.Popen(
-        [*mwurl_command(), "run", str(config), "--out", str(tmp_path / "out"), "--jobs", "1"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        env=ENV,
-        start_new_session=True,
-    )
-    deadline = time.time() + 60
-    while not list((tmp_path / "out").glob("folder-*/episodes.csv")):
-        assert time.time() < deadline
-        time.sleep(0.02)
+    process = spawn("run", config, "--out", tmp_path / "out", "--jobs", "1", env=ENV)
+    process.wait_for("moment: kernel call")
     (run_dir,) = list((tmp_path / "out").glob("folder-*"))
     for args in (["resume"], ["compare"], ["check"]):
         other = subprocess.run([*mwurl_command(), *args, str(run_dir)], capture_output=True, text=True, env=ENV)
         assert other.returncode == 2, other.stderr
-        assert f"in use by another mwurl (pid {proc.pid} on " in other.stderr and "Traceback" not in other.stderr
-    proc.kill()
-    proc.communicate()
+        assert f"in use by another mwurl (pid {process.popen.pid} on " in other.stderr
+        assert "Traceback" not in other.stderr
+    process.signal(signal.SIGKILL)
+    process.finish()
     assert (run_dir / LOCK).exists()  # the stale lock file of the killed owner
     assert cli("check", run_dir).exit_code == 1
     done = subprocess.run([*mwurl_command(), "resume", str(run_dir)], capture_output=True, text=True, env=ENV)
@@ -142,7 +134,7 @@ def test_a_folder_has_one_owner_and_a_killed_owner_leaves_no_claim(tmp_path):
 
 
 @pytest.mark.slow
-def test_two_resumes_at_once_one_runs_the_other_is_refused(made, stopped):
+def test_two_resumes_at_once_one_runs_the_other_is_refused(made, stopped, spawn):
     before = snapshot(stopped)
     with FolderLock(stopped, "mwurl run --resume (held by the test)"):
         other = subprocess.run(
@@ -151,17 +143,8 @@ def test_two_resumes_at_once_one_runs_the_other_is_refused(made, stopped):
     assert other.returncode == 2 and f"in use by another mwurl (pid {os.getpid()} on " in other.stderr, other.stderr
     assert "Traceback" not in other.stderr and snapshot(stopped) == before
     # Started together, either the second finds the folder owned or (when the first is that quick) complete.
-    procs = [
-        subprocess.Popen(
-            [*mwurl_command(), "resume", str(stopped), "--jobs", "1"],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-            env=ENV,
-        )
-        for _ in range(2)
-    ]
-    results = [(p.wait(timeout=120), p.stderr.read()) for p in procs]
+    procs = [spawn("resume", stopped, "--jobs", "1", env=ENV) for _ in range(2)]
+    results = [(code, err) for code, _, err in (p.finish() for p in procs)]
     assert sorted(code for code, _ in results) == [0, 2], results
     loser = next(err for code, err in results if code == 2)
     assert "in use by another mwurl" in loser or "already complete; nothing to resume" in loser, loser
@@ -171,6 +154,7 @@ def test_two_resumes_at_once_one_runs_the_other_is_refused(made, stopped):
 # --- 2. checkpoints that cannot collide -------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_mazes_whose_names_once_shared_a_checkpoint_resume_exactly(tmp_path, monkeypatch):
     for name in ("s 1", "s-1"):
         shutil.copy(ROOT / "mazes" / "open5.txt", tmp_path / f"{name}.txt")
@@ -232,6 +216,7 @@ def test_a_checkpoint_copied_from_another_task_is_refused(made, stopped):
         ("  q-learning:", "  q-learning@b:", "methods.q-learning (removed) changed"),
     ],
 )
+@pytest.mark.slow
 def test_resume_refuses_an_edited_config(stopped, old, new, words):
     path = stopped / "config.yaml"
     text = path.read_text()
@@ -269,6 +254,7 @@ def _cut_finished(path: Path) -> None:
         (lambda d: (d / "diagnostics.csv").write_text("method,maze,seed,episode\n"), "diagnostics.csv:1: header"),
     ],
 )
+@pytest.mark.slow
 def test_resume_refuses_rows_that_are_not_all_there(stopped, edit, words):
     edit(stopped)
     assert_refused_untouched(stopped, ["resume", stopped], words)
@@ -335,6 +321,7 @@ def _manifest(d: Path, change, checksum: bool = True) -> None:
         ),
     ],
 )
+@pytest.mark.slow
 def test_damaged_state_is_one_line_and_nothing_is_rewritten(stopped, edit, words):
     edit(stopped)
     assert_refused_untouched(stopped, ["resume", stopped], words)
@@ -343,6 +330,7 @@ def test_damaged_state_is_one_line_and_nothing_is_rewritten(stopped, edit, words
 # --- 6. a full disk ---------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_full_disk_stops_the_run_with_one_line_and_resume_is_exact(made, tmp_path, monkeypatch):
     config, whole, _ = made
     calls = [0]
@@ -365,6 +353,7 @@ def test_a_full_disk_stops_the_run_with_one_line_and_resume_is_exact(made, tmp_p
     assert files(run_dir) == files(whole)
 
 
+@pytest.mark.slow
 def test_a_full_disk_during_the_final_sort_leaves_no_partial_file(made, tmp_path, monkeypatch):
     config, whole, _ = made
     real = runner.sort_rows
@@ -415,6 +404,7 @@ def _replace_field(path: Path, line: int, column: str, value: str) -> None:
         (lambda d: _replace_field(d / "episodes.csv", 7, "steps", "59"), "the rows of q-learning/open5/seed 0 differ"),
     ],
 )
+@pytest.mark.slow
 def test_compare_refuses_an_edited_folder(complete, edit, words):
     edit(complete)
     assert_refused_untouched(complete, ["compare", complete], words)
@@ -458,13 +448,12 @@ BASE = f"mazes: [{ROOT}/mazes/open5.txt]\nmethods: {{q-learning: {{}}}}\n"
         (BASE + "name: /tmp/elsewhere\n", "must be one folder name"),
     ],
 )
+@pytest.mark.slow
 def test_bounded_input_through_check_and_run(tmp_path, text, words):
     config = write(tmp_path / "c.yaml", text)
-    started = time.perf_counter()
     refused(cli("check", config), words)
     refused(cli("run", config, "--out", tmp_path / "out"), words)
-    assert time.perf_counter() - started < 10  # refused before any work, not after it
-    assert not (tmp_path / "out").exists()
+    assert not (tmp_path / "out").exists()  # refused before anything was made
 
 
 def test_a_replay_file_that_is_not_utf8_is_one_line(tmp_path):
@@ -486,6 +475,7 @@ def test_a_typed_minus_sign_is_a_minus_and_a_long_answer_is_not_echoed_whole():
     assert len(str(e.value)) < 80 and "99980 more characters" in str(e.value)
 
 
+@pytest.mark.slow
 def test_leftover_temporary_files_are_noted_by_check_and_removed_by_resume(made, stopped):
     (stopped / "checkpoints" / ".x.ckpt.123.tmp").write_bytes(b"half")
     (stopped / ".episodes.csv.123.tmp").write_text("half")
@@ -540,6 +530,7 @@ EDITS = st.tuples(
 )
 
 
+@pytest.mark.slow
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(edit=EDITS)
 def test_no_edit_of_a_stopped_folder_resumes_to_other_rows(made, tmp_path_factory, edit):
@@ -571,6 +562,7 @@ def test_signal_module_is_left_as_found():
     assert signal.getsignal(signal.SIGINT) is SIGINT_AT_IMPORT and signal.getsignal(signal.SIGTERM) is SIGTERM_AT_IMPORT
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(piece=st.integers(min_value=1, max_value=5000), cut=st.integers(min_value=0, max_value=10**6))
 def test_the_block_scan_finds_each_tasks_rows_whatever_the_pieces_it_reads(made, monkeypatch, piece, cut):

@@ -55,6 +55,7 @@ def independent_optimum(env_id: str, horizon: int, **kwargs) -> float:
         ("gym:Taxi-v4?is_rainy=true", "Taxi-v4", {"is_rainy": True}, None),
     ],
 )
+@pytest.mark.slow
 def test_imported_optimum_equals_a_separate_computation_on_gymnasiums_p(text, env_id, kwargs, expected):
     mdp = gym_model(text)
     ours = mdp.from_start(optimal_values(mdp, 1.0, 200)[0])
@@ -187,7 +188,7 @@ gymnasium.register("mwurltest/NoModel-v0", entry_point=NoModel)
     [
         ("gym:Taxi-v3", ("has no Taxi-v3", "use gym:Taxi-v4")),
         ("gym:NoSuchThing-v0", ("no environment 'NoSuchThing-v0'",)),
-        ("gym:FrozenLake-v1?bogus=1", ("gymnasium.make failed", "bogus")),
+        ("gym:FrozenLake-v1?bogus=1", ("takes no keyword 'bogus'", "is_slippery")),
         ("gym:FrozenLake-v1?map_name", ("'map_name' is not key=value",)),
         ("gym:Blackjack-v1", ("not Discrete(n)",)),
         ("gym:mwurltest/NoModel-v0", ("no transition table P", "needs a known model")),
@@ -252,6 +253,7 @@ def test_exported_environment_steps_as_its_model():
     assert "@" in text.render()
 
 
+@pytest.mark.slow
 def test_the_gymnasium_tutorial_q_learning_loop_reaches_mwurls_optimum():
     """The loop of Gymnasium's Q-learning tutorial (epsilon-greedy with linear decay, the TD update with the
     terminated flag), on the exported cliff walk; its greedy policy, evaluated exactly, is optimal."""

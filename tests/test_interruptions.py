@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, THREE_METHODS, mwurl_command, write
+from conftest import PATIENCE, ROOT, THREE_METHODS, mwurl_command, write
 from interruptions import _alive_in_session, files, run_schedule
 from typer.testing import CliRunner
 
@@ -39,24 +39,6 @@ methods:
 SHORT = THREE_METHODS.format(name="short")
 
 
-def start(*args: str, out: Path) -> subprocess.Popen:
-    return subprocess.Popen(
-        [*mwurl_command(), *args, "--out", str(out)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-        env=ENV,
-    )
-
-
-def wait_for(predicate, seconds: float = 60.0) -> None:
-    deadline = time.time() + seconds
-    while not predicate():
-        assert time.time() < deadline, "timed out"
-        time.sleep(0.01)
-
-
 def one_line(err: str) -> str:
     said = [line for line in err.splitlines() if line.strip() and not line.startswith("[")]
     assert len(said) == 1 and "Traceback" not in err, err
@@ -68,52 +50,63 @@ def folder_of(out: Path) -> Path:
     return run_dir
 
 
+def ended(session: int) -> None:
+    """Wait until no process of the command's session is left (a hang fails it)."""
+    until = time.monotonic() + PATIENCE
+    while _alive_in_session(session):
+        assert time.monotonic() < until, f"processes left: {_alive_in_session(session)}"
+        time.sleep(0.05)
+
+
+#: One method whose chunks grow (no evaluation between the start and the end): after a few calls a kernel call
+#: lasts about a second (MWURL_CHUNK_SECONDS=2), so a signal sent as one begins lands inside it.
+LONG_CALLS = f"""\
+name: calls
+mazes: [{ROOT}/mazes/four-rooms.txt]
+dynamics: {{slip: 0.1}}
+episodes: 2000000
+eval_every: 2000000
+max_steps: 300
+seeds: 1
+methods:
+  grid-experts: {{}}
+"""
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("moment", [0.6, 1.7, 3.1])
-def test_ctrl_c_during_compiled_calls_with_one_job_stops_cleanly(tmp_path, moment):
-    """Defect 1: the signal arrives while a kernel runs (`moment` seconds after the run's folder appears, however
-    long a loaded machine takes to start the command); the run stops after that call, with one line."""
-    config = write(tmp_path / "compiled.yaml", COMPILED)
-    proc = start("run", str(config), "--jobs", "1", out=tmp_path / "out")
-    wait_for(
-        lambda: (tmp_path / "out").is_dir() and any(not p.name.startswith(".") for p in (tmp_path / "out").iterdir())
-    )
-    time.sleep(moment)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=30)
-    assert proc.returncode == 130, err
+@pytest.mark.parametrize("calls", [8, 11, 14])
+def test_ctrl_c_during_a_compiled_call_with_one_job_stops_cleanly(tmp_path, spawn, calls):
+    """Defect 1: the signal arrives while a kernel runs (the `calls`-th call had begun and not returned when it was
+    sent: the moments say so); the run stops after that call, with one line."""
+    config = write(tmp_path / "calls.yaml", LONG_CALLS)
+    process = spawn("run", config, "--jobs", "1", "--out", tmp_path / "out", env={**ENV, "MWURL_CHUNK_SECONDS": "2"})
+    process.wait_for("moment: kernel call", count=calls)
+    returned = sum(line == "moment: kernel returned" for line in list(process.lines))
+    process.signal(signal.SIGINT)
+    code, _, err = process.finish()
+    assert returned == calls - 1, "the call returned before the signal was sent"
+    assert code == 130, err
     assert one_line(err).startswith("interrupted: finished rows are kept in")
     assert "SystemError" not in err
+    assert process.lines.count("moment: kernel call") == calls  # it stopped after that call
     assert json.loads((folder_of(tmp_path / "out") / "manifest.json").read_text())["status"] == "interrupted"
 
 
 @pytest.mark.slow
-def test_ctrl_c_while_kernels_compile_from_an_empty_cache_is_not_swallowed(tmp_path):
-    """Defect 6, compilation: the signal is acted on once the kernel being compiled is done (up to about 3 s here);
-    it is neither lost nor a traceback, and the run resumes."""
+def test_ctrl_c_while_kernels_compile_from_an_empty_cache_is_not_swallowed(tmp_path, spawn):
+    """Defect 6, compilation: the signal, sent while the warm-up compiles the kernels (an empty cache), is acted on
+    once the kernel being compiled is done; it is neither lost nor a traceback, and the run resumes."""
     config = write(tmp_path / "short.yaml", SHORT)
     env = {**ENV, "NUMBA_CACHE_DIR": str(tmp_path / "empty-cache")}
-    proc = subprocess.Popen(
-        [*mwurl_command(), "run", str(config), "--out", str(tmp_path / "out"), "--jobs", "1"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
-    time.sleep(1.5)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
-    assert "Exception ignored" not in err
-    line = one_line(err)
-    if "resume with" in line:
-        done = subprocess.run(
-            [*mwurl_command(), "resume", str(folder_of(tmp_path / "out"))],
-            capture_output=True,
-            text=True,
-            env=ENV,
-        )
-        assert done.returncode == 0, done.stderr
+    process = spawn("run", config, "--out", tmp_path / "out", "--jobs", "1", env=env)
+    process.wait_for("moment: kernels")
+    process.signal(signal.SIGINT)
+    code, _, err = process.finish()
+    assert code == 130 and "Exception ignored" not in err, err
+    assert "moment: task" not in process.lines  # stopped in the warm-up, before the first task
+    assert "resume with" in one_line(err)
+    done = subprocess.run([*mwurl_command(), "resume", str(folder_of(tmp_path / "out"))], capture_output=True, env=ENV)
+    assert done.returncode == 0, done.stderr
 
 
 def test_resume_before_the_first_checkpoint_writes_no_row_twice(tmp_path):
@@ -133,23 +126,23 @@ def test_resume_before_the_first_checkpoint_writes_no_row_twice(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_second_ctrl_c_stops_at_once_and_the_run_stays_resumable(tmp_path):
-    """Defect 4: two SIGINTs a fraction of a second apart, with --jobs 2."""
+def test_a_second_ctrl_c_stops_at_once_and_the_run_stays_resumable(tmp_path, spawn):
+    """Defect 4: two SIGINTs, with --jobs 2: the second stops the command at once (the moments say which way it
+    stopped), the folder is marked, no worker is left, and the resume is exact."""
     config = write(tmp_path / "short.yaml", SHORT.replace("episodes: 300", "episodes: 3000"))
     whole = run_experiment(load_config(config), tmp_path / "whole", RunOptions(jobs=2)).run_dir
-    proc = start("run", str(config), "--jobs", "2", out=tmp_path / "out")
-    wait_for(lambda: any((p / "episodes.csv").exists() for p in (tmp_path / "out").glob("short-*")))
-    proc.send_signal(signal.SIGINT)
-    time.sleep(0.05)
-    sent = time.time()
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=30)
-    assert time.time() - sent < 2.0
-    assert proc.returncode == 130, err
-    assert "Traceback" not in err and "resume with: mwurl resume" in err
+    process = spawn("run", config, "--jobs", "2", "--out", tmp_path / "out", env=ENV)
+    process.wait_for("moment: folder made")
+    process.wait_for("moment: kernel call")
+    process.signal(signal.SIGINT)
+    process.wait_for("moment: signal 2")
+    process.signal(signal.SIGINT)
+    code, _, err = process.finish()
+    assert code == 130 and "Traceback" not in err and "resume with: mwurl resume" in err, err
+    assert "moment: stopping now" in process.lines
     run_dir = folder_of(tmp_path / "out")
     assert json.loads((run_dir / "manifest.json").read_text())["status"] == "interrupted"
-    wait_for(lambda: not _alive_in_session(proc.pid), 2.0)
+    ended(process.popen.pid)
     done = subprocess.run([*mwurl_command(), "resume", str(run_dir)], capture_output=True, text=True, env=ENV)
     assert done.returncode == 0, done.stderr
     assert files(run_dir) == files(whole)
@@ -175,79 +168,66 @@ sweep:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("signals, after", [(1, 0.2), (1, 0.6), (2, 0.3)])
-def test_ctrl_c_among_short_tasks_handed_out_ahead_resumes_exactly(tmp_path, signals, after):
-    """A worker holds a task it has not begun (handed ahead, see pool.SHORT_SECONDS) when Ctrl-C comes, once or
-    twice: the run stops with one line, the task's rows are not half there, and the resume gives the same files."""
+@pytest.mark.parametrize("signals, after", [(1, 5), (1, 40), (2, 20)])
+def test_ctrl_c_among_short_tasks_handed_out_ahead_resumes_exactly(tmp_path, spawn, signals, after):
+    """A worker holds a task it has not begun (handed ahead, see pool.SHORT_SECONDS) when Ctrl-C comes (after
+    `after` tasks are done), once or twice: the run stops with one line, and the resume gives the same files."""
     config = write(tmp_path / "many.yaml", MANY_SHORT)
     whole = run_experiment(load_study(config), tmp_path / "whole", RunOptions(jobs=2)).run_dir
-    proc = start("run", str(config), "--jobs", "2", out=tmp_path / "out")
-    wait_for(lambda: any((p / "episodes.csv").exists() for p in (tmp_path / "out").glob("many-*")))
-    time.sleep(after)
-    for _ in range(signals):
-        proc.send_signal(signal.SIGINT)
-        time.sleep(0.05)
-    _, err = proc.communicate(timeout=30)
+    process = spawn("run", config, "--jobs", "2", "--out", tmp_path / "out", env=ENV)
+    process.wait_for("moment: task done", count=after)
+    for k in range(signals):
+        process.signal(signal.SIGINT)
+        if k + 1 < signals:
+            process.wait_for("moment: signal 2")
+    code, _, err = process.finish()
     run_dir = folder_of(tmp_path / "out")
-    assert proc.returncode == 130, err
-    assert "Traceback" not in err and "resume with: mwurl resume" in err, err
-    wait_for(lambda: not _alive_in_session(proc.pid), 2.0)
+    assert code == 130 and "Traceback" not in err and "resume with: mwurl resume" in err, err
+    ended(process.popen.pid)
     done = subprocess.run([*mwurl_command(), "resume", str(run_dir)], capture_output=True, text=True, env=ENV)
     assert done.returncode == 0, done.stderr
     assert files(run_dir) == files(whole)
     assert (run_dir / "points.csv").read_bytes() == (whole / "points.csv").read_bytes()
 
 
-def test_workers_end_with_a_killed_run(tmp_path):
-    """Defect 5: SIGKILL of the main process, --jobs 2: no worker goes on computing."""
+@pytest.mark.slow
+def test_workers_end_with_a_killed_run(tmp_path, spawn):
+    """Defect 5: SIGKILL of the main process, --jobs 2, while its workers compute: no worker goes on."""
     config = write(tmp_path / "compiled.yaml", COMPILED)
-    proc = start("run", str(config), "--jobs", "2", out=tmp_path / "out")
-    wait_for(lambda: len([p for p in _alive_in_session(proc.pid) if int(p) != proc.pid]) >= 2)
-    time.sleep(0.5)
-    proc.kill()
-    proc.communicate(timeout=30)
-    wait_for(lambda: not _alive_in_session(proc.pid), 2.0)
-    assert proc.returncode == -signal.SIGKILL and not _alive_in_session(proc.pid)
+    process = spawn("run", config, "--jobs", "2", "--out", tmp_path / "out", env=ENV)
+    process.wait_for("moment: kernel call")  # a worker is inside a kernel
+    assert len(_alive_in_session(process.popen.pid)) >= 3  # the command and its two workers
+    process.signal(signal.SIGKILL)
+    code, _, _ = process.finish()
+    assert code == -signal.SIGKILL
+    ended(process.popen.pid)
 
 
-def test_stopped_before_the_folder_exists_writes_nothing(tmp_path):
-    """Defect 6, the start: a Ctrl-C while the command starts up leaves no folder and prints one line."""
+def test_stopped_before_the_folder_exists_writes_nothing(tmp_path, spawn):
+    """Defect 6, the start: a Ctrl-C while the command starts up (held there until the signal comes) leaves no
+    folder and prints one line."""
     config = write(tmp_path / "short.yaml", SHORT)
-    proc = start("run", str(config), out=tmp_path / "out")
-    time.sleep(0.15)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=30)
-    assert proc.returncode == 130, err
-    line = one_line(err)
-    out = tmp_path / "out"
-    if line.startswith("interrupted before the run started"):
-        assert not out.exists() or not [p for p in out.iterdir()]
-    else:  # the folder was already made: then it is resumable
-        assert "resume with" in line
+    process = spawn("run", config, "--out", tmp_path / "out", env={**ENV, "MWURL_TEST_HOLD": "started"})
+    process.wait_for("moment: started")
+    process.signal(signal.SIGINT)
+    code, _, err = process.finish()
+    assert code == 130, err
+    assert one_line(err) == "interrupted before the run started; nothing was written"
+    assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.slow
-def test_stopped_while_figures_are_drawn_keeps_a_complete_run(tmp_path):
-    """Defect 6, the end: SIGTERM after the last task (compare's figures): exit 143, one line, rows complete."""
+def test_stopped_while_figures_are_drawn_keeps_a_complete_run(tmp_path, spawn):
+    """Defect 6, the end: SIGTERM while compare draws the figures (held there until it comes): exit 143, one line,
+    the rows complete."""
     config = write(tmp_path / "short.yaml", SHORT)
-    for attempt in range(3):  # the figures take about 1.5 s; the signal is sent within 10 ms of the run's end
-        out = tmp_path / f"out-{attempt}"
-        proc = start("compare", str(config), out=out)
-
-        def complete(out: Path = out) -> bool:
-            try:
-                return json.loads((folder_of(out) / "manifest.json").read_text())["status"] == "complete"
-            except (ValueError, OSError):
-                return False
-
-        wait_for(complete)
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=30)
-        if proc.returncode != 0:
-            break
-    assert proc.returncode == 143, err
+    process = spawn("compare", config, "--out", tmp_path / "out", env={**ENV, "MWURL_TEST_HOLD": "drawing"})
+    process.wait_for("moment: drawing")
+    process.signal(signal.SIGTERM)
+    code, _, err = process.finish()
+    assert code == 143, err
     assert one_line(err).startswith("interrupted after the run: its rows are complete in")
-    result = CliRunner().invoke(app, ["check", str(folder_of(out))])
+    result = CliRunner().invoke(app, ["check", str(folder_of(tmp_path / "out"))])
     assert result.exit_code == 0, result.output
 
 

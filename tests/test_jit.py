@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from conftest import THREE_METHODS, write
 
 from mwurl_cli.config.load import load_config
@@ -24,6 +25,7 @@ def _commands_import_numba(*argvs: list[str]) -> str:
     return code + "print('numba imported:', 'numba' in sys.modules)"
 
 
+@pytest.mark.slow
 def test_a_pooled_run_compare_check_and_export_never_import_numba_in_this_process(tmp_path):
     config = write(tmp_path / "short.yaml", THREE_METHODS.format(name="short"))
     run_dir = run_experiment(load_config(config), tmp_path / "made", RunOptions(jobs=1)).run_dir
@@ -40,6 +42,7 @@ def test_a_pooled_run_compare_check_and_export_never_import_numba_in_this_proces
     assert "numba imported: False" in out.stdout
 
 
+@pytest.mark.slow
 def test_kernels_compile_against_each_other_and_forward_from_wherever_they_are_held():
     """q-learning's kernel inlines kernels.py's step and first_state and its own module's epsilon_at; sarsa's imports
     epsilon_at from q_learning. After the first call every kernel has its dispatcher; modules still hold the
@@ -61,6 +64,7 @@ def test_kernels_compile_against_each_other_and_forward_from_wherever_they_are_h
     assert "after: True" in out and "same: True" in out and "later: True 2" in out, out
 
 
+@pytest.mark.slow
 def test_the_kernel_cache_goes_to_the_user_cache_folder_never_beside_the_package(tmp_path):
     """With NUMBA_CACHE_DIR unset, numba's cache is in $XDG_CACHE_HOME/mwurl/numba; with it set, there; nothing is
     ever written under the package (an installed one may be read-only, and pip would leave the files behind)."""
@@ -82,6 +86,7 @@ def test_the_kernel_cache_goes_to_the_user_cache_folder_never_beside_the_package
     assert {p for p in package.rglob("*") if p.suffix in (".nbi", ".nbc")} == before
 
 
+@pytest.mark.slow
 def test_first_calls_from_threads_at_once_all_get_their_numbers():
     out = _python(
         "import threading\nimport numpy as np\nfrom mwurl_cli.model import mdp\n"

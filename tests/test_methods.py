@@ -103,6 +103,7 @@ print(json.dumps(result))
 """
 
 
+@pytest.mark.slow
 def test_every_kernel_runs_without_jit_and_gives_the_same_numbers():
     def run(disable: str) -> dict:
         env = {**os.environ, "NUMBA_DISABLE_JIT": disable}
@@ -117,6 +118,7 @@ def test_every_kernel_runs_without_jit_and_gives_the_same_numbers():
             np.testing.assert_allclose(plain[name][key], jit[name][key], rtol=0, atol=1e-12, err_msg=f"{name} {key}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("config", sorted(p.name for p in (ROOT / "configs").glob("*.yaml")))
 def test_every_bundled_config_runs_through_the_cli(config, tmp_path):
     args = ["--feedback", "oracle"] if config == "human-feedback.yaml" else []  # no person in CI

@@ -1,30 +1,41 @@
-"""The local worker pool: every job once, its events in order, short jobs handed out one ahead, long ones not."""
+"""The local worker pool: every job once, its events in order, short jobs handed out one ahead, long ones not.
+
+No test here reads the clock: two long jobs show that they run at the same time by waiting for each other (each
+can finish only once the other has started), and the queue's timing is driven by a clock the test owns."""
 
 from __future__ import annotations
 
 import os
 import time
+from pathlib import Path
+
+from conftest import PATIENCE
 
 from mwurl_cli.run.pool import SHORT_SECONDS, _Queue, _Worker, run_pool
 
 
 def _work(job, emit):
-    """A job (index, seconds): sleeps, then reports its index, its process and when it began and ended."""
-    index, seconds = job
-    began = time.monotonic()
-    time.sleep(seconds)
+    """A job (index, folder or None): reports its index and process three times; with a folder, a rendezvous: it
+    marks its start there and waits until the other job of the pair has started too."""
+    index, folder = job
+    if folder is not None:
+        Path(folder, f"started-{index}").touch()
+        until = time.monotonic() + PATIENCE  # only a hang (the two run one after the other) reaches it
+        while len(list(Path(folder).glob("started-*"))) < 2:
+            assert time.monotonic() < until, f"job {index}: the other long job never started beside it"
+            time.sleep(0.005)
     for k in range(3):
-        emit((index, k, os.getpid(), began, time.monotonic()))
+        emit((index, k, os.getpid()))
 
 
-def _run(jobs, n_workers):
+def _run(jobs, n_workers, **kw):
     seen = []
-    run_pool(_work, jobs, n_workers, lambda i, event: seen.append((i, event)))
+    run_pool(_work, jobs, n_workers, lambda i, event: seen.append((i, event)), **kw)
     return seen
 
 
 def test_many_short_jobs_each_once_with_their_events_in_order():
-    jobs = [(i, 0.0) for i in range(60)]
+    jobs = [(i, None) for i in range(60)]
     seen = _run(jobs, 2)
     assert sorted(i for i, _ in seen) == sorted(i for i in range(60) for _ in range(3))
     for i in range(60):
@@ -33,15 +44,19 @@ def test_many_short_jobs_each_once_with_their_events_in_order():
     assert len({e[2] for _, e in seen}) == 2  # both workers took jobs
 
 
-def test_long_jobs_are_not_queued_behind_each_other():
-    """After short jobs, two long ones of another kind run at the same time, one on each worker: a job goes ahead
-    only when its kind was measured short (the first job of each worker is measured with its start-up)."""
-    jobs = [(i, 0.0) for i in range(8)] + [(8, 2.0), (9, 2.0)]  # 2 s: margin for a worker slow to start
-    seen = []
-    run_pool(_work, jobs, 2, lambda i, event: seen.append((i, event)), kind=lambda job: job[1])
+def test_long_jobs_are_not_queued_behind_each_other(tmp_path):
+    """After short jobs, two long ones of another kind run at the same time, one on each worker (each waits for
+    the other to start): a job goes ahead only when its kind was measured short."""
+    jobs = [(i, None) for i in range(8)] + [(8, str(tmp_path)), (9, str(tmp_path))]
+    seen = _run(jobs, 2, kind=lambda job: job[1] is None)
     first = {i: e for i, e in seen if e[1] == 0}
-    assert first[8][2] != first[9][2]  # different processes
-    assert first[9][3] < first[8][4] and first[8][3] < first[9][4]  # their times overlap
+    assert first[8][2] != first[9][2]  # different processes, at the same time (or neither would have ended)
+
+
+def test_a_prelude_runs_in_each_worker_before_its_first_job():
+    seen = _run([(i, None) for i in range(6)], 2, prelude=(_work, (-1, None)))
+    preludes = [e for i, e in seen if i == -1]
+    assert len(preludes) == 6 and len({e[2] for e in preludes}) == 2  # three events from each worker
 
 
 class _Conn:
@@ -52,25 +67,37 @@ class _Conn:
         self.sent.append(item)
 
 
+class _Clock:
+    """A clock the test moves by hand."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
 def test_one_ahead_only_of_a_kind_measured_short():
     jobs = [("short", 1), ("short", 2), ("short", 3), ("long", 4), ("long", 5)]
-    queue, worker = _Queue(jobs, kind=lambda job: job[0]), _Worker(None, _Conn())
+    clock = _Clock()
+    queue, worker = _Queue(jobs, kind=lambda job: job[0], clock=clock), _Worker(None, _Conn())
     queue.hand_out(worker)
     assert worker.conn.sent == [jobs[0]]  # nothing is known yet of how long a job takes: one
+    clock.now += SHORT_SECONDS / 2
     queue.ended(worker)
-    queue.seconds["short"] = SHORT_SECONDS / 2  # as if it had taken half the threshold
+    assert abs(queue.seconds["short"] - SHORT_SECONDS / 2) < 1e-9
     queue.hand_out(worker)
     assert worker.queued == [1, 2]  # a short kind: one ahead
+    clock.now += SHORT_SECONDS / 2
     queue.ended(worker)
-    queue.seconds["short"] = SHORT_SECONDS / 2
     queue.hand_out(worker)
     assert worker.queued == [2]  # a kind not yet measured (the long one) never goes ahead
     queue.ended(worker)
     queue.hand_out(worker)
     assert worker.queued == [3]  # it goes alone once the worker is free
-    time.sleep(0.01)
+    clock.now += 2 * SHORT_SECONDS
     queue.ended(worker)
-    queue.seconds["long"] = 2 * SHORT_SECONDS
+    assert abs(queue.seconds["long"] - 2 * SHORT_SECONDS) < 1e-9
     queue.hand_out(worker)
     assert worker.queued == [4]  # measured long: still one at a time
     queue.ended(worker)
@@ -81,13 +108,14 @@ def test_one_ahead_only_of_a_kind_measured_short():
 def test_a_job_s_time_runs_from_when_the_one_before_it_ended():
     """A job handed ahead is timed from when the worker ended the one before it, not from when it was sent."""
     jobs = [("k", 1), ("k", 2), ("k", 3)]
-    queue, worker = _Queue(jobs, kind=lambda job: job[0]), _Worker(None, _Conn())
+    clock = _Clock()
+    queue, worker = _Queue(jobs, kind=lambda job: job[0], clock=clock), _Worker(None, _Conn())
     queue.seconds["k"] = 0.0
     queue.hand_out(worker)
     assert worker.queued == [0, 1]  # the second sent with the first
-    time.sleep(0.3)
+    clock.now += 0.3
     queue.ended(worker)
-    assert 0.3 <= queue.seconds["k"] < 1
-    time.sleep(0.05)
+    assert abs(queue.seconds["k"] - 0.3) < 1e-9
+    clock.now += 0.05
     queue.ended(worker)
-    assert 0.05 <= queue.seconds["k"] < 0.3  # from the first one's end: not the 0.35 s since it was sent
+    assert abs(queue.seconds["k"] - 0.05) < 1e-9  # from the first one's end: not the 0.35 s since it was sent

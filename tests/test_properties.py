@@ -26,6 +26,7 @@ def mazes(draw):
     return "\n".join("".join(cells[r * w : (r + 1) * w]) for r in range(h)) + "\n"
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mazes(), st.floats(0, 0.9), st.sampled_from(["teleport", "terminate"]), st.integers(0, 2**32 - 1))
 def test_random_mazes_give_valid_models_that_match_monte_carlo(text, slip, cliff, seed):
@@ -125,6 +126,7 @@ def test_fast_episode_rows_are_the_csv_module_s_bytes(key, first, rows):
     st.integers(1, 6),
     st.lists(st.sampled_from([0.0, -0.0, 1.0, -1.0, 0.5, 2.0, np.nan, np.inf, -np.inf, 1e-300]), min_size=54),
 )
+@pytest.mark.slow
 def test_greedy_policy_is_numpy_s_formula_bit_for_bit(n, m, pool):
     """The greedy kernel gives the bits of the whole-array formula it replaced: ties, signed zeros, infinities, and a
     row with a NaN all NaN."""

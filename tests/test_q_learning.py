@@ -118,6 +118,7 @@ print(json.dumps({k: v.tolist() for k, v in out.items()} | {"q": agent.q.tolist(
 """
 
 
+@pytest.mark.slow
 def test_kernel_runs_without_jit_and_gives_the_same_numbers():
     def run(disable: str) -> dict:
         env = {**os.environ, "NUMBA_DISABLE_JIT": disable}

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, mwurl_command, write
+from conftest import PATIENCE, ROOT, mwurl_command, write
 from typer.testing import CliRunner
 
 from mwurl_cli.cli import app
@@ -85,35 +85,28 @@ def test_in_process_interrupt_then_resume_is_exact(reference, tmp_path, monkeypa
 
 @pytest.mark.slow
 @pytest.mark.parametrize("how", ["SIGINT", "SIGTERM", "SIGKILL"])
-def test_stopped_subprocess_resumes_to_the_uninterrupted_rows(reference, tmp_path, how):
+def test_stopped_subprocess_resumes_to_the_uninterrupted_rows(reference, tmp_path, how, spawn):
     config, ref = reference
     env = {**os.environ, "MWURL_CHECKPOINT_SECONDS": "0", "COLUMNS": "150"}
-    proc = subprocess.Popen(
-        [*mwurl_command(), "run", str(config), "--out", str(tmp_path), "--jobs", "2"],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    # Stop it at a random moment while policy-experts (the slow part, 41 evaluations per seed) is running.
+    process = spawn("run", config, "--out", tmp_path / "out", "--jobs", "2", env=env)
+    # Stop it at a seeded moment while policy-experts (the slow part, 41 evaluations per seed) is running.
     target = 2 * 41 + random.Random(how).randint(5, 70)  # seeded: a failure repeats
-    deadline = time.time() + 60
-    while time.time() < deadline and proc.poll() is None:
-        evals = list(tmp_path.glob("*/evals.csv"))
+    until = time.monotonic() + PATIENCE
+    while process.popen.poll() is None and time.monotonic() < until:
+        evals = list((tmp_path / "out").glob("*/evals.csv"))
         if evals and evals[0].read_text().count("\n") > target:
             break
         time.sleep(0.02)
-    os.killpg(proc.pid, getattr(signal, how))
-    out, err = proc.communicate(timeout=60)
-    (run_dir,) = list(tmp_path.iterdir())
-    assert proc.returncode != 0, "the run finished before the signal: make CONFIG longer"
+    os.killpg(process.popen.pid, getattr(signal, how))
+    code, out, err = process.finish()
+    (run_dir,) = list((tmp_path / "out").iterdir())
+    assert code != 0, "the run finished before the signal: make CONFIG longer"
     if how in ("SIGINT", "SIGTERM"):
-        assert proc.returncode == (130 if how == "SIGINT" else 143), err
+        assert code == (130 if how == "SIGINT" else 143), err
         assert "Traceback" not in err and f"resume with: mwurl resume {run_dir}" in err
         assert json.loads((run_dir / "manifest.json").read_text())["status"] == "interrupted"
     else:
-        assert proc.returncode == -signal.SIGKILL
+        assert code == -signal.SIGKILL
     done = subprocess.run(
         [*mwurl_command(), "resume", str(run_dir), "--jobs", "2"],
         env=env,
@@ -125,6 +118,7 @@ def test_stopped_subprocess_resumes_to_the_uninterrupted_rows(reference, tmp_pat
     assert files(run_dir) == files(ref)
 
 
+@pytest.mark.slow
 def test_resume_errors_through_the_cli(reference, tmp_path):
     _, ref = reference
     result = CliRunner().invoke(app, ["resume", str(ref)])

@@ -90,6 +90,7 @@ def test_strategies_by_hand():
     assert (strategy_rewards(mdp, "energy")[mdp.terminal] == 0).all()
 
 
+@pytest.mark.slow
 def test_oracle_moves_weight_to_the_maze_s_own_reward(tmp_path):
     """configs/reward-experts.yaml, as its comment promises over its seeds: the oracle's ratings move the weight to
     `task` (against a strategy paying +1 per step) in every seed."""

@@ -51,6 +51,7 @@ def test_eval_points_include_start_and_end(small_config):
     assert eval_points(cfg) == [0, 10, 20, 25]
 
 
+@pytest.mark.slow
 def test_seed_rows_do_not_depend_on_other_seeds_order_or_jobs(small_config, tmp_path):
     all_seeds = run(load_config(small_config), tmp_path / "a", jobs=1)
     alone = run(load_config(small_config, ["seeds=[1]"]), tmp_path / "b", jobs=1)
@@ -160,6 +161,7 @@ methods:
 """
 
 
+@pytest.mark.slow
 def test_eval_every_log_spreads_points_and_runs_resumes_and_checks(tmp_path):
     config = tmp_path / "log.yaml"
     config.write_text(LOG_CONFIG)
@@ -191,6 +193,7 @@ def test_bad_eval_every_is_one_line(tmp_path, value, words):
     assert result.exit_code == 2 and words in result.output and "Traceback" not in result.output, result.output
 
 
+@pytest.mark.slow
 def test_the_summary_is_the_same_from_memory_and_read_back(tmp_path, monkeypatch):
     """mwurl run keeps a short run's rows in memory for its summary; a run past writer.KEPT_ROWS (5 million rows by
     default, lowered here) reads its folder back. Each gives the summary.csv that mwurl compare DIR writes (the two

@@ -58,6 +58,7 @@ def test_expected_sarsa_with_no_exploration_is_q_learning_s_target():
     assert agent.q[s, a] == pytest.approx(q[s, a] + 0.5 * (agent.mdp.reward[s, a, j] + 0.9 * q[s2].max() - q[s, a]))
 
 
+@pytest.mark.slow
 def test_the_cliff_walk_through_the_cli_keeps_the_book_s_ordering(tmp_path):
     """configs/cliff.yaml as a user runs it: online returns as in Sutton & Barto's Figure 6.4 (Sarsa about -25,
     Q-learning about -50), and the exact values of the learned greedy policies: Q-learning's is the optimal edge

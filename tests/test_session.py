@@ -5,22 +5,44 @@ from __future__ import annotations
 import csv
 import os
 import subprocess
-import time
 from pathlib import Path
 
 import pexpect
 import pytest
-from conftest import ROOT, mwurl_command, write
+from conftest import PATIENCE, ROOT, mwurl_command, write
 
 CONFIG = ROOT / "configs" / "human-feedback.yaml"
 PROMPT = r"rating for round (\d+)/20 \[-1\.\.1, s, q, \?\]: "
 COMPARED = ("episodes.csv", "evals.csv", "diagnostics.csv", "policies.csv")
 
 
-def spawn(*args: str) -> pexpect.spawn:
+_CHILDREN: list[pexpect.spawn] = []
+
+
+def spawn(*args: str, moments: bool = False) -> pexpect.spawn:
+    """The command in a pseudo-terminal of 50 x 120, as a person runs it (saying its moments, see signals.MOMENTS,
+    where asked); ended after the test (see below)."""
     cmd = mwurl_command()
-    env = {**os.environ, "COLUMNS": "120", "LINES": "50", "TERM": "xterm"}
-    return pexpect.spawn(cmd[0], [*cmd[1:], *args], env=env, encoding="utf-8", timeout=60, dimensions=(50, 120))
+    env = {
+        **os.environ,
+        "COLUMNS": "120",
+        "LINES": "50",
+        "TERM": "xterm",
+        **({"MWURL_TEST_MOMENTS": "1"} if moments else {}),
+    }
+    child = pexpect.spawn(cmd[0], [*cmd[1:], *args], env=env, encoding="utf-8", timeout=PATIENCE, dimensions=(50, 120))
+    _CHILDREN.append(child)
+    return child
+
+
+@pytest.fixture(autouse=True)
+def _end_children():
+    """Every session a test started is ended, pass or fail."""
+    yield
+    while _CHILDREN:
+        child = _CHILDREN.pop()
+        if child.isalive():
+            child.terminate(force=True)
 
 
 def feedback_rows(run_dir: Path) -> list[tuple]:
@@ -145,11 +167,8 @@ def test_ctrl_c_in_the_middle_of_a_round_and_at_the_prompt_leave_a_resumable_ses
         .replace("max_steps: 100", "max_steps: 500"),
     )
     out = tmp_path / "out"
-    child = spawn("run", str(config), "--out", str(out))
-    deadline = time.time() + 60
-    while not list(out.glob("*/manifest.json")) and time.time() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.3)
+    child = spawn("run", str(config), "--out", str(out), moments=True)
+    child.expect("moment: kernel call")  # the first round's 20,000 episodes, one compiled call
     child.sendintr()
     child.expect("interrupted: finished rows are kept in .*resume with: mwurl resume")
     child.expect(pexpect.EOF)

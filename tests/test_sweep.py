@@ -49,6 +49,7 @@ def one_folder(out: Path) -> Path:
     return folder
 
 
+@pytest.mark.slow
 def test_a_3x3_grid_is_9_points_each_with_the_rows_of_a_plain_run_of_its_config(tmp_path):
     config = write(tmp_path / "grid.yaml", GRID)
     study = load_study(config)
@@ -104,6 +105,7 @@ def selected(tmp_path_factory) -> Path:
     return one_folder(base / "out")
 
 
+@pytest.mark.slow
 def test_test_seeds_never_overlap_tuning_seeds_and_the_winner_is_best_on_the_tuning_metric(selected, tmp_path):
     compared = mwurl("compare", selected)
     assert compared.exit_code == 0, compared.output
@@ -132,6 +134,7 @@ def test_overlapping_test_seeds_are_refused(tmp_path):
     assert_user_error(mwurl("check", write(tmp_path / "s.yaml", text)), "test seeds [1]", "must be others")
 
 
+@pytest.mark.slow
 def test_the_figures_plot_what_sweep_csv_holds(selected):
     from matplotlib.figure import Figure
 
@@ -163,6 +166,7 @@ def test_the_figures_plot_what_sweep_csv_holds(selected):
     assert {"open5-sweep-alpha.png", "open5-sweep-epsilon.png", "open5-q-learning-heatmap.png"} <= plots
 
 
+@pytest.mark.slow
 def test_jobs_and_interruptions_change_no_row(selected, tmp_path, monkeypatch):
     study = load_study(write(tmp_path / "select.yaml", SELECT))
     one = run_experiment(study, tmp_path / "one", RunOptions(jobs=1)).run_dir
@@ -225,6 +229,7 @@ def test_a_duplicated_row_in_a_sweeps_folder_is_named(selected, tmp_path):
     assert_user_error(mwurl("check", copy), "episodes.csv:6", "point 0/q-learning/open5/seed 0")
 
 
+@pytest.mark.slow
 def test_points_of_different_models_are_different_problems_in_the_comparison(tmp_path):
     text = BASE + "sweep:\n  params:\n    dynamics.slip: [0.0, 0.3]\n    methods.q-learning.alpha: [0.2, 0.8]\n"
     text += "  select: {metric: final, test_seeds: 2}\n"

@@ -341,24 +341,7 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
             f"(methods: {{q-learning: {{alpha: 0.1}}}}); available: {', '.join(REGISTRY)}"
         )
     methods = _methods(methods_raw, where, base_dir)
-    tasks = len(mazes) * len(methods) * len(seeds)
-    if tasks > TASKS_MAX:
-        raise MwurlError(
-            f"{where.value(('seeds',))}: {len(mazes)} maze(s) x {len(methods)} method(s) x {len(seeds)} seed(s) = "
-            f"{tasks} tasks; a run holds at most {TASKS_MAX} (use fewer seeds or methods, or split the study)"
-        )
-    if "name" not in raw:
-        settings = dataclasses.replace(settings, name=Path(where.source).stem)
-    if not NAME.fullmatch(settings.name):
-        raise MwurlError(
-            f"{where.value(('name',))}: name {settings.name!r} must be one folder name of at most 100 "
-            "characters, without / or \\ and not starting with . (it names <name>-<timestamp> under --out)"
-        )
-    if settings.episodes * settings.max_steps > STEPS_MAX:
-        raise MwurlError(
-            f"{where.value(('episodes',))}: episodes x max_steps = {settings.episodes * settings.max_steps:.3g} "
-            f"steps per task; at most {STEPS_MAX:.0e}"
-        )
+    settings = _checked_sizes(settings, raw, where, (len(mazes), len(methods), len(seeds)))
     warnings = tuple(
         f"{where.value(('methods', name, field))}: methods.{name}.{field} {message}"
         for name, params in methods
@@ -386,6 +369,31 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
         warnings=warnings,
         **dataclasses.asdict(settings),
     )
+
+
+def _checked_sizes(settings: Settings, raw: dict, where: _Where, sizes: tuple[int, int, int]) -> Settings:
+    """The bounds of one run (its tasks: mazes x methods x seeds; one task's steps) and its name (default: the
+    config file's)."""
+    mazes, methods, seeds = sizes
+    if mazes * methods * seeds > TASKS_MAX:
+        raise MwurlError(
+            f"{where.value(('seeds',))}: {mazes} maze(s) x {methods} method(s) x {seeds} seed(s) = "
+            f"{mazes * methods * seeds} tasks; a run holds at most {TASKS_MAX} (use fewer seeds or methods, or "
+            "split the study)"
+        )
+    if "name" not in raw:
+        settings = dataclasses.replace(settings, name=Path(where.source).stem)
+    if not NAME.fullmatch(settings.name):
+        raise MwurlError(
+            f"{where.value(('name',))}: name {settings.name!r} must be one folder name of at most 100 "
+            "characters, without / or \\ and not starting with . (it names <name>-<timestamp> under --out)"
+        )
+    if settings.episodes * settings.max_steps > STEPS_MAX:
+        raise MwurlError(
+            f"{where.value(('episodes',))}: episodes x max_steps = {settings.episodes * settings.max_steps:.3g} "
+            f"steps per task; at most {STEPS_MAX:.0e}"
+        )
+    return settings
 
 
 def select_methods(config: Config, names: list[str]) -> Config:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import typer
 
+from mwurl_cli import signals
 from mwurl_cli.analysis.compare import CompareResult, compare_runs
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.face.running import finished_line, stoppable, title
@@ -31,6 +32,7 @@ def compare_folders(dirs: list[Path], out: Path | None, fmt: str, wide: bool, ra
 
 def _compared(dirs: list[Path], target: Path | Callable[[], Path], fmt: str) -> CompareResult:
     result = compare_runs(dirs, target)
+    signals.moment("drawing")
     result.figures = draw(result, result.out_dir / "plots", fmt)
     return result
 

@@ -104,14 +104,14 @@ class _Worker:
 
 
 class _Queue:
-    """The jobs not yet handed out, in order, and how long each kind of job last took."""
+    """The jobs not yet handed out, in order, and how long each kind of job last took (by `clock`)."""
 
-    def __init__(self, jobs: list[Any], kind: Callable[[Any], Hashable]):
-        self.jobs, self.kind, self.next, self.seconds = jobs, kind, 0, {}
+    def __init__(self, jobs: list[Any], kind: Callable[[Any], Hashable], clock: Callable[[], float] = time.monotonic):
+        self.jobs, self.kind, self.next, self.seconds, self.clock = jobs, kind, 0, {}, clock
 
     def ended(self, worker: _Worker) -> None:
         """The worker's first job ended: record its time; the one queued behind it (if any) begins now."""
-        now = time.monotonic()
+        now = self.clock()
         self.seconds[self.kind(self.jobs[worker.queued.pop(0)])] = now - worker.since
         worker.since = now
 
@@ -120,7 +120,7 @@ class _Queue:
         when it has none and none are left."""
         while self.next < len(self.jobs) and (not worker.queued or len(worker.queued) == 1 and self._short()):
             if not worker.queued:
-                worker.since = time.monotonic()
+                worker.since = self.clock()
             worker.queued.append(self.next)
             worker.conn.send(self.jobs[self.next])
             self.next += 1

@@ -37,6 +37,7 @@ from mwurl_cli.model.jit import compile_seconds, mark_warm
 from mwurl_cli.model.maze import ACTIONS
 from mwurl_cli.model.mdp import TabularMDP, evaluate_policy, optimal_values, stationary_reference
 from mwurl_cli.signals import check as check_signals
+from mwurl_cli.signals import moment
 
 #: A running task checkpoints its method at most this often (seconds of its own compute: kernels and exact
 #: evaluations), after the rows of a chunk;
@@ -196,6 +197,7 @@ def _run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] |
             # checkpoints keep coming; a session with sync points (a person rating) runs its rounds whole.
             count = point - done if syncs else min(point - done, chunk)
             took = _chunk(spec, method, task, done, count, clock, emit)
+            check_signals()  # after every compiled call, whatever the batch holds back (a resume redoes it)
             done += count
             chunk = chunk * 2 if took < CHUNK_SECONDS / 2 else max(1, chunk // 2) if took > 2 * CHUNK_SECONDS else chunk
             if done < point and clock.since >= CHECKPOINT_SECONDS:
@@ -213,7 +215,9 @@ def _run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] |
 
 def _chunk(spec: MethodSpec, method: Method, task: Task, done: int, count: int, clock: _Clock, emit: Emit) -> float:
     """Run `count` episodes from `done`; emit their rows and the method's log rows; returns the seconds taken."""
+    moment("kernel call")
     out, took, compiled = timed(lambda: method.run_episodes(done, count))
+    moment("kernel returned")
     clock.add(int(out["steps"].sum()), took, compiled)
     key = task.key
     text = format_episode_rows(key, done, [out[f].tolist() for f in EPISODE_FIELDS])

@@ -10,6 +10,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from mwurl_cli import signals
 from mwurl_cli.config.plan import Plan, Task
 from mwurl_cli.folder.integrity import checkpoint_path, write_checkpoint
 from mwurl_cli.folder.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, CsvLog, write_manifest
@@ -138,6 +139,7 @@ class FolderWriter:
                 write_manifest(self.run_dir, self.manifest)
                 self.saved = time.monotonic()
             checkpoint_path(self.run_dir, task.label).unlink(missing_ok=True)
+            signals.moment("task done")
             kind = "done"
         else:  # pragma: no cover - a programming error
             raise TypeError(f"not an event: {event!r}")
