@@ -110,8 +110,8 @@ def test_a_scheduler_and_two_workers_write_the_rows_of_jobs_1(tmp_path, schedule
 
 
 @pytest.mark.slow
-def test_no_scheduler_at_the_address_is_one_line():
-    result = mwurl("run", ROOT / "configs" / "quickstart.yaml", "--cluster", "tcp://127.0.0.1:9")
+def test_no_scheduler_at_the_address_is_one_line(tmp_path):
+    result = mwurl("run", ROOT / "configs" / "quickstart.yaml", "--cluster", "tcp://127.0.0.1:9", "--out", tmp_path)
     assert_user_error(result, "--cluster tcp://127.0.0.1:9: no scheduler answers there")
 
 
