@@ -40,8 +40,11 @@ def main() -> int:
             failures = [line for line in done.stdout.splitlines() if line.startswith(("FAILED", "ERROR"))]
             failed += done.returncode != 0
             load = os.getloadavg()[0]
-            print(f"run {k + 1}/{args.repeats} beside {args.loops} busy loops: {wall:.0f} s, exit {done.returncode}, "
-                  f"load {load:.1f}: {tail[0] if tail else ''}", flush=True)
+            print(
+                f"run {k + 1}/{args.repeats} beside {args.loops} busy loops: {wall:.0f} s, exit {done.returncode}, "
+                f"load {load:.1f}: {tail[0] if tail else ''}",
+                flush=True,
+            )
             for line in failures:
                 print(f"  {line}", flush=True)
     finally:

@@ -72,6 +72,11 @@ WideOption = Annotated[
         "--wide", help="Print every column of the summary table, however wide the terminal (all are in summary.csv)."
     ),
 ]
+QuietOption = Annotated[bool, typer.Option("--quiet", "-q", help="Leave out the table's legend.")]
+FormatsOption = Annotated[
+    list[FigureFormat] | None,
+    typer.Option("--format", help="Figure file format, repeatable (--format png --format pdf); default png."),
+]
 
 
 def _user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
@@ -140,6 +145,7 @@ def run(
         ),
     ] = None,
     wide: WideOption = False,
+    quiet: QuietOption = False,
 ) -> None:
     """Run every method of CONFIG on its mazes and seeds; write CSV logs to a new results folder and print a summary.
 
@@ -151,7 +157,7 @@ def run(
         tuple(set_ or ()), tuple(sweep or ()), tuple(maze or ()), seeds, episodes, tuple(method or ()), _value(feedback)
     )
     loaded = load_changed(_config_file(config), changes)
-    summarize(execute(loaded, out, jobs, cluster or loaded.cluster, changes.record()), wide)
+    summarize(execute(loaded, out, jobs, cluster or loaded.cluster, changes.record()), wide, quiet)
 
 
 def _value(choice: Enum | None) -> str | None:
@@ -174,6 +180,7 @@ def resume(
     jobs: JobsOption = None,
     cluster: ClusterOption = None,
     wide: WideOption = False,
+    quiet: QuietOption = False,
 ) -> None:
     """Finish an interrupted run (or a paused human session) in its own folder, exactly as if it had never stopped.
 
@@ -181,7 +188,7 @@ def resume(
     unfinished run continues from its last checkpoint."""
     from mwurl_cli.face.running import execute, summarize
 
-    summarize(execute(None, folder, jobs, cluster), wide)
+    summarize(execute(None, folder, jobs, cluster), wide, quiet)
 
 
 @app.command()
@@ -201,24 +208,28 @@ def compare(
             "folders: where the comparison goes (default results/compare-<timestamp>)."
         ),
     ] = None,
-    format: Annotated[FigureFormat, typer.Option("--format", help="Figure file format.")] = FigureFormat.png,
+    format: FormatsOption = None,
+    no_plots: Annotated[bool, typer.Option("--no-plots", help="Only the summary and the table: no figures.")] = False,
     jobs: JobsOption = None,
     cluster: ClusterOption = None,
     set_: SetOption = None,
     sweep: SweepOption = None,
     wide: WideOption = False,
+    quiet: QuietOption = False,
 ) -> None:
     """Run every method of CONFIG on the same mazes and seeds (or load finished RESULTS_DIRs), then write
-    summary.csv and plots/ with learning curves, exact values, final performance and per-method figures."""
+    summary.csv and plots/: learning curves, rliable's interval estimates, performance profile, probability of
+    improvement and sample efficiency, final policies, and each method's own figures. No row changes."""
     from mwurl_cli.config.changes import Changes, load_changed
-    from mwurl_cli.face.drawing import compare_folders
+    from mwurl_cli.face.drawing import Shown, compare_folders
     from mwurl_cli.face.running import execute
 
+    shown = Shown(() if no_plots else tuple(f.value for f in format or [FigureFormat.png]), wide, quiet)
     if len(targets) == 1 and targets[0].is_file():
         changes = Changes(tuple(set_ or ()), tuple(sweep or ()))
         cfg = load_changed(targets[0], changes)
         run_dir = execute(cfg, out or Path("results"), jobs, cluster or cfg.cluster, changes.record()).run_dir
-        compare_folders([run_dir], None, format.value, wide, ran=True)
+        compare_folders([run_dir], None, shown, ran=True)
         return
     for t in targets:
         if not t.is_dir():
@@ -226,7 +237,110 @@ def compare(
             raise MwurlError(f"{t}: {what}")
     if set_ or sweep:
         raise MwurlError("--set and --sweep apply to a config; results folders are compared as they were run")
-    compare_folders(list(targets), out, format.value, wide)
+    compare_folders(list(targets), out, shown)
+
+
+@app.command()
+@_user_errors
+def plot(
+    folders: Annotated[list[Path], typer.Argument(metavar="RESULTS_DIR...", help="Results folders to draw.")],
+    out: Annotated[
+        Path | None, typer.Option(help="With several folders: where the figures go (default results/compare-<stamp>).")
+    ] = None,
+    format: FormatsOption = None,
+) -> None:
+    """Draw the figures of finished (or interrupted) results folders again, in the formats asked for, without the
+    table: the comparison's figures into FOLDER/plots (several folders: a folder of their own). No row changes."""
+    from mwurl_cli.face.drawing import plot_folders
+
+    _folders(folders)
+    plot_folders(list(folders), out, tuple(f.value for f in format or [FigureFormat.png]))
+
+
+def _folders(paths: list[Path]) -> None:
+    for t in paths:
+        if not t.is_dir():
+            what = "no such results folder" if not t.exists() else "not a folder (give results folders)"
+            raise MwurlError(f"{t}: {what}")
+
+
+@app.command()
+@_user_errors
+def status(
+    folders: Annotated[list[Path], typer.Argument(metavar="RESULTS_DIR...", help="Results folders, live or not.")],
+    watch: Annotated[bool, typer.Option("--watch", help="Refresh until the run is no longer running.")] = False,
+) -> None:
+    """Where a run is: its status and command, tasks finished, running and left (per stage of a sweep), episodes and
+    rows, time so far and left, the last event and any failure, a sweep's best point so far. Read-only: it never
+    takes a folder's lock or changes a byte, so it works on a running folder too. Exit code: 0 running or complete,
+    1 stopped (it prints the resume command), 2 not a sound results folder."""
+    from mwurl_cli.face.status import lines_of, status_of
+    from mwurl_cli.face.status import watch as watching
+
+    _folders(folders)
+    if watch:
+        if len(folders) != 1:
+            raise MwurlError("--watch follows one folder; give one")
+        raise typer.Exit(watching(folders[0]))
+    codes = []
+    for folder in folders:
+        s = status_of(folder)
+        typer.echo("\n".join(lines_of(s)))
+        codes.append(s.code)
+    raise typer.Exit(max(codes))
+
+
+class ListFormat(str, Enum):
+    table = "table"
+    csv = "csv"
+    json = "json"
+
+
+@app.command("ls")
+@_user_errors
+def list_folders(
+    results: Annotated[Path, typer.Argument(metavar="[RESULTS_DIR]", help="Where the folders are.")] = Path("results"),
+    sort: Annotated[
+        str, typer.Option(help="Sort by: name, status, started, config, methods, seeds, episodes or size.")
+    ] = "started",
+    status: Annotated[
+        str | None, typer.Option(help="Only folders of this status: running, complete, interrupted, failed, stopped.")
+    ] = None,
+    format: Annotated[ListFormat, typer.Option("--format", help="A table, or CSV or JSON for other tools.")] = (
+        ListFormat.table
+    ),
+) -> None:
+    """One line per results folder: name, status, when it started, its config, the overrides it was run with
+    (--set, --sweep, ...), methods, mazes, seeds, episodes and size on disk. Read-only, like status."""
+    from mwurl_cli.face.status import listing, print_listing, render_listing
+
+    rows = listing(results, status, sort)
+    if format is ListFormat.table:
+        print_listing(rows)
+    else:
+        typer.echo(render_listing(rows, format.value), nl=False)
+
+
+@app.command()
+@_user_errors
+def report(
+    folders: Annotated[list[Path], typer.Argument(metavar="RESULTS_DIR...", help="Results folders to report.")],
+    out: Annotated[Path | None, typer.Option(help="The HTML file (default FOLDER/report.html for one folder).")] = None,
+) -> None:
+    """One self-contained HTML page of results folders, to hand on: the comparison's table and figures (embedded),
+    a section per method, a sweep's sensitivity figures and selection, and the provenance (versions, command,
+    config and maze hashes, machine, timings). No network, no server; readable on a phone and printable. The folders
+    are read, never changed (the comparison is made aside)."""
+    from mwurl_cli.face.report import write_report
+    from mwurl_cli.face.running import stoppable
+
+    _folders(folders)
+    if out is None:
+        if len(folders) != 1:
+            raise MwurlError("several folders: say where the report goes with --out FILE.html")
+        out = folders[0] / "report.html"
+    path = stoppable("interrupted: the report was not written", lambda: write_report(list(folders), out))
+    typer.echo(f"report: {path} ({path.stat().st_size / 2**20:.1f} MiB)")
 
 
 @app.command()

@@ -316,13 +316,19 @@ def test_the_summary_table_is_readable_in_a_terminal_of_any_width(tmp_path, colu
     assert table and all(len(line) <= columns for line in table)
     assert "…" not in runs[False] and "…" not in runs[True]
     header = table[1]
-    for name in ("maze", "method", "deployed", "optimal", "gap", "success"):
+    for name in ("maze", "method", "final return", "95% CI", "deployed"):  # the return and its CI at 80 columns
         assert name in header
-    assert columns < 120 or "behaviour" in header
+    assert columns < 120 or all(name in header for name in ("optimal", "gap", "success", "behaviour"))
     (run_dir,) = list((tmp_path / "out").iterdir())[:1]
     summary = list(csv.DictReader(open(run_dir / "summary.csv")))
-    for row in summary:  # every deployed value is printed whole
-        assert f"{float(row['value']):.4g}" in runs[False]
+    body = [line for line in table if line.startswith("│")]
+    for row in summary:  # every final return and interval printed whole, to the column's precision
+        line = next(line for line in body if f" {row['method']} " in line)
+        cells = [c.strip() for c in line.strip("│").split("│")]
+        shown = float(cells[2].rstrip("*"))
+        assert abs(shown - float(row["final_return"])) <= 0.5 * 10 ** -len(cells[2].rstrip("*").partition(".")[2])
+        assert cells[3].startswith("[") and cells[3].endswith("]")
+    assert runs[False].count("final return: mean over seeds") == 1  # the legend once
     every = all(name in header for name in ("IQM", "p vs best", "steps/s", "time s"))
     assert ("not shown at this width:" in runs[False]) == (not every)
     assert not every or columns > 80  # at 80 columns some must go

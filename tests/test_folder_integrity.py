@@ -549,9 +549,9 @@ def test_no_edit_of_a_stopped_folder_resumes_to_other_rows(made, tmp_path_factor
 def test_no_edit_of_a_complete_folder_compares_to_other_numbers(made, tmp_path_factory, edit):
     folder = Path(shutil.copytree(made[1], tmp_path_factory.mktemp("edit") / "f"))
     reference = Path(shutil.copytree(made[1], tmp_path_factory.mktemp("ref") / "f"))
-    assert cli("compare", reference).exit_code == 0
+    assert cli("compare", reference, "--no-plots").exit_code == 0
     _edit(folder, *edit)
-    result = cli("compare", folder)
+    result = cli("compare", folder, "--no-plots")
     if result.exit_code != 0:
         refused(result)
     else:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import typer
@@ -16,29 +17,57 @@ from mwurl_cli.face.running import finished_line, stoppable, title
 from mwurl_cli.face.table import print_summary
 
 
-def compare_folders(dirs: list[Path], out: Path | None, fmt: str, wide: bool, ran: bool = False) -> None:
+@dataclass(frozen=True)
+class Shown:
+    """How a comparison is shown: its figures' formats (none: no figures), the table's width, its legend."""
+
+    formats: tuple[str, ...] = ("png",)
+    wide: bool = False
+    quiet: bool = False
+
+
+def compare_folders(dirs: list[Path], out: Path | None, shown: Shown, ran: bool = False) -> None:
     """Compare results folders into `out` (one folder alone: into itself; several: a new results/compare-<stamp>,
-    made only once every folder was read) and draw the figures."""
+    made only once every folder was read) and draw the figures in each of `shown.formats`."""
     target = dirs[0] if len(dirs) == 1 and out is None else _new_folder(out or Path("results"))
     line = finished_line(dirs[0]) if ran else _compare_line(target)
-    result = stoppable(line, lambda: _compared(dirs, target, fmt))
+    result = stoppable(line, lambda: _compared(dirs, target, shown.formats))
     for note in result.notes:
         typer.echo(f"note: {note}", err=True)
-    print_summary(result.rows, title(result), wide)
+    print_summary(result.rows, title(result), shown.wide, shown.quiet)
     typer.echo(f"summary: {result.summary}")
-    for path in result.figures:
+    _say_figures(result.figures)
+
+
+def plot_folders(dirs: list[Path], out: Path | None, formats: tuple[str, ...]) -> None:
+    """The figures of results folders alone (`mwurl plot`): no table, the summary rewritten only where it is."""
+    target = dirs[0] if len(dirs) == 1 and out is None else _new_folder(out or Path("results"))
+    result = stoppable(_compare_line(target), lambda: _compared(dirs, target, formats))
+    for note in result.notes:
+        typer.echo(f"note: {note}", err=True)
+    _say_figures(result.figures)
+
+
+def _say_figures(figures: list[Path]) -> None:
+    if len(figures) > 12:
+        folders = sorted({str(p.parent) for p in figures})
+        typer.echo(f"figures: {len(figures)} in {', '.join(folders)}")
+        return
+    for path in figures:
         typer.echo(f"figure: {path}")
 
 
-def _compared(dirs: list[Path], target: Path | Callable[[], Path], fmt: str) -> CompareResult:
-    result = compare_runs(dirs, target)
-    signals.moment("drawing")
-    result.figures = draw(result, result.out_dir / "plots", fmt)
+def _compared(dirs: list[Path], target: Path | Callable[[], Path], formats: tuple[str, ...]) -> CompareResult:
+    result = compare_runs(dirs, target, figures=bool(formats))
+    if formats:
+        signals.moment("drawing")
+        for fmt in formats:
+            result.figures += draw(result, result.out_dir / "plots", fmt)
     return result
 
 
 def draw(result: CompareResult, folder: Path, fmt: str) -> list[Path]:
-    """Every figure of a comparison; returns the files written."""
+    """Every figure of a comparison in one format; returns the files written."""
     from mwurl_cli.figures.draw import draw_comparison, draw_sweep
 
     paths: list[Path] = []

@@ -113,7 +113,7 @@ def stoppable(line: str, work: Callable[[], Any]) -> Any:
         raise typer.Exit(signals.exit_code(getattr(e, "signum", 2))) from None
 
 
-def summarize(result: RunResult, wide: bool = False) -> None:
+def summarize(result: RunResult, wide: bool = False, quiet: bool = False) -> None:
     """The summary of a run: from its data in memory when every task ran here, else read back from its folder."""
     from mwurl_cli.analysis.compare import compare_runs, summarize_run
 
@@ -124,7 +124,7 @@ def summarize(result: RunResult, wide: bool = False) -> None:
             summary = stoppable(finished_line(run_dir), lambda: summarize_run(result.data))
         else:
             summary = stoppable(finished_line(run_dir), lambda: compare_runs([run_dir], run_dir, figures=False))
-        print_summary(summary.rows, title(summary), wide)
+        print_summary(summary.rows, title(summary), wide, quiet)
         typer.echo(f"results: {run_dir}")
 
 

@@ -1,119 +1,166 @@
-"""The summary table of a comparison as the terminal shows it: the columns that fit, most important first."""
+"""The summary table of a comparison as the terminal shows it: the columns that fit its width, most important first
+(the final return and its interval among the first, so an 80-column terminal shows them), never a cut number.
+
+Each column of a maze is written to one precision, four significant digits of its largest magnitude, so its numbers
+line up and compare at a glance; a star marks the best of a column, on the numbers as shown (so that values that
+print alike are ties, and all of them are marked), and only where the column's own measure says "best": episodes to
+5% only among the methods that end within 5% of the optimum in every seed.
+"""
 
 from __future__ import annotations
 
+import math
 import sys
+import textwrap
+from dataclasses import dataclass
 from typing import Any
 
 import typer
 
-#: The summary table's columns, most important first: (header, row key marked * where best, higher is better).
-SUMMARY_COLUMNS = (
-    ("maze", None, False),
-    ("method", None, False),
-    ("deployed", "value", True),
-    ("optimal", None, False),
-    ("gap", "gap", False),
-    ("success", "success", True),
-    ("behaviour", "behaviour_value", True),
-    ("stationary", None, False),
-    ("final return", "final_return", True),
-    ("95% CI", None, False),
-    ("seeds", None, False),
-    ("gap/first", None, False),
-    ("to 5%", "episodes_to_5pct", False),
-    ("IQM", "final_return_iqm", True),
-    ("p vs best", None, False),
-    ("steps/s", "steps_per_second", True),
-    ("time s", None, False),
+
+@dataclass(frozen=True)
+class Column:
+    header: str
+    key: str | None  # the summary row's value (None: made from several, see `_text`)
+    best: str = ""  # "high" or "low" where a star marks the best, else ""
+    kind: str = "number"  # number, text, count, percent, probability
+
+
+#: The table's columns, most important first.
+COLUMNS = (
+    Column("maze", "maze", kind="text"),
+    Column("method", "method", kind="text"),
+    Column("final return", "final_return", "high"),
+    Column("95% CI", None, kind="text"),
+    Column("deployed", "value", "high"),
+    Column("optimal", "optimal"),
+    Column("gap", "gap", "low"),
+    Column("success", "success", "high", kind="probability"),
+    Column("behaviour", "behaviour_value", "high"),
+    Column("seeds", "seeds", kind="count"),
+    Column("IQM", "final_return_iqm", "high"),
+    Column("to 5%", "episodes_to_5pct", "low", kind="count"),
+    Column("stationary", "stationary"),
+    Column("p vs best", "p_vs_best", kind="probability"),
+    Column("gap/first", "gap_vs_first", kind="percent"),
+    Column("steps/s", "steps_per_second", kind="rate"),
+    Column("time s", "wall_seconds", kind="rate"),
+)
+LEGEND = (
+    "final return: mean over seeds of the last 10% of episodes, its 95% bootstrap CI and IQM; deployed, gap, "
+    "success: exact, of the policy the method deploys at the end; behaviour: of what it does while learning; "
+    "* best of its column (ties all marked); to 5%: median episodes until the gap is within 5% of |optimal|"
 )
 
 
-def print_summary(rows: list[dict[str, Any]], title: str, wide: bool = False) -> None:
-    """The summary table: per maze and method, the best of each column marked with *; on a terminal only the
-    columns that fit its width, most important first (never a cut number), and a line naming the others."""
-    import textwrap
-
+def print_summary(rows: list[dict[str, Any]], title: str, wide: bool = False, quiet: bool = False) -> None:
+    """The table; on a terminal only the columns that fit its width, and a line naming the others; the legend once
+    (not with `quiet`)."""
     from rich.console import Console
     from rich.table import Table
     from rich.text import Text
 
     cells = summary_cells(rows)
-    widths = [max([len(h), *(len(r[i][0]) for r in cells)]) for i, (h, _, _) in enumerate(SUMMARY_COLUMNS)]
+    widths = [max([len(c.header), *(len(r[i][0]) for r in cells)]) for i, c in enumerate(COLUMNS)]
     tty = sys.stdout.isatty()
     width = Console().width if tty else 10_000
-    shown = len(SUMMARY_COLUMNS) if wide or not tty else 2
-    while shown < len(SUMMARY_COLUMNS) and sum(w + 3 for w in widths[: shown + 1]) + 1 <= width:
+    shown = len(COLUMNS) if wide or not tty else 2
+    while shown < len(COLUMNS) and sum(w + 3 for w in widths[: shown + 1]) + 1 <= width:
         shown += 1
     table = Table(title=title, title_justify="left")
-    for header, _, _ in SUMMARY_COLUMNS[:shown]:
-        table.add_column(header, justify="left" if header in ("maze", "method") else "right", no_wrap=True)
+    for c in COLUMNS[:shown]:
+        table.add_column(c.header, justify="left" if c.kind == "text" and c.key else "right", no_wrap=True)
     for row in cells:
         table.add_row(*(Text(text, style="bold" if best else "") for text, best in row[:shown]))
     console = Console(width=max(width, sum(w + 3 for w in widths[:shown]) + 1)) if tty else Console(width=10_000)
     console.print(table)
     wrap = (lambda t: textwrap.fill(t, width)) if tty else (lambda t: t)
-    if shown < len(SUMMARY_COLUMNS):
-        rest = ", ".join(h for h, _, _ in SUMMARY_COLUMNS[shown:])
-        typer.echo(wrap(f"not shown at this width: {rest} (all of them in summary.csv; --wide prints every column)"))
-    typer.echo(
-        wrap(
-            "deployed (value), gap, success: exact, of the policy the method deploys, at the last evaluation "
-            "point; behaviour: the value of what it does while learning (exploration, sampling, rounds), exact, "
-            "or estimated ± its standard error; optimal: the "
-            "best over all policies, which may act differently as the end nears; stationary: the value of "
-            "the greedy policy of Q*, what a stationary learner can reach; final return: "
-            "mean over seeds of the last 10% of episodes, with its 95% bootstrap interval; to 5%: median "
-            "episodes until the gap is within 5% of |optimal|; p vs best: two-sided Mann-Whitney U on the "
-            "seeds' final returns; * marks the best of a column"
-        )
-    )
+    if shown < len(COLUMNS):
+        rest = ", ".join(c.header for c in COLUMNS[shown:])
+        typer.echo(wrap(f"not shown at this width: {rest} (all in summary.csv; --wide prints every column)"))
+    if not quiet:
+        typer.echo(wrap(LEGEND))
 
 
 def summary_cells(rows: list[dict[str, Any]]) -> list[list[tuple[str, bool]]]:
-    """Each row of the summary as (text, best of its maze) per column of SUMMARY_COLUMNS."""
-    import math
-
-    def fmt(x: float, digits: int = 4) -> str:
-        return "never" if math.isinf(x) else "-" if math.isnan(x) else f"{x:.{digits}g}"
-
+    """Each row of the summary as (text, best of its maze) per column of COLUMNS."""
     out = []
     for maze in dict.fromkeys(r["maze"] for r in rows):
         group = [r for r in rows if r["maze"] == maze]
-        winners = {}
-        for _, key, high in SUMMARY_COLUMNS:
-            vals = [r[key] for r in group if key and math.isfinite(r[key])]
-            if key and len(group) > 1 and vals:
-                target = max(vals) if high else min(vals)
-                winners[key] = {r["method"] for r in group if r[key] == target}
-        for r in group:
-            reach = fmt(r["episodes_to_5pct"]) + (
-                "" if r["reached_5pct"] == r["seeds"] else f" ({r['reached_5pct']}/{r['seeds']})"
-            )
-            ci = (
-                "no interval (1 seed)"
-                if math.isnan(r["final_return_lo"])
-                else f"[{fmt(r['final_return_lo'])}, {fmt(r['final_return_hi'])}]"
-            )
-            texts = [
-                maze,
-                r["method"],
-                fmt(r["value"]),
-                fmt(r["optimal"]),
-                fmt(r["gap"]),
-                f"{r['success']:.3f}",
-                fmt(r["behaviour_value"]) + (f" ±{r['behaviour_se']:.2g}" if math.isfinite(r["behaviour_se"]) else ""),
-                fmt(r["stationary"]),
-                fmt(r["final_return"]),
-                ci,
-                str(r["seeds"]),
-                f"{100 * r['gap_vs_first']:.1f}%",
-                reach,
-                fmt(r["final_return_iqm"]),
-                "best" if r["best"] else fmt(r["p_vs_best"], 2),
-                fmt(r["steps_per_second"], 3),
-                fmt(r["wall_seconds"], 3),
-            ]
-            best = [bool(key) and r["method"] in winners.get(key, ()) for _, key, _ in SUMMARY_COLUMNS]
-            out.append([(t + ("*" if b else ""), b) for t, b in zip(texts, best, strict=True)])
+        digits = {c.key: _decimals([r[c.key] for r in group]) for c in COLUMNS if c.kind == "number"}
+        digits["ci"] = _decimals([v for r in group for v in (r["final_return_lo"], r["final_return_hi"])])
+        texts = [[_text(c, r, digits) for c in COLUMNS] for r in group]
+        stars = [_stars(c, group, [t[i] for t in texts]) for i, c in enumerate(COLUMNS)]
+        for j, _ in enumerate(group):
+            out.append([(texts[j][i] + ("*" if stars[i][j] else ""), stars[i][j]) for i in range(len(COLUMNS))])
     return out
+
+
+def _decimals(values: list[float]) -> int:
+    """Decimals that give the largest magnitude four significant digits (at most 6, at least 0)."""
+    finite = [abs(v) for v in values if isinstance(v, float | int) and math.isfinite(v)]
+    top = max(finite, default=0.0)
+    if top == 0:
+        return 1
+    return max(0, min(6, 3 - math.floor(math.log10(top))))
+
+
+def _number(x: float, decimals: int) -> str:
+    if math.isinf(x):
+        return "never"
+    if math.isnan(x):
+        return "-"
+    text = f"{x:.{decimals}f}"
+    return "0" + text[2:] if text.startswith("-0") and float(text) == 0 else text  # -0.0 shows as 0.0
+
+
+def _text(c: Column, r: dict[str, Any], digits: dict[str, int]) -> str:
+    if c.key is None:  # the final return's interval
+        if math.isnan(r["final_return_lo"]):
+            return "(1 seed)"
+        return f"[{_number(r['final_return_lo'], digits['ci'])}, {_number(r['final_return_hi'], digits['ci'])}]"
+    value = r[c.key]
+    if c.kind == "text":
+        return str(value)
+    if c.kind == "count":
+        text = _number(float(value), 0)
+        if c.key == "episodes_to_5pct" and r["reached_5pct"] != r["seeds"]:
+            text += f" ({r['reached_5pct']}/{r['seeds']})"
+        return text
+    if c.kind == "probability":
+        return "best" if c.key == "p_vs_best" and r["best"] else _number(value, 3)
+    if c.kind == "percent":
+        return f"{100 * value:.1f}%"
+    if c.kind == "rate":
+        return "-" if not math.isfinite(value) else f"{value:.3g}"
+    text = _number(value, digits[c.key])
+    if c.key == "behaviour_value" and math.isfinite(r["behaviour_se"]):
+        text += f" ±{r['behaviour_se']:.2g}"
+    return text
+
+
+def _stars(c: Column, group: list[dict[str, Any]], texts: list[str]) -> list[bool]:
+    """Which rows are the best of the column, judged on the numbers as shown (ties are ties)."""
+    if not c.best or len(group) < 2:
+        return [False] * len(group)
+    eligible = [_eligible(c, r) for r in group]
+    shown = [_parse(t) for t in texts]
+    values = [v for v, ok in zip(shown, eligible, strict=True) if ok and v is not None]
+    if not values:
+        return [False] * len(group)
+    target = max(values) if c.best == "high" else min(values)
+    return [ok and v == target for v, ok in zip(shown, eligible, strict=True)]
+
+
+def _eligible(c: Column, r: dict[str, Any]) -> bool:
+    """A row a star can go to: for episodes to 5%, one that gets there in every seed and ends there."""
+    if c.key != "episodes_to_5pct":
+        return True
+    return r["reached_5pct"] == r["seeds"] and r["gap"] <= 0.05 * abs(r["optimal"]) + 1e-12
+
+
+def _parse(text: str) -> float | None:
+    try:
+        return float(text.split(" ")[0])
+    except ValueError:
+        return None

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from matplotlib.axes import Axes
 
-from mwurl_cli.figures.style import COLUMN, INTERVAL, OPTIMAL, PAGE, look, new_figure
+from mwurl_cli.figures.style import COLUMN, INTERVAL, OPTIMAL, PAGE, look, new_figure, wrapped
 
 METRICS = ("Median", "IQM", "Mean", "Optimality gap")
 
@@ -52,7 +52,7 @@ def plot_profile(m: Any, *, ax: Axes | None = None) -> Axes:
             ax.fill_between(band.x, band.lo, band.hi, step="post", color=style.colour, alpha=0.12, lw=0)
     ax.axvline(m.optimal, **OPTIMAL)
     ax.set(xlabel="final exact value tau", ylabel="fraction of seeds above tau", ylim=(-0.02, 1.02))
-    ax.set_title(f"{m.maze}: performance profile ({m.seeds})")
+    ax.set_title(wrapped(f"{m.maze}: performance profile, {m.seeds}", COLUMN))
     ax.grid(True)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6)
     return ax
@@ -71,7 +71,7 @@ def plot_improvement(m: Any, *, ax: Axes | None = None) -> Axes:
     ax.set_yticks(range(len(others)), [f"{m.best} > {label}" for label in others])
     ax.set_ylim(len(others) - 0.5, -0.5)
     ax.set(xlim=(0, 1), xlabel="probability of improvement")
-    ax.set_title(f"{m.maze}: P(a seed of {m.best} ends higher), {m.seeds}")
+    ax.set_title(wrapped(f"{m.maze}: probability that a seed of {m.best} ends higher, {m.seeds}", COLUMN))
     ax.grid(True, axis="x")
     return ax
 
@@ -86,7 +86,7 @@ def plot_efficiency(m: Any, *, ax: Axes | None = None) -> Axes:
             ax.fill_between(band.x, band.lo, band.hi, color=style.colour, alpha=0.15, lw=0, rasterized=True)
     ax.axhline(m.optimal, **OPTIMAL)
     ax.set(xlabel="episode", ylabel="IQM of the exact value")
-    ax.set_title(f"{m.maze}: sample efficiency ({m.seeds})")
+    ax.set_title(wrapped(f"{m.maze}: sample efficiency, {m.seeds}; bands: {INTERVAL}", COLUMN))
     ax.grid(True)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6)
     return ax

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from matplotlib.axes import Axes
 
-from mwurl_cli.figures.style import COLUMN, INTERVAL, OPTIMAL, PAGE, look, new_figure
+from mwurl_cli.figures.style import COLUMN, INTERVAL, OPTIMAL, PAGE, look, new_figure, wrapped
 
 BAND_ALPHA, SEED_ALPHA = 0.15, 0.3
 
@@ -114,6 +114,6 @@ def learning_figure(m: Any, seed_lines: int) -> Any:
     plot_success(m.curves, seed_lines, ax=c)
     handles, labels = b.get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 4))
-    shown = "thin lines each seed" if all(cv.seeds <= seed_lines for cv in m.curves) else "bands the interval"
-    fig.suptitle(f"{m.maze}: {m.seeds}; lines are means over seeds; return band: {INTERVAL}; exact panels: {shown}")
+    shown = "exact panels: thin lines each seed" if all(cv.seeds <= seed_lines for cv in m.curves) else "bands likewise"
+    fig.suptitle(wrapped(f"{m.maze}, {m.seeds}: lines are means over seeds; return band: {INTERVAL}; {shown}", PAGE))
     return fig

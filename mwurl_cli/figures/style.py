@@ -92,6 +92,13 @@ def _hash(text: str) -> int:
     return int.from_bytes(hashlib.sha256(text.encode("utf-8")).digest()[:4], "big")
 
 
+def wrapped(text: str, width: float) -> str:
+    """A title broken into lines that fit a figure `width` inches wide at the title's size."""
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, max(30, int(width * 15.5))))
+
+
 def new_figure(width: float, height: float) -> Figure:
     """A figure of the given size in inches (see COLUMN, PAGE), laid out by matplotlib's constrained layout."""
     return Figure(figsize=(width, height), layout="constrained")

@@ -266,7 +266,7 @@ def _execute(
             writer.close()
             status, raised = _ending(e, writer, lock)
             try:
-                _finish(writer, status, started)
+                _finish(writer, status, started, None if raised is e and status == "failed" else str(raised))
             except OSError:
                 pass
             if raised is e:
@@ -376,10 +376,12 @@ def _in_memory(plan: Plan, writer: FolderWriter) -> RunData | None:
     )
 
 
-def _finish(writer: FolderWriter, status: str, started: float) -> None:
+def _finish(writer: FolderWriter, status: str, started: float, failure: str | None = None) -> None:
     writer.manifest.update(
         status=status,
         finished=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         wall_seconds=round(time.perf_counter() - started, 3),
     )
     write_manifest(writer.run_dir, writer.manifest)
+    writer.record.run_dir = writer.run_dir
+    writer.record.end(status, failure)

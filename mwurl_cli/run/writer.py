@@ -14,6 +14,7 @@ from mwurl_cli import signals
 from mwurl_cli.config.plan import Plan, Task
 from mwurl_cli.folder.integrity import checkpoint_path, write_checkpoint
 from mwurl_cli.folder.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, CsvLog, write_manifest
+from mwurl_cli.run.record import ProgressRecord
 from mwurl_cli.run.task_loop import Checkpoint, Done, Event, Rows, Warmed
 
 #: The most episodes.csv rows kept in memory for the summary (about 40 bytes each); a longer run's summary reads
@@ -81,19 +82,22 @@ class FolderWriter:
         self.values: dict[str, dict[Task, list[dict[str, Any]]]] | None = {EPISODES_CSV: {}, EVALS_CSV: {}}
         self.kept = 0
         self.saved = time.monotonic()  # when the manifest was last written
+        self.record = ProgressRecord(run_dir, manifest.get("command", ""))
         self.open(EPISODES_CSV, (*plan.prefix, *EPISODE_COLUMNS))  # prefix: ("point",) in a sweep
         self.open(EVALS_CSV, (*plan.prefix, *EVAL_COLUMNS))
 
     def begin(self, plan: Plan, starts: dict[Task, tuple[int, bytes] | None]) -> None:
-        """Tasks about to run (from their checkpoints, or their start); the progress display learns what is done."""
+        """Tasks about to run (from their checkpoints, or their start); the progress display and the progress record
+        learn what is done."""
         for task in starts:
             self.counts.setdefault(task.label, {})
             self.hashes.setdefault(task.label, {})
+        finished = [t for t in plan.tasks if t.label in self.manifest["tasks"]]
+        resumed = sum(s[0] for s in starts.values() if s is not None)
+        total_tasks, total_episodes = plan.work()
+        done = plan.work(finished)[1] + resumed
+        self.record.begin(plan, {t.label for t in finished}, total_episodes, done)
         if self.progress is not None:
-            finished = [t for t in plan.tasks if t.label in self.manifest["tasks"]]
-            resumed = sum(s[0] for s in starts.values() if s is not None)
-            total_tasks, total_episodes = plan.work()
-            done = plan.work(finished)[1] + resumed
             self.progress.start(total_tasks, total_episodes, len(finished), done, session=plan.rated())
 
     def note(self, event: Warmed) -> None:
@@ -102,6 +106,7 @@ class FolderWriter:
         kernels["seconds"] = round(max(kernels["seconds"], event.seconds), 3)
         kernels["compile_seconds"] = round(max(kernels["compile_seconds"], event.compile_seconds), 3)
         kernels["processes"] += 1
+        self.record.ready()
         if self.progress is not None:
             self.progress.ready(event)
 
@@ -127,6 +132,7 @@ class FolderWriter:
                 if self.kept > KEPT_ROWS:
                     self.values = None  # too long a run to hold: its summary reads the folder
             kind = {EPISODES_CSV: "episodes", EVALS_CSV: "evals"}.get(event.file, "rows")
+            self.record.rows(task, event.file, event.episodes, event.values)
         elif isinstance(event, Checkpoint):
             for log in self.logs.values():
                 log.sync()
@@ -140,6 +146,7 @@ class FolderWriter:
                 self.saved = time.monotonic()
             checkpoint_path(self.run_dir, task.label).unlink(missing_ok=True)
             signals.moment("task done")
+            self.record.done(task)
             kind = "done"
         else:  # pragma: no cover - a programming error
             raise TypeError(f"not an event: {event!r}")

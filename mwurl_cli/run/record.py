@@ -1,0 +1,134 @@
+"""What the writer keeps for the folder's progress record (`folder.progress`): tasks finished, running and left per
+stage, episodes and rows, the last event, an estimate of the time left, and for a sweep the best point so far on
+the tuning seeds. It is kept beside the writer's own bookkeeping and never read back by it."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from mwurl_cli.config.plan import Plan, Task
+from mwurl_cli.config.sweep import shown_value
+from mwurl_cli.folder.progress import RECORD_SECONDS, write_progress
+from mwurl_cli.folder.results import EVALS_CSV
+
+
+class ProgressRecord:
+    """The progress of one command's run of a folder (a resume starts its own)."""
+
+    def __init__(self, run_dir: Any, command: str):
+        self.run_dir, self.command = run_dir, command
+        self.started, self.written = time.time(), 0.0
+        self.clock_started: float | None = None  # when the kernels were ready: the estimate's clock
+        self.plan: Plan | None = None
+        self.finished: set[str] = set()
+        self.running: set[str] = set()
+        self.episodes_total, self.episodes_done, self.episodes_then = 0, 0, 0
+        self.last, self.failure = "", None
+        self.values: dict[Task, list[float]] = {}  # a tuning task's exact values at its evaluation points
+        self.scores: dict[tuple, list[float]] = {}  # (point, method, maze) -> its finished seeds' scores
+
+    def begin(self, plan: Plan, finished: set[str], episodes_total: int, episodes_done: int) -> None:
+        self.plan, self.finished = plan, set(finished)
+        self.episodes_total, self.episodes_done = episodes_total, episodes_done
+        self.episodes_then = episodes_done
+        self.write(force=True)
+
+    def ready(self) -> None:
+        if self.clock_started is None:
+            self.clock_started, self.episodes_then = time.monotonic(), self.episodes_done
+
+    def rows(self, task: Task, file: str, episodes: int, values: dict[str, np.ndarray] | None) -> None:
+        self.running.add(task.label)
+        self.episodes_done += episodes
+        if episodes:
+            self.last = f"{task.label}: episodes"
+        if file == EVALS_CSV and values is not None and self._tuning(task):
+            self.values.setdefault(task, []).extend(values["value"].tolist())
+        self.write()
+
+    def done(self, task: Task) -> None:
+        self.running.discard(task.label)
+        self.finished.add(task.label)
+        self.last = f"{task.label} done"
+        if task in self.values:
+            values = self.values.pop(task)
+            score = float(np.mean(values)) if self._metric() == "auc" else values[-1]
+            self.scores.setdefault((task.point, task.method, task.maze.stem), []).append(score)
+        self.write()
+
+    def end(self, status: str, failure: str | None = None) -> None:
+        self.failure = failure
+        self.write(force=True, status=status)
+
+    def write(self, force: bool = False, status: str = "running") -> None:
+        now = time.time()
+        if not force and now - self.written < RECORD_SECONDS:
+            return
+        self.written = now
+        write_progress(self.run_dir, self._record(status, now))
+
+    def _record(self, status: str, now: float) -> dict[str, Any]:
+        stages = self._stages()
+        record: dict[str, Any] = {
+            "status": status,
+            "command": self.command,
+            "started": self.started,
+            "elapsed": round(now - self.started, 3),
+            "eta": self._eta(),
+            "stages": stages,
+            "episodes": {"total": self.episodes_total, "done": self.episodes_done},
+            "last": self.last,
+            "failure": self.failure,
+        }
+        if self.scores:
+            record["best"] = self._best()
+        return record
+
+    def _stages(self) -> dict[str, dict[str, int]]:
+        """Tasks finished, running and left: one stage ("run"), or a sweep's "tune" and (once selected) "test"."""
+        out: dict[str, dict[str, int]] = {}
+        for task in self.plan.tasks if self.plan else ():
+            stage = "run" if task.point is None else self._phase(task)
+            counts = out.setdefault(stage, {"total": 0, "finished": 0, "running": 0, "left": 0})
+            counts["total"] += 1
+            key = "finished" if task.label in self.finished else "running" if task.label in self.running else "left"
+            counts[key] += 1
+        return out
+
+    def _eta(self) -> float | None:
+        """Seconds left at the rate of the episodes done since the kernels were ready (None before any)."""
+        if self.clock_started is None or self.episodes_done <= self.episodes_then:
+            return None
+        rate = (self.episodes_done - self.episodes_then) / max(time.monotonic() - self.clock_started, 1e-9)
+        return round(max(self.episodes_total - self.episodes_done, 0) / rate, 1)
+
+    def _phase(self, task: Task) -> str:
+        return self.plan.config.points[task.point].phase
+
+    def _tuning(self, task: Task) -> bool:
+        return task.point is not None and self._phase(task) == "tune" and self._metric() is not None
+
+    def _metric(self) -> str | None:
+        select = (self.plan.config.sweep or {}).get("select") if self.plan else None
+        return select.get("metric", "auc") if isinstance(select, dict) else None
+
+    def _best(self) -> list[dict[str, Any]]:
+        """Each (method, maze)'s best tuning point so far by the sweep's metric (mean over its finished seeds)."""
+        best: dict[tuple[str, str], dict[str, Any]] = {}
+        for (point, method, maze), scores in sorted(self.scores.items()):
+            mean = float(np.mean(scores))
+            if (method, maze) not in best or mean > best[method, maze]["score"]:
+                values = ", ".join(f"{k}={shown_value(v)}" for k, v in self.plan.config.points[point].values)
+                best[method, maze] = {
+                    "method": method,
+                    "maze": maze,
+                    "point": point,
+                    "values": values,
+                    "score": mean,
+                    "seeds": len(scores),
+                    "metric": self._metric(),
+                }
+        return list(best.values())
