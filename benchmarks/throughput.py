@@ -181,10 +181,10 @@ import resource, sys, time, tracemalloc, numpy as np
 from mwurl_cli.model.maze import parse_maze
 from mwurl_cli.model.mdp import Rewards, build_mdp
 from mwurl_cli.methods import Setting
-from mwurl_cli.methods.policy_experts import PolicyExperts, PolicyExpertsParams
+from mwurl_cli.methods.policy_experts import EnumeratedExperts, PolicyExpertsParams
 mdp = build_mdp(parse_maze("S....\\n.....\\nG####\\n"), rewards=Rewards(step=-1, goal=0))
 tracemalloc.start()
-agent = PolicyExperts(mdp, PolicyExpertsParams(update=sys.argv[1], form="enumerate", n=10, eta=0.1),
+agent = EnumeratedExperts(mdp, PolicyExpertsParams(update=sys.argv[1], form="enumerate", n=10, eta=0.1),
                       Setting(1.0, 200, 1000), np.random.SeedSequence([0, 0]))
 agent.run_episodes(0, 1)
 start, rounds = time.perf_counter(), agent.rounds

@@ -12,7 +12,7 @@ from mwurl_cli.cli import app
 from mwurl_cli.folder.results import read_csv
 from mwurl_cli.methods import Setting
 from mwurl_cli.methods.base import model_of
-from mwurl_cli.methods.policy_experts import PolicyExperts, PolicyExpertsParams
+from mwurl_cli.methods.policy_experts import PolicyExpertsParams, build
 from mwurl_cli.methods.q_learning import QLearning, QLearningParams
 from mwurl_cli.methods.rounds import RoundLaw, exact_value, simulated_value
 from mwurl_cli.model.maze import load_maze
@@ -23,9 +23,7 @@ H, N_ROUND, GAMMA = 30, 7, 0.95
 
 
 def trained(mdp=TINY, episodes=150, seed=0, **params):
-    agent = PolicyExperts(
-        mdp, PolicyExpertsParams(**params), Setting(GAMMA, H, episodes), np.random.SeedSequence([seed, 0])
-    )
+    agent = build(mdp, PolicyExpertsParams(**params), Setting(GAMMA, H, episodes), np.random.SeedSequence([seed, 0]))
     agent.run_episodes(0, episodes)
     return agent
 

@@ -10,18 +10,24 @@ from hypothesis import strategies as st
 
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.methods import Setting
+from mwurl_cli.methods.base import model_of
 from mwurl_cli.methods.mwu import softmax_rows
-from mwurl_cli.methods.policy_experts import EXPERTS, PolicyExperts, PolicyExpertsParams
+from mwurl_cli.methods.policy_experts import (
+    EXPERTS,
+    FactoredHyper,
+    PolicyExpertsParams,
+    _q_pi_scores,
+    _score_round,
+    build,
+)
 from mwurl_cli.model.maze import load_maze, parse_maze
-from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
+from mwurl_cli.model.mdp import Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
 
 TINY = build_mdp(load_maze(ROOT / "mazes" / "tiny.txt"), rewards=Rewards(step=-1, goal=0, hole=-10))
 
 
 def make(mdp=TINY, max_steps=30, seed=0, **params):
-    return PolicyExperts(
-        mdp, PolicyExpertsParams(**params), Setting(1.0, max_steps, 100), np.random.SeedSequence([seed, 0])
-    )
+    return build(mdp, PolicyExpertsParams(**params), Setting(1.0, max_steps, 100), np.random.SeedSequence([seed, 0]))
 
 
 def test_enumerated_exponential_weights_factorize_exactly():
@@ -114,22 +120,63 @@ def test_factored_form_runs_on_a_maze_with_far_more_policies_than_floats():
         make(mdp, update="linear")
 
 
-@pytest.mark.parametrize("signal", ["immediate", "q-star"])
-def test_compiled_factored_kernel_equals_the_general_round_loop(signal):
-    mdp = build_mdp(
-        load_maze(ROOT / "mazes" / "frozenlake4.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0)
-    )
-    runs = []
-    for compiled in (True, False):
-        agent = make(mdp, max_steps=60, update="exp", form="factored", signal=signal, eta=0.4, n=4)
-        agent.compiled = compiled
-        out = agent.run_episodes(0, 200)
-        runs.append((out, agent.drain_logs()["experts.csv"], agent.G.copy()))
-    (a, rows_a, g_a), (b, rows_b, g_b) = runs
-    np.testing.assert_array_equal(a["steps"], b["steps"])
-    np.testing.assert_array_equal(a["return"], b["return"])
-    np.testing.assert_allclose(np.array(rows_a), np.array(rows_b), rtol=1e-12, atol=1e-9)
-    np.testing.assert_allclose(g_a, g_b, rtol=1e-12)
+def _enumerated_at(G, eta, **params):
+    """An enumerated agent whose weights are those of G: logw(i) = eta sum_s G(s, pi_i(s)) (the exponential rule's
+    weights after any rounds that summed to G, up to a constant)."""
+    agent = make(update="exp", form="enumerate", eta=eta, **params)
+    agent.G[:] = G
+    policies = np.arange(len(agent.logw))
+    for k, s in enumerate(agent.live):
+        agent.logw += eta * G[s, (policies // TINY.n_actions**k) % TINY.n_actions]
+    agent.w[:] = np.exp(agent.logw - agent.logw.max())
+    agent.cumulative[:] = np.cumsum(agent.w)
+    return agent
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.05, 2.0), st.sampled_from(["max-min", "none"]))
+def test_one_round_scores_alike_in_both_forms(seed, eta, scaling):
+    """The two forms of the exponential rule are one distribution over policies: from the same G and the same round
+    (states visited, their counts and the actions taken), the kernel's row of experts.csv (sampled and expected
+    loss, regret, bound) and its G after the round equal the enumerated form's to 1e-12."""
+    rng = np.random.default_rng(seed)
+    G = np.where(TINY.terminal[:, None], 0.0, rng.uniform(0, 3, (TINY.n_states, TINY.n_actions)))
+    agent = _enumerated_at(G, eta, signal="q-star", scaling=scaling, n=6)
+    before = (5, float(rng.uniform(-5, 5)), float(rng.uniform(0, 5)))  # rounds, sum p.l and the bound's sum so far
+    agent.rounds, agent.alg_loss, agent.abs_sum = before
+    order = rng.permutation(agent.live)[: rng.integers(1, len(agent.live) + 1)]
+    visits = np.zeros(TINY.n_states, dtype=np.int64)
+    visits[order] = rng.integers(1, 4, len(order))
+    actions = np.zeros(TINY.n_states, dtype=np.int64)
+    actions[order] = rng.integers(0, TINY.n_actions, len(order))
+    steps, x = int(visits.sum()), agent.fixed_x
+    agent._update(x, visits.copy(), steps, actions.copy(), agent.w.copy(), episode=3)
+
+    h = FactoredHyper(eta, 6, 1.0, 30, agent.log_n_experts, False, scaling == "max-min", agent._bound())
+    q = softmax_rows(eta * G)[order]
+    stats = np.array([*map(float, before), G.max(axis=1)[agent.live].sum()])
+    log, G_f = np.zeros((1, len(EXPERTS.columns))), G.copy()
+    _score_round(G_f, x, h, stats, (order, q, len(order)), actions, visits, steps, log, 0)
+    row = np.array(agent._rows[-1], dtype=float)
+    np.testing.assert_allclose(np.delete(log[0], 1), np.delete(row, 1), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(G_f, agent.G, rtol=1e-12, atol=1e-12)
+    assert (visits == 0).all() and (actions[order] == -1).all()  # the kernel's scratch reset for the next round
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.05, 2.0), st.sampled_from(["max-min", "none"]))
+def test_the_kernels_q_pi_is_the_exact_q_of_the_marginal(seed, eta, scaling):
+    """The factored kernel's q-pi scores, recomputed at every round, equal the numpy signal of the enumerated form
+    (policy evaluation of softmax(eta G) over max_steps - 1 steps, then the scaling) to 1e-12."""
+    rng = np.random.default_rng(seed)
+    G = np.where(TINY.terminal[:, None], 0.0, rng.uniform(0, 3, (TINY.n_states, TINY.n_actions)))
+    agent = _enumerated_at(G, eta, signal="q-pi", scaling=scaling)
+    np.testing.assert_allclose(agent.marginal(), softmax_rows(eta * G), rtol=0, atol=1e-12)
+    expected = agent._scores(agent._signal(agent.marginal()))
+    h = FactoredHyper(eta, 4, 1.0, 30, agent.log_n_experts, True, scaling == "max-min", agent._bound())
+    x, w = np.zeros_like(G), np.zeros_like(G)
+    _q_pi_scores(model_of(TINY), G, h, w, x)
+    np.testing.assert_allclose(x, expected, rtol=0, atol=1e-12)
 
 
 def test_same_seed_same_rounds():

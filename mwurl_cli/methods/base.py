@@ -90,6 +90,11 @@ class Log:
         return [dict(zip(self.names, row, strict=True)) for row in rows]
 
 
+#: Per episode, a method's own measures by name (weight entropy, share of states with a signal, the return in the
+#: reward it learns from): one file that several methods write, so one schema.
+DIAGNOSTICS = Log("diagnostics.csv", (("episode", "int"), ("metric", "text"), ("value", "float")))
+
+
 @dataclass(frozen=True)
 class FigureSpec:
     """A figure a method draws from one of its logs, one per maze and method label in `mwurl compare`.

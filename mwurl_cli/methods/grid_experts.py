@@ -7,7 +7,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mwurl_cli.methods.base import Log, Method, MethodSpec, Setting, episode_log, model_of
+from mwurl_cli.methods.base import DIAGNOSTICS, Method, MethodSpec, Setting, episode_log, model_of
 from mwurl_cli.methods.mwu import RULES, eta_warnings, log_factor, max_min_loss, softmax_rows
 from mwurl_cli.model.jit import njit
 from mwurl_cli.model.kernels import (
@@ -24,9 +24,6 @@ from mwurl_cli.model.kernels import (
 )
 from mwurl_cli.model.mdp import TabularMDP
 from mwurl_cli.params import Check, param
-
-#: One row per episode and metric: the mean entropy of the visited states' experts, the share of states signalled.
-DIAGNOSTICS = Log("diagnostics.csv", (("episode", "int"), ("metric", "text"), ("value", "float")))
 
 
 @dataclass(frozen=True)

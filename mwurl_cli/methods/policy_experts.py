@@ -1,8 +1,11 @@
 """§4.1 every deterministic policy as an expert: rounds of n steps with one sampled policy, MWU over all policies.
 
-Two exact forms. `enumerate` keeps one log-weight per policy (N = |A|^L for L non-terminal states). `factored`
-(exponential update only) keeps G (S, A): since the loss is additive over states, exp(-eta sum_t l_t(i)) factorizes
-into one softmax per state, q_s(a) ~ exp(eta G(s, a)), G(s, a) = sum_t 2 (N_t(s) / n_t) x_t(s, a).
+Two exact forms, a class each. `EnumeratedExperts` keeps one log-weight per policy (N = |A|^L for L non-terminal
+states); its rounds run in a loop here, each round's steps in a kernel. `FactoredExperts` (exponential update only)
+keeps G (S, A): since the loss is additive over states, exp(-eta sum_t l_t(i)) factorizes into one softmax per state,
+q_s(a) ~ exp(eta G(s, a)), G(s, a) = sum_t 2 (N_t(s) / n_t) x_t(s, a); its episodes, rounds and updates run whole in
+one kernel, the signal q-pi (the exact Q of the current marginal policy) recomputed there at every round. On small
+mazes the two agree (tested to 1e-12).
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ from mwurl_cli.model.kernels import (
     tally,
     uniform,
 )
-from mwurl_cli.model.mdp import TabularMDP, evaluate_policy, optimal_values
+from mwurl_cli.model.mdp import TabularMDP, _evaluate_kernel, evaluate_policy, optimal_values
 from mwurl_cli.params import Check, param
 
 #: One row per round: its losses (the sampled policy's, and the expectation under p_t), the cumulative regret
@@ -125,11 +128,12 @@ def _power(base: int, exponent: int) -> str:
 
 
 class PolicyExperts(Method):
-    """MWU over deterministic policies; the per-step loop of a round is compiled, the round's update is numpy."""
+    """MWU over deterministic policies: what both forms share (the signal, its scores, the log of rounds)."""
+
+    form = ""
 
     def __init__(self, mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, seq: np.random.SeedSequence):
         self.mdp, self.params, self.setting = mdp, params, setting
-        self.form = choose_form(mdp, params)
         self.rule = RULES[params.update]
         self.live = np.flatnonzero(~mdp.terminal)
         self.log_n_experts = len(self.live) * math.log(mdp.n_actions)  # ln N, N = |A|^L
@@ -137,41 +141,32 @@ class PolicyExperts(Method):
         self.G = np.zeros(
             (mdp.n_states, mdp.n_actions)
         )  # cumulative 2 (N_t(s)/n_t) x_t(s, a): L(i) = T - sum_s G(s, pi_i(s))
-        if self.form == "enumerate":
-            # Policy i plays action (i // A^k) % A in live state k: the log-weights as a tensor of shape (A,) * L
-            # have live state k on axis L - 1 - k, so each round's work is whole-array numpy on views.
-            self.logw = np.zeros(mdp.n_actions ** len(self.live))
-            # p_t(i) = w(i) / W with w = exp(logw - max logw); the running sums of w, kept in step, serve the draws.
-            self.w = np.ones(len(self.logw))
-            self.cumulative = np.cumsum(self.w)
         self.rounds = 0
-        self.sum_max = 0.0  # sum over states of max_a G(s, a), kept by the compiled factored kernel
         self.alg_loss = 0.0  # sum_t p_t . l_t
         self.abs_sum = 0.0  # the bound's sum: |l_t(leader)| (linear) or p_t . l_t^2 (exp)
-        self.leader = np.zeros(mdp.n_states, dtype=np.int64)
-        self.history = _History(mdp.n_actions)
         self._simulation = (seq.entropy, seq.spawn_key)  # a generator of its own for estimates of the rounds
         self.fixed_x = None if params.signal == "q-pi" else self._scores(self._signal(None))
         self._rows: list = []
-        #: Run the factored form with a fixed signal in one compiled kernel (False: the general round loop below).
-        self.compiled = True
 
     # -- the signal x_t(s, a) in [0, 1] -------------------------------------------------------------------------------
     def _signal(self, policy: np.ndarray | None) -> np.ndarray:
-        m, s = self.mdp, self.setting
+        m, setting = self.mdp, self.setting
         if self.params.signal == "immediate":
             return m.expected_reward()
         if self.params.signal == "q-star":
-            return optimal_values(m, s.gamma, s.max_steps)[1]
-        v = evaluate_policy(m, policy, s.gamma, s.max_steps - 1).values
-        return np.einsum("saj,saj->sa", m.prob, m.reward + s.gamma * v[m.next_state])
+            return optimal_values(m, setting.gamma, setting.max_steps)[1]
+        v = evaluate_policy(m, policy, setting.gamma, setting.max_steps - 1).values
+        return np.einsum("saj,saj->sa", m.prob, m.reward + setting.gamma * v[m.next_state])
+
+    def _bound(self) -> float:
+        """The affine map of scaling none: |y| <= max|r| times the effective horizon of the signal."""
+        g, h = self.setting.gamma, self.setting.max_steps
+        steps = 1.0 if self.params.signal == "immediate" else min(h, 1.0 / (1.0 - g) if g < 1 else h)
+        return max(float(np.abs(self.mdp.reward).max()), 1e-12) * steps
 
     def _scores(self, y: np.ndarray) -> np.ndarray:
         if self.params.scaling == "none":
-            # One affine map for every state: |y| <= max|r| times the effective horizon of the signal.
-            g, h = self.setting.gamma, self.setting.max_steps
-            steps = 1.0 if self.params.signal == "immediate" else min(h, 1.0 / (1.0 - g) if g < 1 else h)
-            bound = max(float(np.abs(self.mdp.reward).max()), 1e-12) * steps
+            bound = self._bound()  # one affine map for every state
             return np.clip((y + bound) / (2 * bound), 0.0, 1.0)
         lo, hi = y.min(axis=1, keepdims=True), y.max(axis=1, keepdims=True)
         span = hi - lo
@@ -184,98 +179,29 @@ class PolicyExperts(Method):
         return self.leader_policy() if self.params.deploy == "leader" else self.marginal()
 
     def leader_policy(self) -> np.ndarray:
-        """The deterministic policy of highest weight (factored: each state's argmax of G; ties: the first)."""
+        """The deterministic policy of highest weight (ties: the first)."""
         m = self.mdp
         pol = np.full((m.n_states, m.n_actions), 1.0 / m.n_actions)
-        actions = self.G.argmax(axis=1) if self.form == "factored" else self._actions_of(int(np.argmax(self.logw)))
-        pol[self.live] = np.eye(m.n_actions)[actions[self.live]]
+        pol[self.live] = np.eye(m.n_actions)[self._leader_actions()[self.live]]
         return pol
 
-    def _actions_of(self, expert: int) -> np.ndarray:
-        """Policy `expert`'s action in every state (S,), 0 in terminal ones."""
-        actions = np.zeros(self.mdp.n_states, dtype=np.int64)
-        actions[self.live] = (expert // self.mdp.n_actions ** np.arange(len(self.live))) % self.mdp.n_actions
-        return actions
-
-    def behaviour_estimate(self, gamma: float, max_steps: int, episode: int) -> tuple[float, float, float | None]:
-        """The rounds' value with the weights held: exact when enumerated within EXACT_LIMIT, else simulated."""
-        m, n = self.mdp, self.params.n
-        size = m.n_states * len(self.logw) if self.form == "enumerate" else EXACT_LIMIT + 1
-        if size * max_steps <= EXACT_LIMIT and size <= EXACT_STATES_POLICIES:
-            a, policies = m.n_actions, np.arange(len(self.logw))
-            table = np.zeros((m.n_states, len(self.logw)), dtype=np.int64)  # policy i's action in s, i on axis 1
-            table[self.live] = (policies[None, :] // a ** np.arange(len(self.live))[:, None]) % a
-            return (*exact_value(m, table, self.w / self.cumulative[-1], n, gamma, max_steps), None)
-        live_pos = np.full(m.n_states, -1, dtype=np.int64)
-        live_pos[self.live] = np.arange(len(self.live))
-        cumulative = self.cumulative if self.form == "enumerate" else np.ones(1)
-        law = RoundLaw(self.form == "factored", cumulative, live_pos, self.G, self.params.eta, n, gamma, max_steps)
-        entropy, key = self._simulation
-        seq = np.random.SeedSequence(entropy, spawn_key=(*key, 1, episode))
-        return simulated_value(model_of(m), law, seq, simulated_episodes(max_steps))
+    def _leader_actions(self) -> np.ndarray:
+        raise NotImplementedError
 
     def marginal(self) -> np.ndarray:
         """The marginal policy of the current distribution over policies: q_s(a) = P_{i ~ p}(pi_i(s) = a)."""
-        m = self.mdp
-        if self.form == "factored":
-            return softmax_rows(self.params.eta * self.G)
-        pol = np.full((m.n_states, m.n_actions), 1.0 / m.n_actions)
-        tensor, n_live = self._tensor(self.w / self.cumulative[-1]), len(self.live)
-        for k, s in enumerate(self.live):
-            pol[s] = tensor.sum(axis=tuple(j for j in range(n_live) if j != n_live - 1 - k))
-        return pol
+        raise NotImplementedError
 
-    def _tensor(self, flat: np.ndarray) -> np.ndarray:
-        """A flat (N,) array over policies as a view of shape (A,) * L; live state k is axis L - 1 - k."""
-        return flat.reshape((self.mdp.n_actions,) * len(self.live))
+    def _simulated(self, law: RoundLaw) -> tuple[float, float, float | None]:
+        """The rounds' value with the weights held, by simulation (a generator of its own, seeded by the task)."""
+        entropy, key = self._simulation
+        seq = np.random.SeedSequence(entropy, spawn_key=(*key, 1, law.episode))
+        return simulated_value(model_of(self.mdp), law.law, seq, simulated_episodes(law.law.max_steps))
 
-    def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
-        if self.form == "factored" and self.fixed_x is not None and self.compiled:
-            return self._run_compiled(first, count)
-        m, s, model = self.mdp, self.setting, model_of(self.mdp)
-        out = episode_buffers(count)
-        actions = np.zeros(m.n_states, dtype=np.int64)
-        visits = np.zeros(m.n_states, dtype=np.int64)
-        acc = np.zeros(3)  # return, discounted return, discount scale: carried across the rounds of an episode
-        for e in range(count):
-            state, t = first_state(model, self.rng), 0
-            acc[:] = (0.0, 0.0, 1.0)
-            while True:
-                marginal = self.marginal() if self.params.signal == "q-pi" else None
-                x = self.fixed_x if marginal is None else self._scores(self._signal(marginal))
-                before = self._distribution()
-                if self.form == "enumerate":
-                    c = self.cumulative
-                    expert = min(int(np.searchsorted(c, uniform(self.rng) * c[-1], side="right")), len(c) - 1)
-                    actions[self.live] = (expert // m.n_actions ** np.arange(len(self.live))) % m.n_actions
-                else:
-                    actions[:] = -1  # sampled at first visit: the same law as sampling the whole product policy now
-                visits[:] = 0
-                n = min(self.params.n, s.max_steps - t)
-                state, steps, done = play_round(
-                    model, state, actions, self.G, self.params.eta, n, s.gamma, self.rng, visits, acc
-                )
-                t += steps
-                self._update(x, visits, steps, actions, before, first + e)
-                if done or t >= s.max_steps:
-                    break
-            out["return"][e], out["discounted_return"][e], out["steps"][e] = acc[0], acc[1], t
-            out["goal"][e] = m.goal[state]
-            out["train_return"][e] = acc[0]
-        return out
-
-    def _run_compiled(self, first: int, count: int) -> dict[str, np.ndarray]:
-        """The factored form with a fixed signal: whole episodes, rounds and their updates in one compiled kernel."""
-        m, s = self.mdp, self.setting
-        capacity = count * -(-s.max_steps // self.params.n)
-        log = np.zeros((capacity, len(EXPERTS.columns)))
-        stats = np.array([self.rounds, self.alg_loss, self.abs_sum, self.sum_max])
-        h = FactoredHyper(self.params.eta, self.params.n, s.gamma, s.max_steps, self.log_n_experts)
-        out, episodes = episode_log(count, np.zeros((0, 3), dtype=np.int64))
-        rows = run_factored(model_of(m), self.G, self.fixed_x, h, first, self.rng, stats, episodes, log)
-        self.rounds, self.alg_loss, self.abs_sum, self.sum_max = int(stats[0]), *map(float, stats[1:])
-        self._rows.append(log[:rows])
-        return out
+    def _live_positions(self) -> np.ndarray:
+        live_pos = np.full(self.mdp.n_states, -1, dtype=np.int64)
+        live_pos[self.live] = np.arange(len(self.live))
+        return live_pos
 
     def drain_logs(self) -> dict[str, list[tuple]]:
         chunks, self._rows = self._rows, []
@@ -287,47 +213,101 @@ class PolicyExperts(Method):
                 rows += [(int(r[0]), int(r[1]), int(r[2]), *map(float, r[3:])) for r in chunk.tolist()]
         return {EXPERTS.file: rows}
 
-    # -- one MWU round -------------------------------------------------------------------------------------------------
-    def _distribution(self) -> np.ndarray:
-        """p_t before the round: weights over policies (N,) when enumerated (p = w / W), per-state marginals (S, A)
-        when factored."""
-        return self.w if self.form == "enumerate" else softmax_rows(self.params.eta * self.G)
+
+class _Law(NamedTuple):
+    law: RoundLaw
+    episode: int
+
+
+class EnumeratedExperts(PolicyExperts):
+    """Every policy's log-weight: the rounds in a loop here (each round's steps in `play_round`), the update on the
+    weights as whole-array numpy; any update rule, any signal."""
+
+    form = "enumerate"
+
+    def __init__(self, mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, seq: np.random.SeedSequence):
+        super().__init__(mdp, params, setting, seq)
+        # Policy i plays action (i // A^k) % A in live state k: the log-weights as a tensor of shape (A,) * L have
+        # live state k on axis L - 1 - k, so each round's work is whole-array numpy on views.
+        self.logw = np.zeros(mdp.n_actions ** len(self.live))
+        # p_t(i) = w(i) / W with w = exp(logw - max logw); the running sums of w, kept in step, serve the draws.
+        self.w = np.ones(len(self.logw))
+        self.cumulative = np.cumsum(self.w)
+        self.leader = np.zeros(mdp.n_states, dtype=np.int64)
+        self.history = _History(mdp.n_actions)
+
+    def _leader_actions(self) -> np.ndarray:
+        return self._actions_of(int(np.argmax(self.logw)))
+
+    def _actions_of(self, expert: int) -> np.ndarray:
+        """Policy `expert`'s action in every state (S,), 0 in terminal ones."""
+        actions = np.zeros(self.mdp.n_states, dtype=np.int64)
+        actions[self.live] = (expert // self.mdp.n_actions ** np.arange(len(self.live))) % self.mdp.n_actions
+        return actions
+
+    def marginal(self) -> np.ndarray:
+        m = self.mdp
+        pol = np.full((m.n_states, m.n_actions), 1.0 / m.n_actions)
+        tensor, n_live = self._tensor(self.w / self.cumulative[-1]), len(self.live)
+        for k, s in enumerate(self.live):
+            pol[s] = tensor.sum(axis=tuple(j for j in range(n_live) if j != n_live - 1 - k))
+        return pol
+
+    def _tensor(self, flat: np.ndarray) -> np.ndarray:
+        """A flat (N,) array over policies as a view of shape (A,) * L; live state k is axis L - 1 - k."""
+        return flat.reshape((self.mdp.n_actions,) * len(self.live))
+
+    def behaviour_estimate(self, gamma: float, max_steps: int, episode: int) -> tuple[float, float, float | None]:
+        """The rounds' value with the weights held: exact within EXACT_LIMIT, else simulated."""
+        m, n = self.mdp, self.params.n
+        size = m.n_states * len(self.logw)
+        if size * max_steps <= EXACT_LIMIT and size <= EXACT_STATES_POLICIES:
+            a, policies = m.n_actions, np.arange(len(self.logw))
+            table = np.zeros((m.n_states, len(self.logw)), dtype=np.int64)  # policy i's action in s, i on axis 1
+            table[self.live] = (policies[None, :] // a ** np.arange(len(self.live))[:, None]) % a
+            return (*exact_value(m, table, self.w / self.cumulative[-1], n, gamma, max_steps), None)
+        law = RoundLaw(False, self.cumulative, self._live_positions(), self.G, self.params.eta, n, gamma, max_steps)
+        return self._simulated(_Law(law, episode))
+
+    def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
+        m, setting, model = self.mdp, self.setting, model_of(self.mdp)
+        out = episode_buffers(count)
+        actions = np.zeros(m.n_states, dtype=np.int64)
+        visits = np.zeros(m.n_states, dtype=np.int64)
+        acc = np.zeros(3)  # return, discounted return, discount scale: carried across the rounds of an episode
+        for e in range(count):
+            state, t = first_state(model, self.rng), 0
+            acc[:] = (0.0, 0.0, 1.0)
+            while True:
+                x = self.fixed_x if self.fixed_x is not None else self._scores(self._signal(self.marginal()))
+                before = self.w
+                c = self.cumulative
+                expert = min(int(np.searchsorted(c, uniform(self.rng) * c[-1], side="right")), len(c) - 1)
+                actions[self.live] = (expert // m.n_actions ** np.arange(len(self.live))) % m.n_actions
+                visits[:] = 0
+                n = min(self.params.n, setting.max_steps - t)
+                state, steps, done = play_round(
+                    model, state, actions, self.G, self.params.eta, n, setting.gamma, self.rng, visits, acc
+                )
+                t += steps
+                self._update(x, visits, steps, actions, before, first + e)
+                if done or t >= setting.max_steps:
+                    break
+            out["return"][e], out["discounted_return"][e], out["steps"][e] = acc[0], acc[1], t
+            out["goal"][e] = m.goal[state]
+            out["train_return"][e] = acc[0]
+        return out
 
     def _update(
         self, x: np.ndarray, visits: np.ndarray, steps: int, actions: np.ndarray, before: np.ndarray, episode: int
     ) -> None:
+        """One round's MWU update of every policy, and its row of experts.csv."""
         eta = self.params.eta
         states = np.flatnonzero(visits)
         weight = visits[states] / steps  # N_t(s) / n_t
         xs = x[states]  # (k, A)
         sampled = 1.0 - 2.0 * float(weight @ xs[np.arange(len(states)), actions[states]])
-        if self.form == "enumerate":
-            # l_t(i) = 1 - 2 sum_k w_k x_k(pi_i(s_k)) depends only on the actions in the visited states: compute it
-            # (and its factor) on their axes alone, then broadcast the factor over every policy.
-            n_live, axes = len(self.live), [len(self.live) - 1 - int(k) for k in np.searchsorted(self.live, states)]
-            contrib = np.zeros([self.mdp.n_actions if j in axes else 1 for j in range(n_live)])
-            for w, axis, row in zip(weight, axes, xs, strict=True):
-                shape = [1] * n_live
-                shape[axis] = self.mdp.n_actions
-                contrib = contrib + w * row.reshape(shape)
-            loss = 1.0 - 2.0 * contrib  # eq. of §4.1, for every combination of visited actions
-            others = tuple(j for j in range(n_live) if j not in axes)
-            p_visited = self._tensor(before).sum(axis=others, keepdims=True) / self.cumulative[-1]
-            expected = float((p_visited * loss).sum())
-            second = float((p_visited * loss**2).sum())
-            factor = np.zeros(loss.size)
-            update(factor, loss.ravel(), eta, self.rule)
-            tensor = self._tensor(self.logw)
-            tensor += factor.reshape(loss.shape)
-            np.subtract(self.logw, self.logw.max(), out=self.w)
-            np.exp(self.w, out=self.w)
-            np.cumsum(self.w, out=self.cumulative)
-        else:
-            q = before[states]  # independent per-state choices under the product law
-            mean = weight @ np.einsum("ka,ka->k", q, xs)
-            var = (weight**2) @ (np.einsum("ka,ka->k", q, xs**2) - np.einsum("ka,ka->k", q, xs) ** 2)
-            expected = 1.0 - 2.0 * float(mean)
-            second = expected**2 + 4.0 * float(var)
+        expected, second = self._reweigh(states, weight, xs, before)
         self.G[states] += 2.0 * weight[:, None] * xs
         self.rounds += 1
         self.alg_loss += expected
@@ -344,6 +324,82 @@ class PolicyExperts(Method):
                 self.abs_sum = self.history.abs_loss_sum(leader)
         bound = regret_bound(self.abs_sum, eta, self.log_n_experts)
         self._rows.append((self.rounds, episode, steps, sampled, expected, self.alg_loss - best, bound))
+
+    def _reweigh(self, states: np.ndarray, weight: np.ndarray, xs: np.ndarray, before: np.ndarray) -> tuple:
+        """The weights after the round, and (E_p[l], E_p[l^2]) under the weights before it. l_t(i) = 1 - 2 sum_k
+        w_k x_k(pi_i(s_k)) depends only on the actions in the visited states: computed (and its factor) on their
+        axes alone, the factor then broadcast over every policy."""
+        n_live, axes = len(self.live), [len(self.live) - 1 - int(k) for k in np.searchsorted(self.live, states)]
+        contrib = np.zeros([self.mdp.n_actions if j in axes else 1 for j in range(n_live)])
+        for w, axis, row in zip(weight, axes, xs, strict=True):
+            shape = [1] * n_live
+            shape[axis] = self.mdp.n_actions
+            contrib = contrib + w * row.reshape(shape)
+        loss = 1.0 - 2.0 * contrib  # eq. of §4.1, for every combination of visited actions
+        others = tuple(j for j in range(n_live) if j not in axes)
+        p_visited = self._tensor(before).sum(axis=others, keepdims=True) / self.cumulative[-1]
+        expected = float((p_visited * loss).sum())
+        second = float((p_visited * loss**2).sum())
+        factor = np.zeros(loss.size)
+        update(factor, loss.ravel(), self.params.eta, self.rule)
+        tensor = self._tensor(self.logw)
+        tensor += factor.reshape(loss.shape)
+        np.subtract(self.logw, self.logw.max(), out=self.w)
+        np.exp(self.w, out=self.w)
+        np.cumsum(self.w, out=self.cumulative)
+        return expected, second
+
+
+class FactoredExperts(PolicyExperts):
+    """One softmax per state over G: whole episodes, their rounds and updates in one kernel (`run_factored`), the
+    q-pi signal recomputed in it at every round; the exponential rule only."""
+
+    form = "factored"
+
+    def __init__(self, mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, seq: np.random.SeedSequence):
+        super().__init__(mdp, params, setting, seq)
+        self.sum_max = 0.0  # sum over states of max_a G(s, a), kept by the kernel
+
+    def _leader_actions(self) -> np.ndarray:
+        return self.G.argmax(axis=1)
+
+    def marginal(self) -> np.ndarray:
+        return softmax_rows(self.params.eta * self.G)
+
+    def behaviour_estimate(self, gamma: float, max_steps: int, episode: int) -> tuple[float, float, float | None]:
+        """The rounds' value with the weights held, simulated (there are too many policies to value exactly)."""
+        n = self.params.n
+        law = RoundLaw(True, np.ones(1), self._live_positions(), self.G, self.params.eta, n, gamma, max_steps)
+        return self._simulated(_Law(law, episode))
+
+    def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
+        m, setting = self.mdp, self.setting
+        capacity = count * -(-setting.max_steps // self.params.n)
+        log = np.zeros((capacity, len(EXPERTS.columns)))
+        stats = np.array([self.rounds, self.alg_loss, self.abs_sum, self.sum_max])
+        q_pi = self.fixed_x is None
+        h = FactoredHyper(
+            self.params.eta,
+            self.params.n,
+            setting.gamma,
+            setting.max_steps,
+            self.log_n_experts,
+            q_pi,
+            self.params.scaling == "max-min",
+            self._bound(),
+        )
+        x = np.zeros((m.n_states, m.n_actions)) if q_pi else self.fixed_x
+        out, episodes = episode_log(count, np.zeros((0, 3), dtype=np.int64))
+        rows = run_factored(model_of(m), self.G, x, h, first, self.rng, stats, episodes, log)
+        self.rounds, self.alg_loss, self.abs_sum, self.sum_max = int(stats[0]), *map(float, stats[1:])
+        self._rows.append(log[:rows])
+        return out
+
+
+def build(mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, seq: np.random.SeedSequence) -> PolicyExperts:
+    """The form the parameters and the maze call for (see `choose_form`)."""
+    cls = FactoredExperts if choose_form(mdp, params) == "factored" else EnumeratedExperts
+    return cls(mdp, params, setting, seq)
 
 
 class _History:
@@ -401,13 +457,18 @@ def play_round(model, s, actions, G, eta, n, gamma, rng, visits, acc):  # pragma
 
 
 class FactoredHyper(NamedTuple):
-    """The factored kernel's numbers (log_n: ln N of the bound, N = |A|^L)."""
+    """The factored kernel's numbers (log_n: ln N of the bound, N = |A|^L); with q_pi, the signal is the exact Q of
+    the current marginal policy, recomputed at every round and scaled per state (max_min) or by one affine map of
+    `bound`."""
 
     eta: float
     n: int
     gamma: float
     max_steps: int
     log_n: float
+    q_pi: bool = False
+    max_min: bool = True
+    bound: float = 1.0
 
 
 @njit(cache=True)
@@ -428,6 +489,8 @@ def run_factored(model, G, x, h, first, rng, stats, episodes, log):  # pragma: n
     for e in range(episodes.ret.shape[0]):
         s, t, acc = first_state(model, rng), 0, NEW_EPISODE
         while True:
+            if h.q_pi:
+                _q_pi_scores(model, G, h, w, x)
             k, steps, done = 0, 0, False
             while steps < min(h.n, h.max_steps - t):
                 if actions[s] < 0:
@@ -454,6 +517,38 @@ def run_factored(model, G, x, h, first, rng, stats, episodes, log):  # pragma: n
                 break
         end_episode(episodes, e, acc, t, model, s)
     return rows
+
+
+@njit(cache=True)
+def _q_pi_scores(model, G, h, w, x):  # pragma: no cover - compiled
+    """x (S, A): the exact Q over max_steps - 1 steps of the marginal policy softmax(eta G), scaled to [0, 1]; `w` is
+    scratch (S, A)."""
+    n_states, n_actions = G.shape
+    k_count = model.prob.shape[2]
+    weight = np.zeros((n_states, n_actions * k_count))
+    r_pi = np.zeros(n_states)
+    for s in range(n_states):
+        total = softmax_row(G, s, h.eta, w)
+        for a in range(n_actions):
+            pi = w[s, a] / total
+            for j in range(k_count):
+                weight[s, a * k_count + j] = pi * model.prob[s, a, j]
+                r_pi[s] += pi * model.prob[s, a, j] * model.reward[s, a, j]
+    targets = model.next_state.reshape(n_states, n_actions * k_count)
+    v, _ = _evaluate_kernel(targets, weight, r_pi, model.terminal, model.goal, h.gamma, h.max_steps - 1, False)
+    for s in range(n_states):
+        lo, hi = np.inf, -np.inf
+        for a in range(n_actions):
+            acc = 0.0
+            for j in range(k_count):
+                acc += model.prob[s, a, j] * (model.reward[s, a, j] + h.gamma * v[model.next_state[s, a, j]])
+            x[s, a] = acc
+            lo, hi = min(lo, acc), max(hi, acc)
+        for a in range(n_actions):
+            if not h.max_min:
+                x[s, a] = min(1.0, max(0.0, (x[s, a] + h.bound) / (2.0 * h.bound)))
+            else:  # a state where every action scores the same is uninformative: the neutral 1/2
+                x[s, a] = (x[s, a] - lo) / (hi - lo) if hi > lo else 0.5
 
 
 @njit(cache=True, inline="always")
@@ -512,7 +607,7 @@ def check(mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, source
 SPEC = MethodSpec(
     name="policy-experts",
     params=PolicyExpertsParams,
-    build=PolicyExperts,
+    build=build,
     summary="every deterministic policy an MWU expert, rounds of n steps, max-min scaled losses (paper §4.1)",
     check=check,
     logs=(EXPERTS,),

@@ -12,7 +12,7 @@ import numpy as np
 
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.methods import actor_critic, q_learning
-from mwurl_cli.methods.base import FigureSpec, Log, Method, MethodSpec, Setting, episode_buffers
+from mwurl_cli.methods.base import DIAGNOSTICS, FigureSpec, Log, Method, MethodSpec, Setting, episode_buffers
 from mwurl_cli.methods.feedback import FeedbackSource, Oracle, Replay, RoundInfo, read_ratings
 from mwurl_cli.methods.mwu import RULES, eta_warnings, probabilities, update
 from mwurl_cli.methods.q_learning import QLearningParams
@@ -34,8 +34,6 @@ FEEDBACK = Log(
         ("time", "text"),
     ),
 )
-#: One row per episode: the return in the combined reward the inner learner was trained on.
-DIAGNOSTICS = Log("diagnostics.csv", (("episode", "int"), ("metric", "text"), ("value", "float")))
 #: The inner learners, by the name `learner` takes.
 LEARNERS = {spec.name: spec for spec in (q_learning.SPEC, actor_critic.SPEC)}
 AT_AVERAGE = 1e-12  # |w_k / sum w - 1/K| at or below this counts as "at 1/K" (the loss-0 case)
