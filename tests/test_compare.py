@@ -231,7 +231,7 @@ def test_compare_a_config_runs_then_compares(tmp_path):
     assert result.exit_code == 0, result.output
     (folder,) = list((tmp_path / "res").iterdir())
     assert (folder / "plots" / "open5-learning.pdf").stat().st_size > 1000
-    assert "no interval (1 seed)" in result.output
+    assert "(1 seed)" in result.output  # in the CI column: no interval from one seed
 
 
 @pytest.mark.slow

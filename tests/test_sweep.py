@@ -156,7 +156,7 @@ def test_the_figures_plot_what_sweep_csv_holds(selected):
         assert asymptotic[i] == pytest.approx(np.mean([float(r["value"]) for r in at]))
         assert interim[i] == pytest.approx(np.mean([float(r["interim"]) for r in at]))
     (heat,) = heatmaps(run, table)
-    ax = plot_heatmap(heat, ax=Figure().subplots())
+    ax, _ = plot_heatmap(heat, ax=Figure().subplots())
     shown = ax.images[0].get_array()
     for r in q:
         x = heat.x.index(float(r["methods.q-learning.alpha"]))

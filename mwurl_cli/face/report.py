@@ -113,9 +113,12 @@ def _table(rows: list[dict[str, Any]]) -> str:
 SHOWN = (
     ("learning", "return per episode, exact value and exact success probability of the deployed policy"),
     ("aggregates", "interval estimates of the final exact value: median, IQM, mean, and the exact optimality gap"),
-    ("profile", "performance profile: the fraction of seeds whose final exact value is above each threshold"),
-    ("improvement", "probability of improvement of the best method over each other one"),
-    ("efficiency", "sample efficiency: the IQM of the exact value against episodes"),
+    (
+        "reliability",
+        "performance profile (the fraction of seeds whose final exact value is above each threshold), "
+        "probability of improvement of the best method over each other one, and sample efficiency (the IQM of the "
+        "exact value against episodes)",
+    ),
     ("policies", "final policies on exact state values, one colour scale"),
 )
 

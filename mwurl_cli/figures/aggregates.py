@@ -10,7 +10,22 @@ from typing import Any
 import numpy as np
 from matplotlib.axes import Axes
 
-from mwurl_cli.figures.style import COLUMN, INTERVAL, OPTIMAL, PAGE, look, new_figure, wrapped
+from mwurl_cli.figures.style import (
+    CHAR,
+    COLUMN,
+    INTERVAL,
+    LINE,
+    OPTIMAL,
+    PAGE,
+    VECTOR,
+    count_axis,
+    look,
+    new_figure,
+    place,
+    place_row,
+    title_lines,
+    wrapped,
+)
 
 METRICS = ("Median", "IQM", "Mean", "Optimality gap")
 
@@ -29,15 +44,24 @@ def plot_interval_estimates(curves: list[Any], axes: list[Axes]) -> list[Axes]:
         ax.set_xlabel("exact optimality gap" if metric == "Optimality gap" else "final exact value")
         ax.set_title(metric)
         ax.grid(True, axis="x")
-        ax.margins(x=0.08)
+        ends = [v for c in curves for e in [c.estimates[metric]] for v in (e.point, e.lo, e.hi) if np.isfinite(v)]
+        lo, hi = min(ends), max(ends)
+        pad = 0.06 * (hi - lo) if hi > lo else max(1.0, 0.06 * abs(hi))
+        ax.set_xlim(lo - pad, hi + pad)  # no estimate on the frame (bars pin matplotlib's margins to their edges)
     return axes
 
 
 def aggregates_figure(m: Any) -> Any:
-    fig = new_figure(PAGE, 0.75 + 0.24 * len(m.curves))
+    """The interval estimates of every method, four metrics side by side, the method names at the left."""
+    title = wrapped(
+        f"{m.maze}, {m.seeds}: the deployed policy's exact value at the end; tick: estimate, bar: {INTERVAL}", PAGE
+    )
+    names = max(len(c.label) for c in m.curves)
+    fig = new_figure(PAGE, 0.95 + LINE * title_lines(title) + 0.22 * len(m.curves))
     axes = list(fig.subplots(1, 4))
     plot_interval_estimates(m.curves, axes)
-    fig.suptitle(f"{m.maze}: the deployed policy's exact value at the end, {m.seeds}; tick: estimate, bar: {INTERVAL}")
+    fig.suptitle(title, y=1 - 0.04 / fig.get_size_inches()[1], va="top")
+    place(fig, left=0.15 + CHAR * names, top=0.32 + LINE * title_lines(title), bottom=0.42, wgap=0.25)
     return fig
 
 
@@ -62,15 +86,19 @@ def plot_improvement(m: Any, *, ax: Axes | None = None) -> Axes:
     """P(best > other) for a seed of each, with its interval, one row per other method."""
     ax = ax if ax is not None else new_figure(COLUMN, 0.7 + 0.24 * max(1, len(m.improvement))).subplots()
     others = list(m.improvement)
+    if not others:
+        ax.text(0.5, 0.5, f"only {m.best} ran here:\nnothing to compare", ha="center", va="center", color="0.3")
+        ax.set_axis_off()
+        return ax
     for i, label in enumerate(others):
         e = m.improvement[label]
         if np.isfinite(e.lo):
             ax.barh(i, e.hi - e.lo, left=e.lo, height=0.6, color=look(label).colour, alpha=0.75, lw=0)
         ax.plot([e.point, e.point], [i - 0.35, i + 0.35], color="black", lw=1.2)
     ax.axvline(0.5, color="0.5", lw=0.6, ls=(0, (2, 2)))
-    ax.set_yticks(range(len(others)), [f"{m.best} > {label}" for label in others])
+    ax.set_yticks(range(len(others)), others)
     ax.set_ylim(len(others) - 0.5, -0.5)
-    ax.set(xlim=(0, 1), xlabel="probability of improvement")
+    ax.set(xlim=(-0.03, 1.03), xlabel=f"P({m.best} > row's method)")
     ax.set_title(wrapped(f"{m.maze}: probability that a seed of {m.best} ends higher, {m.seeds}", COLUMN))
     ax.grid(True, axis="x")
     return ax
@@ -83,10 +111,35 @@ def plot_efficiency(m: Any, *, ax: Axes | None = None) -> Axes:
         band, style = c.efficiency, look(c.label)
         ax.plot(band.x, band.mean, label=c.label, **style.line())
         if band.lo is not None:
-            ax.fill_between(band.x, band.lo, band.hi, color=style.colour, alpha=0.15, lw=0, rasterized=True)
+            ax.fill_between(band.x, band.lo, band.hi, color=style.colour, alpha=0.15, lw=0, rasterized=VECTOR["on"])
     ax.axhline(m.optimal, **OPTIMAL)
     ax.set(xlabel="episode", ylabel="IQM of the exact value")
+    count_axis(ax)
     ax.set_title(wrapped(f"{m.maze}: sample efficiency, {m.seeds}; bands: {INTERVAL}", COLUMN))
     ax.grid(True)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6)
     return ax
+
+
+def reliability_figure(m: Any) -> Any:
+    """rliable's three other views side by side: the performance profile, the probability of improvement of the
+    best method over each other, and the sample-efficiency curve (one legend of the methods below them)."""
+    names = max((len(label) for label in m.improvement), default=10)
+    title = wrapped(f"{m.maze}, {m.seeds}: the deployed policy's exact value; bands and bars: {INTERVAL}", PAGE)
+    legend_rows = -(-(len(m.curves) + 1) // 4)
+    fig = new_figure(PAGE, 2.3 + LINE * (title_lines(title) + legend_rows))
+    a, b, c = fig.subplots(1, 3, width_ratios=(1.0, 0.8, 1.0))
+    plot_profile(m, ax=a)
+    plot_improvement(m, ax=b)
+    plot_efficiency(m, ax=c)
+    improvement = "Probability of improvement"
+    for ax, name in ((a, "Performance profile"), (b, improvement), (c, "Sample efficiency")):
+        ax.set_title(name)
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+    handles, labels = a.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncols=min(len(labels), 4), bbox_to_anchor=(0.5, 0.0))
+    fig.suptitle(title, y=1 - 0.04 / fig.get_size_inches()[1], va="top")
+    top, bottom = 0.3 + LINE * title_lines(title), 0.45 + LINE * legend_rows
+    place_row(fig, [a, b, c], [0.55, 0.35 + CHAR * names, 0.6], [1.0, 0.75, 1.0], right=0.12, top=top, bottom=bottom)
+    return fig

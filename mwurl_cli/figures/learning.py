@@ -14,7 +14,21 @@ from typing import Any
 import numpy as np
 from matplotlib.axes import Axes
 
-from mwurl_cli.figures.style import COLUMN, INTERVAL, OPTIMAL, PAGE, look, new_figure, wrapped
+from mwurl_cli.figures.style import (
+    COLUMN,
+    INTERVAL,
+    LINE,
+    OPTIMAL,
+    PAGE,
+    VECTOR,
+    count_axis,
+    label_room,
+    look,
+    new_figure,
+    place_row,
+    title_lines,
+    wrapped,
+)
 
 BAND_ALPHA, SEED_ALPHA = 0.15, 0.3
 
@@ -27,7 +41,7 @@ def _band(ax: Axes, band: Any, label: str) -> None:
     style = look(label)
     ax.plot(band.x, band.mean, label=label, **style.line())
     if band.lo is not None:
-        ax.fill_between(band.x, band.lo, band.hi, color=style.colour, alpha=BAND_ALPHA, lw=0, rasterized=True)
+        ax.fill_between(band.x, band.lo, band.hi, color=style.colour, alpha=BAND_ALPHA, lw=0, rasterized=VECTOR["on"])
 
 
 def _seeds(ax: Axes, x: np.ndarray, mean: np.ndarray, seeds: np.ndarray, label: str) -> None:
@@ -44,6 +58,7 @@ def plot_returns(curves: list[Any], window: int, *, ax: Axes | None = None) -> A
         _band(ax, c.returns, c.label)
     _robust_limits(ax, {c.label: c.returns.mean for c in curves})
     ax.set(xlabel="episode", ylabel=f"return, mean of {window} episode{'s' if window > 1 else ''}")
+    count_axis(ax)
     ax.set_title("Return per episode")
     ax.grid(True)
     return ax
@@ -63,6 +78,7 @@ def plot_value(curves: list[Any], optimal: float, seed_lines: int, *, ax: Axes |
     ax.axhline(optimal, **OPTIMAL)
     _robust_limits(ax, {c.label: c.value.mean for c in curves}, floor=optimal)
     ax.set(xlabel="episode", ylabel="exact value")
+    count_axis(ax)
     ax.set_title("Exact value (dotted: behaviour)")
     ax.grid(True)
     return ax
@@ -77,43 +93,54 @@ def plot_success(curves: list[Any], seed_lines: int, *, ax: Axes | None = None) 
         else:
             _band(ax, c.success, c.label)
     ax.set(xlabel="episode", ylabel="P(goal within max_steps)", ylim=(-0.02, 1.02))
+    count_axis(ax)
     ax.set_title("Exact success probability")
     ax.grid(True)
     return ax
 
 
 def _robust_limits(ax: Axes, lines: dict[str, np.ndarray], floor: float | None = None) -> None:
-    """Set the y-range from the bulk of the methods: a method whose line lies far outside the others' range (more
-    than twice that range beyond it) is cut, and the cut is named on the panel."""
+    """Set the y-range from the methods' lines (their means), not from their bands: a band wider than the lines'
+    range by more than a quarter of it is cut at the axis, and a method whose line lies far outside the others'
+    range (more than twice that range beyond it) is cut too; each cut is named on the panel. The first tenth of
+    the episodes (where every method starts far off) is left out of the range."""
     late = {k: v[len(v) // 10 :] for k, v in lines.items() if len(v)}
-    if len(late) < 3:
+    if not late:
         return
-    lows = sorted((float(v.min()), k) for k, v in late.items())
-    highs = sorted((float(v.max()), k) for k, v in late.items())
-    bulk_lo, bulk_hi = lows[1][0], highs[-2][0]
+    lows = sorted((float(np.nanmin(v)), k) for k, v in late.items())
+    highs = sorted((float(np.nanmax(v)), k) for k, v in late.items())
+    bulk_lo, bulk_hi = (lows[1][0], highs[-2][0]) if len(late) >= 3 else (lows[0][0], highs[-1][0])
     span = max(bulk_hi - bulk_lo, abs(floor or 0) * 0.05, 1e-9)
-    cut_lo = lows[0][0] < bulk_lo - 2 * span
-    cut_hi = highs[-1][0] > bulk_hi + 2 * span
-    if not (cut_lo or cut_hi):
-        return
-    lo = (bulk_lo if cut_lo else lows[0][0]) - 0.15 * span
-    hi = (bulk_hi if cut_hi else highs[-1][0]) + 0.15 * span
+    cut_lo, cut_hi = lows[0][0] < bulk_lo - 2 * span, highs[-1][0] > bulk_hi + 2 * span
+    lo, hi = (bulk_lo if cut_lo else lows[0][0]), (bulk_hi if cut_hi else highs[-1][0])
     if floor is not None:
-        hi = max(hi, floor + 0.1 * span)
+        hi = max(hi, floor)
+    pad = 0.08 * max(hi - lo, 1e-9)
+    drawn_lo, drawn_hi = ax.get_ylim()
+    lo, hi = max(drawn_lo, lo - pad - (0.25 * (hi - lo) if not cut_lo else 0)), min(drawn_hi, hi + pad)
     ax.set_ylim(lo, hi)
-    notes = [f"{lows[0][1]} below (down to {lows[0][0]:.4g})"] * cut_lo + [f"{highs[-1][1]} above"] * cut_hi
-    ax.text(0.01, 0.02, "off the axis: " + "; ".join(notes), transform=ax.transAxes, fontsize=6, color="0.3")
+    notes = [f"{lows[0][1]} (down to {lows[0][0]:.4g})"] * cut_lo + [
+        f"{highs[-1][1]} (up to {highs[-1][0]:.4g})"
+    ] * cut_hi
+    if drawn_lo < lo - 1e-9 * abs(lo) and not cut_lo:
+        notes.append("bands, first episodes")
+    if notes:
+        ax.text(0.01, 0.02, "cut at the axis: " + "; ".join(notes), transform=ax.transAxes, fontsize=6, color="0.3")
 
 
 def learning_figure(m: Any, seed_lines: int) -> Any:
     """The three learning panels of a maze side by side, with one legend of the methods below them."""
-    fig = new_figure(PAGE, 2.55)
+    shown = "exact panels: thin lines each seed" if all(cv.seeds <= seed_lines for cv in m.curves) else "bands likewise"
+    title = wrapped(f"{m.maze}, {m.seeds}: lines are means over seeds; return band: {INTERVAL}; {shown}", PAGE)
+    legend_rows = -(-(len(m.curves) + 1) // 4)
+    fig = new_figure(PAGE, 2.2 + LINE * (title_lines(title) + legend_rows))
     a, b, c = fig.subplots(1, 3)
     plot_returns(m.curves, m.window, ax=a)
     plot_value(m.curves, m.optimal, seed_lines, ax=b)
     plot_success(m.curves, seed_lines, ax=c)
     handles, labels = b.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 4))
-    shown = "exact panels: thin lines each seed" if all(cv.seeds <= seed_lines for cv in m.curves) else "bands likewise"
-    fig.suptitle(wrapped(f"{m.maze}, {m.seeds}: lines are means over seeds; return band: {INTERVAL}; {shown}", PAGE))
+    fig.legend(handles, labels, loc="lower center", ncols=min(len(labels), 4), bbox_to_anchor=(0.5, 0.0))
+    fig.suptitle(title, y=1 - 0.04 / fig.get_size_inches()[1], va="top")
+    top, bottom = 0.3 + LINE * title_lines(title), 0.45 + LINE * legend_rows
+    place_row(fig, [a, b, c], [label_room(ax) + 0.1 for ax in (a, b, c)], [1, 1, 1], right=0.12, top=top, bottom=bottom)
     return fig

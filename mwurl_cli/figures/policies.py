@@ -11,7 +11,7 @@ from matplotlib.axes import Axes
 from matplotlib.colors import LinearSegmentedColormap, Normalize
 from matplotlib.patches import Rectangle
 
-from mwurl_cli.figures.style import PAGE, new_figure
+from mwurl_cli.figures.style import PAGE, new_figure, place
 from mwurl_cli.model.maze import CLIFF, END_CELLS, GOAL, HOLE, START, WALL, parse_maze
 
 VALUE_MAP = LinearSegmentedColormap.from_list("value", ["#b2182b", "#f7f7f7", "#2166ac"])
@@ -71,8 +71,11 @@ def policy_figure(m: Any) -> Any | None:
     image = None
     for ax, c in zip(axes, shown, strict=False):
         image = plot_policy(m.maze_text, c.policy, norm, title=f"{c.label} (seed {c.policy_seed})", ax=ax)
-    fig.colorbar(image, ax=list(axes), shrink=0.8, label="exact state value")
-    fig.suptitle(f"{m.maze}: final policies (arrow: most probable action, length: its probability)")
+    fig.suptitle(f"{m.maze}: final policies (arrow: most probable action, length: its probability)", y=0.995, va="top")
+    place(fig, left=0.1, right=0.95, top=0.45, bottom=0.1, wgap=0.15, hgap=0.3)
+    h = fig.get_size_inches()[1]
+    cax = fig.add_axes((1 - 0.72 / width, 0.1 / h, 0.12 / width, 1 - 0.55 / h))
+    fig.colorbar(image, cax=cax, label="exact state value")
     return fig
 
 
@@ -90,6 +93,7 @@ def policy_table_figure(m: Any) -> Any | None:
     ]
     fig = new_figure(min(PAGE * 1.6, 2.6 + 1.6 * len(shown)), 0.6 + 0.16 * n)
     ax = fig.subplots()
+    place(fig, left=0.05, right=0.05, top=0.4, bottom=0.05)
     ax.set_axis_off()
     header = ["state"] + [f"{c.label} (seed {c.policy_seed})" for c in shown]
     table = ax.table(cellText=cells, colLabels=header, loc="upper center", cellLoc="left", colLoc="left")

@@ -100,8 +100,87 @@ def wrapped(text: str, width: float) -> str:
 
 
 def new_figure(width: float, height: float) -> Figure:
-    """A figure of the given size in inches (see COLUMN, PAGE), laid out by matplotlib's constrained layout."""
-    return Figure(figsize=(width, height), layout="constrained")
+    """A figure of the given size in inches (see COLUMN, PAGE). Its panels are placed by `place`, with margins
+    measured from the text they hold: matplotlib's constrained layout costs a second draw of every figure."""
+    return Figure(figsize=(width, height))
+
+
+#: Inches per character of a tick label and of a title (DejaVu Sans at RC's sizes), and per line of text.
+CHAR, TITLE_CHAR, LINE = 0.056, 0.068, 0.155
+
+
+def place(
+    fig: Figure,
+    *,
+    left: float = 0.55,
+    right: float = 0.12,
+    top: float = 0.3,
+    bottom: float = 0.42,
+    wgap: float = 0.6,
+    hgap: float = 0.45,
+) -> None:
+    """Place the figure's panels with these margins and gaps between them, in inches."""
+    width, height = fig.get_size_inches()
+    grid = fig.axes[0].get_subplotspec().get_gridspec() if fig.axes else None
+    rows, cols = (grid.nrows, grid.ncols) if grid else (1, 1)
+    panel_w = max(0.3, (width - left - right - wgap * (cols - 1)) / cols)
+    panel_h = max(0.3, (height - top - bottom - hgap * (rows - 1)) / rows)
+    fig.subplots_adjust(
+        left=left / width,
+        right=1 - right / width,
+        top=1 - top / height,
+        bottom=bottom / height,
+        wspace=wgap / panel_w,
+        hspace=hgap / panel_h,
+    )
+
+
+def place_row(
+    fig: Figure, axes: list[Any], lefts: list[float], ratios: list[float], *, right: float, top: float, bottom: float
+) -> None:
+    """Place a row of panels, each with its own left margin in inches (room for its own tick labels) and a width
+    in proportion to `ratios`, between the figure's top and bottom margins."""
+    width, height = fig.get_size_inches()
+    room = max(0.3 * len(axes), width - sum(lefts) - right)
+    x = 0.0
+    for ax, left, ratio in zip(axes, lefts, ratios, strict=True):
+        x += left
+        w = room * ratio / sum(ratios)
+        ax.set_position((x / width, bottom / height, w / width, (height - top - bottom) / height))
+        x += w
+
+
+def count_axis(ax: Any) -> None:
+    """An x axis of episodes or rounds: at most 5 whole-number ticks, 10,000 and up written 10k, 2.5M."""
+    from matplotlib.ticker import FuncFormatter, MaxNLocator
+
+    def short(value: float, _pos: int) -> str:
+        for size, suffix in ((1e6, "M"), (1e4, "k")):
+            if abs(value) >= size:
+                return f"{value / (size if suffix == 'M' else 1e3):g}{suffix}"
+        return f"{value:g}"
+
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=5, integer=True))
+    ax.xaxis.set_major_formatter(FuncFormatter(short))
+
+
+def label_room(ax: Any) -> float:
+    """Inches left of a panel that its y tick labels and y label take (from the ticks the locator puts in the
+    panel's range: no drawing needed)."""
+    lo, hi = sorted(ax.get_ylim())
+    ticks = [t for t in ax.yaxis.get_major_locator().tick_values(lo, hi) if lo <= t <= hi]
+    labels = [str(s) for s in ax.yaxis.get_major_formatter().format_ticks(ticks) if str(s)] if ticks else [""]
+    shown = [label for label in labels if label] or [""]
+    return 0.12 + CHAR * max(len(label) for label in shown) + (0.2 if ax.get_ylabel() else 0.0)
+
+
+def title_lines(text: str) -> int:
+    return text.count("\n") + 1 if text else 0
+
+
+#: Whether bands are rasterized: in vector files (PDF, SVG) a band of thousands of points is one image; in a PNG,
+#: where everything is pixels anyway, that would only cost a second rendering. `figures.draw` sets it per file.
+VECTOR = {"on": False}
 
 
 def save_figure(fig: Figure, path: Path) -> Path:

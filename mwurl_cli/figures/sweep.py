@@ -11,7 +11,7 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import NullFormatter, ScalarFormatter
 
 from mwurl_cli.figures.policies import VALUE_MAP
-from mwurl_cli.figures.style import COLUMN, INTERVAL, look, new_figure
+from mwurl_cli.figures.style import COLUMN, INTERVAL, look, new_figure, place, wrapped
 
 #: The two measures of a sensitivity figure and how each is drawn.
 MEASURES = (("value", "-", "asymptotic: at the end"), ("interim", (0, (4, 2)), "interim: over the first 10%"))
@@ -63,13 +63,15 @@ def _legend(panel: Any) -> list[Line2D]:
 
 
 def sensitivity_figure(panel: Any) -> Any:
-    fig = new_figure(COLUMN * 1.35, 2.8)
-    plot_sensitivity(panel, ax=fig.subplots())
-    fig.suptitle(f"bands: {INTERVAL}", fontsize=6, color="0.3")
+    fig = new_figure(COLUMN * 1.6, 3.0)
+    ax = fig.subplots()
+    plot_sensitivity(panel, ax=ax)
+    ax.set_title(wrapped(ax.get_title() + f"; bands: {INTERVAL}", COLUMN * 1.6))
+    place(fig, top=0.55, left=0.6)
     return fig
 
 
-def plot_heatmap(heat: Any, *, ax: Axes | None = None) -> Axes:
+def plot_heatmap(heat: Any, *, ax: Axes | None = None) -> tuple[Axes, Any]:
     """The asymptotic exact value of one method over the grid of its two swept keys, each cell labelled."""
     ax = ax if ax is not None else new_figure(COLUMN, 2.6).subplots()
     image = ax.imshow(heat.z, cmap=VALUE_MAP, origin="lower", aspect="auto")
@@ -79,12 +81,18 @@ def plot_heatmap(heat: Any, *, ax: Axes | None = None) -> Axes:
         if np.isfinite(v):
             ax.text(c, r, f"{v:.3g}", ha="center", va="center", fontsize=6)
     ax.set(xlabel=heat.keys[0], ylabel=heat.keys[1])
-    ax.set_title(f"{heat.maze}, {heat.method}: exact value at the end, mean over {heat.seeds} tuning seeds")
-    ax.figure.colorbar(image, ax=ax, label="exact value")
-    return ax
+    width = ax.figure.get_size_inches()[0]
+    ax.set_title(
+        wrapped(f"{heat.maze}, {heat.method}: exact value at the end, mean over {heat.seeds} tuning seeds", width)
+    )
+    return ax, image
 
 
 def heatmap_figure(heat: Any) -> Any:
-    fig = new_figure(min(7.0, 1.4 + 0.7 * len(heat.x)), 1.3 + 0.45 * len(heat.y))
-    plot_heatmap(heat, ax=fig.subplots())
+    width, height = max(COLUMN, min(7.0, 1.6 + 0.7 * len(heat.x))), 1.6 + 0.4 * len(heat.y)
+    fig = new_figure(width, height)
+    _, image = plot_heatmap(heat, ax=fig.subplots())
+    place(fig, left=0.7, right=1.0, top=0.5, bottom=0.5)
+    cax = fig.add_axes((1 - 0.8 / width, 0.5 / height, 0.12 / width, 1 - 1.0 / height))
+    fig.colorbar(image, cax=cax, label="exact value")
     return fig

@@ -1,0 +1,86 @@
+"""Figures as a reader sees them: a method's colour read from the drawn artists is the same in every figure of the
+bundled configs, --no-plots draws nothing, and every format is a real file of its kind."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import pytest
+from conftest import ROOT
+from matplotlib.colors import to_hex
+from matplotlib.lines import Line2D
+from typer.testing import CliRunner
+
+from mwurl_cli.cli import app
+from mwurl_cli.figures import draw
+from mwurl_cli.figures.style import method_of
+
+
+def cli(*args: object):
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+SMALL = ["--set", "episodes=30", "--set", "seeds=2", "--jobs", "1", "--quiet"]
+
+
+def _entries(fig):
+    """(label, colour) of every legend entry and labelled line of a drawn figure."""
+    legends = list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+    for legend in legends:
+        for handle, text in zip(legend.legend_handles, legend.get_texts(), strict=True):
+            colour = handle.get_color() if isinstance(handle, Line2D) else handle.get_facecolor()
+            yield text.get_text(), to_hex(colour, keep_alpha=False)
+    for ax in fig.axes:
+        for line in ax.get_lines():
+            if not line.get_label().startswith("_"):
+                yield line.get_label(), to_hex(line.get_color(), keep_alpha=False)
+
+
+@pytest.mark.slow
+def test_a_method_has_one_colour_in_every_figure_of_the_bundled_configs(tmp_path, monkeypatch):
+    seen: dict[str, set[str]] = defaultdict(set)
+    where: dict[str, set[str]] = defaultdict(set)
+    saved = draw.save_figure
+
+    def reading(fig, path):
+        for label, colour in _entries(fig):
+            name = label.split(" (")[0]  # "grid-experts (mean over n)" in a sweep's legend
+            if method_of(name) in draw_methods:
+                seen[method_of(name)].add(colour)
+                where[method_of(name)].add(f"{path.parent.parent.name}/{path.name}")
+        return saved(fig, path)
+
+    from mwurl_cli.methods import REGISTRY
+
+    draw_methods = set(REGISTRY)
+    monkeypatch.setattr(draw, "save_figure", reading)
+    for config in ("quickstart", "all-methods", "study-eta"):
+        result = cli("compare", str(ROOT / "configs" / f"{config}.yaml"), "--out", str(tmp_path), *SMALL)
+        assert result.exit_code == 0, result.output
+    assert {"q-learning", "actor-critic", "policy-experts", "grid-experts", "reward-experts"} <= set(seen)
+    for method, colours in seen.items():
+        assert len(colours) == 1, (method, colours)
+        assert len(where[method]) >= 3, (method, where[method])  # drawn in several figures and folders
+    colours = [next(iter(c)) for c in seen.values()]
+    assert len(set(colours)) == len(colours), seen  # and no two methods share one
+
+
+@pytest.mark.slow
+def test_no_plots_draws_nothing_and_each_format_is_its_kind(tmp_path):
+    config = ROOT / "configs" / "quickstart.yaml"
+    assert cli("run", str(config), "--out", str(tmp_path), *SMALL).exit_code == 0
+    (folder,) = [p for p in tmp_path.iterdir() if p.is_dir()]
+    result = cli("compare", str(folder), "--no-plots", "--quiet")
+    assert result.exit_code == 0 and "final return" in result.output, result.output
+    assert not (folder / "plots").exists()
+    result = cli("plot", str(folder), "--format", "pdf", "--format", "svg", "--format", "png")
+    assert result.exit_code == 0, result.output
+    files = sorted((folder / "plots").iterdir())
+    stems = {p.stem for p in files}
+    assert {"maze10-learning", "maze10-aggregates", "maze10-reliability", "maze10-policies"} <= stems
+    magic = {".pdf": b"%PDF", ".png": b"\x89PNG", ".svg": b"<?xml"}
+    for stem in stems:
+        for suffix, head in magic.items():
+            assert (folder / "plots" / f"{stem}{suffix}").read_bytes()[:5].startswith(head), (stem, suffix)
+    svg = (folder / "plots" / "maze10-learning.svg").read_text()
+    assert ">q-learning<" in svg  # text kept as text: a paper's editor can change it
