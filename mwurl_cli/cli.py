@@ -33,6 +33,11 @@ class FigureFormat(str, Enum):
     pdf = "pdf"
 
 
+class ValuesOf(str, Enum):
+    optimal = "optimal"
+    random = "random"
+
+
 class ExportFormat(str, Enum):
     parquet = "parquet"
     tensorboard = "tensorboard"
@@ -413,12 +418,20 @@ def show(
     config: Annotated[
         Path | None, typer.Option(help="Take dynamics, rewards, gamma and max_steps from this config.")
     ] = None,
+    policy: Annotated[
+        ValuesOf,
+        typer.Option(
+            help="With --values: the values of an optimal policy, or of the uniform random one (Sutton & Barto's "
+            "Figure 4.1), with the greedy policy of those values."
+        ),
+    ] = ValuesOf.optimal,
 ) -> None:
-    """Draw MAZE; with --values also its exact optimal values and an optimal policy. A gym: environment is drawn
-    from its map where it has one (FrozenLake, CliffWalking), else listed state by state (Taxi)."""
+    """Draw MAZE; with --values also its exact values (of an optimal policy, or of the random one) and a greedy
+    policy, as arrows and, where the maze fits the terminal, as numbers. A gym: environment is drawn from its map
+    where it has one (FrozenLake, CliffWalking), else listed state by state (Taxi)."""
     from mwurl_cli.face.show import show_maze
 
-    show_maze(maze, values, config)
+    show_maze(maze, values, config, policy.value)
 
 
 @app.command()

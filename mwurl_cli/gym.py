@@ -6,8 +6,9 @@ Importing this module registers ``mwurl/Maze-v0`` (unless something already did)
     env = gymnasium.make("mwurl/Maze-v0", maze="mazes/cliff.txt", slip=0.1)
 
 is a maze file under mwurl's dynamics and rewards (the keys of a config's ``dynamics`` and ``rewards`` sections:
-``slip``, ``wind``, ``cliff`` as keyword arguments, the rewards as one mapping, ``rewards={"step": -1}``). The
-states are the maze's non-wall cells in row-major order, the actions up, right, down, left; ``P`` is in Gymnasium's
+``slip``, ``wind``, ``cliff``, ``moves``, ``stochastic_wind`` as keyword arguments, the rewards as one mapping,
+``rewards={"step": -1}``). The states are the maze's non-wall cells in row-major order, the actions up, right,
+down, left (or the king's moves, with ``moves="king"``); ``P`` is in Gymnasium's
 own format (probability, next state, reward, terminated), with the start in ``initial_state_distrib``, as
 Gymnasium's toy-text environments have them; so an exported maze imports back (``gym:mwurl/Maze-v0?maze=...``) to
 the same model. Episodes end on entering a goal or hole (or a cliff with ``cliff="terminate"``) and are truncated
@@ -52,17 +53,26 @@ class MazeEnv(gymnasium.Env):
         slip: float = 0.0,
         wind: list[int] | None = None,
         cliff: str = "teleport",
+        moves: str = "four",
+        stochastic_wind: bool = False,
         rewards: dict[str, float] | None = None,
         render_mode: str | None = None,
     ):
         from mwurl_cli.config.load import _Where, validate_section
 
         where = _Where(f"{ENV_ID}({maze})", None)
-        dynamics = validate_section(Dynamics, {"slip": slip, "wind": wind, "cliff": cliff}, ("dynamics",), where)
+        given = {"slip": slip, "wind": wind, "cliff": cliff, "moves": moves, "stochastic_wind": stochastic_wind}
+        dynamics = validate_section(Dynamics, given, ("dynamics",), where)
         reward = validate_section(Rewards, dict(rewards or {}), ("rewards",), where)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise MwurlError(f"{ENV_ID}: render_mode {render_mode!r}; use one of {self.metadata['render_modes']}")
         self.maze = load_maze(maze)
+        if dynamics.wind is not None and len(dynamics.wind) != self.maze.width:
+            raise MwurlError(
+                f"{ENV_ID}({maze}): wind lists {len(dynamics.wind)} columns; the maze is {self.maze.width} wide"
+            )
+        if dynamics.stochastic_wind and dynamics.wind is None:
+            raise MwurlError(f"{ENV_ID}({maze}): stochastic_wind varies the wind, but wind gives none")
         self.mdp = build_mdp(self.maze, dynamics, reward)
         n = self.mdp.n_states
         self.observation_space = spaces.Discrete(n)
@@ -103,7 +113,7 @@ class MazeEnv(gymnasium.Env):
         if self.render_mode == "ansi":
             rows = [list(row) for row in self.maze.rows]
             rows[r][c] = "@"
-            moved = "" if self.lastaction is None else f"  ({('Up', 'Right', 'Down', 'Left')[self.lastaction]})\n"
+            moved = "" if self.lastaction is None else f"  ({self.mdp.actions[self.lastaction].capitalize()})\n"
             return moved + "\n".join("".join(row) for row in rows) + "\n"
         image = np.array([[COLOURS[ch] for ch in row] for row in self.maze.rows], dtype=np.uint8)
         image[r, c] = AGENT

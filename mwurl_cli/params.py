@@ -32,7 +32,8 @@ class Check:
             right = ")" if self.hi_open or self.hi is None else "]"
             lo = "-inf" if self.lo is None else f"{self.lo:g}"
             hi = "inf" if self.hi is None else f"{self.hi:g}"
-            text = f"{'an integer' if self.kind == 'int' else 'a number'} in {left}{lo}, {hi}{right}"
+            what = {"int": "an integer", "ints": "a list of integers", "floats": "a list of numbers"}
+            text = f"{what.get(self.kind, 'a number')} in {left}{lo}, {hi}{right}"
         else:
             text = {
                 "float": "a number",

@@ -237,3 +237,62 @@ def test_frozenlake4_optimum_is_the_known_14_over_17():
         load_maze(ROOT / "mazes" / "frozenlake4.txt"), Dynamics(slip=2 / 3), Rewards(step=0, goal=1, hole=0)
     )
     np.testing.assert_allclose(optimal_values(mdp, 1.0, 100_000)[0][mdp.start], 14 / 17, atol=1e-12)
+
+
+def _plain_windy(moves: str, stochastic: bool, horizon: int = 200) -> float:
+    """The windy gridworld's optimal expected steps, by plain dynamic programming over (row, col) written from the
+    rules alone (move, bump at the border, then the wind of the starting column pushes up, border stops it)."""
+    deltas = [(-1, 0), (0, 1), (1, 0), (0, -1)]
+    if moves != "four":
+        deltas = [(-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1)]
+    if moves == "king+stay":
+        deltas.append((0, 0))
+    rows, cols, goal = 7, 10, (3, 7)
+
+    def outcomes(r, c, dr, dc):
+        nr, nc = r + dr, c + dc
+        if not (0 <= nr < rows and 0 <= nc < cols):
+            nr, nc = r, c
+        pushes = [(WINDY[c], 1.0)]
+        if stochastic and WINDY[c] > 0:
+            pushes = [(WINDY[c] + d, 1 / 3) for d in (-1, 0, 1)]
+        return [((max(0, nr - push), nc), p) for push, p in pushes]
+
+    value = {(r, c): 0.0 for r in range(rows) for c in range(cols)}
+    for _ in range(horizon):
+        value = {
+            cell: 0.0 if cell == goal else min(sum(p * (1 + value[n]) for n, p in outcomes(*cell, *d)) for d in deltas)
+            for cell in value
+        }
+    return value[(3, 0)]
+
+
+@pytest.mark.parametrize(
+    "moves, stochastic, book",
+    [("four", False, 15), ("king", False, 7), ("king+stay", False, 7), ("four", True, None), ("king", True, None)],
+)
+def test_kings_moves_and_stochastic_wind_have_the_optima_of_plain_dynamic_programming(moves, stochastic, book):
+    """Sutton & Barto's Exercises 6.9 (king's moves: 7 steps at best, a ninth move that stays changes nothing here)
+    and 6.10 (stochastic wind, no figure in the book): mwurl's model gives the optimum a plain grid recursion does."""
+    dynamics = Dynamics(wind=WINDY, moves=moves, stochastic_wind=stochastic)
+    mdp = build_mdp(load_maze(ROOT / "mazes" / "windy.txt"), dynamics, Rewards(step=-1, goal=-1))
+    assert mdp.n_actions == {"four": 4, "king": 8, "king+stay": 9}[moves]
+    np.testing.assert_allclose(mdp.prob.sum(axis=2), 1.0, atol=1e-12)
+    steps = -optimal_values(mdp, 1.0, 200)[0][mdp.start]
+    assert steps == pytest.approx(_plain_windy(moves, stochastic), abs=1e-9)
+    if book is not None:
+        assert steps == pytest.approx(book, abs=1e-12)
+
+
+def test_a_kings_slip_turns_a_right_angle_and_a_stay_never_slips():
+    mdp = build_mdp(parse_maze("...\n.S.\n..G\n"), Dynamics(slip=0.4, moves="king+stay"))
+    s = mdp.start
+    where = {
+        mdp.actions[a]: {
+            tuple(mdp.cells[t]) for t, p in zip(mdp.next_state[s, a], mdp.prob[s, a], strict=True) if p > 0
+        }
+        for a in range(mdp.n_actions)
+    }
+    assert where["up-right"] == {(0, 2), (0, 0), (2, 2)}  # intended, and turned to up-left and down-right
+    assert where["up"] == {(0, 1), (1, 0), (1, 2)}
+    assert where["stay"] == {(1, 1)} and mdp.prob[s, mdp.actions.index("stay"), 0] == 1.0

@@ -155,6 +155,8 @@ def _built(source: str, maze_path: Path, stamp: tuple | str | None, dynamics: Dy
     wind = dynamics.wind
     if wind is not None and len(wind) != maze.width:
         raise MwurlError(f"{source}: dynamics.wind lists {len(wind)} columns but {maze_path} is {maze.width} wide")
+    if dynamics.stochastic_wind and wind is None:
+        raise MwurlError(f"{source}: dynamics.stochastic_wind varies the wind, but dynamics.wind gives none")
     return build_mdp(maze, dynamics, rewards)
 
 

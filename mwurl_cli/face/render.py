@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from rich.text import Text
 
-from mwurl_cli.model.maze import ACTIONS, CLIFF, END_CELLS, GOAL, HOLE, START, WALL, Maze
-from mwurl_cli.model.mdp import EVENT_BUMP, EVENT_CLIFF, EVENT_GOAL, EVENT_HOLE
+from mwurl_cli.model.maze import CLIFF, END_CELLS, GOAL, HOLE, START, WALL, Maze
+from mwurl_cli.model.mdp import EVENT_BUMP, EVENT_CLIFF, EVENT_GOAL, EVENT_HOLE, landed
 
 _CELL_STYLE = {
     WALL: ("██", "grey50"),
@@ -16,7 +16,18 @@ _CELL_STYLE = {
     CLIFF: ("C ", "bold white on red"),
     ".": ("· ", "grey70"),
 }
-ARROWS = "↑→↓←"
+#: The glyph of each action of a grid (the four moves, the king's moves and "stay").
+ARROWS = {
+    "up": "↑",
+    "right": "→",
+    "down": "↓",
+    "left": "←",
+    "up-right": "↗",
+    "down-right": "↘",
+    "down-left": "↙",
+    "up-left": "↖",
+    "stay": "○",
+}
 
 
 def render_maze(maze: Maze) -> Text:
@@ -33,9 +44,9 @@ def render_maze(maze: Maze) -> Text:
 def render_policy(mdp, values: np.ndarray, policy: np.ndarray) -> Text:
     """Arrows of the most probable actions (ties shown as '+') on cells shaded from low (red) to high (green) value;
     a model without a grid as a table (`render_table`)."""
-    if mdp.maze is None or sorted(mdp.actions) != sorted(ACTIONS):
+    if mdp.maze is None or not set(mdp.actions) <= set(ARROWS):
         return render_table(mdp, values, policy)
-    arrows = [ARROWS[ACTIONS.index(name)] for name in mdp.actions]
+    arrows = [ARROWS[name] for name in mdp.actions]
     lo, hi = float(np.min(values)), float(np.max(values))
     text = Text()
     for r, row in enumerate(mdp.maze.rows):
@@ -50,6 +61,26 @@ def render_policy(mdp, values: np.ndarray, policy: np.ndarray) -> Text:
             frac = 0.5 if hi == lo else (values[s] - lo) / (hi - lo)
             red, green = int(200 * (1 - frac)) + 30, int(170 * frac) + 30
             text.append(f"{glyph} ", style=f"bold {'black' if ch != START else 'white'} on rgb({red},{green},60)")
+        text.append("\n")
+    return text
+
+
+#: Characters per cell of a grid of values.
+VALUE_WIDTH = 7
+
+
+def render_values(mdp, values: np.ndarray, width: int = VALUE_WIDTH) -> Text:
+    """Each cell's value as a number (3 significant digits), walls blank, terminal cells by their letter."""
+    text = Text()
+    for r, row in enumerate(mdp.maze.rows):
+        for c, ch in enumerate(row):
+            s = mdp.state_of_cell[r, c]
+            if ch == WALL or s < 0:
+                text.append(" " * width)
+            elif ch in END_CELLS:
+                text.append(f"{ch:>{width - 1}} ", style=_CELL_STYLE[ch][1])
+            else:
+                text.append(f"{values[s]:>{width - 1}.3g} ")
         text.append("\n")
     return text
 
@@ -84,9 +115,7 @@ def render_episode(mdp, trace: np.ndarray, width: int) -> Text:
         if event == EVENT_BUMP:
             bumped.add(cell)
         elif event in (EVENT_HOLE, EVENT_CLIFF, EVENT_GOAL):
-            r, c = cell
-            dr, dc = ((-1, 0), (0, 1), (1, 0), (0, -1))[_slipped(int(a), int(j))]
-            entered.add((r + dr, c + dc))
+            entered.add(landed(mdp, int(s), int(a), int(j)))
     text = Text()
     for r, row in enumerate(maze.rows):
         for c, ch in enumerate(row):
@@ -100,7 +129,7 @@ def render_episode(mdp, trace: np.ndarray, width: int) -> Text:
                 glyph, style = _CELL_STYLE[ch]
                 text.append(glyph[0] if compact else glyph, style=style)
             elif (r, c) in arrows:
-                mark = ARROWS[arrows[(r, c)]]
+                mark = ARROWS.get(mdp.actions[arrows[(r, c)]], "?")
                 style = "bold black on green" if ch == START else "bold cyan"
                 text.append(mark if compact else mark + ("!" if (r, c) in bumped else " "), style=style)
             else:
@@ -145,11 +174,6 @@ def render_table(mdp, values: np.ndarray, policy: np.ndarray, limit: int = 60) -
     if mdp.n_states > limit:
         text.append(f"  ... and {mdp.n_states - limit} more states\n", style="grey50")
     return text
-
-
-def _slipped(a: int, j: int) -> int:
-    """The direction actually taken by outcome slot j of action a (intended, then the two perpendicular slips)."""
-    return (a, (a - 1) % 4, (a + 1) % 4)[j]
 
 
 def render_weights(weights: dict[str, float], width: int = 30) -> Text:

@@ -5,17 +5,26 @@ from __future__ import annotations
 from pathlib import Path
 
 
-def show_maze(maze: str, values: bool = False, config: Path | None = None) -> None:
-    """Draw MAZE; with `values` also its exact optimal values and an optimal policy. A gym: environment is drawn
-    from its map where it has one (FrozenLake, CliffWalking), else listed state by state (Taxi)."""
+def show_maze(maze: str, values: bool = False, config: Path | None = None, policy: str = "optimal") -> None:
+    """Draw MAZE; with `values` also its exact values under `policy` (optimal, or the uniform random one) and the
+    greedy policy of those values. A gym: environment is drawn from its map where it has one (FrozenLake,
+    CliffWalking), else listed state by state (Taxi)."""
     import numpy as np
     from rich.console import Console
 
     from mwurl_cli.config.load import load_config
-    from mwurl_cli.face.render import render_maze, render_policy, render_table
+    from mwurl_cli.face.render import VALUE_WIDTH, render_maze, render_policy, render_table, render_values
     from mwurl_cli.model.gym_import import is_gym, load_gym, parse_source, time_limit
     from mwurl_cli.model.maze import load_maze
-    from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp, greedy_policy, optimal_values
+    from mwurl_cli.model.mdp import (
+        Dynamics,
+        Rewards,
+        build_mdp,
+        evaluate_policy,
+        greedy_policy,
+        optimal_values,
+        uniform_policy,
+    )
 
     console = Console()
     cfg = load_config(config) if config else None
@@ -38,10 +47,17 @@ def show_maze(maze: str, values: bool = False, config: Path | None = None) -> No
         console.print(f"{mdp.name}: {facts}")
         return
     gamma, horizon = (cfg.gamma, cfg.max_steps) if cfg else (1.0, default_horizon)
-    v, q = optimal_values(mdp, gamma, horizon)
+    if policy == "random":
+        v = evaluate_policy(mdp, uniform_policy(mdp), gamma, horizon).values
+        q = np.einsum("saj,saj->sa", mdp.prob, mdp.reward + gamma * v[mdp.next_state])
+    else:
+        v, q = optimal_values(mdp, gamma, horizon)
     console.print(render_policy(mdp, v, greedy_policy(q)))
+    if mdp.maze is not None and VALUE_WIDTH * mdp.maze.width <= console.width:
+        console.print(render_values(mdp, v, VALUE_WIDTH))
     console.print(f"{mdp.name}: {facts}")
+    whose = "the uniform random policy's value" if policy == "random" else "optimal value"
     console.print(
-        f"optimal value from the start {mdp.from_start(v):.6g} (gamma {gamma:g}, horizon {horizon}); "
-        "arrows: a best first action, + where several tie; red = low value, green = high"
+        f"{whose} from the start {mdp.from_start(v):.6g} (gamma {gamma:g}, horizon {horizon}); "
+        "arrows: the greedy action of those values, + where several tie; red = low value, green = high"
     )

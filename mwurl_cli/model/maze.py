@@ -16,6 +16,10 @@ END_CELLS = (GOAL, HOLE, CLIFF)
 #: Actions 0..3 and their (row, column) moves.
 ACTIONS = ("up", "right", "down", "left")
 MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1))
+#: King's moves (Sutton & Barto, Exercise 6.9): the eight compass moves clockwise from up; "stay" is a ninth.
+KING_ACTIONS = ("up", "up-right", "right", "down-right", "down", "down-left", "left", "up-left")
+KING_MOVES = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
+STAY = "stay"
 #: Largest maze accepted, in cells; far beyond what tabular methods learn in reasonable time.
 MAX_CELLS = 1_000_000
 

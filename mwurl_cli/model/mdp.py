@@ -8,11 +8,22 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mwurl_cli.model.jit import njit
-from mwurl_cli.model.maze import ACTIONS, CLIFF, END_CELLS, GOAL, HOLE, MOVES, WALL, Maze
+from mwurl_cli.model.maze import (
+    ACTIONS,
+    CLIFF,
+    END_CELLS,
+    GOAL,
+    HOLE,
+    KING_ACTIONS,
+    KING_MOVES,
+    MOVES,
+    STAY,
+    WALL,
+    Maze,
+)
 from mwurl_cli.params import Check, param, prob
 
-N_ACTIONS = 4
-N_OUTCOMES = 3
+N_OUTCOMES = 3  # the intended move and its two slips
 #: What happened on a transition, stored per outcome in `TabularMDP.event`.
 EVENT_NONE, EVENT_BUMP, EVENT_GOAL, EVENT_HOLE, EVENT_CLIFF = 0, 1, 2, 3, 4
 
@@ -37,6 +48,34 @@ class Dynamics:
         "entering a cliff cell sends the agent back to the start (teleport) or ends the episode (terminate)",
         Check("str", choices=("teleport", "terminate")),
     )
+    moves: str = param(
+        "four",
+        "the actions: four (up, right, down, left), king (the eight compass moves, Sutton & Barto Exercise 6.9) or "
+        "king+stay (and a ninth that stays put); a slip turns a move by a right angle, never a stay",
+        Check("str", choices=("four", "king", "king+stay")),
+    )
+    stochastic_wind: bool = param(
+        False,
+        "in a column with wind, the push is the column's wind, one more or one less, each with probability 1/3 "
+        "(Sutton & Barto Exercise 6.10); needs wind",
+        Check("bool"),
+    )
+
+    def action_set(self) -> tuple[tuple[str, ...], tuple[tuple[int, int], ...], int]:
+        """The action names, their (row, column) moves, and the turn of a slip in steps of the compass (a right
+        angle: 1 of 4 moves, 2 of 8); "stay" is last and never slips."""
+        if self.moves == "four":
+            return ACTIONS, MOVES, 1
+        if self.moves == "king":
+            return KING_ACTIONS, KING_MOVES, 2
+        return (*KING_ACTIONS, STAY), (*KING_MOVES, (0, 0)), 2
+
+    def pushes(self, column: int) -> tuple[tuple[int, float], ...]:
+        """The upward pushes of a move that starts in `column`, with their probabilities."""
+        wind = self.wind[column] if self.wind is not None else 0
+        if self.stochastic_wind and wind > 0:
+            return ((wind, 1 / 3), (wind + 1, 1 / 3), (wind - 1, 1 / 3))
+        return ((wind, 1.0),)
 
 
 #: The largest reward magnitude: with at most 10^7 steps an episode's return stays far from overflow and exact.
@@ -62,7 +101,7 @@ class Rewards:
     )
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class TabularMDP:
     """A finite MDP as arrays: a maze (every non-wall cell a state, numbered in row-major order) or a model read from
     elsewhere (a Gymnasium environment, see `gym_import`).
@@ -125,69 +164,91 @@ class TabularMDP:
 
 
 def build_mdp(maze: Maze, dynamics: Dynamics | None = None, rewards: Rewards | None = None) -> TabularMDP:
-    """Build the transition and reward arrays of `maze` under `dynamics` and `rewards`."""
+    """Build the transition and reward arrays of `maze` under `dynamics` and `rewards`.
+
+    The outcomes of a state-action are the intended move and its two slips, times the wind's pushes (one push, or
+    three with stochastic wind): K = 3 or 9, an outcome of probability 0 being padding."""
     dynamics = dynamics or Dynamics()
     rewards = rewards or Rewards()
+    names = dynamics.action_set()[0]
     cells = np.array([(r, c) for r in range(maze.height) for c in range(maze.width) if maze.rows[r][c] != WALL])
     state_of_cell = np.full((maze.height, maze.width), -1, dtype=np.int64)
     state_of_cell[cells[:, 0], cells[:, 1]] = np.arange(len(cells))
-    n = len(cells)
-    next_state = np.zeros((n, N_ACTIONS, N_OUTCOMES), dtype=np.int64)
-    prob = np.zeros((n, N_ACTIONS, N_OUTCOMES))
-    reward = np.zeros((n, N_ACTIONS, N_OUTCOMES))
-    event = np.zeros((n, N_ACTIONS, N_OUTCOMES), dtype=np.int8)
+    shape = (len(cells), len(names), N_OUTCOMES * (3 if dynamics.stochastic_wind else 1))
+    next_state, prob = np.zeros(shape, dtype=np.int64), np.zeros(shape)
+    reward, event = np.zeros(shape), np.zeros(shape, dtype=np.int8)
     kinds = [maze.rows[r][c] for r, c in cells]
     terminal = np.array([k in END_CELLS for k in kinds])
     goal = np.array([k == GOAL for k in kinds])
     start = int(state_of_cell[maze.start])
-    p = dynamics.slip
     for s, (r, c) in enumerate(cells):
         if terminal[s]:
             next_state[s, :, :] = s
             prob[s, :, 0] = 1.0
             continue
-        for a in range(N_ACTIONS):
-            # Intended move, then the two perpendicular slips; never backwards.
-            for j, (d, q) in enumerate(((a, 1.0 - p), ((a - 1) % 4, p / 2), ((a + 1) % 4, p / 2))):
-                cell, ev = _move(maze, (int(r), int(c)), d, dynamics)
+        for a in range(len(names)):
+            outcomes = _outcomes(maze, (int(r), int(c)), a, dynamics)
+            for j, (cell, ev, q) in enumerate(outcomes):
                 next_state[s, a, j] = (
                     start if ev == EVENT_CLIFF and dynamics.cliff == "teleport" else state_of_cell[cell]
                 )
-                prob[s, a, j] = q
-                event[s, a, j] = ev
-                reward[s, a, j] = _reward_of(ev, rewards)
-    starts = np.array([start], dtype=np.int64)
+                prob[s, a, j], event[s, a, j], reward[s, a, j] = q, ev, _reward_of(ev, rewards)
+            next_state[s, a, len(outcomes) :] = next_state[s, a, 0]  # padding (probability 0): a state it can reach
     return TabularMDP(
-        maze,
-        next_state,
-        prob,
-        reward,
-        event,
-        terminal,
-        goal,
-        starts,
-        np.ones(1),
-        cells,
-        state_of_cell,
-        dynamics,
-        rewards,
+        maze=maze,
+        next_state=next_state,
+        prob=prob,
+        reward=reward,
+        event=event,
+        terminal=terminal,
+        goal=goal,
+        start_states=np.array([start], dtype=np.int64),
+        start_prob=np.ones(1),
+        cells=cells,
+        state_of_cell=state_of_cell,
+        dynamics=dynamics,
+        rewards=rewards,
         name=maze.name,
+        actions=names,
     )
 
 
-def _move(maze: Maze, cell: tuple[int, int], d: int, dynamics: Dynamics) -> tuple[tuple[int, int], int]:
-    """Where a move in direction d from `cell` ends, and its event.
+def _outcomes(
+    maze: Maze, cell: tuple[int, int], a: int, dynamics: Dynamics
+) -> list[tuple[tuple[int, int], int, float]]:
+    """(cell landed on, event, probability) of each outcome of action a from `cell`: the intended move and the two
+    slips at right angles (never backwards; a stay stays), each with the wind's pushes."""
+    _, moves, turn = dynamics.action_set()
+    compass = len(KING_MOVES) if turn == 2 else len(MOVES)
+    p = dynamics.slip
+    slips = (
+        ((a, 1.0),) if a >= compass else ((a, 1.0 - p), ((a - turn) % compass, p / 2), ((a + turn) % compass, p / 2))
+    )
+    return [(*_move(maze, cell, moves[d], push), q * w) for d, q in slips for push, w in dynamics.pushes(cell[1])]
 
-    With wind, as in Sutton & Barto's Example 6.5: the move, then a push up by the wind of the column the move
-    started in, as one displacement; the border (and, beyond the book, a wall) stops the push where it stands. Only
-    the cell landed on counts: a goal, hole or cliff the move entered or the push passed through does not end the
-    step there, so a move into the goal that the wind blows onward does not reach it."""
+
+def landed(mdp: TabularMDP, s: int, a: int, j: int) -> tuple[int, int]:
+    """The cell outcome j of action a in state s of a maze lands on: the cliff cell itself where a cliff sends the
+    agent back to the start (its next state)."""
+    r, c = (int(x) for x in mdp.cells[s])
+    return _outcomes(mdp.maze, (r, c), a, mdp.dynamics)[j][0]
+
+
+def _move(maze: Maze, cell: tuple[int, int], move: tuple[int, int], push: int) -> tuple[tuple[int, int], int]:
+    """Where a move from `cell` ends, and its event.
+
+    First the move: into a wall or across the border it bumps, and the agent stays. Then the wind pushes it up by
+    `push` cells (the wind of the column the move started in, Sutton & Barto's Example 6.5), one cell at a time,
+    stopped by the border or a wall. So on the bottom row a move down in a column of wind 1 bumps and is then
+    pushed a row up, where one displacement clipped at the border would leave the agent on the bottom row. Only the
+    cell landed on counts: a goal, hole or cliff the move entered or the push passed through does not end the step
+    there, so a move into the goal that the wind blows onward does not reach it."""
     r, c = cell
-    nr, nc = r + MOVES[d][0], c + MOVES[d][1]
+    nr, nc = r + move[0], c + move[1]
     bumped = maze.cell(nr, nc) == WALL
     if bumped:
         nr, nc = r, c
-    for _ in range(dynamics.wind[c] if dynamics.wind is not None else 0):
+    for _ in range(push):
         if maze.cell(nr - 1, nc) == WALL:
             break
         nr -= 1
