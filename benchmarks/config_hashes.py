@@ -1,6 +1,6 @@
 """The numbers contract: run every bundled config as a user does and print the SHA-256 of every CSV it writes.
 
-    python benchmarks/numbers.py [--out FILE] [--against FILE] [--jobs N] [--only NAME ...]
+    python benchmarks/config_hashes.py [--out FILE] [--against FILE] [--jobs N] [--only NAME ...]
 
 Each config of configs/ (and configs/reproductions/) runs through `mwurl run --jobs N` into a temporary folder
 (human-feedback.yaml rated by the simulated person, `--feedback oracle`). Every CSV of the results folder is hashed
