@@ -27,7 +27,10 @@ LEARNING = {
     "policy-experts": {"update": "exp", "signal": "q-star", "eta": 0.3},
     "grid-experts": {"eta": 0.1, "n": 5},
     "reward-experts": {"strategies": (("task", 1.0), ("progress", 1.0)), "feedback_every": 20},
+    "mirror-descent": {"eta": 0.5},
 }
+#: The discount each learns with: 1 (the room's episodes end), but where a method's theory needs gamma < 1.
+GAMMA = {"mirror-descent": 0.95}
 OPEN5 = build_mdp(load_maze(ROOT / "mazes" / "open5.txt"), rewards=Rewards(step=-1, goal=0))
 
 
@@ -35,7 +38,16 @@ def test_every_method_has_a_learning_case():
     assert (
         set(LEARNING)
         == set(REGISTRY)
-        == {"q-learning", "sarsa", "expected-sarsa", "actor-critic", "policy-experts", "grid-experts", "reward-experts"}
+        == {
+            "q-learning",
+            "sarsa",
+            "expected-sarsa",
+            "actor-critic",
+            "policy-experts",
+            "grid-experts",
+            "reward-experts",
+            "mirror-descent",
+        }
     )
 
 
@@ -47,7 +59,10 @@ def test_learns_the_open_room(name):
     best = optimal_values(OPEN5, 1.0, 100)[0][OPEN5.start]
     for seed in (0, 1):
         method = spec.build(
-            OPEN5, spec.params(**LEARNING[name]), Setting(1.0, 100, 300), np.random.SeedSequence([seed, 0])
+            OPEN5,
+            spec.params(**LEARNING[name]),
+            Setting(GAMMA.get(name, 1.0), 100, 300),
+            np.random.SeedSequence([seed, 0]),
         )
         method.run_episodes(0, 300)
         value = evaluate_policy(OPEN5, method.policy(), 1.0, 100).value
@@ -59,7 +74,9 @@ def test_same_seed_same_rows(name):
     spec = REGISTRY[name]
     outs = []
     for _ in range(2):
-        method = spec.build(OPEN5, spec.params(**LEARNING[name]), Setting(1.0, 100, 40), np.random.SeedSequence([9, 2]))
+        method = spec.build(
+            OPEN5, spec.params(**LEARNING[name]), Setting(GAMMA.get(name, 1.0), 100, 40), np.random.SeedSequence([9, 2])
+        )
         outs.append((method.run_episodes(0, 40), method.policy(), method.drain_logs()))
     for key in outs[0][0]:
         np.testing.assert_array_equal(outs[0][0][key], outs[1][0][key])
@@ -73,7 +90,9 @@ def test_rows_do_not_depend_on_how_a_run_is_cut_into_calls(name):
     spec = REGISTRY[name]
     results = []
     for cuts in ([40], [1, 2, 3, 4, 5, 6, 7, 12]):
-        method = spec.build(OPEN5, spec.params(**LEARNING[name]), Setting(1.0, 100, 40), np.random.SeedSequence([4, 1]))
+        method = spec.build(
+            OPEN5, spec.params(**LEARNING[name]), Setting(GAMMA.get(name, 1.0), 100, 40), np.random.SeedSequence([4, 1])
+        )
         outs, logs, first = [], {}, 0
         for count in cuts:
             outs.append(method.run_episodes(first, count))
@@ -134,19 +153,21 @@ def test_every_bundled_config_runs_through_the_cli(config, tmp_path):
 
 
 def test_every_method_into_one_results_folder(tmp_path):
-    """Every registered method, with the parameters it learns with, side by side in one folder."""
+    """Every registered method, with the parameters it learns with, side by side in one folder (gamma < 1, which
+    mirror-descent needs)."""
     methods = "".join(f"  {name}: {json.dumps(params)}\n" for name, params in LEARNING.items())
     config = tmp_path / "every.yaml"
     config.write_text(
         f"name: every\nmazes: [{ROOT / 'mazes' / 'tiny.txt'}, {ROOT / 'mazes' / 'open5.txt'}]\n"
-        f"rewards: {{step: -1, goal: 0, hole: -10}}\nepisodes: 40\nmax_steps: 50\nseeds: 2\nmethods:\n{methods}"
+        f"rewards: {{step: -1, goal: 0, hole: -10}}\ngamma: 0.99\nepisodes: 40\nmax_steps: 50\nseeds: 2\n"
+        f"methods:\n{methods}"
     )
     result = CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "out")])
     assert result.exit_code == 0, result.output
     (run_dir,) = list((tmp_path / "out").iterdir())
     rows = list(csv.DictReader(open(run_dir / "summary.csv")))
     assert {r["method"] for r in rows} == set(REGISTRY) and len(rows) == 2 * len(REGISTRY)
-    for extra in ("experts.csv", "feedback.csv", "diagnostics.csv"):
+    for extra in ("experts.csv", "feedback.csv", "diagnostics.csv", "mirror.csv"):
         assert (run_dir / extra).stat().st_size > 0
     manifest = json.loads((run_dir / "manifest.json").read_text())
     assert manifest["status"] == "complete" and len(manifest["tasks"]) == 2 * 2 * len(REGISTRY)

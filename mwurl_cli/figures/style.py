@@ -160,6 +160,8 @@ def count_axis(ax: Any) -> None:
                 return f"{value / (size if suffix == 'M' else 1e3):g}{suffix}"
         return f"{value:g}"
 
+    if ax.get_xscale() != "linear":
+        return
     ax.xaxis.set_major_locator(MaxNLocator(nbins=5, integer=True))
     ax.xaxis.set_major_formatter(FuncFormatter(short))
 

@@ -6,7 +6,15 @@ here; docs/adding-a-method.md walks through it.
 
 from __future__ import annotations
 
-from mwurl_cli.methods import actor_critic, grid_experts, policy_experts, q_learning, reward_experts, sarsa
+from mwurl_cli.methods import (
+    actor_critic,
+    grid_experts,
+    mirror_descent,
+    policy_experts,
+    q_learning,
+    reward_experts,
+    sarsa,
+)
 from mwurl_cli.methods.base import EPISODE_FIELDS, FigureSpec, Log, Method, MethodSpec, Setting
 
 REGISTRY: dict[str, MethodSpec] = {
@@ -19,6 +27,7 @@ REGISTRY: dict[str, MethodSpec] = {
         policy_experts.SPEC,
         grid_experts.SPEC,
         reward_experts.SPEC,
+        mirror_descent.SPEC,
     )
 }
 
