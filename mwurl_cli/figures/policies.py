@@ -11,7 +11,7 @@ from matplotlib.axes import Axes
 from matplotlib.colors import LinearSegmentedColormap, Normalize
 from matplotlib.patches import Rectangle
 
-from mwurl_cli.figures.style import PAGE, new_figure, place
+from mwurl_cli.figures.style import PAGE, new_figure, place, wrapped
 from mwurl_cli.model.maze import CLIFF, END_CELLS, GOAL, HOLE, START, WALL, parse_maze
 
 VALUE_MAP = LinearSegmentedColormap.from_list("value", ["#b2182b", "#f7f7f7", "#2166ac"])
@@ -100,8 +100,9 @@ def policy_table_figure(m: Any) -> Any | None:
     table.auto_set_font_size(False)
     table.set_fontsize(6)
     table.auto_set_column_width(list(range(len(header))))
-    ax.set_title(
+    title = (
         f"{m.maze}: final policies (exact value, most probable action and its probability); the first {n} of "
         f"{len(first['state'])} states, all in policy-table.csv"
     )
+    ax.set_title(wrapped(title, fig.get_size_inches()[0] * 0.9))
     return fig

@@ -32,10 +32,10 @@ COLOURS = {
     "policy-experts": "#882255",  # wine
     "grid-experts": "#117733",  # green
     "reward-experts": "#88CCEE",  # cyan
-    "mirror-descent": "#AA4499",  # purple
+    "mirror-descent": "#999933",  # olive
 }
 #: Colours of methods this table does not name, chosen by a hash of the name.
-SPARE = ("#999933", "#555555")
+SPARE = ("#AA4499", "#555555")
 #: Line styles of a method's variants (solid is the method itself), chosen by a hash of the variant's name.
 DASHES = ((0, (5, 2)), (0, (1, 1.5)), (0, (6, 2, 1.5, 2)), (0, (11, 3)), (0, (3, 1.5, 1, 1.5, 1, 1.5)))
 #: Widths in inches: one column of a two-column paper, and the whole page.
