@@ -33,6 +33,13 @@ class FigureFormat(str, Enum):
     pdf = "pdf"
 
 
+def _missing(path: Path) -> str:
+    """What a path that does not exist was meant to be, by its name."""
+    if path.suffix in (".yaml", ".yml"):
+        return "no such config file"
+    return "no such config file or results folder (mwurl ls lists the results folders)"
+
+
 class ValuesOf(str, Enum):
     optimal = "optimal"
     random = "random"
@@ -238,8 +245,7 @@ def compare(
         return
     for t in targets:
         if not t.is_dir():
-            what = "no such config file or results folder" if not t.exists() else "give one config, or folders only"
-            raise MwurlError(f"{t}: {what}")
+            raise MwurlError(f"{t}: {_missing(t)}" if not t.exists() else f"{t}: give one config, or folders only")
     if set_ or sweep:
         raise MwurlError("--set and --sweep apply to a config; results folders are compared as they were run")
     compare_folders(list(targets), out, shown)
@@ -398,7 +404,7 @@ def check(
             raise MwurlError("--set and --sweep apply to a config; a results folder is checked as it was run")
         raise typer.Exit(check_folder(target))
     if not target.exists():
-        raise MwurlError(f"{target}: no such config file or results folder")
+        raise MwurlError(f"{target}: {_missing(target)}")
     check_config_file(target, tuple(set_ or ()), tuple(sweep or ()))
 
 

@@ -11,6 +11,7 @@ import pytest
 from conftest import THREE_METHODS, write
 from typer.testing import CliRunner
 
+from mwurl_cli.analysis.export import _summary_kinds
 from mwurl_cli.cli import app
 from mwurl_cli.folder.results import read_csv
 from mwurl_cli.methods import column_kinds
@@ -29,9 +30,10 @@ def run_dir(tmp_path_factory):
 def test_every_csv_becomes_a_parquet_file_with_the_same_values(run_dir, tmp_path):
     result = CliRunner().invoke(app, ["export", str(run_dir), "--out", str(tmp_path / "pq")])
     assert result.exit_code == 0, result.output
-    csvs = sorted(p.stem for p in run_dir.glob("*.csv") if p.name != "summary.csv")
-    assert sorted(p.stem for p in (tmp_path / "pq").glob("*.parquet")) == csvs and len(csvs) >= 5
-    kinds = column_kinds()
+    csvs = sorted(p.stem for p in run_dir.glob("*.csv"))
+    assert sorted(p.stem for p in (tmp_path / "pq").glob("*.parquet")) == csvs and len(csvs) >= 6
+    assert "summary" in csvs
+    kinds = {**column_kinds(), "summary.csv": _summary_kinds(run_dir / "summary.csv")}
     for name in csvs:
         frame = pl.read_parquet(tmp_path / "pq" / f"{name}.parquet")
         table = read_csv(run_dir / f"{name}.csv", kinds=kinds.get(f"{name}.csv"))
@@ -49,6 +51,8 @@ def test_every_csv_becomes_a_parquet_file_with_the_same_values(run_dir, tmp_path
                     filled.view(np.int64)[~np.isnan(values)], values.view(np.int64)[~np.isnan(values)]
                 )
                 assert (got.is_null().to_numpy() == np.isnan(values)).all() or not np.isnan(values).any()
+    summary = pl.read_parquet(tmp_path / "pq" / "summary.parquet")
+    assert summary["seeds"].dtype == pl.Int64 and summary["method"].dtype == pl.String
     evals = pl.read_parquet(tmp_path / "pq" / "evals.parquet")
     exact = evals.filter(pl.col("method") == "q-learning")["behaviour_se"]
     assert exact.null_count() == len(exact)  # exact behaviour values: no standard error

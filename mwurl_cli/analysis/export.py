@@ -31,6 +31,7 @@ from mwurl_cli.folder.results import (
     EVAL_COLUMNS_2,
     EVALS_CSV,
     KINDS,
+    SUMMARY_CSV,
     RunData,
     read_csv,
     task_rows,
@@ -76,10 +77,21 @@ def _library(fmt: str) -> Any:
         raise MwurlError(f"mwurl export --format {fmt} needs {LIBRARIES[fmt]}: pip install 'mwurl[{fmt}]'") from None
 
 
+#: summary.csv's counts and its flag; its other columns are numbers that may be NaN (no interval) or inf (never).
+SUMMARY_KINDS = {"seeds": "int", "episodes": "int", "reached_5pct": "int", "best": "text"}
+
+
+def _summary_kinds(path: Path) -> dict[str, str]:
+    with open(path, encoding="utf-8") as f:
+        header = f.readline().strip().split(",")
+    return {c: SUMMARY_KINDS.get(c, "optional") for c in header if c not in KINDS}
+
+
 def _parquet(pl: Any, run: RunData, out_dir: Path) -> list[Path]:
     written = []
-    kinds = column_kinds()
-    for name in [EPISODES_CSV, EVALS_CSV, *run.extras]:
+    summary = [SUMMARY_CSV] if (run.path / SUMMARY_CSV).is_file() else []
+    kinds = {**column_kinds(), **({SUMMARY_CSV: _summary_kinds(run.path / SUMMARY_CSV)} if summary else {})}
+    for name in [EPISODES_CSV, EVALS_CSV, *run.extras, *summary]:
         path = run.path / name
         prefix = {EPISODES_CSV: EPISODE_COLUMNS, EVALS_CSV: EVAL_COLUMNS_2}.get(name)
         table = read_csv(path, prefix, kinds.get(name))
