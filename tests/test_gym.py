@@ -147,14 +147,15 @@ methods:
 )
 def test_every_method_runs_on_a_gym_environment_through_the_cli(tmp_path, maze, optimal):
     params = {"policy-experts": "{update: exp}"}  # the linear update enumerates policies: too many here
-    methods = "\n".join(f"  {name}: {params.get(name, '{}')}" for name in REGISTRY)
+    undiscounted = [name for name in REGISTRY if name != "mirror-descent"]  # mirror descent needs gamma < 1
+    methods = "\n".join(f"  {name}: {params.get(name, '{}')}" for name in undiscounted)
     config = write(tmp_path / "gym.yaml", GYM_RUN.format(maze=maze, methods=methods))
     out = mwurl("run", config, "--out", tmp_path / "results")
     assert out.exit_code == 0, out.output
     (folder,) = (tmp_path / "results").iterdir()
     with open(folder / "evals.csv") as f:
         rows = list(csv.DictReader(f))
-    assert {r["method"] for r in rows} == set(REGISTRY)
+    assert {r["method"] for r in rows} == set(undiscounted)
     assert {f"{float(r['optimal']):.6f}" for r in rows} == {optimal}
     assert "max_steps: 200" in (folder / "config.yaml").read_text()  # the registered time limit (or mwurl's 200)
     assert "environments" in (folder / "manifest.json").read_text()
@@ -163,6 +164,24 @@ def test_every_method_runs_on_a_gym_environment_through_the_cli(tmp_path, maze, 
     assert (folder / "plots" / f"{rows[0]['maze']}-policies.png").is_file()
     checked = mwurl("check", folder)
     assert checked.exit_code == 0, checked.output
+
+
+@pytest.mark.parametrize("maze", ["gym:FrozenLake8x8-v1", "gym:CliffWalking-v1", "gym:Taxi-v4"])
+def test_mirror_descent_runs_on_a_gym_environment_and_refuses_gamma_one(tmp_path, maze):
+    methods = "  mirror-descent: {}"
+    refused = mwurl("check", write(tmp_path / "one.yaml", GYM_RUN.format(maze=maze, methods=methods)))
+    assert refused.exit_code == 2
+    assert refused.output.strip() == (
+        f"error: {maze}: mirror-descent needs gamma < 1 (its exact values and Theorem 16's bound are discounted); "
+        "gamma is 1"
+    )
+    config = write(tmp_path / "md.yaml", "gamma: 0.95\n" + GYM_RUN.format(maze=maze, methods=methods))
+    out = mwurl("run", config, "--out", tmp_path / "results")
+    assert out.exit_code == 0, out.output
+    (folder,) = (tmp_path / "results").iterdir()
+    with open(folder / "mirror.csv") as f:
+        gaps = [float(r["gap"]) for r in csv.DictReader(f)]
+    assert len(gaps) == 40 and all(g >= -1e-9 for g in gaps) and gaps[-1] <= gaps[0]
 
 
 def test_check_and_show_take_gym_entries(tmp_path):

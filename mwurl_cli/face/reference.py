@@ -48,6 +48,12 @@ def method_sections(names: list[str] | None = None) -> list[tuple[str, list[Row]
 
 #: The keys of a config that are no scalar setting, in the order of TOP_KEYS.
 STRUCTURED: dict[str, Row] = {
+    "name": (
+        "name",
+        "the config file's name",
+        "text: one folder name",
+        "name of the run; the results folder is results/<name>-<timestamp>",
+    ),
     "mazes": (
         "mazes",
         "(required)",
@@ -108,7 +114,7 @@ MAZE: list[Row] = [
 def config_sections() -> list[tuple[str, list[Row]]]:
     """(title, rows) of every part of a config, and of the maze format."""
     settings = {row[0]: row for row in rows_of(Settings)}
-    top = [settings.get(k) or STRUCTURED[k] for k in TOP_KEYS]
+    top = [STRUCTURED.get(k) or settings[k] for k in TOP_KEYS]
     return [
         ("config: top-level keys", top),
         ("dynamics", rows_of(Dynamics, "dynamics.")),
