@@ -18,6 +18,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode="markdown",  # a docstring's single line breaks are the source's, not the help's
 )
 
 
@@ -144,7 +145,7 @@ def run(
     ] = None,
     set_: SetOption = None,
     sweep: SweepOption = None,
-    out: Annotated[Path, typer.Option(help="Folder under which the results folder <name>-<timestamp> is made.")] = Path(
+    out: Annotated[Path, typer.Option(help="Folder under which the results folder `<name>-<timestamp>` is made.")] = Path(
         "results"
     ),
     jobs: JobsOption = None,
@@ -217,7 +218,7 @@ def compare(
         Path | None,
         typer.Option(
             help="With a config: the folder under which the run is made (default results). With several results "
-            "folders: where the comparison goes (default results/compare-<timestamp>)."
+            "folders: where the comparison goes (default `results/compare-<timestamp>`)."
         ),
     ] = None,
     format: FormatsOption = None,
@@ -256,7 +257,7 @@ def compare(
 def plot(
     folders: Annotated[list[Path], typer.Argument(metavar="RESULTS_DIR...", help="Results folders to draw.")],
     out: Annotated[
-        Path | None, typer.Option(help="With several folders: where the figures go (default results/compare-<stamp>).")
+        Path | None, typer.Option(help="With several folders: where the figures go (default `results/compare-<timestamp>`).")
     ] = None,
     format: FormatsOption = None,
 ) -> None:

@@ -182,7 +182,7 @@ def check_config(config: Config) -> list[TabularMDP]:
         for name, params in config.methods:
             spec = spec_of(name)
             if spec.check:
-                spec.check(mdp, params, setting, path)
+                spec.check(mdp, params, setting, f"{path}: ")
     return mdps
 
 

@@ -35,7 +35,7 @@ from mwurl_cli.signals import check as check_signals
 SWEEP_KEYS = ("method", "samples", "seed", "params", "select")
 RANGE_KEYS = ("min", "max", "log", "int")
 METRICS = {
-    "auc": "the mean exact value over the evaluation points (the area under the exact-value curve)",
+    "auc": "the plain mean of the exact values at the evaluation points (each point counts the same: not an area)",
     "final": "the exact value at the last evaluation point",
 }
 POINTS_MAX = 100_000

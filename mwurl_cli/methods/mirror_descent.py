@@ -174,12 +174,12 @@ def check(mdp: TabularMDP, params: MirrorDescentParams, setting: Setting, source
     """The theorem and the exact evaluation need gamma < 1 and a model small enough to solve densely."""
     if setting.gamma >= 1.0:
         raise MwurlError(
-            f"{source}: mirror-descent needs gamma < 1 (its exact values and Theorem 16's bound are discounted); "
+            f"{source}mirror-descent needs gamma < 1 (its exact values and Theorem 16's bound are discounted); "
             f"gamma is {setting.gamma:g}"
         )
     if mdp.n_states > MAX_STATES:
         raise MwurlError(
-            f"{source}: mirror-descent solves for the exact values of {mdp.n_states} states at every update; "
+            f"{source}mirror-descent solves for the exact values of {mdp.n_states} states at every update; "
             f"at most {MAX_STATES}"
         )
 

@@ -1,7 +1,8 @@
 """The multiplicative weight rules of §3 on log-weights, and the max-min scaling of §4 that makes their losses.
 
 Weights are kept as log-weights: the plain weights of a long run underflow to an absorbing 0 within about a thousand
-rounds. Every function here is compiled with numba and callable from numpy code and from the method kernels alike.
+rounds. The rules themselves are compiled with numba and callable from numpy code and from the method kernels alike;
+`regret_bound`, `eta_warnings` and `softmax_rows` are plain Python and numpy.
 `rule` is LINEAR (Algorithm 2, w <- w (1 - eta m)) or EXP (Hedge, w <- w exp(-eta m)).
 """
 
@@ -90,8 +91,8 @@ def eta_warnings(params: Any) -> list[tuple[str, str]]:
         return [
             (
                 "eta",
-                f"= {params.eta:g} is above 1/2, where the regret bound of the linear rule (the paper's "
-                "Theorem 1) no longer holds; update: exp keeps its bound up to 1",
+                f"= {params.eta:g} is above 1/2, where the regret bound of the linear rule (AHK Theorem "
+                "2.1, the paper's Theorem 1) no longer holds; update: exp keeps its bound up to 1",
             )
         ]
     return []
