@@ -145,9 +145,9 @@ def run(
     ] = None,
     set_: SetOption = None,
     sweep: SweepOption = None,
-    out: Annotated[Path, typer.Option(help="Folder under which the results folder `<name>-<timestamp>` is made.")] = Path(
-        "results"
-    ),
+    out: Annotated[
+        Path, typer.Option(help="Folder under which the results folder `<name>-<timestamp>` is made.")
+    ] = Path("results"),
     jobs: JobsOption = None,
     cluster: ClusterOption = None,
     feedback: Annotated[
@@ -257,7 +257,8 @@ def compare(
 def plot(
     folders: Annotated[list[Path], typer.Argument(metavar="RESULTS_DIR...", help="Results folders to draw.")],
     out: Annotated[
-        Path | None, typer.Option(help="With several folders: where the figures go (default `results/compare-<timestamp>`).")
+        Path | None,
+        typer.Option(help="With several folders: where the figures go (default `results/compare-<timestamp>`)."),
     ] = None,
     format: FormatsOption = None,
 ) -> None:
