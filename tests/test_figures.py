@@ -84,3 +84,33 @@ def test_no_plots_draws_nothing_and_each_format_is_its_kind(tmp_path):
             assert (folder / "plots" / f"{stem}{suffix}").read_bytes()[:5].startswith(head), (stem, suffix)
     svg = (folder / "plots" / "maze10-learning.svg").read_text()
     assert ">q-learning<" in svg  # text kept as text: a paper's editor can change it
+
+
+def _limits(lines: dict[str, list[float]]):
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from mwurl_cli.figures.learning import _robust_limits
+
+    fig, ax = plt.subplots(figsize=(2.3, 2))
+    for name, ys in lines.items():
+        ax.plot(ys, label=name)
+    _robust_limits(ax, {k: np.array(v, dtype=float) for k, v in lines.items()})
+    fig.canvas.draw()
+    notes = [t for t in ax.texts if t.get_text().startswith("cut at the axis")]
+    box, renderer = ax.get_window_extent(), fig.canvas.get_renderer()
+    for t in notes:  # a note stays inside its own panel
+        extent = t.get_window_extent(renderer)
+        assert box.x0 - 1 <= extent.x0 and extent.x1 <= box.x1 + 1, t.get_text()
+    plt.close(fig)
+    return ax.get_ylim(), " ".join(t.get_text().replace("\n", " ") for t in notes)
+
+
+def test_an_outlier_method_is_cut_at_the_axis_and_named_and_spread_methods_are_not():
+    flat = [-20.0] * 10
+    (lo, hi), note = _limits({"a": flat, "b": [-21.0] * 10, "c": [-19.0] * 10, "d": [-1400.0] * 10})
+    assert lo > -40 and hi < -10 and "d (down to -1400)" in note  # the outlier would squash the other three
+    (lo, hi), note = _limits({"mirror": [-7.0] * 10, "q-pi": [-11.6] * 10, "immediate": [-17.8] * 10})
+    assert lo < -17.8 and hi > -7.0 and note == ""  # three methods spread evenly: every one is drawn
+    (lo, hi), note = _limits({"a": flat, "b": [-1400.0] * 10})  # two methods: nothing to call the bulk
+    assert lo < -1400 and note == ""

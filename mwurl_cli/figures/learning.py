@@ -9,6 +9,7 @@ others does not squash them: the axis is set from the others, and the cut is wri
 
 from __future__ import annotations
 
+import textwrap
 from typing import Any
 
 import numpy as np
@@ -101,18 +102,17 @@ def plot_success(curves: list[Any], seed_lines: int, *, ax: Axes | None = None) 
 
 def _robust_limits(ax: Axes, lines: dict[str, np.ndarray], floor: float | None = None) -> None:
     """Set the y-range from the methods' lines (their means), not from their bands: a band wider than the lines'
-    range by more than a quarter of it is cut at the axis, and a method whose line lies far outside the others'
-    range (more than twice that range beyond it) is cut too; each cut is named on the panel. The first tenth of
-    the episodes (where every method starts far off) is left out of the range."""
+    range by more than a quarter of it is cut at the axis, and among three or more methods the lowest (or highest)
+    line is cut where it lies more than twice the others' range beyond them; each cut is named on the panel. The
+    first tenth of the episodes (where every method starts far off) is left out of the range."""
     late = {k: v[len(v) // 10 :] for k, v in lines.items() if len(v)}
     if not late:
         return
     lows = sorted((float(np.nanmin(v)), k) for k, v in late.items())
     highs = sorted((float(np.nanmax(v)), k) for k, v in late.items())
-    bulk_lo, bulk_hi = (lows[1][0], highs[-2][0]) if len(late) >= 3 else (lows[0][0], highs[-1][0])
-    span = max(bulk_hi - bulk_lo, abs(floor or 0) * 0.05, 1e-9)
-    cut_lo, cut_hi = lows[0][0] < bulk_lo - 2 * span, highs[-1][0] > bulk_hi + 2 * span
-    lo, hi = (bulk_lo if cut_lo else lows[0][0]), (bulk_hi if cut_hi else highs[-1][0])
+    cut_lo = len(late) >= 3 and _beyond(late, lows[0], floor, -1)
+    cut_hi = len(late) >= 3 and _beyond(late, highs[-1], floor, +1)
+    lo, hi = (lows[1][0] if cut_lo else lows[0][0]), (highs[-2][0] if cut_hi else highs[-1][0])
     if floor is not None:
         hi = max(hi, floor)
     pad = 0.08 * max(hi - lo, 1e-9)
@@ -125,7 +125,49 @@ def _robust_limits(ax: Axes, lines: dict[str, np.ndarray], floor: float | None =
     if drawn_lo < lo - 1e-9 * abs(lo) and not cut_lo:
         notes.append("bands, first episodes")
     if notes:
-        ax.text(0.01, 0.02, "cut at the axis: " + "; ".join(notes), transform=ax.transAxes, fontsize=6, color="0.3")
+        _note(ax, "cut at the axis: " + "; ".join(notes))
+
+
+def _note(ax: Axes, note: str) -> None:
+    """A small note in the corner of the panel its lines cross least, on a white box (6 pt: about 20 a inch)."""
+    inches = ax.get_position().width * ax.figure.get_figwidth()
+    per_line = max(20, int(inches * 20))
+    lines = textwrap.wrap(note, per_line, break_on_hyphens=False)
+    tall = len(lines) * 8 / (72 * ax.get_position().height * ax.figure.get_figheight())
+    wide = max(map(len, lines)) / per_line
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    points = [((ln.get_xdata() - x0) / (x1 - x0), (ln.get_ydata() - y0) / (y1 - y0)) for ln in ax.lines]
+    xs = np.concatenate([np.asarray(x, float) for x, _ in points] or [np.empty(0)])
+    ys = np.concatenate([np.asarray(y, float) for _, y in points] or [np.empty(0)])
+
+    def crossed(left: bool, bottom: bool) -> int:
+        in_x = ((xs >= 0) & (xs <= wide)) if left else ((xs >= 1 - wide) & (xs <= 1))
+        in_y = ((ys >= 0) & (ys <= tall)) if bottom else ((ys >= 1 - tall) & (ys <= 1))  # drawn points only
+        return int(np.sum(in_x & in_y))
+
+    left, bottom = min(((True, True), (False, True), (True, False), (False, False)), key=lambda c: crossed(*c))
+    box = {"facecolor": "white", "edgecolor": "none", "alpha": 0.85, "pad": 1.5}
+    ax.text(
+        0.01 if left else 0.99,
+        0.02 if bottom else 0.98,
+        "\n".join(lines),
+        transform=ax.transAxes,
+        fontsize=6,
+        color="0.3",
+        ha="left" if left else "right",
+        va="bottom" if bottom else "top",
+        bbox=box,
+        zorder=5,
+    )
+
+
+def _beyond(late: dict[str, np.ndarray], extreme: tuple[float, str], floor: float | None, side: int) -> bool:
+    """Whether the extreme line lies more than twice the other lines' range beyond them (side -1 below, +1 above)."""
+    value, name = extreme
+    rest = [v for k, v in late.items() if k != name]
+    rest_lo, rest_hi = min(float(np.nanmin(v)) for v in rest), max(float(np.nanmax(v)) for v in rest)
+    span = max(rest_hi - rest_lo, abs(floor or 0) * 0.05, 1e-9)
+    return value < rest_lo - 2 * span if side < 0 else value > rest_hi + 2 * span
 
 
 def learning_figure(m: Any, seed_lines: int) -> Any:
