@@ -126,7 +126,7 @@ def test_workers_of_other_versions_are_refused(tmp_path, monkeypatch):
 @pytest.mark.slow
 def test_a_worker_killed_mid_run_changes_no_row(tmp_path, scheduler, spawn):
     file, _, workers = scheduler
-    config = write(tmp_path / "c.yaml", EVERY.format(root=ROOT, episodes=1500))
+    config = write(tmp_path / "c.yaml", EVERY.format(root=ROOT, episodes=500))
     process = spawn("run", config, "--out", tmp_path / "dask", "--cluster", file)
     process.wait_for("moment: task done")  # the cluster runs tasks
     workers[0].send_signal(signal.SIGKILL)  # its tasks run again on the other worker
@@ -140,7 +140,7 @@ def test_a_worker_killed_mid_run_changes_no_row(tmp_path, scheduler, spawn):
 
 @pytest.mark.slow
 def test_an_interrupted_client_resumes_on_the_cluster_and_a_lost_scheduler_is_one_line(tmp_path, spawn):
-    config = write(tmp_path / "c.yaml", EVERY.format(root=ROOT, episodes=1500))
+    config = write(tmp_path / "c.yaml", EVERY.format(root=ROOT, episodes=500))
     reference = here(config, tmp_path / "here")
     process = spawn("run", config, "--out", tmp_path / "dask", "--cluster", "local:2")
     process.wait_for("moment: task done")  # a running cluster, more tasks to come
@@ -284,7 +284,7 @@ gamma: 1
 episodes: 60000
 max_steps: 3000
 seeds: 1
-eval_every: 500
+eval_every: 1000
 methods:
   q-learning: {{alpha: 0.5, epsilon: 0.3}}
 """
@@ -292,7 +292,7 @@ methods:
 
 @pytest.mark.slow
 def test_a_long_task_sends_its_rows_and_checkpoints_while_it_runs(tmp_path, spawn):
-    """At the default segment and checkpoint period: one task of about ten seconds (its exact evaluations) sends
+    """At the default segment and checkpoint period: one task of about fifteen seconds (its exact evaluations) sends
     rows and a checkpoint after its first segment, long before it ends (the checkpoint says how many rows it covers,
     and they are in the folder); the client stopped then resumes it on the cluster from that checkpoint, to the rows
     of --jobs 1."""

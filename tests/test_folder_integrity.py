@@ -110,14 +110,10 @@ def test_the_stopped_fixture_resumes_exactly(made, stopped):
 
 @pytest.mark.slow
 def test_a_folder_has_one_owner_and_a_killed_owner_leaves_no_claim(tmp_path, spawn):
-    config = write(
-        tmp_path / "long.yaml",
-        CONFIG.replace("episodes: 300", "episodes: 100000")
-        .replace("eval_every: 20", "eval_every: 10")
-        .replace("open5", "four-rooms"),
-    )
-    process = spawn("run", config, "--out", tmp_path / "out", "--jobs", "1", env=ENV)
-    process.wait_for("moment: kernel call")
+    config = write(tmp_path / "run.yaml", CONFIG)
+    held = {**ENV, "MWURL_TEST_HOLD": "folder made"}  # the owner holds there, its lock taken, until its signal comes
+    process = spawn("run", config, "--out", tmp_path / "out", "--jobs", "1", env=held)
+    process.wait_for("moment: folder made")
     (run_dir,) = list((tmp_path / "out").glob("folder-*"))
     for args in (["resume"], ["compare"], ["check"]):
         other = subprocess.run([*mwurl_command(), *args, str(run_dir)], capture_output=True, text=True, env=ENV)
