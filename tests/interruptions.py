@@ -14,7 +14,7 @@ import random
 import signal
 import subprocess
 import time
-from collections import Counter
+from collections import Counter, defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -102,11 +102,14 @@ def schedule(seed: int, n: int, wall: dict[str, float]) -> list[Trial]:
     return trials
 
 
-def measure_walls(config: Path, base: Path) -> tuple[dict[str, float], Path]:
-    """Wall seconds of an uninterrupted run and compare with --jobs 1 and 2; the reference folder."""
+def measure_walls(config: Path, base: Path, needed: set[str]) -> tuple[dict[str, float], Path]:
+    """Wall seconds of an uninterrupted run and compare with --jobs 1 and 2 (those `needed`: "run-1", ...); the
+    reference folder."""
     wall, reference = {}, None
     for command in ("run", "compare"):
         for jobs in (1, 2):
+            if f"{command}-{jobs}" not in needed:
+                continue
             out = base / f"ref-{command}-{jobs}"
             t0 = time.perf_counter()
             subprocess.run(
@@ -280,7 +283,10 @@ def run_schedule(seed: int, n: int, base: Path, log=print, exit_within: float | 
     """Run n seeded trials in `base`; returns every outcome (the caller asserts none has a problem)."""
     config = base / "harness.yaml"
     config.write_text(CONFIG)
-    wall, ref_dir = measure_walls(config, base)
+    # The commands and jobs of the trials do not depend on the walls (one draw each whatever the bounds): measure
+    # only the ones the schedule uses.
+    needed = {f"{t.command}-{t.jobs}" for t in schedule(seed, n, defaultdict(lambda: 1.0))}
+    wall, ref_dir = measure_walls(config, base, needed)
     reference = files(ref_dir)
     outcomes = []
     for i, trial in enumerate(schedule(seed, n, wall)):

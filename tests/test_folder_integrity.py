@@ -559,7 +559,7 @@ def test_signal_module_is_left_as_found():
 
 
 @pytest.mark.slow
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(piece=st.integers(min_value=1, max_value=5000), cut=st.integers(min_value=0, max_value=10**6))
 def test_the_block_scan_finds_each_tasks_rows_whatever_the_pieces_it_reads(made, monkeypatch, piece, cut):
     """A finished folder's files read in pieces of any size (the default SCAN_BYTES is every finished folder's

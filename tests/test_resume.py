@@ -138,7 +138,7 @@ def test_a_long_stretch_between_evaluations_checkpoints_inside_and_resumes_exact
     files equal those of a run cut differently, and a run stopped inside the stretch resumes to the same files."""
     config = write(
         tmp_path / "one-stretch.yaml",
-        CONFIG.replace("eval_every: 50", "eval_every: 2000").replace("episodes: 2000", "episodes: 300"),
+        CONFIG.replace("eval_every: 50", "eval_every: 2000").replace("episodes: 2000", "episodes: 150"),
     )
     whole = run_experiment(load_config(config), tmp_path / "whole", RunOptions(jobs=1)).run_dir
     monkeypatch.setattr(task_loop, "CHUNK_SECONDS", 0.0)  # one episode per call
@@ -149,12 +149,12 @@ def test_a_long_stretch_between_evaluations_checkpoints_inside_and_resumes_exact
 
     def stop_after(task, kind, n):
         seen[0] += n
-        if seen[0] > 700:  # inside the third task's only stretch
+        if seen[0] > 350:  # inside the third task's only stretch
             raise KeyboardInterrupt
 
     with pytest.raises(Interrupted) as e:
         run_experiment(load_config(config), tmp_path / "stopped", RunOptions(jobs=1, progress=stop_after))
     result = resume_experiment(e.value.run_dir, RunOptions(jobs=1))
     starts = result.starts
-    assert any(0 < k < 300 for k in starts.values())  # continued from inside the stretch
+    assert any(0 < k < 150 for k in starts.values())  # continued from inside the stretch
     assert files(result.run_dir) == files(whole)
