@@ -342,8 +342,8 @@ def report(
 ) -> None:
     """One self-contained HTML page of results folders, to hand on: the comparison's table and figures (embedded),
     a section per method, a sweep's sensitivity figures and selection, and the provenance (versions, command,
-    config and maze hashes, machine, timings). No network, no server; readable on a phone and printable. The folders
-    are read, never changed (the comparison is made aside)."""
+    config and maze hashes, machine, timings). No network, no server; readable on a phone and printable. No row or
+    checked file changes (the comparison is made aside); the page goes beside them, FOLDER/report.html, or to --out."""
     from mwurl_cli.face.report import write_report
     from mwurl_cli.face.running import stoppable
 
