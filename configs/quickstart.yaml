@@ -1,5 +1,5 @@
-# The README's main job: every method on the 10x10 corridor maze, five seeds, measured exactly.
-# Every move costs 1, so a return is minus the number of steps taken; the best path takes 21.
+# The README's main job: the paper's MWU methods beside Q-learning and actor-critic on the 10x10 corridor maze,
+# five seeds, measured exactly. Every move costs 1 and the move into the goal 0: the best return, -21, is 22 moves.
 name: quickstart
 mazes: [mazes/maze10.txt]
 dynamics: {slip: 0.0}

@@ -146,4 +146,5 @@ def markdown(sections: list[tuple[str, list[Row]]], headers: tuple[str, ...]) ->
 
 
 def _cell(text: str) -> str:
-    return text.replace("|", "\\|") if text else ""
+    """A table cell: its bars escaped, and its <placeholders> too (Markdown would read them as HTML and hide them)."""
+    return text.replace("|", "\\|").replace("<", "&lt;").replace(">", "&gt;") if text else ""
