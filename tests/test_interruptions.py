@@ -284,3 +284,35 @@ def test_a_small_seeded_schedule_of_interruptions_resumes_exactly(tmp_path):
     outcomes = run_schedule(seed=7, n=4, base=tmp_path, log=lambda line: None)
     problems = [f"{o.trial} at {o.moment}: {o.problem}" for o in outcomes if o.problem]
     assert not problems, "\n".join(problems)
+
+
+def test_a_second_signal_that_lands_inside_a_write_still_marks_the_folder_and_says_where_it_is(tmp_path, monkeypatch):
+    """The second signal's callbacks run wherever the main thread was: inside a write, closing that file raises
+    (a reentrant call). The folder is still marked interrupted and the stop's line still names it (CI once printed
+    'interrupted before the run started' for a sweep 20 tasks in)."""
+    from mwurl_cli import signals
+    from mwurl_cli.run.writer import FolderWriter
+
+    config = write(tmp_path / "three.yaml", THREE_METHODS.format(name="three"))
+    said: list[tuple[Path, int]] = []
+
+    def second_signal(task, kind, n):
+        if kind != "done":
+            return
+        monkeypatch.setattr(FolderWriter, "close", lambda self: (_ for _ in ()).throw(RuntimeError("reentrant call")))
+        for callback in reversed(list(signals._state.urgent)):  # what signals._handle does before os._exit
+            try:
+                callback(signal.SIGINT)
+            except BaseException:  # noqa: BLE001 - as _handle: a failing callback must not stop the others
+                pass
+        monkeypatch.undo()
+        raise KeyboardInterrupt
+
+    with pytest.raises(Interrupted) as e:
+        run_experiment(
+            load_config(config),
+            tmp_path / "out",
+            RunOptions(jobs=1, progress=second_signal, urgent=lambda d, s: said.append((d, s))),
+        )
+    assert said == [(e.value.run_dir, signal.SIGINT)]
+    assert json.loads((e.value.run_dir / "manifest.json").read_text())["status"] == "interrupted"

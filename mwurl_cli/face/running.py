@@ -36,8 +36,10 @@ def execute(
     display = Display()
 
     def urgent(run_dir: Path, signum: int) -> None:
-        display.stop()
-        signals.say(interrupted_line(run_dir))
+        try:
+            display.stop()  # the signal may have come in the middle of drawing it
+        finally:
+            signals.say(interrupted_line(run_dir))
 
     options = RunOptions(
         jobs=jobs,

@@ -252,10 +252,17 @@ def _execute(
     writer.begin(plan, starts)
 
     def stop_now(signum: int) -> None:
-        writer.close()
-        _finish(writer, "interrupted", started)
-        if options.urgent:
-            options.urgent(writer.run_dir, signum)
+        """A second signal: the folder closed and marked interrupted as far as it can be at this moment (the signal
+        may have come in the middle of a write: closing that file then raises), and the stop's line said anyway."""
+        try:
+            for step in (writer.close, lambda: _finish(writer, "interrupted", started)):
+                try:
+                    step()
+                except Exception:  # noqa: BLE001 - each step on its own: a failed close must not leave it running
+                    pass
+        finally:
+            if options.urgent:
+                options.urgent(writer.run_dir, signum)
 
     with signals.on_urgent(stop_now):
         try:
