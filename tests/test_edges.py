@@ -10,7 +10,9 @@ import errno
 import json
 import shutil
 import signal
+import socket
 import subprocess
+import threading
 from pathlib import Path
 
 import pytest
@@ -85,12 +87,50 @@ def test_a_missing_scheduler_file_through_the_installed_command(probe, tmp_path)
     assert not (tmp_path / "out").exists()
 
 
+@pytest.fixture
+def silent():
+    """A local port that takes connections and never says a word: Dask's client waits for its handshake there until
+    its timeout (an outside address may be answered by a proxy on some networks)."""
+    with socket.create_server(("127.0.0.1", 0)) as server:
+        yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
+
+
+@pytest.fixture
+def talker():
+    """A local server that answers every connection with bytes that are not Dask's (an HTTP server's, say)."""
+    server = socket.create_server(("127.0.0.1", 0))
+    stop = threading.Event()
+
+    def answer() -> None:
+        server.settimeout(0.1)
+        while not stop.is_set():
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                continue
+            with conn:
+                conn.sendall(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n" * 8)
+
+    thread = threading.Thread(target=answer, daemon=True)
+    thread.start()
+    yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    stop.set()
+    thread.join()
+    server.close()
+
+
+@pytest.mark.slow
+def test_a_server_that_is_not_dask_is_one_line_and_no_folder(probe, tmp_path, talker):
+    code, _, err = mwurl("run", probe, "--cluster", talker, "--out", tmp_path / "out")
+    one_error(code, err, f"--cluster {talker}", "something answers there, but not a Dask scheduler")
+    assert not (tmp_path / "out").exists()
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
-def test_the_first_signal_while_waiting_for_a_cluster_stops_at_once(probe, tmp_path, spawn, signum):
-    """An address that never answers (a black-holed port): the wait has a deadline, and a first signal acts in it."""
-    blackhole = "tcp://10.255.255.1:8786"
-    process = spawn("run", probe, "--cluster", blackhole, "--out", tmp_path / "out")
+def test_the_first_signal_while_waiting_for_a_cluster_stops_at_once(probe, tmp_path, spawn, silent, signum):
+    """An address that never answers: the wait has a deadline, and a first signal acts in it."""
+    process = spawn("run", probe, "--cluster", silent, "--out", tmp_path / "out")
     process.wait_for("moment: waiting for the cluster")
     process.signal(signum)
     code, _, err = process.finish()

@@ -344,6 +344,12 @@ def connect(address: str) -> tuple[Any, Any]:
         if local is not None:
             local.close()
         raise MwurlError(f"--cluster {address}: no scheduler answers there ({type(e).__name__}: {e})") from None
+    except Exception as e:  # noqa: BLE001 - whatever a server that is not Dask's sends (read as a frame: MemoryError)
+        if local is not None:
+            local.close()
+        raise MwurlError(
+            f"--cluster {address}: something answers there, but not a Dask scheduler ({type(e).__name__})"
+        ) from None
 
 
 def _scheduler_address(path: str) -> str:
