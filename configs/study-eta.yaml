@@ -1,6 +1,6 @@
 # A parameter study (docs/study.md): how sensitive are the paper's MWU methods to eta, and grid experts to their
 # window n, on two mazes, against Q-learning tuned over alpha the same way. Every method is tuned on seeds 0-4 by
-# the area under its exact-value curve; its best point is rerun on seeds 5-9, and the final comparison (the table
+# the mean of its exact values over the evaluation points (auc); its best point is rerun on seeds 5-9, and the final comparison (the table
 # mwurl prints, summary.csv) uses those test runs alone. mwurl compare draws sensitivity curves (exact value at the
 # end and over the first 10% of training, against each parameter) and grid experts' eta x n heatmap.
 name: study-eta

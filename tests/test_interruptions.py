@@ -278,10 +278,11 @@ def test_a_damaged_folder_is_refused_by_compare_with_its_line(tmp_path):
 
 @pytest.mark.slow
 def test_a_small_seeded_schedule_of_interruptions_resumes_exactly(tmp_path):
-    """Four interruptions (each signal once, run or compare, at seeded moments) at the default checkpoint period; the
-    long schedule is benchmarks/interruptions.py, and --jobs 2 is interrupted among short tasks below. A failing line
-    names the seed and trial that replay it."""
-    outcomes = run_schedule(seed=7, n=4, base=tmp_path, log=lambda line: None)
+    """Two interruptions (one SIGINT, two SIGINTs; run or compare, at seeded moments) at the default checkpoint
+    period: the harness of benchmarks/interruptions.py, whose long schedule sends every signal at every moment.
+    SIGTERM and SIGKILL are sent by test_resume's stopped-subprocess tests, --jobs 2 among short tasks below. A failing
+    line names the seed and trial that replay it."""
+    outcomes = run_schedule(seed=7, n=2, base=tmp_path, log=lambda line: None)
     problems = [f"{o.trial} at {o.moment}: {o.problem}" for o in outcomes if o.problem]
     assert not problems, "\n".join(problems)
 

@@ -149,6 +149,7 @@ def _browser(html: Path, shot: Path) -> str:
 @pytest.mark.parametrize("config", ["quickstart.yaml", "study-eta.yaml"])
 def test_the_report_is_one_page_that_a_browser_draws_whole(tmp_path, config):
     text = (ROOT / "configs" / config).read_text().replace("episodes: 300", "episodes: 60")
+    text = text.replace("seeds: 5", "seeds: 2")  # and test_seeds: the page, not the numbers, is what is tested
     source = write(tmp_path / config, text.replace("mazes/", f"{ROOT}/mazes/"))
     run_dir = run_experiment(
         load_config(source) if "study" not in config else _study(source), tmp_path / "out", RunOptions(jobs=2)
