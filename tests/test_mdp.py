@@ -154,22 +154,6 @@ def test_monte_carlo_agrees_with_exact_evaluation():
         assert abs(estimate.mean() - truth) < 4 * se
 
 
-@pytest.mark.parametrize("path", MAZES, ids=lambda p: p.stem)
-def test_values_alone_are_the_same_values(path):
-    """The oracle's value-only evaluation gives the full evaluation's values to the last bit."""
-    mdp = build_mdp(load_maze(path), Dynamics(slip=0.2))
-    rng = np.random.default_rng(3)
-    for pi in (
-        uniform_policy(mdp),
-        rng.dirichlet(np.ones(4), size=mdp.n_states),
-        greedy_policy(rng.integers(0, 2, size=(mdp.n_states, 4)).astype(float)),
-    ):
-        full = evaluate_policy(mdp, pi, 0.97, 60)
-        alone = evaluate_policy(mdp, pi, 0.97, 60, success=False)
-        np.testing.assert_array_equal(alone.values, full.values)
-        assert not alone.success.any() and full.success.any()
-
-
 def test_the_stationary_reference_is_what_a_stationary_policy_can_reach():
     """FrozenLake 4x4, 100 steps: the best of the 4^11 stationary deterministic policies reaches the goal with
     probability 0.740165 (brute force), the non-stationary optimum 0.744190; on the tiny maze, the best of its 256

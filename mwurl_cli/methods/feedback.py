@@ -58,7 +58,7 @@ class Oracle:
         self.best = mdp.from_start(optimal_values(mdp, gamma, horizon)[0])
 
     def rate(self, info: RoundInfo) -> float:
-        value = evaluate_policy(self.mdp, info.policy, self.gamma, self.horizon, success=False).value
+        value = evaluate_policy(self.mdp, info.policy, self.gamma, self.horizon).value
         h = 0.0 if self.best <= self.lo else 2.0 * (value - self.lo) / (self.best - self.lo) - 1.0
         if self.noise > 0:
             h += self.noise * self.rng.standard_normal()

@@ -296,26 +296,20 @@ class Evaluation:
         return at_start(self.success, self.start_states, self.start_prob)
 
 
-def evaluate_policy(
-    mdp: TabularMDP, policy: np.ndarray, gamma: float, horizon: int, success: bool = True
-) -> Evaluation:
-    """Evaluate a stochastic policy (S, A) exactly over `horizon` steps by backward induction.
-
-    With success=False the success probabilities are not computed (all 0): the values alone take about 70% of the
-    time."""
+def evaluate_policy(mdp: TabularMDP, policy: np.ndarray, gamma: float, horizon: int) -> Evaluation:
+    """Evaluate a stochastic policy (S, A) exactly over `horizon` steps by backward induction: its values and its
+    probabilities of reaching a goal."""
     s, a, k = mdp.prob.shape
     weight = (policy[:, :, None] * mdp.prob).reshape(s, a * k)
     r_pi = np.einsum("sa,saj,saj->s", policy, mdp.prob, mdp.reward)
     values, reached = _evaluate_kernel(
-        mdp.next_state.reshape(s, a * k), weight, r_pi, mdp.terminal, mdp.goal, float(gamma), int(horizon), success
+        mdp.next_state.reshape(s, a * k), weight, r_pi, mdp.terminal, mdp.goal, float(gamma), int(horizon)
     )
     return Evaluation(values, reached, mdp.start_states, mdp.start_prob)
 
 
 @njit(cache=True)
-def _evaluate_kernel(
-    next_state, weight, r_pi, terminal, goal, gamma, horizon, with_success
-):  # pragma: no cover - compiled
+def _evaluate_kernel(next_state, weight, r_pi, terminal, goal, gamma, horizon):  # pragma: no cover - compiled
     n, m = weight.shape
     # Keep only the outcomes the policy can produce, in their order (a greedy policy has 3 of 12): the same sums.
     count = np.zeros(n, dtype=np.int64)
@@ -333,23 +327,8 @@ def _evaluate_kernel(
     p = np.zeros(n)
     v_new = np.zeros(n)
     p_new = np.zeros(n)
-    # The values alone, the same sums as below, in a loop of their own: one loop with a branch on with_success
-    # is 20% slower on the 50x50 maze (measured), and the simulated rater of reward-experts runs this each round.
     # Each step is a function of the last one alone, so once a step leaves every number bitwise as it was, all later
     # steps would too: stop there (a policy that reaches the goal settles long before a long horizon). Exact.
-    if not with_success:
-        for it in range(horizon):
-            for s in range(n):
-                if terminal[s]:
-                    continue
-                acc_v = r_pi[s]
-                for j in range(count[s]):
-                    acc_v += gw[s, j] * v[target[s, j]]
-                v_new[s] = acc_v
-            v, v_new = v_new, v
-            if it % 4 == 3 and _settled(v, v_new, v, v):  # every 4th step: the check costs less than the steps
-                break
-        return v, p
     for s in range(n):
         p[s] = 1.0 if goal[s] else 0.0
     p_new[:] = p
@@ -447,7 +426,7 @@ def stationary_reference(mdp: TabularMDP, gamma: float, horizon: int, q_horizon:
         q = value_iteration(mdp, gamma)[1]
     else:
         q = q_horizon if q_horizon is not None else optimal_values(mdp, gamma, horizon)[1]
-    return evaluate_policy(mdp, greedy_policy(q), gamma, horizon, success=False).value
+    return evaluate_policy(mdp, greedy_policy(q), gamma, horizon).value
 
 
 def uniform_policy(mdp: TabularMDP) -> np.ndarray:
