@@ -126,7 +126,7 @@ def test_workers_of_other_versions_are_refused(tmp_path, monkeypatch):
 @pytest.mark.slow
 def test_a_worker_killed_mid_run_changes_no_row(tmp_path, scheduler, spawn):
     file, _, workers = scheduler
-    config = write(tmp_path / "c.yaml", EVERY.format(root=ROOT, episodes=500))
+    config = write(tmp_path / "c.yaml", EVERY.format(root=ROOT, episodes=1500))  # tasks left at the kill
     process = spawn("run", config, "--out", tmp_path / "dask", "--cluster", file)
     process.wait_for("moment: task done")  # the cluster runs tasks
     workers[0].send_signal(signal.SIGKILL)  # its tasks run again on the other worker
@@ -142,8 +142,9 @@ def test_a_worker_killed_mid_run_changes_no_row(tmp_path, scheduler, spawn):
 def test_an_interrupted_client_resumes_on_the_cluster_and_a_lost_scheduler_is_one_line(tmp_path, spawn):
     config = write(tmp_path / "c.yaml", EVERY.format(root=ROOT, episodes=500))
     reference = here(config, tmp_path / "here")
-    process = spawn("run", config, "--out", tmp_path / "dask", "--cluster", "local:2")
-    process.wait_for("moment: task done")  # a running cluster, more tasks to come
+    held = {"MWURL_TEST_HOLD": "task done"}  # the writer holds at its first task until the signal: more to come
+    process = spawn("run", config, "--out", tmp_path / "dask", "--cluster", "local:2", env=held)
+    process.wait_for("moment: task done")
     process.signal(signal.SIGINT)
     code, _, err = process.finish()
     folder = only(tmp_path / "dask")
@@ -173,7 +174,8 @@ def test_an_interrupted_client_resumes_on_the_cluster_and_a_lost_scheduler_is_on
         while not file.is_file():
             assert time.monotonic() < until, "dask scheduler wrote no scheduler file"
             time.sleep(0.05)
-        run = spawn("run", config, "--out", base / "out", "--cluster", file)
+        longer = write(tmp_path / "longer.yaml", EVERY.format(root=ROOT, episodes=3000))  # still running at the kill
+        run = spawn("run", longer, "--out", base / "out", "--cluster", file)
         run.wait_for("moment: task done")
         sched.kill()
         code, _, err = run.finish()
@@ -187,7 +189,7 @@ def test_an_interrupted_client_resumes_on_the_cluster_and_a_lost_scheduler_is_on
     assert "Traceback" not in err
     lost = only(base / "out")
     assert mwurl("resume", lost).exit_code == 0
-    assert files(lost) == files(reference)
+    assert files(lost) == files(here(longer, tmp_path / "here-longer"))
 
 
 def quickstart(episodes: int):
