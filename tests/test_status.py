@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import subprocess
 from pathlib import Path
 
@@ -75,15 +76,24 @@ def test_status_of_a_damaged_or_missing_folder_is_one_line(tmp_path, stopped):
 
 @pytest.mark.slow
 def test_status_during_a_run_reports_progress_and_leaves_its_files_as_an_unwatched_run_s(tmp_path, spawn):
-    config = ROOT / "configs" / "all-methods.yaml"
-    quiet = run_experiment(load_config(config), tmp_path / "quiet", RunOptions(jobs=2)).run_dir
-    process = spawn("run", config, "--out", tmp_path / "watched", "--jobs", "2")
+    """The all-methods config (with longer tasks, so that the run outlasts a status command on any machine): five
+    status calls while it runs, each with the writer stopped (SIGSTOP) so that the run cannot end under it."""
+    from mwurl_cli.config.changes import Changes, load_changed
+
+    config, longer = ROOT / "configs" / "all-methods.yaml", ["--set", "episodes=1500"]
+    loaded = load_changed(config, Changes(("episodes=1500",), ()))
+    quiet = run_experiment(loaded, tmp_path / "quiet", RunOptions(jobs=2)).run_dir
+    process = spawn("run", config, *longer, "--out", tmp_path / "watched", "--jobs", "2")
     process.wait_for("moment: folder made")
     (folder,) = [p for p in (tmp_path / "watched").iterdir() if not p.name.startswith(".")]
     seen = []
     for k in range(5):
         process.wait_for("moment: task done", count=1 + 7 * k)
-        done = subprocess.run([*mwurl_command(), "status", str(folder)], capture_output=True, text=True)
+        os.kill(process.popen.pid, signal.SIGSTOP)
+        try:
+            done = subprocess.run([*mwurl_command(), "status", str(folder)], capture_output=True, text=True)
+        finally:
+            os.kill(process.popen.pid, signal.SIGCONT)
         assert done.returncode == 0, done.stdout + done.stderr
         line = next(line for line in done.stdout.splitlines() if "finished," in line)
         seen.append(int(line.split("tasks ")[1].split(" finished")[0]))
