@@ -50,6 +50,16 @@ def mwurl_command() -> list[str]:
     return [str(exe)] if exe.exists() else [sys.executable, "-m", "mwurl_cli"]
 
 
+def wait_until(condition, what: str, timeout: float = PATIENCE, every: float = 0.02):
+    """Poll `condition()` until it gives something true and return that; only a hang reaches `timeout` (it fails,
+    saying `what` never happened). The one place tests wait for an event they cannot be told of."""
+    until = time.monotonic() + timeout
+    while not (value := condition()):
+        assert time.monotonic() < until, f"{what}: not within {timeout:g} s"
+        time.sleep(every)
+    return value
+
+
 def write(path: Path, text: str) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)

@@ -6,11 +6,10 @@ import dataclasses
 import json
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
-from conftest import PATIENCE, ROOT, write
+from conftest import PATIENCE, ROOT, wait_until, write
 from test_cli import assert_user_error, mwurl
 
 from mwurl_cli.config.load import load_config
@@ -73,10 +72,7 @@ def scheduler(tmp_path_factory):
     ]
     from distributed import Client
 
-    until = time.monotonic() + PATIENCE
-    while not file.is_file():
-        assert time.monotonic() < until, "dask scheduler wrote no scheduler file"
-        time.sleep(0.05)
+    wait_until(file.is_file, "dask scheduler writes its scheduler file")
     with Client(scheduler_file=str(file), timeout=PATIENCE) as client:
         client.wait_for_workers(2, timeout=PATIENCE)
     yield file, sched, workers
@@ -170,10 +166,7 @@ def test_an_interrupted_client_resumes_on_the_cluster_and_a_lost_scheduler_is_on
         stderr=subprocess.DEVNULL,
     )
     try:
-        until = time.monotonic() + PATIENCE
-        while not file.is_file():
-            assert time.monotonic() < until, "dask scheduler wrote no scheduler file"
-            time.sleep(0.05)
+        wait_until(file.is_file, "dask scheduler writes its scheduler file")
         longer = write(tmp_path / "longer.yaml", EVERY.format(root=ROOT, episodes=3000))  # still running at the kill
         run = spawn("run", longer, "--out", base / "out", "--cluster", file)
         run.wait_for("moment: task done")
@@ -300,11 +293,12 @@ def test_a_long_task_sends_its_rows_and_checkpoints_while_it_runs(tmp_path, spaw
     of --jobs 1."""
     config = write(tmp_path / "c.yaml", LONG.format(root=ROOT))
     process = spawn("run", config, "--out", tmp_path / "dask", "--cluster", "local:2")
-    until = time.monotonic() + PATIENCE
-    while not list((tmp_path / "dask").glob("long-*/checkpoints/*.ckpt")):  # written after the rows it covers
+
+    def checkpoint() -> list[Path]:  # written after the rows it covers
         assert process.popen.poll() is None, "the task ended before its first checkpoint came"
-        assert time.monotonic() < until, "no checkpoint"
-        time.sleep(0.05)
+        return list((tmp_path / "dask").glob("long-*/checkpoints/*.ckpt"))
+
+    wait_until(checkpoint, "the long task's first checkpoint")
     folder = only(tmp_path / "dask")
     (path,) = list(folder.glob("checkpoints/*.ckpt"))
     covered = read_checkpoint(path, "q-learning/maze50/seed 0", 60000)

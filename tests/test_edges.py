@@ -49,7 +49,7 @@ def cli(*args) -> tuple[int, str, str]:
     return result.exit_code, result.stdout, result.stderr
 
 
-def one_error(code: int, err: str, *words: str) -> str:
+def assert_one_error(code: int, err: str, *words: str) -> str:
     lines = [line for line in err.splitlines() if line.strip() and not line.startswith("[")]
     assert code == 2 and len(lines) == 1 and lines[0].startswith("error: "), err
     assert "Traceback" not in err
@@ -76,14 +76,14 @@ def test_a_cluster_that_is_not_there_is_one_line_and_no_folder(probe, tmp_path, 
     write(tmp_path / "dead.json", json.dumps({"address": "tcp://127.0.0.1:1", "type": "Scheduler"}))
     monkeypatch.chdir(tmp_path)
     code, _, err = cli("run", probe, "--cluster", address, "--out", tmp_path / "out")
-    one_error(code, err, f"--cluster {address}", *words)
+    assert_one_error(code, err, f"--cluster {address}", *words)
     assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.slow
 def test_a_missing_scheduler_file_through_the_installed_command(probe, tmp_path):
     code, _, err = mwurl("run", probe, "--cluster", "no-such-dir/scheduler.json", "--out", tmp_path / "out")
-    one_error(code, err, "no such scheduler file")
+    assert_one_error(code, err, "no such scheduler file")
     assert not (tmp_path / "out").exists()
 
 
@@ -122,7 +122,7 @@ def talker():
 @pytest.mark.slow
 def test_a_server_that_is_not_dask_is_one_line_and_no_folder(probe, tmp_path, talker):
     code, _, err = mwurl("run", probe, "--cluster", talker, "--out", tmp_path / "out")
-    one_error(code, err, f"--cluster {talker}", "something answers there, but not a Dask scheduler")
+    assert_one_error(code, err, f"--cluster {talker}", "something answers there, but not a Dask scheduler")
     assert not (tmp_path / "out").exists()
 
 
@@ -175,26 +175,26 @@ def test_no_room_for_the_first_files_is_refused_before_anything_is_made(probe, t
 )
 def test_numbers_too_large_for_a_float_are_one_line_naming_the_key(tmp_path, key, value):
     code, _, err = cli("check", ROOT / "configs" / "quickstart.yaml", "--set", f"{key}={value}")
-    one_error(code, err, key, "too large for a number")
+    assert_one_error(code, err, key, "too large for a number")
 
 
 def test_a_number_too_large_in_a_config_file_names_its_line(tmp_path):
     text = (ROOT / "configs" / "quickstart.yaml").read_text().replace("episodes: 300", "episodes: 1e400")
     code, _, err = mwurl("check", write(tmp_path / "big.yaml", text))
-    one_error(code, err, "big.yaml:", "episodes must be an integer", "too large for a number")
+    assert_one_error(code, err, "big.yaml:", "episodes must be an integer", "too large for a number")
 
 
 @pytest.mark.slow
 def test_a_plan_too_large_to_hold_is_refused_with_its_count_and_the_bound(tmp_path):
     code, _, err = mwurl("check", ROOT / "configs" / "all-methods.yaml", "--set", "seeds=100000")
-    one_error(code, err, "2 maze(s) x 7 method(s) x 100000 seed(s) = 1400000 tasks", "at most 100000")
+    assert_one_error(code, err, "2 maze(s) x 7 method(s) x 100000 seed(s) = 1400000 tasks", "at most 100000")
     aliases = ["  q-learning: &p {alpha: 0.5}", *(f"  q-learning@v{i}: *p" for i in range(3000))]
     many = write(tmp_path / "many.yaml", f"mazes: [{ROOT}/mazes/open5.txt]\nmethods:\n" + "\n".join(aliases) + "\n")
     code, _, err = mwurl("check", many, "--set", "seeds=100000")
-    one_error(code, err, "3001 method(s) x 100000 seed(s) = 300100000 tasks", "at most 100000")
+    assert_one_error(code, err, "3001 method(s) x 100000 seed(s) = 300100000 tasks", "at most 100000")
     sweep = (ROOT / "configs" / "study-eta.yaml").read_text()
     code, _, err = mwurl("check", write(tmp_path / "sweep.yaml", sweep), "--set", "seeds=3000")
-    one_error(code, err, "more than 100000 tasks in its first", "a run holds at most that")
+    assert_one_error(code, err, "more than 100000 tasks in its first", "a run holds at most that")
 
 
 @pytest.mark.slow
@@ -202,7 +202,7 @@ def test_a_refused_comparison_makes_no_folder(tmp_path):
     bad = tmp_path / "bad"
     bad.mkdir()
     code, _, err = mwurl("compare", bad, bad, "--out", tmp_path / "cmp")
-    one_error(code, err, "not a results folder")
+    assert_one_error(code, err, "not a results folder")
     assert not (tmp_path / "cmp").exists()
 
 
@@ -226,7 +226,7 @@ def test_a_lock_file_that_is_a_folder_is_refused_alike_by_check_and_resume(stopp
     (stopped / ".owner.lock").mkdir()
     for command in ("check", "resume"):
         code, _, err = mwurl(command, stopped)
-        one_error(code, err, ".owner.lock: a directory, not mwurl's lock file; remove it")
+        assert_one_error(code, err, ".owner.lock: a directory, not mwurl's lock file; remove it")
     (stopped / ".owner.lock").rmdir()
     code, out, _ = mwurl("check", stopped)
     assert code == 1 and "resume with" in out
@@ -239,7 +239,7 @@ def test_a_folder_in_use_is_refused_alike_by_check_and_resume(stopped):
     with FolderLock(stopped, "mwurl run probe.yaml (held by the test)"):
         for command in ("check", "resume", "compare"):
             code, _, err = mwurl(command, stopped)
-            one_error(code, err, "in use by another mwurl", "held by the test")
+            assert_one_error(code, err, "in use by another mwurl", "held by the test")
 
 
 @pytest.mark.slow
@@ -251,7 +251,7 @@ def test_a_folder_moved_while_its_run_writes_is_followed_where_it_went(tmp_path,
     moved = tmp_path / "elsewhere"
     folder.rename(moved)
     code, _, err = process.finish()
-    line = one_error(code, err, f"the results folder was moved to {moved}", f"resume with: mwurl resume {moved}")
+    line = assert_one_error(code, err, f"the results folder was moved to {moved}", f"resume with: mwurl resume {moved}")
     assert str(folder) in line
     assert json.loads((moved / "manifest.json").read_text())["status"] == "interrupted"
     code, out, _ = mwurl("check", moved)
@@ -270,7 +270,7 @@ def test_a_folder_moved_while_its_run_writes_is_followed_where_it_went(tmp_path,
 def test_gymnasium_keywords_are_checked_against_the_environment(tmp_path, entry, words):
     config = write(tmp_path / "g.yaml", f"mazes: ['{entry}']\nmethods:\n  q-learning: {{}}\n")
     code, _, err = cli("check", config)
-    one_error(code, err, *words)
+    assert_one_error(code, err, *words)
 
 
 @pytest.mark.slow

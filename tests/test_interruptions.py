@@ -7,11 +7,10 @@ import json
 import os
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
-from conftest import PATIENCE, ROOT, THREE_METHODS, mwurl_command, write
+from conftest import ROOT, THREE_METHODS, mwurl_command, wait_until, write
 from interruptions import _alive_in_session, files, run_schedule
 from typer.testing import CliRunner
 
@@ -52,10 +51,7 @@ def folder_of(out: Path) -> Path:
 
 def ended(session: int) -> None:
     """Wait until no process of the command's session is left (a hang fails it)."""
-    until = time.monotonic() + PATIENCE
-    while _alive_in_session(session):
-        assert time.monotonic() < until, f"processes left: {_alive_in_session(session)}"
-        time.sleep(0.05)
+    wait_until(lambda: not _alive_in_session(session), "every process of the command's session ends")
 
 
 #: One method whose chunks grow (no evaluation between the start and the end): after a few calls a kernel call

@@ -6,10 +6,9 @@ can finish only once the other has started), and the queue's timing is driven by
 from __future__ import annotations
 
 import os
-import time
 from pathlib import Path
 
-from conftest import PATIENCE
+from conftest import wait_until
 
 from mwurl_cli.run.pool import SHORT_SECONDS, _Queue, _Worker, run_pool
 
@@ -20,10 +19,8 @@ def _work(job, emit):
     index, folder = job
     if folder is not None:
         Path(folder, f"started-{index}").touch()
-        until = time.monotonic() + PATIENCE  # only a hang (the two run one after the other) reaches it
-        while len(list(Path(folder).glob("started-*"))) < 2:
-            assert time.monotonic() < until, f"job {index}: the other long job never started beside it"
-            time.sleep(0.005)
+        # only a hang (the two run one after the other) reaches the deadline
+        wait_until(lambda: len(list(Path(folder).glob("started-*"))) >= 2, f"job {index}: the other long job beside it")
     for k in range(3):
         emit((index, k, os.getpid()))
 

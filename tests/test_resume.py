@@ -7,11 +7,10 @@ import os
 import random
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
-from conftest import PATIENCE, ROOT, mwurl_command, write
+from conftest import ROOT, mwurl_command, wait_until, write
 from typer.testing import CliRunner
 
 from mwurl_cli.cli import app
@@ -91,12 +90,12 @@ def test_stopped_subprocess_resumes_to_the_uninterrupted_rows(reference, tmp_pat
     process = spawn("run", config, "--out", tmp_path / "out", "--jobs", "2", env=env)
     # Stop it at a seeded moment while policy-experts (the slow part, 41 evaluations per seed) is running.
     target = 2 * 41 + random.Random(how).randint(5, 70)  # seeded: a failure repeats
-    until = time.monotonic() + PATIENCE
-    while process.popen.poll() is None and time.monotonic() < until:
+
+    def far_enough() -> bool:
         evals = list((tmp_path / "out").glob("*/evals.csv"))
-        if evals and evals[0].read_text().count("\n") > target:
-            break
-        time.sleep(0.02)
+        return process.popen.poll() is not None or bool(evals and evals[0].read_text().count("\n") > target)
+
+    wait_until(far_enough, f"{target} evaluation rows")
     os.killpg(process.popen.pid, getattr(signal, how))
     code, out, err = process.finish()
     (run_dir,) = list((tmp_path / "out").iterdir())
