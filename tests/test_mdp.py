@@ -173,6 +173,22 @@ def test_the_stationary_reference_is_what_a_stationary_policy_can_reach():
     assert stationary_reference(tiny, 0.95, 50) == pytest.approx(best, abs=1e-9)
 
 
+@pytest.mark.parametrize("path", MAZES, ids=lambda p: p.stem)
+def test_values_alone_are_the_values_computed_beside_the_success_probabilities(path):
+    """success=False skips the probabilities in the same loop: the values are bitwise those of the full evaluation
+    (random, greedy and uniform policies, two horizons), and the probabilities all 0."""
+    mdp = build_mdp(load_maze(path), Dynamics(slip=0.2), Rewards(step=-1, goal=0, hole=-10))
+    rng = np.random.default_rng(7)
+    random = rng.random((mdp.n_states, 4))
+    random /= random.sum(axis=1, keepdims=True)
+    greedy = np.eye(4)[rng.integers(0, 4, mdp.n_states)]
+    for policy, horizon in itertools.product([random, greedy, uniform_policy(mdp)], [7, 400]):
+        full = evaluate_policy(mdp, policy, 0.97, horizon)
+        alone = evaluate_policy(mdp, policy, 0.97, horizon, success=False)
+        assert alone.values.tobytes() == full.values.tobytes()
+        assert not alone.success.any() and full.success.max() > 0
+
+
 def test_value_iteration_matches_long_finite_horizon():
     mdp = build_mdp(load_maze(ROOT / "mazes" / "dyna-maze.txt"), Dynamics(slip=0.1))
     v_star, q_star = value_iteration(mdp, 0.9)

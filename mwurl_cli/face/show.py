@@ -48,7 +48,7 @@ def show_maze(maze: str, values: bool = False, config: Path | None = None, polic
         return
     gamma, horizon = (cfg.gamma, cfg.max_steps) if cfg else (1.0, default_horizon)
     if policy == "random":
-        v = evaluate_policy(mdp, uniform_policy(mdp), gamma, horizon).values
+        v = evaluate_policy(mdp, uniform_policy(mdp), gamma, horizon, success=False).values
         q = np.einsum("saj,saj->sa", mdp.prob, mdp.reward + gamma * v[mdp.next_state])
     else:
         v, q = optimal_values(mdp, gamma, horizon)

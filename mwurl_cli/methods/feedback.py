@@ -54,11 +54,11 @@ class Oracle:
 
     def __init__(self, mdp: TabularMDP, gamma: float, horizon: int, noise: float, rng: np.random.Generator):
         self.mdp, self.gamma, self.horizon, self.noise, self.rng = mdp, gamma, horizon, noise, rng
-        self.lo = evaluate_policy(mdp, uniform_policy(mdp), gamma, horizon).value
+        self.lo = evaluate_policy(mdp, uniform_policy(mdp), gamma, horizon, success=False).value
         self.best = mdp.from_start(optimal_values(mdp, gamma, horizon)[0])
 
     def rate(self, info: RoundInfo) -> float:
-        value = evaluate_policy(self.mdp, info.policy, self.gamma, self.horizon).value
+        value = evaluate_policy(self.mdp, info.policy, self.gamma, self.horizon, success=False).value
         h = 0.0 if self.best <= self.lo else 2.0 * (value - self.lo) / (self.best - self.lo) - 1.0
         if self.noise > 0:
             h += self.noise * self.rng.standard_normal()

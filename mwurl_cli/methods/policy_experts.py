@@ -155,7 +155,7 @@ class PolicyExperts(Method):
             return m.expected_reward()
         if self.params.signal == "q-star":
             return optimal_values(m, setting.gamma, setting.max_steps)[1]
-        v = evaluate_policy(m, policy, setting.gamma, setting.max_steps - 1).values
+        v = evaluate_policy(m, policy, setting.gamma, setting.max_steps - 1, success=False).values
         return np.einsum("saj,saj->sa", m.prob, m.reward + setting.gamma * v[m.next_state])
 
     def _bound(self) -> float:
@@ -535,7 +535,7 @@ def _q_pi_scores(model, G, h, w, x):  # pragma: no cover - compiled
                 weight[s, a * k_count + j] = pi * model.prob[s, a, j]
                 r_pi[s] += pi * model.prob[s, a, j] * model.reward[s, a, j]
     targets = model.next_state.reshape(n_states, n_actions * k_count)
-    v, _ = _evaluate_kernel(targets, weight, r_pi, model.terminal, model.goal, h.gamma, h.max_steps - 1)
+    v, _ = _evaluate_kernel(targets, weight, r_pi, model.terminal, model.goal, h.gamma, h.max_steps - 1, False)
     for s in range(n_states):
         lo, hi = np.inf, -np.inf
         for a in range(n_actions):

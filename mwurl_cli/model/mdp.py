@@ -296,20 +296,24 @@ class Evaluation:
         return at_start(self.success, self.start_states, self.start_prob)
 
 
-def evaluate_policy(mdp: TabularMDP, policy: np.ndarray, gamma: float, horizon: int) -> Evaluation:
-    """Evaluate a stochastic policy (S, A) exactly over `horizon` steps by backward induction: its values and its
-    probabilities of reaching a goal."""
+def evaluate_policy(
+    mdp: TabularMDP, policy: np.ndarray, gamma: float, horizon: int, success: bool = True
+) -> Evaluation:
+    """Evaluate a stochastic policy (S, A) exactly over `horizon` steps by backward induction: its values and, unless
+    success=False (then all 0), its probabilities of reaching a goal."""
     s, a, k = mdp.prob.shape
     weight = (policy[:, :, None] * mdp.prob).reshape(s, a * k)
     r_pi = np.einsum("sa,saj,saj->s", policy, mdp.prob, mdp.reward)
     values, reached = _evaluate_kernel(
-        mdp.next_state.reshape(s, a * k), weight, r_pi, mdp.terminal, mdp.goal, float(gamma), int(horizon)
+        mdp.next_state.reshape(s, a * k), weight, r_pi, mdp.terminal, mdp.goal, float(gamma), int(horizon), success
     )
     return Evaluation(values, reached, mdp.start_states, mdp.start_prob)
 
 
 @njit(cache=True)
-def _evaluate_kernel(next_state, weight, r_pi, terminal, goal, gamma, horizon):  # pragma: no cover - compiled
+def _evaluate_kernel(
+    next_state, weight, r_pi, terminal, goal, gamma, horizon, with_success
+):  # pragma: no cover - compiled
     n, m = weight.shape
     # Keep only the outcomes the policy can produce, in their order (a greedy policy has 3 of 12): the same sums.
     count = np.zeros(n, dtype=np.int64)
@@ -328,9 +332,10 @@ def _evaluate_kernel(next_state, weight, r_pi, terminal, goal, gamma, horizon): 
     v_new = np.zeros(n)
     p_new = np.zeros(n)
     # Each step is a function of the last one alone, so once a step leaves every number bitwise as it was, all later
-    # steps would too: stop there (a policy that reaches the goal settles long before a long horizon). Exact.
+    # steps would too: stop there (a policy that reaches the goal settles long before a long horizon). Exact. The
+    # values' sums are the same whether the probabilities (all 0 without with_success) are computed beside them.
     for s in range(n):
-        p[s] = 1.0 if goal[s] else 0.0
+        p[s] = 1.0 if goal[s] and with_success else 0.0
     p_new[:] = p
     for it in range(horizon):
         for s in range(n):
@@ -341,7 +346,8 @@ def _evaluate_kernel(next_state, weight, r_pi, terminal, goal, gamma, horizon): 
             for j in range(count[s]):
                 t = target[s, j]
                 acc_v += gw[s, j] * v[t]
-                acc_p += w[s, j] * p[t]
+                if with_success:
+                    acc_p += w[s, j] * p[t]
             v_new[s] = acc_v
             p_new[s] = acc_p
         v, v_new = v_new, v
@@ -426,7 +432,7 @@ def stationary_reference(mdp: TabularMDP, gamma: float, horizon: int, q_horizon:
         q = value_iteration(mdp, gamma)[1]
     else:
         q = q_horizon if q_horizon is not None else optimal_values(mdp, gamma, horizon)[1]
-    return evaluate_policy(mdp, greedy_policy(q), gamma, horizon).value
+    return evaluate_policy(mdp, greedy_policy(q), gamma, horizon, success=False).value
 
 
 def uniform_policy(mdp: TabularMDP) -> np.ndarray:
