@@ -9,6 +9,13 @@ times; enumerated policy-experts' rounds per second at 4^10 policies; seeds per 
 and 2, for short and long seeds; the time of one exact evaluation on the 50x50 maze (horizon 1000); the time of
 `mwurl --help` and of a cached `mwurl run`; and the peak memory of policy-experts at the max_experts cap. Nothing
 here is a test: it prints figures. About 8 minutes; --quick takes about one.
+
+    python benchmarks/throughput.py --baseline DIR [--rounds 10]
+
+compares every kernel's steps/s with another checkout's (a git worktree of an earlier commit) instead: one process
+per checkout, each measurement in one taken right after the same one in the other (the order swapped every round),
+and the median of the paired ratios. On a shared machine whose speed drifts by half within minutes, two full runs
+one after the other cannot tell 5% apart; pairs seconds apart can.
 """
 
 from __future__ import annotations
@@ -147,6 +154,68 @@ def method_rate(name: str, mdp, gamma: float, max_steps: int, episodes: int, see
     return float(out["steps"].sum()) / (time.perf_counter() - start)
 
 
+def episodes_for(name: str, limit: int, scale: float) -> int:
+    """Episodes of one measurement: 20,001 on FrozenLake, 401 on the 50x50 maze (a quarter for policy-experts)."""
+    episodes = int((20000 if limit == LIMIT else 400) * scale) + 1
+    if name == "policy-experts" and limit != LIMIT:
+        episodes = max(episodes // 4, 2)
+    return episodes
+
+
+#: A measuring process for one checkout: its own package and its own copy of this file, one rate per request.
+WORKER = """
+import json, sys
+sys.path[:0] = [sys.argv[1], sys.argv[1] + "/benchmarks"]
+import throughput as T
+models = T.mazes()
+for line in sys.stdin:
+    maze, name, episodes = json.loads(line)
+    mdp, gamma, limit = models[maze]
+    print(json.dumps(T.method_rate(name, mdp, gamma, limit, episodes)), flush=True)
+"""
+
+
+def side_by_side(baseline: Path, rounds: int, scale: float) -> None:
+    """Every kernel's steps/s here and in `baseline`, in pairs of measurements seconds apart."""
+    workers = {
+        tree: subprocess.Popen(
+            [sys.executable, "-c", WORKER, str(tree)],
+            cwd=tree,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for tree in (ROOT, baseline.resolve())
+    }
+    order = list(workers)
+    keys = [(maze, name) for maze, (_, _, limit) in mazes().items() for name in PARAMS]
+    rates: dict[tuple, dict[Path, list[float]]] = {key: {tree: [] for tree in order} for key in keys}
+    try:
+        for r in range(rounds + 1):  # round 0 compiles or loads every kernel in both and is not counted
+            for maze, name in keys:
+                limit = LIMIT if maze == "frozenlake8" else 1000
+                for tree in order if r % 2 else order[::-1]:
+                    episodes = episodes_for(name, limit, scale) if r else 5
+                    workers[tree].stdin.write(json.dumps([maze, name, episodes]) + "\n")
+                    workers[tree].stdin.flush()
+                    rate = json.loads(workers[tree].stdout.readline())
+                    if r:
+                        rates[(maze, name)][tree].append(rate)
+    finally:
+        for worker in workers.values():
+            worker.kill()
+    print(f"{rounds} rounds, each measurement here right after or before the same one in {baseline}")
+    print(f"{'':23s}{'maze':13s}{'here M/s':>10s}{'baseline':>10s}{'here/baseline (median of pairs, quartiles)':>46s}")
+    for maze, name in keys:
+        here, there = (rates[(maze, name)][tree] for tree in order)
+        ratios = sorted(a / b for a, b in zip(here, there, strict=True))
+        q1, _, q3 = statistics.quantiles(ratios, n=4)
+        print(
+            f"{name:23s}{maze:13s}{statistics.median(here) / 1e6:10.3f}{statistics.median(there) / 1e6:10.3f}"
+            f"{statistics.median(ratios):>26.3f} ({q1:.2f}-{q3:.2f})"
+        )
+
+
 COMPILE = """
 import time, numpy as np
 t = time.perf_counter()
@@ -271,8 +340,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer episodes and repeats (a smoke run)")
     parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    parser.add_argument("--baseline", type=Path, help="another checkout: only the kernels, side by side with it")
+    parser.add_argument("--rounds", type=int, default=10, help="with --baseline: pairs of each measurement")
     args = parser.parse_args()
     scale, repeats = (0.1, 3) if args.quick else (1.0, 5)
+    if args.baseline:
+        side_by_side(args.baseline, args.rounds, scale)
+        return
     results: dict[str, object] = {"machine": {"cores": os.cpu_count(), "python": sys.version.split()[0]}}
     models = mazes()
 
@@ -299,9 +373,7 @@ def main() -> None:
         rows[(maze, "plain python")] = plain
         print(f"{'plain python':23s}{maze:13s}{plain[0] / 1e6:12.3f} ({plain[1] / 1e6:.3f}-{plain[2] / 1e6:.3f})")
         for name in PARAMS:
-            episodes = int((20000 if limit == LIMIT else 400) * scale) + 1
-            if name == "policy-experts" and limit != LIMIT:
-                episodes = max(episodes // 4, 2)
+            episodes = episodes_for(name, limit, scale)
             rate = repeat(
                 lambda name=name, mdp=mdp, gamma=gamma, limit=limit, episodes=episodes: method_rate(
                     name, mdp, gamma, limit, episodes
