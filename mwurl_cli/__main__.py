@@ -17,12 +17,14 @@ def main() -> None:
     except SystemExit as e:
         code = e.code
     finally:
-        signals.ignore()  # the command has ended: a late signal must not kill the interpreter as it shuts down
+        signals.record_only()  # the command has ended: a late signal is recorded, never acted on, as it shuts down
+        signals.moment("ended")
     signum = signals.requested()
     if signum is not None and code in (0, None):
         # A short command (check, show, methods) that finished before it looked at the signal: it was asked to stop.
         sys.stderr.write(signals.stopped_line() + "\n")
         code = signals.exit_code(signum)
+    signals.ignore()
     sys.exit(code)
 
 
@@ -30,10 +32,14 @@ def _run() -> int | None:
     """The command line; a usage error (an unknown option, a value not among an option's choices) is one line."""
     import typer
 
+    from mwurl_cli import signals
     from mwurl_cli.cli import app
 
     try:
         return app(standalone_mode=False)
+    except signals.Stop as e:  # a first signal seen by work that has no line of its own: the one line, its code
+        sys.stderr.write(signals.stopped_line() + "\n")
+        return signals.exit_code(e.signum)
     except typer.TyperException as e:  # click's usage errors
         where = e.ctx.command_path if getattr(e, "ctx", None) else "mwurl"
         message = " ".join(e.format_message().replace("Value error, ", "").split())

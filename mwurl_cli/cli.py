@@ -11,7 +11,7 @@ from typing import Annotated, Any
 import typer
 
 from mwurl_cli import __version__
-from mwurl_cli.errors import MwurlError
+from mwurl_cli.errors import MwurlError, environment_error
 
 app = typer.Typer(
     help="Run Multiplicative Weight Update methods and RL baselines on mazes, measured exactly against the optimum.",
@@ -93,7 +93,9 @@ FormatsOption = Annotated[
 
 
 def _user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """Turn MwurlError into one `error:` line on stderr and exit code 2; anything else is a bug (with its traceback)."""
+    """Turn MwurlError, and an error of the machine rather than of mwurl (a full disk, a name too long, a folder that
+    cannot be written, see `environment_error`), into one `error:` line on stderr and exit code 2; anything else is
+    a bug (with its traceback)."""
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -101,6 +103,12 @@ def _user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
             return fn(*args, **kwargs)
         except MwurlError as e:
             typer.echo(f"error: {e}", err=True)
+            raise typer.Exit(2) from None
+        except OSError as e:
+            line = environment_error(e)
+            if line is None:
+                raise
+            typer.echo(f"error: {line}", err=True)
             raise typer.Exit(2) from None
 
     return wrapper
@@ -170,7 +178,7 @@ def run(
         tuple(set_ or ()), tuple(sweep or ()), tuple(maze or ()), seeds, episodes, tuple(method or ()), _value(feedback)
     )
     loaded = load_changed(_config_file(config), changes)
-    summarize(execute(loaded, out, jobs, cluster or loaded.cluster, changes.record()), wide, quiet)
+    summarize(execute(loaded, out, jobs, loaded.cluster if cluster is None else cluster, changes.record()), wide, quiet)
 
 
 def _value(choice: Enum | None) -> str | None:
@@ -237,11 +245,15 @@ def compare(
     from mwurl_cli.face.drawing import Shown, compare_folders
     from mwurl_cli.face.running import execute
 
+    if no_plots and format:
+        raise MwurlError("--format chooses the figures' format, and --no-plots draws none; give one of them")
     shown = Shown(() if no_plots else tuple(f.value for f in format or [FigureFormat.png]), wide, quiet)
     if len(targets) == 1 and targets[0].is_file():
         changes = Changes(tuple(set_ or ()), tuple(sweep or ()))
         cfg = load_changed(targets[0], changes)
-        run_dir = execute(cfg, out or Path("results"), jobs, cluster or cfg.cluster, changes.record()).run_dir
+        run_dir = execute(
+            cfg, out or Path("results"), jobs, cfg.cluster if cluster is None else cluster, changes.record()
+        ).run_dir
         compare_folders([run_dir], None, shown, ran=True)
         return
     for t in targets:

@@ -48,10 +48,24 @@ def install() -> None:
         signal.signal(s, _handle)
 
 
+def record_only() -> None:
+    """From now on SIGINT and SIGTERM are only recorded (the command has decided how it ends, and the interpreter is
+    shutting down, where nothing may be raised): a signal that comes after the work still gives the exit code of a
+    stopped command (see `requested`)."""
+    for s in HANDLED:
+        signal.signal(s, _record)
+
+
 def ignore() -> None:
-    """Ignore SIGINT and SIGTERM from now on (the command has decided how it ends)."""
+    """Ignore SIGINT and SIGTERM from now on: the exit code is decided, and the interpreter's shutdown (which puts a
+    Python handler back to the default, so that a signal would kill it) must not be cut short."""
     for s in HANDLED:
         signal.signal(s, signal.SIG_IGN)
+
+
+def _record(signum: int, frame: Any) -> None:
+    if _state.signum is None:
+        _state.signum = signum
 
 
 def requested() -> int | None:

@@ -115,7 +115,7 @@ LAYERS = (
     ("methods", ("mwurl_cli.methods",)),
     ("figures", ("mwurl_cli.figures",)),
     ("model", ("mwurl_cli.model",)),
-    ("base", ("mwurl_cli", "mwurl_cli.params", "mwurl_cli.errors", "mwurl_cli.signals")),
+    ("base", ("mwurl_cli", "mwurl_cli.params", "mwurl_cli.errors", "mwurl_cli.signals", "mwurl_cli.files")),
 )
 #: Layers that sit beside each other rather than above: neither imports the other.
 BESIDE = {("methods", "figures")}
