@@ -1,12 +1,16 @@
-"""Parameter fields with a one-line doc and a check; the schema of every config section and method."""
+"""Parameter fields with a one-line doc and a check; the schema of every config section and method; how a value is
+read from YAML."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
+
+import yaml
 
 
 @dataclass(frozen=True)
@@ -104,12 +108,12 @@ def coerce(value: Any, check: Check) -> tuple[Any, str | None]:
     if check.kind == "str":
         if not isinstance(value, str) or (check.choices and value not in check.choices):
             return None, f"must be one of {check.describe()}; got {shown(value)}"
-        return value, None
+        return str(value), None
     number = _number(value)
     if number is _TOO_LARGE:
         return None, f"must be {check.describe()}; got {shown(value)}, too large for a number"
     if number is None or isinstance(value, bool):
-        return None, f"must be {check.describe()}; got {shown(value)}"
+        return None, f"must be {check.describe()}; got {shown(value)}{_quoted(value)}"
     if check.kind == "int":
         if number != int(number):
             return None, f"must be {check.describe()}; got {shown(value)}"
@@ -128,18 +132,63 @@ _TOO_LARGE: Any = object()
 
 
 def _number(value: Any) -> Any:
-    """A float from an int, a float, or text such as '2/3' or '0.5'; None when it is not a number, `_TOO_LARGE`
-    (an infinity that is not one) when it is beyond a float's range."""
+    """A float from an int, a float, or plain text YAML leaves as text ('2/3', '1e3'); None when it is not a number
+    (quoted digits, "1.0", are text: see `Quoted`), `_TOO_LARGE` (an infinity that is not one) when it is beyond a
+    float's range."""
     try:
         if isinstance(value, (int, float)):
             return float(value)
-        if isinstance(value, str):
+        if isinstance(value, str) and not isinstance(value, Quoted):
             return float(Fraction(value.strip()))
     except (ValueError, ZeroDivisionError):
         return None
     except OverflowError:
         return _TOO_LARGE
     return None
+
+
+def _quoted(value: Any) -> str:
+    """The hint for a number written in quotes ("1.0")."""
+    return ", in quotes: write the number without them" if isinstance(value, Quoted) else ""
+
+
+class Quoted(str):
+    """Text that was quoted in the YAML and reads as a number ("1.0"): text the user meant as text, or a quoting
+    slip, so it is refused where a number is asked for, not guessed (a plain 2/3 or 1e3 stays a number)."""
+
+
+def _scalar(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> str:
+    value = loader.construct_scalar(node)
+    if node.style in ("'", '"') and value.strip():
+        try:
+            float(value)
+        except ValueError:
+            return value
+        return Quoted(value)
+    return value
+
+
+class Loader(yaml.SafeLoader):
+    """YAML as a config is read: PyYAML's safe loader with YAML 1.2's booleans (true and false only), so that `yes`,
+    `no`, `on` and `off` are text, refused where a boolean is asked for, as `1` is, instead of silently true."""
+
+
+Loader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:bool"]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
+)
+
+
+Loader.add_constructor("tag:yaml.org,2002:str", _scalar)
+yaml.add_representer(Quoted, yaml.SafeDumper.represent_str, Dumper=yaml.SafeDumper)  # written as the text it is
+
+
+def load_yaml(text: str) -> Any:
+    """YAML text as plain data, read by `Loader`."""
+    return yaml.load(text, Loader=Loader)  # noqa: S506 - Loader is a SafeLoader
 
 
 def shown(value: Any) -> str:

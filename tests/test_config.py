@@ -45,7 +45,8 @@ def test_overrides_are_yaml_scalars_and_win():
     )
     assert cfg.params_of("q-learning").epsilon == 0.05 and cfg.gamma == 0.9
     assert cfg.dynamics.wind == (0, 1, 1, 0, 0) and cfg.dynamics.slip == pytest.approx(1 / 3)
-    assert parse_override("a.b=yes") == (("a", "b"), True)
+    assert parse_override("a.b=true") == (("a", "b"), True)
+    assert parse_override("a.b=yes") == (("a", "b"), "yes")  # YAML 1.2: only true and false are booleans
     assert parse_override("a=__import__('os')") == (("a",), "__import__('os')")  # text, never evaluated
 
 
@@ -60,7 +61,7 @@ def test_method_variants():
     assert cfg.method_names == ("q-learning", "q-learning@greedy") and cfg.params_of("q-learning@greedy").epsilon == 0.0
     assert select_methods(cfg, ["q-learning"]).method_names == ("q-learning", "q-learning@greedy")
     assert select_methods(cfg, ["q-learning@greedy"]).method_names == ("q-learning@greedy",)
-    with pytest.raises(MwurlError, match="needs a label of letters"):
+    with pytest.raises(MwurlError, match="needs a label of at most 40 letters"):
         parse_config(BASE + "  q-learning@: {}\n", "c.yaml")
     with pytest.raises(MwurlError, match="unknown method 'methods.q-lerning'"):
         parse_config(BASE + "  q-lerning@x: {}\n", "c.yaml")

@@ -172,9 +172,9 @@ def test_mirror_descent_runs_on_a_gym_environment_and_refuses_gamma_one(tmp_path
     refused = mwurl("check", write(tmp_path / "one.yaml", GYM_RUN.format(maze=maze, methods=methods)))
     assert refused.exit_code == 2
     assert refused.output.strip() == (
-        f"error: {maze}: mirror-descent needs gamma < 1 (its exact values and Theorem 16's bound are discounted); "
-        "gamma is 1"
-    )
+        f"error: {tmp_path / 'one.yaml'}: gamma: is 1; mirror-descent needs gamma < 1 (its exact values and "
+        "Theorem 16's bound are discounted)"
+    )  # the config's gamma is named (it is not in the file: the default), not the maze
     config = write(tmp_path / "md.yaml", "gamma: 0.95\n" + GYM_RUN.format(maze=maze, methods=methods))
     out = mwurl("run", config, "--out", tmp_path / "results")
     assert out.exit_code == 0, out.output

@@ -16,7 +16,8 @@ import yaml
 from mwurl_cli.analysis.stats import bootstrap_ci, final_window
 from mwurl_cli.config.sweep import shown_value
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.folder.results import POINTS_CSV, RunData, write_atomic
+from mwurl_cli.files import write_atomic
+from mwurl_cli.folder.results import POINTS_CSV, RunData
 
 SWEEP_CSV = "sweep.csv"
 #: Interim performance: the mean exact value over the evaluation points in the first INTERIM of the episodes (after

@@ -11,11 +11,11 @@ from typing import Any
 
 import yaml
 
-from mwurl_cli.errors import MwurlError
-from mwurl_cli.methods import REGISTRY
+from mwurl_cli.errors import CONTROL, MwurlError, printable
+from mwurl_cli.methods import REGISTRY, Setting
 from mwurl_cli.model.gym_import import GymSource, is_gym, parse_source, time_limit
 from mwurl_cli.model.mdp import Dynamics, Rewards
-from mwurl_cli.params import Check, coerce, fields_of, param, shown
+from mwurl_cli.params import Check, Loader, coerce, fields_of, load_yaml, param, shown
 
 #: Bounds on what a config may ask for, so that `check` refuses a run that could not fit in memory or finish, and
 #: no return can overflow: a config is data, and a typo (1e12 for 1e2) must not take the machine down.
@@ -92,7 +92,7 @@ class Config:
         return dict(self.methods)[method]
 
 
-VARIANT = re.compile(r"[A-Za-z0-9_-]+")
+VARIANT = re.compile(r"[A-Za-z0-9_-]{1,40}")
 NAME = re.compile(r"[^/\\\0.][^/\\\0]{0,99}")  # one folder name: no separator, not hidden, not . or ..
 TOP_KEYS = (
     "name",
@@ -184,9 +184,9 @@ def parse_raw(
     if len(text) > CONFIG_BYTES_MAX:
         raise MwurlError(f"{source}: {len(text)} characters; a config holds at most {CONFIG_BYTES_MAX}")
     try:
-        node = yaml.compose(text)
+        node = yaml.compose(text, Loader=Loader)
         _bounded(node, source)
-        raw = yaml.safe_load(text)
+        raw = load_yaml(text)
     except RecursionError:
         raise MwurlError(f"{source}: nested too deeply to be a config") from None
     except yaml.YAMLError as e:
@@ -263,7 +263,7 @@ def parse_override(expr: str) -> tuple[tuple[str, ...], Any]:
             f"--set {expr}: expected KEY=VALUE with a dotted KEY, such as --set methods.q-learning.alpha=0.2"
         )
     try:
-        value = yaml.safe_load(text) if text.strip() else None
+        value = load_yaml(text) if text.strip() else None
     except yaml.YAMLError:
         raise MwurlError(f"--set {expr}: the value {text!r} is not a YAML scalar or list") from None
     if isinstance(value, dict):
@@ -342,6 +342,7 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
         )
     methods = _methods(methods_raw, where, base_dir)
     settings = _checked_sizes(settings, raw, where, (len(mazes), len(methods), len(seeds)))
+    _refused(methods, settings, where)
     warnings = tuple(
         f"{where.value(('methods', name, field))}: methods.{name}.{field} {message}"
         for name, params in methods
@@ -383,6 +384,11 @@ def _checked_sizes(settings: Settings, raw: dict, where: _Where, sizes: tuple[in
         )
     if "name" not in raw:
         settings = dataclasses.replace(settings, name=Path(where.source).stem)
+    if found := CONTROL.search(settings.name):
+        raise MwurlError(
+            f"{where.value(('name',))}: name holds the control character {printable(found.group())} (at "
+            f"character {found.start() + 1}); a name is shown on terminals and pages, so it must be plain text"
+        )
     if not NAME.fullmatch(settings.name):
         raise MwurlError(
             f"{where.value(('name',))}: name {settings.name!r} must be one folder name of at most 100 "
@@ -394,6 +400,16 @@ def _checked_sizes(settings: Settings, raw: dict, where: _Where, sizes: tuple[in
             f"steps per task; at most {STEPS_MAX:.0e}"
         )
     return settings
+
+
+def _refused(methods: list[tuple[str, Any]], settings: Settings, where: _Where) -> None:
+    """A method's refusal of the run's setting (MethodSpec.refuse), at the place of the key it names."""
+    setting = Setting(settings.gamma, settings.max_steps, settings.episodes)
+    for name, params in methods:
+        refuse = REGISTRY[base_method(name)].refuse
+        for key, message in refuse(params, setting) if refuse else ():
+            path = ("methods", name, key) if key in fields_of(type(params)) else (key,)
+            raise MwurlError(f"{where.value(path)}: {'.'.join(path)}: {message}")
 
 
 def select_methods(config: Config, names: list[str]) -> Config:
@@ -410,6 +426,11 @@ def select_methods(config: Config, names: list[str]) -> Config:
             hint = f"; did you mean {near[0]!r}?" if near else ""
             raise MwurlError(f"--method {name}: unknown method{hint} (valid: {', '.join(valid)})")
         chosen.update(matches)
+    setting = Setting(config.gamma, config.max_steps, config.episodes)
+    for key, params in chosen.items():
+        refuse = REGISTRY[base_method(key)].refuse
+        for field, message in refuse(params, setting) if refuse else ():
+            raise MwurlError(f"--method {key}: {field}: {message}")
     return dataclasses.replace(config, methods=tuple(chosen.items()))
 
 
@@ -422,8 +443,8 @@ def _methods(methods_raw: dict, where: _Where, base_dir: Path) -> list[tuple[str
             raise _unknown(base, list(REGISTRY), ("methods",), where, what="method")
         if "@" in str(name) and not VARIANT.fullmatch(variant):
             raise MwurlError(
-                f"{where.key(('methods', str(name)))}: method variant {name!r} needs a label of letters, "
-                "digits, - or _ after the @, such as policy-experts@q-star"
+                f"{where.key(('methods', str(name)))}: method variant {name!r} needs a label of at most 40 "
+                "letters, digits, - or _ after the @, such as policy-experts@q-star"
             )
         validated = validate_section(REGISTRY[base].params, params, ("methods", str(name)), where)
         methods.append((str(name), _resolve_paths(validated, base_dir)))
@@ -468,9 +489,30 @@ def _mazes(value: Any, where: _Where, base_dir: Path) -> tuple[Path | GymSource,
         paths.append(found.resolve())
     stems = [p.stem for p in paths]
     for stem in stems:
+        _check_stem(stem, where)
+    for stem in stems:
         if stems.count(stem) > 1:
             raise MwurlError(f"{where.value(('mazes',))}: two mazes are named {stem!r}; maze file names must differ")
     return tuple(paths)
+
+
+#: The longest maze file name (without .txt) a config takes: it names the maze's figures (<maze>-<method>-<what>.png),
+#: which must stay within the 255 bytes a file name may have.
+STEM_MAX = 100
+
+
+def _check_stem(stem: str, where: _Where) -> None:
+    """A maze's name (its file's stem) keys its rows and names its figures: plain text, at most STEM_MAX bytes."""
+    if found := CONTROL.search(stem):
+        raise MwurlError(
+            f"{where.value(('mazes',))}: maze file name {printable(stem)!r} holds the control character "
+            f"{printable(found.group())}; rename the file"
+        )
+    if len(stem.encode("utf-8")) > STEM_MAX:
+        raise MwurlError(
+            f"{where.value(('mazes',))}: maze file name {stem[:30]}... has {len(stem.encode('utf-8'))} bytes before "
+            f"its .txt; at most {STEM_MAX} (it names the maze's figures): rename the file"
+        )
 
 
 def _gym_max_steps(mazes: tuple[Path | GymSource, ...], where: _Where) -> int | None:

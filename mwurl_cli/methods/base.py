@@ -137,6 +137,9 @@ class MethodSpec:
     figures: tuple[FigureSpec, ...] = ()
     warnings: Callable[[Any], list[tuple[str, str]]] = no_warnings
     """(parameter, message) pairs the config prints as warnings, such as an eta past the theorem's range."""
+    refuse: Callable[[Any, Setting], list[tuple[str, str]]] | None = None
+    """(key, message) pairs for a setting this method cannot run with, whatever the maze, refused when the config is
+    read with the key's place: a key of the method's parameters (eta), else of the config's top level (gamma)."""
     person: Callable[[Any], bool] = never
     """True when a person at the terminal rates this task: the runner then builds it with a rater."""
     rate_with: Callable[[Any, str], Any] | None = None

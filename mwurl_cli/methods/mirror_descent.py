@@ -170,13 +170,33 @@ def draw_gap(mirror: dict[str, np.ndarray], ax: Any, colour: str, params: dict[s
     ax.legend(loc="upper right", fontsize=6)
 
 
-def check(mdp: TabularMDP, params: MirrorDescentParams, setting: Setting, source: str) -> None:
-    """The theorem and the exact evaluation need gamma < 1 and a model small enough to solve densely."""
+def refuse(params: MirrorDescentParams, setting: Setting) -> list[tuple[str, str]]:
+    """The theorem and the exact evaluation need gamma < 1, whatever the maze."""
     if setting.gamma >= 1.0:
-        raise MwurlError(
-            f"{source}mirror-descent needs gamma < 1 (its exact values and Theorem 16's bound are discounted); "
-            f"gamma is {setting.gamma:g}"
-        )
+        return [
+            (
+                "gamma",
+                f"is {setting.gamma:g}; mirror-descent needs gamma < 1 (its exact values and Theorem 16's "
+                "bound are discounted)",
+            )
+        ]
+    return []
+
+
+#: The most the logits may move over a run: eta (r_max - r_min) / (1 - gamma)^2 per update, times the updates.
+LOGITS_MAX = 1e300
+
+
+def check(mdp: TabularMDP, params: MirrorDescentParams, setting: Setting, source: str) -> None:
+    """A model small enough to solve densely, and a step the logits can take for a whole run without overflowing
+    (an infinite step turns them into NaN)."""
+    if setting.gamma < 1.0:
+        drift = params.eta * reward_range(mdp) / (1 - setting.gamma) ** 2 * setting.episodes
+        if not drift <= LOGITS_MAX:
+            raise MwurlError(
+                f"{source}methods.mirror-descent.eta: eta (r_max - r_min) / (1 - gamma)^2 x episodes = {drift:.3g} "
+                f"could overflow the logits (at most {LOGITS_MAX:g}); a smaller eta, or gamma further from 1"
+            )
     if mdp.n_states > MAX_STATES:
         raise MwurlError(
             f"{source}mirror-descent solves for the exact values of {mdp.n_states} states at every update; "
@@ -190,6 +210,7 @@ SPEC = MethodSpec(
     build=MirrorDescent,
     summary="exact policy mirror descent (softmax NPG): a Hedge per state, every state, exact Q (AKLM 2021 Thm 16)",
     check=check,
+    refuse=refuse,
     logs=(MIRROR,),
     figures=(FigureSpec("gap", MIRROR.file, "gap vs Theorem 16's bound", draw_gap),),
 )

@@ -35,6 +35,7 @@ import yaml
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.model.maze import ACTIONS, Maze
 from mwurl_cli.model.mdp import EVENT_BUMP, EVENT_GOAL, EVENT_HOLE, EVENT_NONE, REWARD_MAX, TabularMDP
+from mwurl_cli.params import load_yaml
 
 PREFIX = "gym:"
 #: Action names of the environments whose actions are known; any other has a0, a1, ...
@@ -87,7 +88,7 @@ def parse_source(text: str, at: str) -> GymSource:
         if key in dict(kwargs):
             raise MwurlError(f"{at}: {text!r} sets {key} twice")
         try:
-            parsed = yaml.safe_load(value) if value else None
+            parsed = load_yaml(value) if value else None
             kwargs.append((key, tuple(parsed) if isinstance(parsed, list) else parsed))
         except yaml.YAMLError:
             raise MwurlError(f"{at}: {text!r}: {key}={value} is not a YAML scalar") from None

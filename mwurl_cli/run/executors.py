@@ -101,6 +101,11 @@ def executor(options: Any, plan: Plan) -> Executor:
     if options.jobs is not None and options.jobs < 1:
         raise MwurlError(f"--jobs {options.jobs}: must be at least 1")
     rated = plan.rated()
+    if options.cluster is not None and not options.cluster.strip():
+        raise MwurlError(
+            f"--cluster {options.cluster!r}: give an address (tcp://host:port, a scheduler file or local:N), or "
+            "leave --cluster out to run here"
+        )
     if options.cluster:
         if rated:
             raise MwurlError(
