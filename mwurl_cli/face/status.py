@@ -6,19 +6,23 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import shlex
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mwurl_cli.errors import MwurlError
-from mwurl_cli.folder.integrity import LOCK, check_manifest, manifest_path
-from mwurl_cli.folder.progress import read_progress, writer_alive
+import typer
+
+from mwurl_cli.errors import MwurlError, printable
+from mwurl_cli.files import read_json
+from mwurl_cli.folder.integrity import LOCK, check_identity, check_lock_file, check_manifest, manifest_path
+from mwurl_cli.folder.progress import freshness, read_progress, writer_alive
 from mwurl_cli.folder.results import read_manifest
 
 #: Exit codes, as `mwurl check`'s: 0 running or complete, 1 stopped (resumable), 2 not a sound folder.
-CODES = {"running": 0, "complete": 0, "interrupted": 1, "failed": 1, "stopped": 1}
+CODES = {"running": 0, "complete": 0, "interrupted": 1, "failed": 1, "stopped": 1, "stale": 1}
 
 
 @dataclass
@@ -26,7 +30,9 @@ class Status:
     """A results folder as status shows it."""
 
     run_dir: Path
-    state: str  # running, complete, interrupted, failed, stopped (its writer is gone without marking it)
+    #: running, complete, interrupted, failed; stopped (its writer is gone without marking it) or stale (its record
+    #: names another host and has not been updated for a while)
+    state: str
     manifest: dict[str, Any]
     record: dict[str, Any] | None
     notes: list[str] = field(default_factory=list)
@@ -37,53 +43,84 @@ class Status:
 
     @property
     def config(self) -> dict[str, Any]:
-        return self.manifest.get("identity", {}).get("config", {}) or {}
+        config = self.manifest.get("identity", {}).get("config", {})
+        return config if isinstance(config, dict) else {}
 
 
 def status_of(run_dir: Path) -> Status:
-    """Read a folder's state; a folder that is no sound results folder is one MwurlError (exit 2)."""
+    """Read a folder's state without reading its rows: its lock file, manifest, config and mazes are checked as
+    `mwurl check` checks them, and a finished folder's files against the sizes its run left them at, so that status
+    never calls sound a folder that check calls damaged for any of these. A folder that is no sound results folder
+    is one MwurlError (exit 2)."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise MwurlError(f"{run_dir}: {'not a folder' if run_dir.exists() else 'no such results folder'}")
+    check_lock_file(run_dir)
     manifest = check_manifest(manifest_path(run_dir), read_manifest(run_dir))
+    check_identity(run_dir, manifest["identity"])
     record, why = read_progress(run_dir)
     state, notes = manifest["status"], []
     if state == "running":
-        alive = writer_alive(record) if record else _lock_alive(run_dir)
-        if alive is False:
-            state = "stopped"
-            notes.append("its process is gone and did not mark the folder (a kill or a power cut): it is resumable")
-        elif alive is None and record:
-            age = time.time() - record.get("updated", 0)
-            notes.append(f"written by {record.get('host')}, which this machine cannot see; last update {age:.0f} s ago")
-        if why and alive is not False:
+        fresh, note = freshness(record) if record else (_lock_alive(run_dir) is not False, None)
+        if not fresh:
+            state = "stale" if record and writer_alive(record) is None else "stopped"
+            note = note or "its process is gone and did not mark the folder (a kill or a power cut)"
+            notes.append(f"{note}: it is resumable")
+        elif note:
+            notes.append(note)
+        if why:
             notes.append(f"{why}: the state is the manifest's")
-    elif record and record.get("status") == "running":
-        notes.append("the progress record is stale (the manifest says the run ended); the manifest wins")
+    else:
+        notes.append(_sizes_note(run_dir, manifest))
+        if record and record.get("status") == "running":
+            notes.append("the progress record is stale (the manifest says the run ended); the manifest wins")
     return Status(run_dir, state, manifest, record, notes)
+
+
+def _sizes_note(run_dir: Path, manifest: dict[str, Any]) -> str:
+    """A finished folder's CSVs against the sizes its run left them at: one MwurlError where one differs (as `mwurl
+    check` would refuse it), else the note that the rows themselves were not read."""
+    sizes = manifest.get("sizes")
+    check = f"mwurl check {shlex.quote(str(run_dir))} reads every row"
+    if not isinstance(sizes, dict):
+        return f"this folder records no file sizes, so its files were not compared; {check}"
+    for name, size in sizes.items():
+        try:
+            now = (run_dir / name).stat().st_size
+        except OSError:
+            now = None
+        if now != size:
+            found = "is missing" if now is None else f"holds {now:,} bytes"
+            raise MwurlError(
+                f"{run_dir / name}: {found} where the run left {size:,}; the folder was changed since: {check} "
+                "and names the line"
+            )
+    return f"every file is the size the run left it (its rows were not read: {check})"
 
 
 def _lock_alive(run_dir: Path) -> bool | None:
     """Whether the process named in the folder's lock file still runs (read, never locked)."""
     try:
-        owner = json.loads((run_dir / LOCK).read_text(encoding="utf-8"))
+        owner = read_json(run_dir / LOCK, 1 << 16)
     except (OSError, ValueError):
+        return False
+    if not isinstance(owner, dict):
         return False
     return writer_alive({"pid": owner.get("pid"), "host": owner.get("host")})
 
 
 def lines_of(s: Status) -> list[str]:
-    """The status as lines of text: the state and command, tasks per stage, episodes and rows, time, the last
-    event and any failure, a sweep's best points, and what to do next."""
+    """The status as lines of plain text (every control character from the folder written as its escape): the state
+    and command, tasks per stage, episodes and rows, time, the last event and any failure, a sweep's best points,
+    and what to do next. A folder that is not running has no task running: those are counted as left."""
     m, r = s.manifest, s.record or {}
-    out = [f"{s.run_dir}: {s.state}", f"  command: {m.get('command') or '-'}"]
-    stages = r.get("stages") or _stages_of(m)
-    for stage, c in stages.items():
+    out = [f"{s.run_dir}: {s.state}", f"  command: {_text(m, 'command') or '-'}"]
+    for stage, c in (r.get("stages") or _stages_of(m)).items():
         what = "" if stage == "run" else f"{stage}: "
-        out.append(
-            f"  {what}tasks {c['finished']} finished, {c.get('running', 0)} running, {c.get('left', 0)} left of "
-            f"{c['total']}"
-        )
+        running, left = c.get("running", 0), c.get("left", 0)
+        if s.state != "running":
+            running, left = 0, left + running
+        out.append(f"  {what}tasks {c['finished']} finished, {running} running, {left} left of {c['total']}")
     episodes = r.get("episodes")
     if episodes:
         out.append(f"  episodes {episodes['done']:,} of {episodes['total']:,}")
@@ -102,7 +139,13 @@ def lines_of(s: Status) -> list[str]:
     out += [f"  note: {n}" for n in s.notes]
     if s.code == 1:
         out.append(f"  resume with: mwurl resume {shlex.quote(str(s.run_dir))}")
-    return out
+    return [printable(line) for line in out]
+
+
+def _text(m: dict[str, Any], key: str) -> str:
+    """A manifest's text field, or "" where it holds none (a manifest is checked for its shape, not every type)."""
+    value = m.get(key)
+    return value if isinstance(value, str) else ""
 
 
 def _stages_of(manifest: dict[str, Any]) -> dict[str, dict[str, int]]:
@@ -112,17 +155,18 @@ def _stages_of(manifest: dict[str, Any]) -> dict[str, dict[str, int]]:
 
 def _time_line(s: Status) -> str:
     m, r = s.manifest, s.record or {}
-    if s.state == "complete" and "wall_seconds" in m:
-        return f"started {m.get('started', '?')}, took {_duration(m['wall_seconds'])}"
+    started, wall = _text(m, "started") or "?", m.get("wall_seconds")
+    if s.state == "complete" and isinstance(wall, (int, float)) and math.isfinite(wall):
+        return f"started {started}, took {_duration(wall)}"
     elapsed = r.get("elapsed")
     if elapsed is None:
-        return f"started {m.get('started', '?')}"
+        return f"started {started}"
     if s.state == "running":
         elapsed += max(0.0, time.time() - r.get("updated", time.time()))
         eta = r.get("eta")
         left = f", about {_duration(eta)} left" if eta is not None else ", time left not known yet"
-        return f"started {m.get('started', '?')}, running for {_duration(elapsed)}{left}"
-    return f"started {m.get('started', '?')}, stopped after {_duration(elapsed)}"
+        return f"started {started}, running for {_duration(elapsed)}{left}"
+    return f"started {started}, stopped after {_duration(elapsed)}"
 
 
 def _duration(seconds: float) -> str:
@@ -133,19 +177,33 @@ def _duration(seconds: float) -> str:
 
 
 def watch(run_dir: Path, every: float = 1.0) -> int:
-    """Refresh the status (a rich live display) until the run is no longer running; its exit code."""
+    """Refresh the status (a rich live display) until the run is no longer running (it ended, its writer is gone,
+    or its record went stale); its exit code. A signal ends the watch, never the run: one line, 130 or 143."""
+    import sys
+
     from rich.live import Live
     from rich.text import Text
 
     from mwurl_cli import signals
 
     s = status_of(run_dir)
-    with Live(Text("\n".join(lines_of(s))), refresh_per_second=4, transient=False) as live:
-        while s.state == "running":
-            with signals.interruptible():
-                time.sleep(every)
-            s = status_of(run_dir)
-            live.update(Text("\n".join(lines_of(s))))
+    try:
+        if not sys.stdout.isatty():  # a file or a pipe gets the status as it ends, in plain lines
+            while s.state == "running":
+                with signals.interruptible():
+                    time.sleep(every)
+                s = status_of(run_dir)
+            typer.echo("\n".join(lines_of(s)))
+            return s.code
+        with Live(Text("\n".join(lines_of(s))), refresh_per_second=4, transient=False) as live:
+            while s.state == "running":
+                with signals.interruptible():
+                    time.sleep(every)
+                s = status_of(run_dir)
+                live.update(Text("\n".join(lines_of(s))))
+    except signals.Stop as e:
+        sys.stderr.write(printable(f"stopped watching {run_dir}; the run goes on as it was") + "\n")
+        return signals.exit_code(e.signum)
     return s.code
 
 
@@ -169,26 +227,38 @@ def listing(base: Path, state: str | None = None, sort: str = "started") -> list
 
 
 def _row(folder: Path) -> dict[str, Any]:
-    size = sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
+    """A folder's line of the listing; one that does not read as a sound results folder is listed as damaged,
+    whatever is wrong with it (a listing goes on past it)."""
+    size = _size(folder)
     try:
         s = status_of(folder)
-    except MwurlError:
+        config = s.config
+        return {
+            "name": folder.name,
+            "status": s.state,
+            "started": _text(s.manifest, "started"),
+            "config": str(config.get("name", "")),
+            "overrides": _overrides(s.manifest.get("overrides", {})),
+            "methods": " ".join(map(str, config.get("methods", {}))),
+            "mazes": " ".join(
+                Path(str(m)).stem if not str(m).startswith("gym:") else str(m) for m in config.get("mazes", [])
+            ),
+            "seeds": len(config.get("seeds", [])),
+            "episodes": config.get("episodes", ""),
+            "size": size,
+        }
+    except Exception:  # noqa: BLE001 - any folder that does not read is one line "damaged"; the listing goes on
         return dict.fromkeys(COLUMNS, "") | {"name": folder.name, "status": "damaged", "size": size}
-    config = s.config
-    return {
-        "name": folder.name,
-        "status": s.state,
-        "started": s.manifest.get("started", ""),
-        "config": config.get("name", ""),
-        "overrides": _overrides(s.manifest.get("overrides", {})),
-        "methods": " ".join(config.get("methods", {})),
-        "mazes": " ".join(
-            Path(str(m)).stem if not str(m).startswith("gym:") else str(m) for m in config.get("mazes", [])
-        ),
-        "seeds": len(config.get("seeds", [])),
-        "episodes": config.get("episodes", ""),
-        "size": size,
-    }
+
+
+def _size(folder: Path) -> int:
+    total = 0
+    for p in folder.rglob("*"):
+        try:
+            total += p.stat().st_size if p.is_file() else 0
+        except OSError:
+            continue
+    return total
 
 
 def _overrides(record: dict[str, Any]) -> str:
@@ -213,23 +283,43 @@ def render_listing(rows: list[dict[str, Any]], fmt: str) -> str:
     return ""
 
 
-def print_listing(rows: list[dict[str, Any]]) -> None:
-    """The listing as a table, one line per folder: long lists shortened (every name is in --format csv)."""
+#: The listing's columns in the order they are kept when the terminal is narrow (name is never cut or dropped).
+PRIORITY = ("name", "status", "started", "seeds", "episodes", "size", "config", "methods", "mazes", "overrides")
+#: The widest a long text cell is shown (the whole is in --format csv or json).
+TEXT_WIDTH = {"config": 24, "methods": 32, "mazes": 32, "overrides": 40}
+RIGHT = ("seeds", "episodes", "size")
+
+
+def print_listing(rows: list[dict[str, Any]], width: int | None = None) -> None:
+    """The listing as a table, one line per folder, in as many whole columns as the width holds, most useful first:
+    a folder's name is never cut (it is what one copies), long lists are shortened, and the columns left out are
+    named (every one is in --format csv)."""
+    cells = [{c: printable(_cell(c, r[c])) for c in COLUMNS} for r in rows]
+    widths = {c: max([len(c), *(len(x[c]) for x in cells)]) for c in COLUMNS}
+    width = width or _width()
+    kept, used = [], -2
+    for column in PRIORITY:
+        if column == "name" or used + 2 + widths[column] <= width:
+            kept.append(column)
+            used += 2 + widths[column]
+    shown = [c for c in COLUMNS if c in kept]
+    for line in [dict(zip(COLUMNS, COLUMNS, strict=True)), *cells]:
+        parts = [line[c].rjust(widths[c]) if c in RIGHT else line[c].ljust(widths[c]) for c in shown]
+        typer.echo("  ".join(parts).rstrip())
+    left = [c for c in COLUMNS if c not in kept]
+    if left and rows:
+        typer.echo(f"({len(left)} columns left out at this width: {', '.join(left)}; mwurl ls --format csv has all)")
+
+
+def _width() -> int:
+    """The terminal's width (COLUMNS where set, as for a pipe); a pipe without COLUMNS gets every column."""
+    import os
+    import shutil
     import sys
 
-    from rich.console import Console
-    from rich.table import Table
-
-    table = Table(title_justify="left", box=None, pad_edge=False)
-    keep = {"name": None, "status": 11, "started": 16, "seeds": 5, "episodes": 8, "size": 9}
-    for column in COLUMNS:
-        right = column in ("seeds", "episodes", "size")
-        table.add_column(
-            column, justify="right" if right else "left", no_wrap=True, overflow="ellipsis", min_width=keep.get(column)
-        )
-    for r in rows:
-        table.add_row(*(_cell(c, r[c]) for c in COLUMNS))
-    Console(width=None if sys.stdout.isatty() else 250).print(table)
+    if sys.stdout.isatty() or os.environ.get("COLUMNS"):
+        return shutil.get_terminal_size().columns
+    return 10_000
 
 
 def _cell(column: str, value: Any) -> str:
@@ -237,10 +327,12 @@ def _cell(column: str, value: Any) -> str:
         return _human(value)
     if column == "started":
         return str(value)[:16].replace("T", " ")
+    text = str(value)
     if column in ("methods", "mazes"):
-        names = str(value).split()
-        return " ".join(names) if len(names) <= 2 else f"{len(names)}: {names[0]}, ..."
-    return str(value)
+        names = text.split()
+        text = " ".join(names) if len(names) <= 2 else f"{len(names)}: {names[0]}, ..."
+    limit = TEXT_WIDTH.get(column)
+    return text if limit is None or len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _human(size: Any) -> str:

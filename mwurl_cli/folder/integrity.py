@@ -26,6 +26,7 @@ import yaml
 
 from mwurl_cli.config.plan import Plan, Task
 from mwurl_cli.errors import MwurlError
+from mwurl_cli.files import write_atomic
 from mwurl_cli.folder.results import (
     CHECKPOINTS,
     CONFIG_YAML,
@@ -36,7 +37,6 @@ from mwurl_cli.folder.results import (
     key_width,
     manifest_checksum,
     parse_key,
-    write_atomic,
 )
 
 LOCK = ".owner.lock"
@@ -94,8 +94,15 @@ class FolderLock:
             "command": self.command,
             "since": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         }
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, (json.dumps(owner) + "\n").encode(), 0)
+        try:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, (json.dumps(owner) + "\n").encode(), 0)
+        except OSError as e:  # a full disk: the lock cannot name its owner; the file it made goes again
+            self.path.unlink(missing_ok=True)
+            os.close(fd)
+            raise MwurlError(
+                f"{self.path.parent}: cannot take the folder ({e.strerror or e}); nothing was changed"
+            ) from None
         self._fd = fd
         return self
 

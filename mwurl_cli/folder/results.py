@@ -17,6 +17,7 @@ import yaml
 
 from mwurl_cli.config.load import CONFIG_YAML
 from mwurl_cli.errors import MwurlError
+from mwurl_cli.files import read_json, replace_with, write_atomic
 
 EPISODES_CSV, EVALS_CSV, MANIFEST, SUMMARY_CSV = "episodes.csv", "evals.csv", "manifest.json", "summary.csv"
 KEY_COLUMNS = ("method", "maze", "seed", "episode")
@@ -76,20 +77,6 @@ def place_folder(base: Path, name: str, tmp: Path, now: float | None = None) -> 
         except OSError:
             continue
     raise MwurlError(f"{base}: too many results folders named {name}-{stamp}")  # pragma: no cover
-
-
-def write_atomic(path: Path, data: str | bytes) -> None:
-    """Write to a temporary file beside `path`, then rename it over `path`: readers see old or new, never half."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "wb") as f:
-            f.write(data.encode("utf-8") if isinstance(data, str) else data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)  # a full disk leaves no partial file behind
-        raise
 
 
 def _rows_of(reader: Any, header: list[str], path: Path) -> list[list[str]]:
@@ -169,18 +156,48 @@ def task_blocks(path: Path, plan: Any) -> list[tuple[Any, int, int]]:
 def copy_ranges(path: Path, ranges: list[tuple[int, int]]) -> None:
     """Rewrite a CSV file as its header and then the byte ranges (offset, length), in that order, never holding the
     file in memory; atomic, like `write_atomic`."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
+
+    def write(tmp: Path) -> None:
         with open(path, "rb") as src, open(tmp, "wb") as out:
             out.write(src.readline())
             for offset, length in ranges:
                 out.write(os.pread(src.fileno(), length, offset))
-            out.flush()
-            os.fsync(out.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+
+    replace_with(path, write)
+
+
+#: A running folder keeps this many bytes of its disk in a file of its own (RESERVE), given back when the disk is
+#: full so that the manifest can still say the run stopped (and how far it got).
+RESERVE, RESERVE_BYTES = ".reserve", 1 << 20
+
+
+def make_reserve(run_dir: Path) -> None:
+    """Set aside the folder's reserve (see RESERVE_BYTES); best effort, on a disk that has the room."""
+    try:
+        with open(Path(run_dir) / RESERVE, "wb") as f:
+            f.write(bytes(RESERVE_BYTES))
+    except OSError:
+        (Path(run_dir) / RESERVE).unlink(missing_ok=True)
+
+
+def release_reserve(run_dir: Path) -> bool:
+    """Give the reserve's room back to the disk; whether there was one."""
+    try:
+        (Path(run_dir) / RESERVE).unlink()
+        return True
+    except OSError:
+        return False
+
+
+def file_sizes(run_dir: Path, names: list[str]) -> dict[str, int]:
+    """The size in bytes of each of the folder's files that exists, by name."""
+    sizes = {}
+    for name in names:
+        try:
+            sizes[name] = (Path(run_dir) / name).stat().st_size
+        except OSError:
+            continue
+    return sizes
 
 
 def write_config(run_dir: Path, data: dict[str, Any]) -> None:
@@ -211,14 +228,19 @@ def manifest_checksum(manifest: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode("utf-8")).hexdigest()
 
 
+#: The most of a manifest any reader reads (a manifest that listed 100,000 finished tasks had about 60 MB).
+MANIFEST_BYTES = 256 << 20
+
+
 def read_manifest(run_dir: Path) -> dict[str, Any]:
-    """Load a run's manifest; a folder without one is not a results folder."""
+    """Load a run's manifest; a folder without one is not a results folder, and one that does not read (too large,
+    not JSON, nested too deeply) is one MwurlError."""
     path = run_dir / MANIFEST
     if not path.is_file():
         raise MwurlError(f"{run_dir}: not a results folder (no {MANIFEST})")
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        return read_json(path, MANIFEST_BYTES)
+    except ValueError as e:
         raise MwurlError(f"{path}: corrupt manifest ({e})") from None
 
 

@@ -4,6 +4,7 @@ the tuning seeds. It is kept beside the writer's own bookkeeping and never read 
 
 from __future__ import annotations
 
+import threading
 import time
 from typing import Any
 
@@ -11,7 +12,7 @@ import numpy as np
 
 from mwurl_cli.config.plan import Plan, Task
 from mwurl_cli.config.sweep import shown_value
-from mwurl_cli.folder.progress import RECORD_SECONDS, write_progress
+from mwurl_cli.folder.progress import HEARTBEAT_SECONDS, RECORD_SECONDS, write_progress
 from mwurl_cli.folder.results import EVALS_CSV
 
 
@@ -26,15 +27,27 @@ class ProgressRecord:
         self.finished: set[str] = set()
         self.running: set[str] = set()
         self.episodes_total, self.episodes_done, self.episodes_then = 0, 0, 0
-        self.last, self.failure = "", None
+        self.last, self.failure, self.status = "", None, "running"
         self.values: dict[Task, list[float]] = {}  # a tuning task's exact values at its evaluation points
         self.scores: dict[tuple, list[float]] = {}  # (point, method, maze) -> its finished seeds' scores
+        self.lock = threading.Lock()  # the heartbeat writes from a thread of its own
+        self.beating: threading.Event | None = None
 
     def begin(self, plan: Plan, finished: set[str], episodes_total: int, episodes_done: int) -> None:
         self.plan, self.finished = plan, set(finished)
         self.episodes_total, self.episodes_done = episodes_total, episodes_done
         self.episodes_then = episodes_done
         self.write(force=True)
+        if self.beating is None:
+            self.beating = threading.Event()
+            threading.Thread(target=self._heartbeat, args=(self.beating,), name="mwurl-progress", daemon=True).start()
+
+    def _heartbeat(self, stop: threading.Event) -> None:
+        """Rewrite the record at least every HEARTBEAT_SECONDS while the run lives (compiling, a long evaluation),
+        so that a reader can tell a live writer from one that is gone (see `folder.progress.freshness`)."""
+        while not stop.wait(HEARTBEAT_SECONDS / 2):
+            if time.time() - self.written >= HEARTBEAT_SECONDS:
+                self.write(force=True)
 
     def ready(self) -> None:
         if self.clock_started is None:
@@ -60,15 +73,19 @@ class ProgressRecord:
         self.write()
 
     def end(self, status: str, failure: str | None = None) -> None:
-        self.failure = failure
-        self.write(force=True, status=status)
+        """The run ended (complete, interrupted, failed): no task runs any more, and the heartbeat stops."""
+        if self.beating is not None:
+            self.beating.set()
+        self.failure, self.running, self.status = failure, set(), status
+        self.write(force=True)
 
-    def write(self, force: bool = False, status: str = "running") -> None:
-        now = time.time()
-        if not force and now - self.written < RECORD_SECONDS:
-            return
-        self.written = now
-        write_progress(self.run_dir, self._record(status, now))
+    def write(self, force: bool = False) -> None:
+        with self.lock:
+            now = time.time()
+            if not force and now - self.written < RECORD_SECONDS:
+                return
+            self.written = now
+            write_progress(self.run_dir, self._record(self.status, now))
 
     def _record(self, status: str, now: float) -> dict[str, Any]:
         stages = self._stages()

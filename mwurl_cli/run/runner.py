@@ -8,6 +8,7 @@ and its models, the plan's size, the cluster's address, the room for the folder'
 
 from __future__ import annotations
 
+import errno
 import os
 import shlex
 import shutil
@@ -27,11 +28,15 @@ from mwurl_cli.folder.integrity import FORMAT, FolderLock, folder_identity, insp
 from mwurl_cli.folder.results import (
     CHECKPOINTS,
     EVALS_CSV,
+    RESERVE_BYTES,
     LazyCsvs,
     RunData,
     copy_mazes,
+    file_sizes,
+    make_reserve,
     place_folder,
     read_csv,
+    release_reserve,
     sort_rows,
     write_config,
     write_manifest,
@@ -142,6 +147,7 @@ def _make_folder(
         shutil.rmtree(tmp, ignore_errors=True)
         tmp.mkdir(parents=True)
         lock = FolderLock(tmp, options.command).acquire()
+        make_reserve(tmp)
         write_config(tmp, data)
         copy_mazes(tmp, mazes)
         if config.points:
@@ -159,9 +165,9 @@ def _make_folder(
     return lock, manifest
 
 
-#: Room a new folder needs beyond its first files before the run starts (its rows need more, as they come: a disk
-#: that fills later stops the run resumable).
-ROOM_BYTES = 1 << 20
+#: Room a new folder needs beyond its first files before the run starts, its reserve included (its rows need more,
+#: as they come: a disk that fills later stops the run resumable).
+ROOM_BYTES = (1 << 20) + RESERVE_BYTES
 
 
 def _check_room(base: Path, data: dict[str, Any], mazes: list[Path]) -> None:
@@ -225,6 +231,7 @@ def resume_experiment(run_dir: Path, options: RunOptions = RunOptions()) -> RunR
             resumed = {"at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": options.command}
             manifest.setdefault("resumed", []).append({**resumed, "executor": where.describe()})
             manifest["status"] = "running"
+            make_reserve(run_dir)
             write_manifest(run_dir, manifest)
             writer = FolderWriter(run_dir, manifest, plan, counts, hashes, options.progress)
             result = _execute(plan, writer, starts, where, options, lock)
@@ -384,11 +391,22 @@ def _in_memory(plan: Plan, writer: FolderWriter) -> RunData | None:
 
 
 def _finish(writer: FolderWriter, status: str, started: float, failure: str | None = None) -> None:
+    """The manifest says how the run ended, with the size of every CSV as the run leaves it (what `mwurl status`
+    compares, cheaply, with the files); on a full disk the folder's reserve makes the room to say it."""
     writer.manifest.update(
         status=status,
         finished=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         wall_seconds=round(time.perf_counter() - started, 3),
+        sizes=file_sizes(writer.run_dir, writer.manifest["files"]),
     )
-    write_manifest(writer.run_dir, writer.manifest)
-    writer.record.run_dir = writer.run_dir
-    writer.record.end(status, failure)
+    try:
+        try:
+            write_manifest(writer.run_dir, writer.manifest)
+        except OSError as e:
+            if e.errno not in (errno.ENOSPC, errno.EDQUOT) or not release_reserve(writer.run_dir):
+                raise
+            write_manifest(writer.run_dir, writer.manifest)
+        release_reserve(writer.run_dir)
+    finally:
+        writer.record.run_dir = writer.run_dir
+        writer.record.end(status, failure)
