@@ -23,8 +23,11 @@ from typing import Any
 
 import numpy as np
 
+from mwurl_cli import signals
 from mwurl_cli.errors import MwurlError
+from mwurl_cli.files import write_output
 from mwurl_cli.folder.integrity import EarlierFolder, FolderLock
+from mwurl_cli.folder.outputs import refuse_checked
 from mwurl_cli.folder.results import (
     EPISODE_COLUMNS,
     EPISODES_CSV,
@@ -52,8 +55,9 @@ def export_folder(run_dir: Path, out_dir: Path | None = None, fmt: str = "parque
     if fmt not in FORMATS:
         raise MwurlError(f"--format {fmt}: must be one of {', '.join(FORMATS)}")
     lib = _library(fmt)
-    run = load_run(Path(run_dir), column_kinds())  # every value, each bad one named with its line
     out_dir = Path(out_dir) if out_dir is not None else Path(run_dir) / fmt
+    _check_out(out_dir, fmt)
+    run = load_run(Path(run_dir), column_kinds())  # every value, each bad one named with its line
     notes = []
     inside = out_dir.resolve().is_relative_to(Path(run_dir).resolve())
     with FolderLock(run_dir) if inside else nullcontext():
@@ -63,6 +67,13 @@ def export_folder(run_dir: Path, out_dir: Path | None = None, fmt: str = "parque
             notes.append(str(e))
         out_dir.mkdir(parents=True, exist_ok=True)
         return {"parquet": _parquet, "tensorboard": _tensorboard}[fmt](lib, run, out_dir), notes
+
+
+def _check_out(out_dir: Path, fmt: str) -> None:
+    """The folder the files go to: not a file, and not a folder (or a file) that a results folder checks."""
+    refuse_checked(out_dir, f"{fmt} export")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise MwurlError(f"--out {out_dir}: is a file, not a folder; give the folder the {fmt} files go to")
 
 
 #: The optional library each format needs, by its module name.
@@ -97,8 +108,8 @@ def _parquet(pl: Any, run: RunData, out_dir: Path) -> list[Path]:
         table = read_csv(path, prefix, kinds.get(name))
         frame = pl.DataFrame({c: _series(pl, c, v, {**KINDS, **kinds.get(name, {})}) for c, v in table.items()})
         target = out_dir / f"{Path(name).stem}.parquet"
-        frame.write_parquet(target)
-        written.append(target)
+        written.append(write_output(target, frame.write_parquet, "Parquet file"))
+        signals.check()
     return written
 
 
@@ -115,17 +126,23 @@ def _tensorboard(tbx: Any, run: RunData, out_dir: Path) -> list[Path]:
             old.unlink()
         points = run.evals["episode"][rows]
         returns = _means_between(run.episodes, episodes.get(task), points)
-        where.mkdir(parents=True, exist_ok=True)
         path = where / f"events.out.tfevents.{int(started)}.{socket.gethostname()}"
-        writer = tbx.RecordWriter(str(path))  # TensorBoard's record framing (length, data, their masked CRC32C)
-        writer.write(Event(wall_time=started, file_version="brain.Event:2").SerializeToString())
         columns = [(c, run.evals[c][rows]) for c in SCALARS if c in run.evals] + [("return", returns)]
+        events = [Event(wall_time=started, file_version="brain.Event:2")]
         for j, step in enumerate(points.tolist()):
             values = [Summary.Value(tag=t, simple_value=float(v[j])) for t, v in columns if not np.isnan(v[j])]
-            writer.write(Event(wall_time=started, step=step, summary=Summary(value=values)).SerializeToString())
-        writer.close()
-        written.append(path)
+            events.append(Event(wall_time=started, step=step, summary=Summary(value=values)))
+        written.append(write_output(path, lambda tmp, events=events: _records(tbx, tmp, events), "TensorBoard run"))
+        signals.check()
     return written
+
+
+def _records(tbx: Any, path: Path, events: list[Any]) -> None:
+    """TensorBoard's record framing (length, data, their masked CRC32C) of each event, into one file."""
+    writer = tbx.RecordWriter(str(path))
+    for event in events:
+        writer.write(event.SerializeToString())
+    writer.close()
 
 
 def _started(manifest: dict) -> float:

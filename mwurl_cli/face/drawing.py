@@ -15,6 +15,7 @@ from mwurl_cli.analysis.compare import CompareResult, compare_runs
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.face.running import finished_line, stoppable, title
 from mwurl_cli.face.table import print_summary
+from mwurl_cli.folder.outputs import refuse_checked
 
 
 @dataclass(frozen=True)
@@ -79,6 +80,8 @@ def draw(result: CompareResult, folder: Path, fmt: str) -> list[Path]:
 def _new_folder(base: Path) -> Callable[[], Path]:
     """A function that makes base/compare-<YYYYmmdd-HHMMSS> (-2, -3, ... beside one made in the same second)."""
 
+    refuse_checked(base, "comparison")
+
     def make() -> Path:
         stamp = time.strftime("%Y%m%d-%H%M%S")
         try:
@@ -98,5 +101,10 @@ def _new_folder(base: Path) -> Callable[[], Path]:
 
 
 def _compare_line(out_dir: Path | Callable[[], Path]) -> str:
-    where = f" in {out_dir}" if isinstance(out_dir, Path) else ""
-    return f"interrupted: no results folder was changed; the summary and figures{where} may be incomplete"
+    """What a stopped comparison leaves: no row changed; of its summary and figures, each file there is whole (see
+    `files.write_output`), some may be missing."""
+    where = f"{out_dir}" if isinstance(out_dir, Path) else "the comparison's folder"
+    return (
+        f"interrupted: no row was changed; summary.csv and the figures in {where} may be missing (each one "
+        "there is whole): mwurl plot writes the figures again"
+    )

@@ -20,6 +20,9 @@ import yaml
 
 from mwurl_cli import __version__, signals
 from mwurl_cli.analysis.compare import CompareResult, compare_runs
+from mwurl_cli.errors import printable
+from mwurl_cli.files import check_target, write_output
+from mwurl_cli.folder.outputs import refuse_checked
 from mwurl_cli.folder.results import read_manifest
 
 #: Columns of the page's summary table: (summary.csv column, header, digits).
@@ -56,17 +59,19 @@ SCRIPT = (
 
 
 def write_report(run_dirs: list[Path], out: Path) -> Path:
-    """The report of `run_dirs` into the HTML file `out`; returns it."""
+    """The report of `run_dirs` into the HTML file `out`, whole or not at all; returns it. A target that is a file a
+    results folder checks, a folder, a FIFO or a device is refused before any work."""
     from mwurl_cli.face.drawing import draw
 
+    refuse_checked(out, "report")
+    check_target(out, "report")
     with tempfile.TemporaryDirectory(prefix="mwurl-report-") as tmp:
         result = compare_runs(run_dirs, Path(tmp) / "comparison")
         signals.check()
         figures = draw(result, Path(tmp) / "plots", "png")
         page = _page(run_dirs, result, figures)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(page, encoding="utf-8")
-    return out
+    signals.check()
+    return write_output(out, lambda tmp: tmp.write_text(page, encoding="utf-8"), "report")
 
 
 def _page(run_dirs: list[Path], result: CompareResult, figures: list[Path]) -> str:
@@ -74,13 +79,13 @@ def _page(run_dirs: list[Path], result: CompareResult, figures: list[Path]) -> s
     parts = [
         "<!doctype html><html lang='en'><head><meta charset='utf-8'>",
         "<meta name='viewport' content='width=device-width, initial-scale=1'>",
-        f"<title>mwurl report: {html.escape(names)}</title><style>{STYLE}</style>",
+        f"<title>mwurl report: {_h(names)}</title><style>{STYLE}</style>",
         f"<script>{SCRIPT}</script></head><body>",
-        f"<h1>mwurl report: {html.escape(names)}</h1>",
+        f"<h1>mwurl report: {_h(names)}</h1>",
         f"<p class='meta'>made {time.strftime('%Y-%m-%d %H:%M:%S %Z')} by mwurl {__version__}; "
         "every number below is read from the folders' own files</p>",
-        *(f"<p class='meta'>selected: {html.escape(line)}</p>" for line in result.report),
-        *(f"<p class='meta'>note: {html.escape(note)}</p>" for note in result.notes),
+        *(f"<p class='meta'>selected: {_h(line)}</p>" for line in result.report),
+        *(f"<p class='meta'>note: {_h(note)}</p>" for note in result.notes),
         "<h2>Summary</h2>",
         _table(result.rows),
         "<p class='meta'>final return: mean over seeds of the last 10% of episodes with its 95% percentile-bootstrap "
@@ -95,8 +100,14 @@ def _page(run_dirs: list[Path], result: CompareResult, figures: list[Path]) -> s
     return "\n".join(parts)
 
 
+def _h(text: object) -> str:
+    """Text from a folder (a name, a note, a config) as HTML: escaped, and every control character written as its
+    escape (a U+202E in a name would turn the page's text around), line breaks kept for the page's <pre> blocks."""
+    return html.escape("\n".join(printable(line) for line in str(text).split("\n")))
+
+
 def _table(rows: list[dict[str, Any]]) -> str:
-    head = "".join(f"<th>{html.escape(h)}</th>" for _, h, _ in TABLE)
+    head = "".join(f"<th>{_h(h)}</th>" for _, h, _ in TABLE)
     body = []
     for r in rows:
         cells = []
@@ -104,7 +115,7 @@ def _table(rows: list[dict[str, Any]]) -> str:
             value = r.get(key, "")
             text = f"{value:.{digits}g}" if digits and isinstance(value, float) else str(value)
             text = {"inf": "never", "nan": "-"}.get(text, text)
-            cells.append(f"<td>{html.escape(text)}</td>")
+            cells.append(f"<td>{_h(text)}</td>")
         body.append("<tr>" + "".join(cells) + "</tr>")
     return f"<div class='scroll'><table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table></div>"
 
@@ -127,7 +138,7 @@ def _figures_by_maze(result: CompareResult, figures: list[Path]) -> list[str]:
     out = []
     by_name = {p.stem: p for p in figures}
     for m in result.mazes:
-        out.append(f"<h2>{html.escape(m.maze)}</h2>")
+        out.append(f"<h2>{_h(m.maze)}</h2>")
         for suffix, caption in SHOWN:
             path = by_name.get(f"{m.maze}-{suffix}")
             if path is not None:
@@ -150,8 +161,8 @@ def _methods(run_dirs: list[Path], figures: list[Path]) -> list[str]:
                 continue
             seen.add(name)
             own = [p for p in figures if f"-{_slug(name)}-" in p.stem]
-            out.append(f"<h3>{html.escape(name)}</h3>")
-            out.append(f"<pre>{html.escape(yaml.safe_dump(params, sort_keys=False).strip())}</pre>")
+            out.append(f"<h3>{_h(name)}</h3>")
+            out.append(f"<pre>{_h(yaml.safe_dump(params, sort_keys=False).strip())}</pre>")
             out += [_figure(p, p.stem.replace("-", " ")) for p in own]
     return out
 
@@ -167,8 +178,8 @@ def _figure(path: Path, caption: str) -> str:
     width = int.from_bytes(raw[16:20], "big") * 96 // 200  # the IHDR chunk's width
     data = base64.b64encode(raw).decode("ascii")
     return (
-        f"<figure><img src='data:image/png;base64,{data}' alt='{html.escape(caption)}' style='width:{width}px'>"
-        f"<figcaption>{html.escape(caption)}</figcaption></figure>"
+        f"<figure><img src='data:image/png;base64,{data}' alt='{_h(caption)}' style='width:{width}px'>"
+        f"<figcaption>{_h(caption)}</figcaption></figure>"
     )
 
 
@@ -181,8 +192,8 @@ def _provenance(run_dirs: list[Path]) -> str:
         except importlib.metadata.PackageNotFoundError:
             versions[package] = "not installed"
     machine = f"{platform.platform()}, {os.cpu_count()} cores, {platform.node()}; python {sys.executable}"
-    out = ["<h2>Provenance</h2>", "<p>this report: " + html.escape(", ".join(f"{k} {v}" for k, v in versions.items()))]
-    out.append(f"; {html.escape(machine)}</p>")
+    out = ["<h2>Provenance</h2>", "<p>this report: " + _h(", ".join(f"{k} {v}" for k, v in versions.items()))]
+    out.append(f"; {_h(machine)}</p>")
     for d in run_dirs:
         m = read_manifest(d)
         identity = m.get("identity", {})
@@ -203,10 +214,8 @@ def _provenance(run_dirs: list[Path]) -> str:
         }
         cell = "<td style='text-align:left;white-space:normal'>"
         rows = "".join(
-            f"<tr><th>{html.escape(k)}</th>{cell}{html.escape(str(v))}</td></tr>"
-            for k, v in facts.items()
-            if v not in ("", {}, None)
+            f"<tr><th>{_h(k)}</th>{cell}{_h(str(v))}</td></tr>" for k, v in facts.items() if v not in ("", {}, None)
         )
-        out.append(f"<h3>{html.escape(d.name)}</h3><div class='scroll'><table>{rows}</table></div>")
-        out.append(f"<pre>{html.escape((d / 'config.yaml').read_text(encoding='utf-8'))}</pre>")
+        out.append(f"<h3>{_h(d.name)}</h3><div class='scroll'><table>{rows}</table></div>")
+        out.append(f"<pre>{_h((d / 'config.yaml').read_text(encoding='utf-8'))}</pre>")
     return "\n".join(out)

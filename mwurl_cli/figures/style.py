@@ -22,6 +22,7 @@ matplotlib.use("Agg")
 from matplotlib.figure import Figure  # noqa: E402
 
 from mwurl_cli import signals  # noqa: E402
+from mwurl_cli.files import write_output  # noqa: E402
 
 #: A colour per method, by its name (Tol's muted scheme).
 COLOURS = {
@@ -186,10 +187,10 @@ VECTOR = {"on": False}
 
 
 def save_figure(fig: Figure, path: Path) -> Path:
-    """Write a figure; the one place where figures are saved (and where a Ctrl-C stops the drawing)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Write a figure whole (a stop or a full disk leaves the file that was there, or none); the one place where
+    figures are saved (and where a Ctrl-C stops the drawing)."""
     with matplotlib.rc_context(RC):
-        fig.savefig(path)
+        write_output(path, lambda tmp: fig.savefig(tmp, format=path.suffix[1:]), "figure")
     signals.check()
     return path
 
