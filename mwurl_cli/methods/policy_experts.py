@@ -599,9 +599,26 @@ def draw_regret(experts: dict[str, np.ndarray], ax: Any, colour: str, params: di
     ax.legend(loc="upper left", fontsize=6)
 
 
+#: The factored form with the q-pi signal evaluates the current policy exactly inside its kernel, at every round:
+#: an episode of it does states x outcomes x max_steps x rounds multiply-adds in one compiled call, which no signal
+#: can interrupt. Above this many (about 0.3 s on this project's machine) the run is refused.
+Q_PI_EPISODE_WORK = 1 << 27
+
+
 def check(mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, source: str) -> None:
-    """Refuse, before running, a maze with too many policies to enumerate under the linear update."""
-    choose_form(mdp, params, source)
+    """Refuse, before running, a maze with too many policies to enumerate under the linear update, and a q-pi
+    signal in the factored form whose episode would be one compiled call too long to stop (Q_PI_EPISODE_WORK)."""
+    if choose_form(mdp, params, source) != "factored" or params.signal != "q-pi":
+        return
+    rounds = -(-setting.max_steps // params.n)
+    work = mdp.prob.size * setting.max_steps * rounds
+    if work > Q_PI_EPISODE_WORK:
+        raise MwurlError(
+            f"{source}methods.policy-experts: signal q-pi evaluates the policy exactly at each of an episode's "
+            f"{rounds} rounds, {work:.3g} multiply-adds an episode in one compiled call (at most "
+            f"{Q_PI_EPISODE_WORK:.3g}, so that Ctrl-C is seen within about half a second): use a larger n, a smaller "
+            "max_steps or maze, or signal q-star"
+        )
 
 
 SPEC = MethodSpec(

@@ -84,16 +84,22 @@ def simulate_rounds(model, law, rng, out):  # pragma: no cover - compiled
     """One episode of the round process per row of out: (discounted return, reached a goal)."""
     n_states, n_actions = law.G.shape
     actions = np.full(n_states, -1, dtype=np.int64)
+    drawn = np.zeros(min(law.n, law.max_steps), dtype=np.int64)  # the states given an action this round
     w = np.zeros(law.G.shape)
     c = law.cumulative
+    k = 0
     for e in range(out.shape[0]):
         s, t, ret, scale, expert = first_state(model, rng), 0, 0.0, 1.0, 0
         while t < law.max_steps and not model.terminal[s]:
             if t % law.n == 0:
-                actions[:] = -1
+                for i in range(k):  # a new round forgets its actions: only those it drew (not every state's)
+                    actions[drawn[i]] = -1
+                k = 0
                 if not law.factored:
                     expert = min(np.searchsorted(c, uniform(rng) * c[-1], side="right"), c.shape[0] - 1)
             if actions[s] < 0:
+                drawn[k] = s
+                k += 1
                 if law.factored:
                     actions[s] = sample_row(w, s, softmax_row(law.G, s, law.eta, w), rng)
                 else:

@@ -22,6 +22,7 @@ from mwurl_cli.model.maze import (
     Maze,
 )
 from mwurl_cli.params import Check, param, prob
+from mwurl_cli.signals import check as check_signals
 
 N_OUTCOMES = 3  # the intended move and its two slips
 #: What happened on a transition, stored per outcome in `TabularMDP.event`.
@@ -296,26 +297,51 @@ class Evaluation:
         return at_start(self.success, self.start_states, self.start_prob)
 
 
+#: An exact evaluation or optimum runs in pieces of about this many outcome-steps (outcomes of a state times steps of
+#: the backward induction; a few hundred million a second on this project's machine): between pieces it returns to
+#: Python, where a signal is seen (a compiled call cannot be interrupted), whatever the maze and the horizon. The
+#: pieces compute the same sums in the same order as one whole call: the numbers are bitwise those of one call.
+PIECE_OUTCOME_STEPS = 1 << 26
+
+
 def evaluate_policy(
     mdp: TabularMDP, policy: np.ndarray, gamma: float, horizon: int, success: bool = True
 ) -> Evaluation:
     """Evaluate a stochastic policy (S, A) exactly over `horizon` steps by backward induction: its values and, unless
-    success=False (then all 0), its probabilities of reaching a goal."""
+    success=False (then all 0), its probabilities of reaching a goal. Runs in pieces (see PIECE_OUTCOME_STEPS)."""
     s, a, k = mdp.prob.shape
     weight = (policy[:, :, None] * mdp.prob).reshape(s, a * k)
     r_pi = np.einsum("sa,saj,saj->s", policy, mdp.prob, mdp.reward)
-    values, reached = _evaluate_kernel(
-        mdp.next_state.reshape(s, a * k), weight, r_pi, mdp.terminal, mdp.goal, float(gamma), int(horizon), success
-    )
-    return Evaluation(values, reached, mdp.start_states, mdp.start_prob)
+    outcomes = _kept_outcomes(mdp.next_state.reshape(s, a * k), weight, float(gamma))
+    arrays = _start_arrays(mdp.goal, success)
+    per = max(1, PIECE_OUTCOME_STEPS // max(1, int(outcomes[0].sum())))
+    for first in range(0, int(horizon), per):
+        settled, arrays = _induction(
+            outcomes, r_pi, mdp.terminal, arrays, success, first, min(int(horizon), first + per)
+        )
+        if settled:
+            break
+        check_signals()
+    return Evaluation(arrays[0], arrays[1], mdp.start_states, mdp.start_prob)
 
 
 @njit(cache=True)
 def _evaluate_kernel(
     next_state, weight, r_pi, terminal, goal, gamma, horizon, with_success
 ):  # pragma: no cover - compiled
+    """`evaluate_policy` in one compiled call (values and success probabilities), for a kernel that evaluates a
+    policy inside its own loop (policy-experts' q-pi signal, whose sizes are bounded for it)."""
+    outcomes = _kept_outcomes(next_state, weight, gamma)
+    arrays = _start_arrays(goal, with_success)
+    _, arrays = _induction(outcomes, r_pi, terminal, arrays, with_success, 0, horizon)
+    return arrays[0], arrays[1]
+
+
+@njit(cache=True)
+def _kept_outcomes(next_state, weight, gamma):  # pragma: no cover - compiled
+    """Only the outcomes the policy can produce, in their order (a greedy policy has 3 of 12): the same sums. Per
+    state, their count, next states, weights and weights times gamma."""
     n, m = weight.shape
-    # Keep only the outcomes the policy can produce, in their order (a greedy policy has 3 of 12): the same sums.
     count = np.zeros(n, dtype=np.int64)
     target = np.zeros((n, m), dtype=np.int64)
     w = np.zeros((n, m))
@@ -327,17 +353,30 @@ def _evaluate_kernel(
                 w[s, count[s]] = weight[s, j]
                 gw[s, count[s]] = gamma * weight[s, j]
                 count[s] += 1
-    v = np.zeros(n)
+    return count, target, w, gw
+
+
+@njit(cache=True)
+def _start_arrays(goal, with_success):  # pragma: no cover - compiled
+    """(values, success probabilities, and their next-step buffers) at the horizon's end: 0, and 1 at a goal."""
+    n = goal.shape[0]
     p = np.zeros(n)
-    v_new = np.zeros(n)
-    p_new = np.zeros(n)
-    # Each step is a function of the last one alone, so once a step leaves every number bitwise as it was, all later
-    # steps would too: stop there (a policy that reaches the goal settles long before a long horizon). Exact. The
-    # values' sums are the same whether the probabilities (all 0 without with_success) are computed beside them.
     for s in range(n):
         p[s] = 1.0 if goal[s] and with_success else 0.0
-    p_new[:] = p
-    for it in range(horizon):
+    return np.zeros(n), p, np.zeros(n), p.copy()
+
+
+@njit(cache=True)
+def _induction(outcomes, r_pi, terminal, arrays, with_success, first, last):  # pragma: no cover - compiled
+    """Steps first .. last - 1 of the backward induction from `arrays` = (v, p, v_new, p_new); (settled, arrays).
+
+    Each step is a function of the last one alone, so once a step leaves every number bitwise as it was, all later
+    steps would too: stop there (a policy that reaches the goal settles long before a long horizon). Exact. The
+    values' sums are the same whether the probabilities (all 0 without with_success) are computed beside them."""
+    count, target, w, gw = outcomes
+    v, p, v_new, p_new = arrays
+    n = count.shape[0]
+    for it in range(first, last):
         for s in range(n):
             if terminal[s]:
                 continue
@@ -353,8 +392,8 @@ def _evaluate_kernel(
         v, v_new = v_new, v
         p, p_new = p_new, p
         if it % 4 == 3 and _settled(v, v_new, p, p_new):
-            break
-    return v, p
+            return True, (v, p, v_new, p_new)
+    return False, (v, p, v_new, p_new)
 
 
 @njit(cache=True)
@@ -371,17 +410,32 @@ def _settled(v, v_old, p, p_old):  # pragma: no cover - compiled
 
 
 def optimal_values(mdp: TabularMDP, gamma: float, horizon: int) -> tuple[np.ndarray, np.ndarray]:
-    """Best expected return over all policies within `horizon` steps: V_H (S,) and Q_H (S, A) of the first step."""
-    return _optimal_kernel(mdp.next_state, mdp.prob, mdp.reward, mdp.terminal, float(gamma), int(horizon))
+    """Best expected return over all policies within `horizon` steps: V_H (S,) and Q_H (S, A) of the first step.
+    Runs in pieces (see PIECE_OUTCOME_STEPS), with the numbers of one call."""
+    n, a, k = mdp.prob.shape
+    v, v_new, q = np.zeros(n), np.zeros(n), np.zeros((n, a))
+    per = max(1, PIECE_OUTCOME_STEPS // (n * a * k))
+    for first in range(0, int(horizon), per):
+        v, v_new = _optimal_steps(
+            mdp.next_state,
+            mdp.prob,
+            mdp.reward,
+            mdp.terminal,
+            float(gamma),
+            (v, v_new, q),
+            min(int(horizon), first + per) - first,
+        )
+        check_signals()
+    return v, q
 
 
 @njit(cache=True)
-def _optimal_kernel(next_state, prob, reward, terminal, gamma, horizon):  # pragma: no cover - compiled
+def _optimal_steps(next_state, prob, reward, terminal, gamma, arrays, steps):  # pragma: no cover - compiled
+    """`steps` steps of the optimum's backward induction from arrays = (v, v_new, q); (v, v_new) after them, q of
+    the last step in place."""
+    v, v_new, q = arrays
     n, a_count, k_count = prob.shape
-    v = np.zeros(n)
-    v_new = np.zeros(n)
-    q = np.zeros((n, a_count))
-    for _ in range(horizon):
+    for _ in range(steps):
         for s in range(n):
             if terminal[s]:
                 continue
@@ -397,7 +451,7 @@ def _optimal_kernel(next_state, prob, reward, terminal, gamma, horizon):  # prag
                     best = acc
             v_new[s] = best
         v, v_new = v_new, v
-    return v, q
+    return v, v_new
 
 
 def value_iteration(
@@ -410,6 +464,7 @@ def value_iteration(
     live = ~mdp.terminal
     threshold = tol * (1.0 - gamma) / max(gamma, 1e-12)
     for _ in range(max_iter):
+        check_signals()  # an iteration is whole-array numpy: a stop is seen between them
         q = np.einsum("saj,saj->sa", mdp.prob, mdp.reward + gamma * v[mdp.next_state])
         q[~live] = 0.0
         v_new = q.max(axis=1)
