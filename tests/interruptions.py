@@ -303,3 +303,107 @@ def run_schedule(seed: int, n: int, base: Path, log=print, exit_within: float | 
 def counts(outcomes: list[Outcome]) -> Counter:
     """Trials per (signal, moment)."""
     return Counter((o.trial.signal, o.moment) for o in outcomes)
+
+
+# --- signals during the readers and writers beside a run ----------------------------------------------------------
+
+#: The commands of a readers round, each on a finished folder (status --watch on a copy that reads as running).
+READERS = ("report", "plot", "compare", "export", "watch")
+#: What a reader may add to a folder (whole files only): everything else must stay byte for byte.
+READER_OUTPUTS = ("report.html", "summary.csv", "plots/", "parquet/")
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def run_readers(seed: int, n: int, base: Path, log=print) -> list[str]:
+    """n seeded signals (SIGINT, two SIGINTs, SIGTERM) at seeded moments of report, plot, compare, export and
+    status --watch on copies of one finished folder; the problems found, one line each. Each command must end
+    with 0 (it finished first) or the signal's code, print at most one line and no traceback, and leave its folder
+    as it was but for whole files of its own (READER_OUTPUTS), with no temporary file and `mwurl check` exit 0."""
+    config = base / "readers.yaml"
+    config.write_text(CONFIG.replace("episodes: 2500", "episodes: 300"))
+    subprocess.run([*mwurl(), "run", str(config), "--out", str(base / "made")], check=True, capture_output=True)
+    (made,) = (base / "made").iterdir()
+    rng, problems = random.Random(seed), []
+    for i in range(n):
+        command, sig = READERS[i % len(READERS)], ("SIGINT", "SIGINT-twice", "SIGTERM")[rng.randrange(3)]
+        folder = base / f"reader-{i}"
+        subprocess.run(["cp", "-r", str(made), str(folder)], check=True)
+        if command == "watch":
+            _reads_as_running(folder)
+        reference = snapshot(folder)
+        problem = _reader_trial(command, sig, folder, rng.uniform(0.05, 2.5), i)
+        problem = problem or _reader_left(folder, reference)
+        log(f"[reader {i + 1}/{n}] {sig:12} {command:8}: {problem or 'ok'}  (replay: seed {seed}, trial {i})")
+        if problem:
+            problems.append(f"{command} {sig} (seed {seed}, trial {i}): {problem}")
+    return problems
+
+
+def _reader_trial(command: str, sig: str, folder: Path, delay: float, index: int) -> str | None:
+    args = {"watch": ["status", str(folder), "--watch"]}.get(command)
+    proc = subprocess.Popen(
+        [*mwurl(), *(args or [command, str(folder)])],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        env=_env(),
+    )
+    try:
+        time.sleep(delay)  # a seeded moment of the command
+        for k in range(2 if sig == "SIGINT-twice" else 1):
+            if k:
+                time.sleep(random.Random(index).uniform(0.05, 0.3))
+            _send(proc, sig.removesuffix("-twice"))
+        try:
+            _, err = proc.communicate(timeout=HANG)
+        except subprocess.TimeoutExpired:
+            return f"did not exit within {HANG} s of the signal"
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        proc.wait()
+    said = [line for line in err.splitlines() if line.strip() and not line.startswith(("note:", "["))]
+    if proc.returncode not in (0, EXPECTED_CODE[sig]):
+        return f"exit code {proc.returncode}, expected 0 or {EXPECTED_CODE[sig]}: {err[-400:]!r}"
+    if "Traceback" in err or "Exception ignored" in err or len(said) > 1:
+        return f"expected at most one line, got {said!r}"
+    return None
+
+
+def _reads_as_running(folder: Path) -> None:
+    """The copy's manifest says running and its record is fresh, from a host this machine cannot see: status
+    --watch follows it until a signal ends the watch."""
+    import socket
+
+    from mwurl_cli.folder.results import write_manifest
+
+    manifest = json.loads((folder / "manifest.json").read_text())
+    write_manifest(folder, {**manifest, "status": "running"})
+    record = {"format": 1, "pid": 1, "host": f"not-{socket.gethostname()}", "updated": time.time() + 3600}
+    (folder / "progress.json").write_text(json.dumps({**record, "status": "running"}))
+
+
+def _reader_left(folder: Path, reference: dict[str, bytes]) -> str | None:
+    """The folder as the reader left it: its own files as they were, nothing half written."""
+    now = snapshot(folder)
+    changed = [
+        name
+        for name in set(reference) | set(now)
+        if reference.get(name) != now.get(name) and not name.startswith(READER_OUTPUTS)
+    ]
+    if changed:
+        return f"changed: {sorted(changed)}"
+    if any(".tmp" in name for name in now):
+        return f"a temporary file was left: {[n for n in now if '.tmp' in n]}"
+    if "manifest.json" in now and json.loads(now["manifest.json"]).get("status") == "running":
+        from mwurl_cli.folder.results import write_manifest
+
+        write_manifest(folder, {**json.loads(now["manifest.json"]), "status": "complete"})  # the watch's copy
+    done = subprocess.run([*mwurl(), "check", str(folder)], capture_output=True, text=True, env=_env())
+    return None if done.returncode == 0 else f"check exited {done.returncode}: {done.stdout}{done.stderr}"

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 from conftest import ROOT, THREE_METHODS, mwurl_command, wait_until, write
-from interruptions import _alive_in_session, files, run_schedule
+from interruptions import _alive_in_session, files, run_readers, run_schedule
 from typer.testing import CliRunner
 
 from mwurl_cli.cli import app
@@ -280,6 +280,15 @@ def test_a_small_seeded_schedule_of_interruptions_resumes_exactly(tmp_path):
     line names the seed and trial that replay it."""
     outcomes = run_schedule(seed=7, n=2, base=tmp_path, log=lambda line: None)
     problems = [f"{o.trial} at {o.moment}: {o.problem}" for o in outcomes if o.problem]
+    assert not problems, "\n".join(problems)
+
+
+@pytest.mark.slow
+def test_a_small_seeded_round_of_signals_during_the_readers_leaves_every_folder_intact(tmp_path):
+    """Five signals at seeded moments of report, plot, compare, export and status --watch (the benchmark's
+    --readers round): each ends with 0 or its code and at most one line, and its folder is as it was but for whole
+    files of the command's own."""
+    problems = run_readers(seed=3, n=5, base=tmp_path, log=lambda line: None)
     assert not problems, "\n".join(problems)
 
 
