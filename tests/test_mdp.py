@@ -239,9 +239,10 @@ def test_frozenlake4_optimum_is_the_known_14_over_17():
     np.testing.assert_allclose(optimal_values(mdp, 1.0, 100_000)[0][mdp.start], 14 / 17, atol=1e-12)
 
 
-def _plain_windy(moves: str, stochastic: bool, horizon: int = 200) -> float:
+def _plain_windy(moves: str, stochastic: bool, border: str = "bump", horizon: int = 200) -> float:
     """The windy gridworld's optimal expected steps, by plain dynamic programming over (row, col) written from the
-    rules alone (move, bump at the border, then the wind of the starting column pushes up, border stops it)."""
+    rules alone: bump (move, bump at the border, then the wind of the starting column pushes up, the border stops
+    it) or clip (move plus push as one displacement, each coordinate clipped at the border)."""
     deltas = [(-1, 0), (0, 1), (1, 0), (0, -1)]
     if moves != "four":
         deltas = [(-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1)]
@@ -250,12 +251,14 @@ def _plain_windy(moves: str, stochastic: bool, horizon: int = 200) -> float:
     rows, cols, goal = 7, 10, (3, 7)
 
     def outcomes(r, c, dr, dc):
-        nr, nc = r + dr, c + dc
-        if not (0 <= nr < rows and 0 <= nc < cols):
-            nr, nc = r, c
         pushes = [(WINDY[c], 1.0)]
         if stochastic and WINDY[c] > 0:
             pushes = [(WINDY[c] + d, 1 / 3) for d in (-1, 0, 1)]
+        if border == "clip":
+            return [((min(max(r + dr - push, 0), rows - 1), min(max(c + dc, 0), cols - 1)), p) for push, p in pushes]
+        nr, nc = r + dr, c + dc
+        if not (0 <= nr < rows and 0 <= nc < cols):
+            nr, nc = r, c
         return [((max(0, nr - push), nc), p) for push, p in pushes]
 
     value = {(r, c): 0.0 for r in range(rows) for c in range(cols)}
@@ -268,20 +271,31 @@ def _plain_windy(moves: str, stochastic: bool, horizon: int = 200) -> float:
 
 
 @pytest.mark.parametrize(
-    "moves, stochastic, book",
-    [("four", False, 15), ("king", False, 7), ("king+stay", False, 7), ("four", True, None), ("king", True, None)],
+    "moves, stochastic, border, expected",
+    [
+        ("four", False, "bump", 15),  # Example 6.5: the book's 15
+        ("king", False, "bump", 7),  # Exercise 6.9: 7 (the book gives no number)
+        ("king+stay", False, "bump", 7),
+        ("four", True, "bump", 20.6283),  # Exercise 6.10, four moves: the same under both rules
+        ("four", True, "clip", 20.6283),
+        ("king", True, "bump", 11.8198),  # Exercise 6.10 with king's moves: the rules differ
+        ("king", True, "clip", 10.9646),
+        ("king", False, "clip", 7),
+    ],
 )
-def test_kings_moves_and_stochastic_wind_have_the_optima_of_plain_dynamic_programming(moves, stochastic, book):
-    """Sutton & Barto's Exercises 6.9 (king's moves: 7 steps at best, a ninth move that stays changes nothing here)
-    and 6.10 (stochastic wind, no figure in the book): mwurl's model gives the optimum a plain grid recursion does."""
-    dynamics = Dynamics(wind=WINDY, moves=moves, stochastic_wind=stochastic)
+def test_kings_moves_and_stochastic_wind_have_the_optima_of_plain_dynamic_programming(
+    moves, stochastic, border, expected
+):
+    """Sutton & Barto's Exercises 6.9 (king's moves, a ninth move that stays changes nothing here) and 6.10
+    (stochastic wind), under both rules for a windy move at the border (dynamics.wind_border, which the book leaves
+    open): mwurl's model gives the optimum a plain grid recursion does, to 1e-9."""
+    dynamics = Dynamics(wind=WINDY, moves=moves, stochastic_wind=stochastic, wind_border=border)
     mdp = build_mdp(load_maze(ROOT / "mazes" / "windy.txt"), dynamics, Rewards(step=-1, goal=-1))
     assert mdp.n_actions == {"four": 4, "king": 8, "king+stay": 9}[moves]
     np.testing.assert_allclose(mdp.prob.sum(axis=2), 1.0, atol=1e-12)
     steps = -optimal_values(mdp, 1.0, 200)[0][mdp.start]
-    assert steps == pytest.approx(_plain_windy(moves, stochastic), abs=1e-9)
-    if book is not None:
-        assert steps == pytest.approx(book, abs=1e-12)
+    assert steps == pytest.approx(_plain_windy(moves, stochastic, border), abs=1e-9)
+    assert steps == pytest.approx(expected, abs=5e-5)
 
 
 def test_a_kings_slip_turns_a_right_angle_and_a_stay_never_slips():

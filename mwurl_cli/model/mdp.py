@@ -61,6 +61,13 @@ class Dynamics:
         "(Sutton & Barto Exercise 6.10); needs wind",
         Check("bool"),
     )
+    wind_border: str = param(
+        "bump",
+        "how a windy move meets the border, which the book leaves open: bump (the move first, bumping at a wall or "
+        "the border, then the push, stopped by them) or clip (one displacement, move plus push, clipped at the "
+        "border, as common implementations do); they differ only on moves that cross the border",
+        Check("str", choices=("bump", "clip")),
+    )
 
     def action_set(self) -> tuple[tuple[str, ...], tuple[tuple[int, int], ...], int]:
         """The action names, their (row, column) moves, and the turn of a slip in steps of the compass (a right
@@ -225,7 +232,8 @@ def _outcomes(
     slips = (
         ((a, 1.0),) if a >= compass else ((a, 1.0 - p), ((a - turn) % compass, p / 2), ((a + turn) % compass, p / 2))
     )
-    return [(*_move(maze, cell, moves[d], push), q * w) for d, q in slips for push, w in dynamics.pushes(cell[1])]
+    move = _clipped if dynamics.wind_border == "clip" else _move
+    return [(*move(maze, cell, moves[d], push), q * w) for d, q in slips for push, w in dynamics.pushes(cell[1])]
 
 
 def landed(mdp: TabularMDP, s: int, a: int, j: int) -> tuple[int, int]:
@@ -253,6 +261,21 @@ def _move(maze: Maze, cell: tuple[int, int], move: tuple[int, int], push: int) -
         if maze.cell(nr - 1, nc) == WALL:
             break
         nr -= 1
+    events = {GOAL: EVENT_GOAL, HOLE: EVENT_HOLE, CLIFF: EVENT_CLIFF}
+    return (nr, nc), events.get(maze.cell(nr, nc), EVENT_BUMP if bumped else EVENT_NONE)
+
+
+def _clipped(maze: Maze, cell: tuple[int, int], move: tuple[int, int], push: int) -> tuple[tuple[int, int], int]:
+    """Where a move from `cell` ends under `wind_border: clip`, and its event: the move and the push as one
+    displacement, each coordinate clipped at the border (so a move down from the bottom row in a column of wind 1
+    stays on the bottom row, and a diagonal move along the border slides); a wall landed on is bumped into (the agent
+    stays). The event is a bump where the move itself runs into a wall or the border, as with `bump`."""
+    r, c = cell
+    nr = min(max(r + move[0] - push, 0), maze.height - 1)
+    nc = min(max(c + move[1], 0), maze.width - 1)
+    bumped = maze.cell(r + move[0], c + move[1]) == WALL
+    if maze.cell(nr, nc) == WALL:
+        nr, nc = r, c
     events = {GOAL: EVENT_GOAL, HOLE: EVENT_HOLE, CLIFF: EVENT_CLIFF}
     return (nr, nc), events.get(maze.cell(nr, nc), EVENT_BUMP if bumped else EVENT_NONE)
 
