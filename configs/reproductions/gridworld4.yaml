@@ -14,3 +14,11 @@ eval_every: 10
 methods:
   q-learning: {alpha: 0.5, epsilon: 0.1}
   policy-experts: {update: exp, signal: q-star, eta: 0.4, n: 10}
+claims:
+  - what: "v_pi of the uniform random policy at the start cell (1, 2)"
+    source: "Sutton & Barto (2018), Figure 4.1, k = infinity (whole numbers)"
+    method: q-learning
+    measure: value
+    of: uniform
+    published: -14
+    tolerance: {exact: 0.5}

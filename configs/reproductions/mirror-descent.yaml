@@ -18,3 +18,15 @@ methods:
   mirror-descent: {eta: 0.5}
   policy-experts: {update: exp, signal: q-pi, eta: 0.5, n: 10}
   policy-experts@immediate: {update: exp, signal: immediate, eta: 0.5, n: 10}
+claims:
+  - what: "mirror descent's gap never exceeds Theorem 16's bound ({maze}: updates above it)"
+    each: {maze: [maze10, frozenlake4]}
+    source: "Agarwal, Kakade, Lee & Mahajan (2021), Theorem 16"
+    method: mirror-descent
+    maze: "{maze}"
+    measure: rows_above
+    file: mirror.csv
+    column: gap
+    bound: bound
+    published: 0
+    tolerance: {exact: 0}

@@ -16,6 +16,7 @@ import numpy as np
 from mwurl_cli import signals
 from mwurl_cli.analysis.comparison import Comparison, Entry, collect, final_returns, seed_evals
 from mwurl_cli.analysis.figure_data import figure_data
+from mwurl_cli.analysis.reproductions import Measured, measure_claims
 from mwurl_cli.analysis.stats import bootstrap_ci, iqm, mann_whitney, probability_of_improvement
 from mwurl_cli.analysis.study import heatmaps, is_sweep, seed_measures, sensitivity, sweep_rows, write_sweep
 from mwurl_cli.folder.integrity import EarlierFolder, FolderLock
@@ -33,57 +34,63 @@ def summarize(comparison: Comparison, seed: int = 0) -> list[dict[str, Any]]:
     rows = []
     for maze, entries in comparison.mazes.items():
         finals = {e.label: final_returns(e) for e in entries}
-        best = max(finals, key=lambda k: finals[k].mean())
-        for e in entries:
-            f = finals[e.label]
-            points, gaps = seed_evals(e, "gap")
-            _, values = seed_evals(e, "value")
-            _, success = seed_evals(e, "success")
-            _, optimal = seed_evals(e, "optimal")
-            _, stationary = seed_evals(e, "stationary")
-            _, behaviour = seed_evals(e, "behaviour_value")
-            _, behaviour_se = seed_evals(e, "behaviour_se")
-            opt = float(optimal[0, -1])
-            reach = [
-                points[np.argmax(g <= NEAR * abs(opt) + 1e-12)] if (g <= NEAR * abs(opt) + 1e-12).any() else math.inf
-                for g in gaps
-            ]
-            lo, hi = bootstrap_ci(f, rng=rng)
-            _, p = mann_whitney(f, finals[best]) if e.label != best else (math.nan, math.nan)
-            steps, seconds, rate = _timing(e)
-            rows.append(
-                {
-                    "maze": maze,
-                    "method": e.label,
-                    "seeds": len(e.seeds),
-                    "episodes": int(points[-1]),
-                    "final_return": float(f.mean()),
-                    "final_return_lo": lo,
-                    "final_return_hi": hi,
-                    "final_return_iqm": float(iqm(f)),
-                    "value": float(values[:, -1].mean()),
-                    "optimal": opt,
-                    "stationary": float(stationary[0, -1]),
-                    "gap": float(gaps[:, -1].mean()),
-                    "behaviour_value": float(behaviour[:, -1].mean()),
-                    # the standard error of the mean over seeds; NaN when every seed's value is exact
-                    "behaviour_se": float(np.sqrt(np.nansum(behaviour_se[:, -1] ** 2)) / len(e.seeds))
-                    if np.isfinite(behaviour_se[:, -1]).any()
-                    else math.nan,
-                    "gap_vs_first": float(gaps[:, -1].mean() / gaps[:, 0].mean()) if gaps[:, 0].mean() > 0 else 0.0,
-                    "success": float(success[:, -1].mean()),
-                    "episodes_to_5pct": float(np.median(reach)),
-                    "reached_5pct": int(np.isfinite(reach).sum()),
-                    "steps_per_second": rate,
-                    "wall_seconds": seconds,
-                    "best": e.label == best,
-                    "p_vs_best": p,
-                    "prob_improvement_vs_best": probability_of_improvement(f, finals[best])
-                    if e.label != best
-                    else math.nan,
-                }
-            )
+        # one method alone on a maze is the best of nothing: no best, nothing compared with it
+        best = max(finals, key=lambda k: finals[k].mean()) if len(entries) > 1 else None
+        rows += [_row(maze, e, finals, best, rng) for e in entries]
     return rows
+
+
+def _row(maze: str, e: Entry, finals: dict[str, np.ndarray], best: str | None, rng: np.random.Generator) -> dict:
+    """One method's line of the summary (see `summarize`)."""
+    f = finals[e.label]
+    points, gaps = seed_evals(e, "gap")
+    _, values = seed_evals(e, "value")
+    _, success = seed_evals(e, "success")
+    _, optimal = seed_evals(e, "optimal")
+    _, stationary = seed_evals(e, "stationary")
+    _, behaviour = seed_evals(e, "behaviour_value")
+    _, behaviour_se = seed_evals(e, "behaviour_se")
+    opt = float(optimal[0, -1])
+    reach = [
+        points[np.argmax(g <= NEAR * abs(opt) + 1e-12)] if (g <= NEAR * abs(opt) + 1e-12).any() else math.inf
+        for g in gaps
+    ]
+    lo, hi = bootstrap_ci(f, rng=rng)
+    _, p = mann_whitney(f, finals[best]) if best not in (None, e.label) else (math.nan, math.nan)
+    steps, seconds, rate = _timing(e)
+    return {
+        "maze": maze,
+        "method": e.label,
+        "seeds": len(e.seeds),
+        "episodes": int(points[-1]),
+        "final_return": float(f.mean()),
+        "final_return_lo": lo,
+        "final_return_hi": hi,
+        "final_return_iqm": float(iqm(f)),
+        "value": float(values[:, -1].mean()),
+        # the share of seeds whose deployed policy reaches no goal within max_steps (it loops): their
+        # value is the time limit's, which is why a mean deployed value can lie far below the optimum
+        "no_goal": float((success[:, -1] <= 0.0).mean()),
+        "optimal": opt,
+        "stationary": float(stationary[0, -1]),
+        "gap": float(gaps[:, -1].mean()),
+        "behaviour_value": float(behaviour[:, -1].mean()),
+        # the standard error of the mean over seeds; NaN when every seed's value is exact
+        "behaviour_se": float(np.sqrt(np.nansum(behaviour_se[:, -1] ** 2)) / len(e.seeds))
+        if np.isfinite(behaviour_se[:, -1]).any()
+        else math.nan,
+        "gap_vs_first": float(gaps[:, -1].mean() / gaps[:, 0].mean()) if gaps[:, 0].mean() > 0 else 0.0,
+        "success": float(success[:, -1].mean()),
+        "episodes_to_5pct": float(np.median(reach)),
+        "reached_5pct": int(np.isfinite(reach).sum()),
+        "steps_per_second": rate,
+        "wall_seconds": seconds,
+        "best": e.label == best,
+        "p_vs_best": p,
+        "prob_improvement_vs_best": probability_of_improvement(f, finals[best])
+        if best not in (None, e.label)
+        else math.nan,
+    }
 
 
 def _timing(entry: Entry) -> tuple[float, float, float]:
@@ -107,6 +114,7 @@ class CompareResult:
     report: list[str] = field(default_factory=list)  # a sweep's selection: which point won, and by how much
     mazes: list[Any] = field(default_factory=list)  # figure_data.MazeFigures, one per maze
     sweeps: list[tuple[list[Any], list[Any]]] = field(default_factory=list)  # per sweep: (panels, heatmaps)
+    claims: list[Measured] = field(default_factory=list)  # the folders' claims, each beside mwurl's number
     figures: list[Path] = field(default_factory=list)  # the files the figures were drawn into
 
 
@@ -138,7 +146,9 @@ def compare_runs(run_dirs: list[Path], out_dir: Path | Callable[[], Path], figur
         comparison.notes[:0] = notes
         signals.check()
         target = into if into is not None else out_dir()
-        return _summarize_into(comparison, target, figures, [r for r in runs if is_sweep(r)])
+        result = _summarize_into(comparison, target, figures, [r for r in runs if is_sweep(r)])
+        result.claims = [m for r in runs for m in measure_claims(r, r.config.get("claims") or [])]
+        return result
 
 
 def summarize_run(data: RunData) -> CompareResult:
@@ -147,7 +157,9 @@ def summarize_run(data: RunData) -> CompareResult:
     with FolderLock(data.path):
         comparison = collect([data])
         signals.check()
-        return _summarize_into(comparison, data.path, False, [data] if is_sweep(data) else [])
+        result = _summarize_into(comparison, data.path, False, [data] if is_sweep(data) else [])
+        result.claims = measure_claims(data, data.config.get("claims") or [])
+        return result
 
 
 def _summarize_into(comparison: Comparison, out_dir: Path, figures: bool, sweeps: list[RunData]) -> CompareResult:

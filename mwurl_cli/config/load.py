@@ -11,6 +11,7 @@ from typing import Any
 
 import yaml
 
+from mwurl_cli.config.claims import check_claims
 from mwurl_cli.errors import CONTROL, MwurlError, printable
 from mwurl_cli.methods import REGISTRY, Setting
 from mwurl_cli.model.gym_import import GymSource, is_gym, parse_source, time_limit
@@ -82,6 +83,7 @@ class Config:
     warnings: tuple[str, ...] = ()
     sweep: Any = None  # the sweep: block as written (plain data), or None
     points: tuple[Any, ...] = ()  # a sweep's points (sweep.Point), tuning and test; () for a plain run
+    claims: tuple[dict[str, Any], ...] = ()  # the published results it reproduces (see `config.claims`)
 
     @property
     def method_names(self) -> tuple[str, ...]:
@@ -107,6 +109,7 @@ TOP_KEYS = (
     "eval_every",
     "methods",
     "sweep",
+    "claims",
     "cluster",
 )
 
@@ -211,10 +214,18 @@ def parse_raw(
 
 
 def validate_raw(raw: dict, where: _Where, base_dir: Path) -> Config:
-    """The Config of raw config data (see `parse_raw`); a `sweep:` block is kept as written."""
+    """The Config of raw config data (see `parse_raw`); a `sweep:` block is kept as written, a `claims:` block
+    checked against the config's methods, mazes and swept keys (see `config.claims`)."""
     block = raw.get("sweep")
-    config = _validate({k: v for k, v in raw.items() if k != "sweep"}, where, base_dir)
-    return dataclasses.replace(config, sweep=block) if block is not None else config
+    config = _validate({k: v for k, v in raw.items() if k not in ("sweep", "claims")}, where, base_dir)
+    if block is not None:
+        config = dataclasses.replace(config, sweep=block)
+    if "claims" in raw:
+        swept = {str(k) for k in (block.get("params") or {})} if isinstance(block, dict) else set()
+        stems = tuple(m.stem for m in config.mazes)
+        claims = check_claims(raw["claims"], where.value(("claims",)), config.method_names, stems, swept)
+        config = dataclasses.replace(config, claims=claims)
+    return config
 
 
 def _bounded(root: yaml.Node | None, source: str) -> None:
@@ -579,4 +590,5 @@ def config_to_dict(config: Config) -> dict[str, Any]:
         "eval_every": {"log": config.eval_every[1]} if isinstance(config.eval_every, tuple) else config.eval_every,
         "methods": {name: to_plain(params) for name, params in config.methods},
         **({"sweep": config.sweep} if config.sweep is not None else {}),
+        **({"claims": [dict(c) for c in config.claims]} if config.claims else {}),
     }

@@ -91,7 +91,7 @@ def load_study(
     if base.sweep is None:
         return base
     spec = check_spec(base.sweep, where, base)
-    raw = {k: v for k, v in raw.items() if k != "sweep"}
+    raw = {k: v for k, v in raw.items() if k not in ("sweep", "claims")}  # a point runs, the study claims
     study = dataclasses.replace(base, points=tuple(tuning_points(spec, raw, where, base_dir, base)))
     tuning = sum(len(p.config.mazes) * len(p.methods) * len(p.config.seeds) for p in study.points)
     testing = test_stage(study)[0] if spec.metric else 0

@@ -14,7 +14,7 @@ from mwurl_cli import signals
 from mwurl_cli.analysis.compare import CompareResult, compare_runs
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.face.running import finished_line, stoppable, title
-from mwurl_cli.face.table import print_summary
+from mwurl_cli.face.table import print_claims, print_summary
 from mwurl_cli.folder.outputs import refuse_checked
 
 
@@ -36,6 +36,7 @@ def compare_folders(dirs: list[Path], out: Path | None, shown: Shown, ran: bool 
     for note in result.notes:
         typer.echo(f"note: {note}", err=True)
     print_summary(result.rows, title(result), shown.wide, shown.quiet)
+    print_claims(result.claims)
     typer.echo(f"summary: {result.summary}")
     _say_figures(result.figures)
 

@@ -9,7 +9,9 @@ from typing import Any
 import yaml
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
+from mwurl_cli.config.claims import MEASURES
 from mwurl_cli.config.load import TOP_KEYS, Settings, to_plain
 from mwurl_cli.config.sweep import METRICS
 from mwurl_cli.errors import MwurlError
@@ -75,7 +77,42 @@ STRUCTURED: dict[str, Row] = {
         "the methods to run; mwurl methods NAME lists a method's parameters",
     ),
     "sweep": ("sweep", "null", "a mapping (see sweep below)", "turns the config into a parameter study"),
+    "claims": (
+        "claims",
+        "[]",
+        "a list of claims (see claims below)",
+        "published results the run reproduces: mwurl compare prints each beside mwurl's number, with its rule",
+    ),
 }
+
+CLAIMS: list[Row] = [
+    ("claims[].what", "(required)", "text", "what the claim says; {name} is filled in from `each`"),
+    ("claims[].source", "(required)", "text", "where it is published: the figure, table or page"),
+    ("claims[].method", "(required)", "a method of the config", "whose number it is"),
+    ("claims[].maze", "the config's one maze", "a maze's name", "on which maze (needed with several)"),
+    (
+        "claims[].at",
+        "{}",
+        "a mapping of swept keys to values",
+        "in a sweep: the point (alpha: 0.5 for methods.M.alpha)",
+    ),
+    ("claims[].each", "{}", "a mapping of names to lists", "one claim per combination of the values"),
+    *[(f"claims[].measure: {name}", "", "", doc) for name, doc in MEASURES.items()],
+    ("claims[].episodes", "", "[first, last]", "online_return: the episodes averaged, first to last - 1"),
+    ("claims[].steps", "", "an integer >= 1", "episodes_within: the time steps counted"),
+    ("claims[].of", "deployed", "deployed | optimal | uniform", "value: whose exact value"),
+    ("claims[].file, column, bound", "", "a log file and two of its columns", "rows_above: rows with column > bound"),
+    ("claims[].published", "(or than)", "a number", "the published number"),
+    ("claims[].than", "", "{method, at}", "an ordering: the measure compared with that one's"),
+    ("claims[].holds", "above", "above | same", "an ordering: above the other by the tolerance, or within it"),
+    (
+        "claims[].tolerance",
+        "{se: 3}",
+        "{se: k, read: r} | {sd: k, read: r} | {exact: r}",
+        "within k standard errors of mwurl's mean (the source averages many runs) or k standard deviations of one "
+        "seed (the source is one run), plus r (the precision a figure is read to); exact: within r (its rounding)",
+    ),
+]
 
 SWEEP: list[Row] = [
     ("sweep.method", "grid", "grid | random", "every combination of the values, or `samples` random draws"),
@@ -120,6 +157,7 @@ def config_sections() -> list[tuple[str, list[Row]]]:
         ("dynamics", rows_of(Dynamics, "dynamics.")),
         ("rewards", rows_of(Rewards, "rewards.")),
         ("sweep", SWEEP),
+        ("claims", CLAIMS),
         (f"maze files: one row of cells per line ({' '.join(ALPHABET)})", MAZE),
     ]
 
@@ -131,7 +169,7 @@ def print_sections(sections: list[tuple[str, list[Row]]], headers: tuple[str, ..
         for col in headers:
             table.add_column(col, overflow="fold")
         for row in rows:
-            table.add_row(*row)
+            table.add_row(*(Text(cell) for cell in row))  # as text: `[seed, k]` is no markup
         console.print(table)
 
 

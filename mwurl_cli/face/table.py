@@ -33,6 +33,7 @@ COLUMNS = (
     Column("final return", "final_return", "high"),
     Column("95% CI", None, kind="text"),
     Column("deployed", "value", "high"),
+    Column("no goal", "no_goal", kind="percent"),
     Column("optimal", "optimal"),
     Column("gap", "gap", "low"),
     Column("success", "success", "high", kind="probability"),
@@ -48,7 +49,8 @@ COLUMNS = (
 )
 LEGEND = (
     "final return: mean over seeds of the last 10% of episodes, its 95% bootstrap CI and IQM; deployed, gap, "
-    "success: exact, of the policy the method deploys at the end; behaviour: of what it does while learning; "
+    "success: exact, of the policy the method deploys at the end; no goal: the share of seeds whose deployed policy "
+    "never reaches a goal within max_steps (it loops); behaviour: of what it does while learning; "
     "* best of its column (ties all marked); to 5%: median episodes until the gap is within 5% of |optimal|"
 )
 
@@ -164,3 +166,46 @@ def _parse(text: str) -> float | None:
         return float(text.split(" ")[0])
     except ValueError:
         return None
+
+
+def print_claims(claims: list[Any]) -> None:
+    """A config's claims beside mwurl's numbers (`analysis.reproductions.Measured`): the claim and its source, the
+    published number, mwurl's (the mean over seeds with its standard error, the exact number, or an ordering's
+    difference), the rule and whether it holds; nothing where the config states none."""
+    if not claims:
+        return
+    from rich.console import Console
+    from rich.table import Table
+    from rich.text import Text
+
+    table = Table(title="claims: published beside mwurl's (mean ± SE over seeds, or exact)", title_justify="left")
+    for header in ("claim", "source", "published", "mwurl", "seeds", "rule", ""):
+        table.add_column(header, justify="right" if header in ("published", "mwurl", "seeds") else "left")
+    for m in claims:
+        verdict = "holds" if m.holds else "-" if m.holds is None else "FAILS"
+        table.add_row(
+            *map(
+                Text,
+                (
+                    m.claim["what"],
+                    m.claim["source"],
+                    m.published,
+                    _claimed(m),
+                    str(m.seeds or "-"),
+                    m.rule or m.note,
+                    verdict,
+                ),
+            )
+        )
+    tty = sys.stdout.isatty()
+    Console(width=None if tty else 10_000).print(table)
+    held = sum(m.holds is True for m in claims)
+    typer.echo(f"{held} of {len(claims)} claims hold by their rules" + ("" if held == len(claims) else "; see above"))
+
+
+def _claimed(m: Any) -> str:
+    if math.isnan(m.value):
+        return "-"
+    sign = "+" if "than" in m.claim else ""
+    text = f"{m.value:{sign}.4g}"
+    return text + (f" ± {m.spread:.2g}" if m.spread and math.isfinite(m.spread) else "")

@@ -43,7 +43,7 @@ def draw_comparison(mazes: list[Any], folder: Path, fmt: str, seed_lines: int = 
         figures: list[tuple[str, Callable[[], Any]]] = [
             ("learning", lambda m=m: learning_figure(m, seed_lines)),
             ("aggregates", lambda m=m: aggregates_figure(m)),
-            ("reliability", lambda m=m: reliability_figure(m)),
+            ("reliability", lambda m=m: reliability_figure(m) if len(m.curves) > 1 else None),  # compares methods
             ("policies", lambda m=m: policy_figure(m) or policy_table_figure(m)),
         ]
         for name, make in figures:
