@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 
 def show_maze(maze: str, values: bool = False, config: Path | None = None, policy: str = "optimal") -> None:
@@ -21,7 +22,6 @@ def show_maze(maze: str, values: bool = False, config: Path | None = None, polic
         Rewards,
         build_mdp,
         evaluate_policy,
-        greedy_policy,
         optimal_values,
         uniform_policy,
     )
@@ -52,7 +52,7 @@ def show_maze(maze: str, values: bool = False, config: Path | None = None, polic
         q = np.einsum("saj,saj->sa", mdp.prob, mdp.reward + gamma * v[mdp.next_state])
     else:
         v, q = optimal_values(mdp, gamma, horizon)
-    console.print(render_policy(mdp, v, greedy_policy(q)))
+    console.print(render_policy(mdp, v, tied_policy(q)))
     if mdp.maze is not None and VALUE_WIDTH * mdp.maze.width <= console.width:
         console.print(render_values(mdp, v, VALUE_WIDTH))
     console.print(f"{mdp.name}: {facts}")
@@ -61,3 +61,13 @@ def show_maze(maze: str, values: bool = False, config: Path | None = None, polic
         f"{whose} from the start {mdp.from_start(v):.6g} (gamma {gamma:g}, horizon {horizon}); "
         "arrows: the greedy action of those values, + where several tie; red = low value, green = high"
     )
+
+
+def tied_policy(q: Any) -> Any:
+    """The greedy policy of Q (S, A) with every action within rounding of the best (1e-9 of its size) sharing it:
+    actions that tie exactly in the model may differ in their last bits after a long sum, and each is marked."""
+    import numpy as np
+
+    top = q.max(axis=1, keepdims=True)
+    near = q >= top - 1e-9 * np.maximum(1.0, np.abs(top))
+    return near / near.sum(axis=1, keepdims=True)
