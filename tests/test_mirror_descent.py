@@ -95,3 +95,78 @@ def test_gamma_one_and_too_many_states_are_refused_in_one_line(tmp_path):
     big = write(tmp_path / "b.yaml", config.format(maze=field, gamma=0.9))
     result = CliRunner().invoke(app, ["check", str(big)])
     assert result.exit_code == 2 and "exact values of 2500 states" in result.output, result.output
+
+
+def _npg_by_hand(mdp, gamma: float, eta: float, updates: int) -> list[float]:
+    """The gap V*(rho) - V_t(rho) after each update of softmax natural policy gradient, written from AKLM 2021's
+    statement alone (§5.3): pi_{t+1}(a|s) proportional to pi_t(a|s) exp(eta A_t(s, a) / (1 - gamma)), pi_0
+    uniform, with A_t the exact advantage of pi_t; every value by a dense linear solve of loops over the model's
+    outcomes, and V* by value iteration run to a fixed point."""
+    n, k = mdp.n_states, mdp.n_actions
+    outcomes = [
+        [[(mdp.prob[s, a, j], mdp.next_state[s, a, j], mdp.reward[s, a, j]) for j in range(mdp.prob.shape[2])]
+         for a in range(k)]
+        for s in range(n)
+    ]  # fmt: skip
+
+    def q_of(v):
+        return np.array(
+            [[sum(p * (r + gamma * v[t]) for p, t, r in outcomes[s][a]) for a in range(k)] for s in range(n)]
+        )
+
+    def v_of(pi):
+        m, r = np.eye(n), np.zeros(n)
+        for s in range(n):
+            for a in range(k):
+                for p, t, reward in outcomes[s][a]:
+                    m[s, t] -= gamma * pi[s, a] * p
+                    r[s] += pi[s, a] * p * reward
+        return np.linalg.solve(m, r)
+
+    v_star = np.zeros(n)
+    for _ in range(5000):
+        v_star = q_of(v_star).max(axis=1)
+    start = mdp.start
+    pi, gaps = np.full((n, k), 1.0 / k), []
+    for _ in range(updates):
+        v = v_of(pi)
+        pi = pi * np.exp(eta * (q_of(v) - v[:, None]) / (1 - gamma))
+        pi /= pi.sum(axis=1, keepdims=True)
+        gaps.append(v_star[start] - v_of(pi)[start])
+    return gaps
+
+
+CLIFF = build_mdp(
+    load_maze(ROOT / "mazes" / "cliff.txt"),
+    Dynamics(cliff="terminate", slip=0.1),
+    Rewards(step=-1, goal=-1, cliff=-100),
+)
+
+
+@pytest.mark.parametrize("name, gamma, eta", [("maze10", 0.9, 0.5), ("open5 slippery", 0.8, 2.0), ("cliff", 0.5, 10.0)])
+def test_the_gaps_are_those_of_softmax_npg_written_from_the_theorem(name, gamma, eta):
+    """mwurl's updates against an independent implementation: the same gap after every update, to 1e-12, and t
+    times the gap within Theorem 16's constant log|A| / eta + (r_max - r_min) / (1 - gamma)^2 at every update."""
+    mdp = {**MAZES, "cliff": CLIFF}[name]
+    agent = MirrorDescent(mdp, MirrorDescentParams(eta=eta), Setting(gamma, 200, 60), np.random.SeedSequence(0))
+    for t in range(60):
+        agent._update(t)
+    rows = MIRROR.named(agent.drain_logs()[MIRROR.file])
+    np.testing.assert_allclose([r["gap"] for r in rows], _npg_by_hand(mdp, gamma, eta, 60), rtol=0, atol=1e-12)
+    possible = mdp.reward[mdp.prob > 0]
+    span = max(possible.max(), 0.0) - min(possible.min(), 0.0)
+    constant = math.log(mdp.n_actions) / eta + span / (1 - gamma) ** 2
+    assert all(r["iteration"] * r["gap"] <= constant for r in rows)
+
+
+def test_the_bound_needs_its_range_factor_and_the_test_would_see_it_missing():
+    """On the terminating cliff (rewards -1 and -100) at gamma 0.5 and eta 10, t x gap reaches 15: above the bound
+    without the (r_max - r_min) factor (log 4 / 10 + 1 / (1 - gamma)^2 = 4.14, the theorem's rewards-in-[0, 1]
+    form), within the bound in the maze's units (400). A bound with the factor left out would fail here."""
+    agent = MirrorDescent(CLIFF, MirrorDescentParams(eta=10.0), Setting(0.5, 200, 100), np.random.SeedSequence(0))
+    for t in range(100):
+        agent._update(t)
+    rows = MIRROR.named(agent.drain_logs()[MIRROR.file])
+    worst = max(r["iteration"] * r["gap"] for r in rows)
+    assert worst > math.log(4) / 10 + 1 / 0.5**2
+    assert all(r["gap"] <= r["bound"] for r in rows) and reward_range(CLIFF) == 100
