@@ -92,6 +92,7 @@ def _page(run_dirs: list[Path], result: CompareResult, figures: list[Path]) -> s
         "interval; exact value, gap, success: of the deployed policy at the last evaluation point, computed exactly; "
         "episodes to 5%: median episodes until the gap is within 5% of |optimal|; p vs best: two-sided Mann-Whitney "
         "U on the seeds' final returns</p>",
+        *_claims(result.claims),
         *_figures_by_maze(result, figures),
         *_methods(run_dirs, figures),
         _provenance(run_dirs),
@@ -118,6 +119,37 @@ def _table(rows: list[dict[str, Any]]) -> str:
             cells.append(f"<td>{_h(text)}</td>")
         body.append("<tr>" + "".join(cells) + "</tr>")
     return f"<div class='scroll'><table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table></div>"
+
+
+def _claims(claims: list[Any]) -> list[str]:
+    """The folders' claims, published beside mwurl's number with the rule (as `mwurl compare` prints them)."""
+    if not claims:
+        return []
+    from mwurl_cli.face.table import claimed_text
+
+    head = "".join(f"<th>{h}</th>" for h in ("claim", "source", "published", "mwurl", "seeds", "rule", ""))
+    rows = []
+    for m in claims:
+        verdict = "holds" if m.holds else "-" if m.holds is None else "FAILS"
+        cells = (
+            m.claim["what"],
+            m.claim["source"],
+            m.published,
+            claimed_text(m),
+            m.seeds or "-",
+            m.rule or m.note,
+            verdict,
+        )
+        rows.append("<tr>" + "".join(f"<td>{_h(c)}</td>" for c in cells) + "</tr>")
+    held = sum(m.holds is True for m in claims)
+    return [
+        "<h2>Claims</h2>",
+        f"<div class='scroll'><table><thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table></div>",
+        f"<p class='meta'>{held} of {len(claims)} claims hold by their rules: within k standard errors of mwurl's "
+        "mean over seeds (or k standard deviations of one seed, for a source that is one run) plus the precision a "
+        "figure is read to; an exact number within the published rounding; an ordering by more than k standard "
+        "errors of the difference</p>",
+    ]
 
 
 #: The comparison's figures of a maze, in the page's order, with what each shows.

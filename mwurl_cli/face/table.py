@@ -190,7 +190,7 @@ def print_claims(claims: list[Any]) -> None:
                     m.claim["what"],
                     m.claim["source"],
                     m.published,
-                    _claimed(m),
+                    claimed_text(m),
                     str(m.seeds or "-"),
                     m.rule or m.note,
                     verdict,
@@ -203,7 +203,8 @@ def print_claims(claims: list[Any]) -> None:
     typer.echo(f"{held} of {len(claims)} claims hold by their rules" + ("" if held == len(claims) else "; see above"))
 
 
-def _claimed(m: Any) -> str:
+def claimed_text(m: Any) -> str:
+    """mwurl's number of a claim as the table shows it: the mean with its spread, or an ordering's difference."""
     if math.isnan(m.value):
         return "-"
     sign = "+" if "than" in m.claim else ""
