@@ -150,7 +150,7 @@ TINY = f"{ROOT}/mazes/tiny.txt"
     "methods, words",
     [
         ("{grid-experts: {eta: 1}}", ":2:31: methods.grid-experts.eta must be a number in (0, 1); got 1"),
-        ("{policy-experts: {eta: 0}}", ":2:33: methods.policy-experts.eta must be a number in (0, 1); got 0"),
+        ("{policy-experts: {eta: 0}}", ":2:33: methods.policy-experts.eta must be a number in (0, 1) or null; got 0"),
         ("{q-learning: [1, 2]}", ":2:23: methods.q-learning must be a mapping of keys"),
         ("[q-learning]", ":2:10: methods must map at least one method name"),
         (

@@ -223,11 +223,9 @@ def _extras(e: Entry, curve: Curve) -> None:
         table = _rows_of(e.run.extras[POLICY_TABLE_CSV], e, [e.seeds[0]])
         curve.table = table if len(table["state"]) else None
     params = (e.run.config.get("methods") or {}).get(e.method) or {}
-    curve.figures = [
-        (f, _rows_of(e.run.extras[f.log], e, e.seeds), params)
-        for f in spec_of(e.method).figures
-        if f.log in e.run.extras
-    ]
+    own = [(f, _rows_of(e.run.extras[f.log], e, e.seeds)) for f in spec_of(e.method).figures if f.log in e.run.extras]
+    # a log another variant of the method wrote (experts.csv beside mistakes.csv) holds no row of this one
+    curve.figures = [(f, rows, params) for f, rows in own if len(rows.get("seed", ()))]
 
 
 def _rows_of(table: dict[str, np.ndarray], entry: Entry, seeds: list[int]) -> dict[str, np.ndarray]:

@@ -18,6 +18,7 @@ import numpy as np
 
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.methods.base import FigureSpec, Log, Method, MethodSpec, Setting, episode_buffers, episode_log, model_of
+from mwurl_cli.methods.majority import MISTAKES, EnumeratedMajority, FactoredMajority, draw_mistakes
 from mwurl_cli.methods.mwu import EXP, RULES, eta_warnings, regret_bound, softmax_rows, update
 from mwurl_cli.methods.rounds import (
     EXACT_LIMIT,
@@ -63,18 +64,27 @@ EXPERTS = Log(
 class PolicyExpertsParams:
     """Hyperparameters of policy experts."""
 
-    eta: float = param(
-        0.1,
-        "MWU learning rate in (0, 1); the linear rule's theorem assumes eta <= 1/2",
-        Check("float", 0.0, 1.0, lo_open=True, hi_open=True),
+    eta: float | None = param(
+        None,
+        "MWU learning rate in (0, 1), 0.1 where not given; the linear rule's theorem assumes eta <= 1/2; halving's "
+        "is fixed at 1/2 (a wrong expert's weight is halved)",
+        Check("float", 0.0, 1.0, lo_open=True, hi_open=True, nullable=True),
+    )
+    play: str = param(
+        "sample",
+        "how a round picks what it plays: sample (Algorithm 2, the meta-algorithm: one policy drawn with "
+        "probability w_i / W for n steps) or majority (Algorithm 1, weighted majority: at every step the action "
+        "whose experts carry the most weight, ties at random; wrong experts multiplied by 1 - eta, see update)",
+        Check("str", choices=("sample", "majority")),
     )
     n: int = param(
         10, "steps per round with one sampled policy (cut short at the end of an episode)", Check("int", 1, 10_000_000)
     )
     update: str = param(
         "linear",
-        "linear: w(1 - eta l) (Algorithm 2, the paper's); exp: w exp(-eta l) (Hedge)",
-        Check("str", choices=tuple(RULES)),
+        "linear: w(1 - eta l) (Algorithm 2, the paper's); exp: w exp(-eta l) (Hedge); halving (play: majority "
+        "only): a wrong expert's weight halved (§3.1)",
+        Check("str", choices=(*RULES, "halving")),
     )
     form: str = param(
         "auto",
@@ -84,7 +94,8 @@ class PolicyExpertsParams:
     max_experts: int = param(4**10, "largest number of policies to enumerate (at most 4^12)", Check("int", 1, 4**12))
     signal: str = param(
         "immediate",
-        "score x(s, a): immediate expected reward (the paper's), q-star (Q*), or q-pi (Q of the current policy)",
+        "score x(s, a): immediate expected reward (the paper's), q-star (Q*), or q-pi (Q of the current policy); "
+        "with play: majority, what makes an action correct: the highest expected immediate reward, or optimal by Q*",
         Check("str", choices=("immediate", "q-star", "q-pi")),
     )
     scaling: str = param(
@@ -100,11 +111,28 @@ class PolicyExpertsParams:
         Check("str", choices=("marginal", "leader")),
     )
 
+    def __post_init__(self) -> None:
+        """The rule's step size where none is given (0.1; halving's is 1/2), and what the rules cannot take."""
+        if self.update == "halving" and self.eta not in (None, 0.5):
+            raise ValueError(
+                f"update: halving halves a wrong expert's weight (its eta is 1/2); eta {self.eta:g} "
+                "cannot be set with it: leave eta out"
+            )
+        object.__setattr__(self, "eta", 0.5 if self.update == "halving" else 0.1 if self.eta is None else self.eta)
+        if self.update == "halving" and self.play != "majority":
+            raise ValueError("update: halving is §3.1's rule for play: majority (a right or wrong vote); set it")
+        if self.play == "majority" and self.signal == "q-pi":
+            raise ValueError("play: majority needs a fixed correct action: signal immediate or q-star, not q-pi")
+        if self.play == "majority" and self.eta < 1e-6:
+            raise ValueError(f"play: majority compares votes within 1e-9: eta {self.eta:g} is below its 1e-6")
+
 
 def choose_form(mdp: TabularMDP, params: PolicyExpertsParams, source: str = "") -> str:
     """The form to run; a linear update over more policies than max_experts is refused with what to do instead."""
     live = int((~mdp.terminal).sum())
     big = live * math.log(mdp.n_actions) > math.log(params.max_experts) + 1e-9
+    if params.play == "majority":  # its weights factor over states with any update: the factored form is exact
+        return "factored" if params.form == "factored" or (params.form == "auto" and big) else "enumerate"
     if params.form == "factored" and params.update != "exp":
         raise MwurlError(
             f"{source}methods.policy-experts: form: factored needs update: exp (the linear update does not factorize)"
@@ -398,8 +426,10 @@ class FactoredExperts(PolicyExperts):
 
 def build(mdp: TabularMDP, params: PolicyExpertsParams, setting: Setting, seq: np.random.SeedSequence) -> PolicyExperts:
     """The form the parameters and the maze call for (see `choose_form`)."""
-    cls = FactoredExperts if choose_form(mdp, params) == "factored" else EnumeratedExperts
-    return cls(mdp, params, setting, seq)
+    factored = choose_form(mdp, params) == "factored"
+    if params.play == "majority":
+        return (FactoredMajority if factored else EnumeratedMajority)(mdp, params, setting, seq)
+    return (FactoredExperts if factored else EnumeratedExperts)(mdp, params, setting, seq)
 
 
 class _History:
@@ -627,7 +657,10 @@ SPEC = MethodSpec(
     build=build,
     summary="every deterministic policy an MWU expert, rounds of n steps, max-min scaled losses (paper §4.1)",
     check=check,
-    logs=(EXPERTS,),
-    figures=(FigureSpec("regret", EXPERTS.file, "regret vs the theorem's bound", draw_regret),),
+    logs=(EXPERTS, MISTAKES),
+    figures=(
+        FigureSpec("regret", EXPERTS.file, "regret vs the theorem's bound", draw_regret),
+        FigureSpec("mistakes", MISTAKES.file, "mistakes vs the rules' bounds", draw_mistakes),
+    ),
     warnings=eta_warnings,
 )
