@@ -1,6 +1,6 @@
 """The long interruption schedule: run it before calling a change to the runner, the writer or the CLI done.
 
-    python benchmarks/interruptions.py [--trials 200] [--seed 1] [--keep DIR] [--cluster-waits 20]
+    python benchmarks/interruptions.py [--trials 200] [--seed 1] [--keep DIR] [--cluster-waits 20] [--readers 50]
 
 Each trial starts `mwurl run` or `mwurl compare` on a five-method config (reward-experts rated by the simulated
 person), sends SIGINT, two SIGINTs, SIGTERM or SIGKILL at a seeded moment (start-up, the tasks, the final sort, the
@@ -10,7 +10,9 @@ byte with an uninterrupted run. It prints a line per trial (with the seed and tr
 signal and moment, and exits 1 if any promise broke. About 7 s a trial on two cores. With --cluster-waits N it
 also sends N first signals (SIGTERM and SIGINT in turn) at seeded moments while `mwurl run` waits for a cluster that
 never answers (a local port that takes the connection and says nothing): each must end the command with its exit
-code, the one line, and no folder.
+code, the one line, and no folder. With --readers N it also sends N signals (SIGINT, two SIGINTs, SIGTERM) at
+seeded moments of report, plot, compare, export and status --watch on copies of a finished folder: each must end
+with 0 or its code and at most one line, and leave its folder as it was but for whole files of its own.
 """
 
 from __future__ import annotations
@@ -25,7 +27,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from interruptions import CONFIG, _env, counts, mwurl, run_schedule  # noqa: E402
+from interruptions import CONFIG, _env, counts, mwurl, run_readers, run_schedule  # noqa: E402
+from moments import traced  # noqa: E402
 
 NOTHING = "interrupted before the run started; nothing was written"
 
@@ -46,7 +49,7 @@ def cluster_waits(n: int, seed: int, base: Path) -> list[str]:
         signum = (signal.SIGTERM, signal.SIGINT)[i % 2]
         out = base / f"wait-{i}"
         cmd = [*mwurl(), "run", str(config), "--out", str(out), "--cluster", silent]
-        env = {**_env(), "MWURL_TEST_MOMENTS": "1"}
+        env = traced(_env())
         proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=env)
         for line in proc.stderr:  # the wait has begun
             if line.strip() == "moment: waiting for the cluster":
@@ -76,13 +79,21 @@ def main() -> int:
     parser.add_argument("--keep", type=Path, help="keep the folders here (default: a temporary folder, removed)")
     parser.add_argument("--exit-within", type=float, default=2.0, help="a stop slower than this is a problem")
     parser.add_argument("--cluster-waits", type=int, default=0, help="signals while waiting for a cluster")
+    parser.add_argument("--readers", type=int, default=0, help="signals during report, plot, compare, export, watch")
     args = parser.parse_args()
     base = args.keep or Path(tempfile.mkdtemp(prefix="mwurl-interruptions-"))
     base.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     try:
-        outcomes = run_schedule(args.seed, args.trials, base, lambda line: print(line, flush=True), args.exit_within)
+        outcomes = (
+            run_schedule(args.seed, args.trials, base, lambda line: print(line, flush=True), args.exit_within)
+            if args.trials
+            else []
+        )
         waits = cluster_waits(args.cluster_waits, args.seed, base) if args.cluster_waits else []
+        readers = (
+            run_readers(args.seed, args.readers, base, lambda line: print(line, flush=True)) if args.readers else []
+        )
     finally:
         if args.keep is None:
             shutil.rmtree(base, ignore_errors=True)
@@ -110,7 +121,11 @@ def main() -> int:
         print(f"PROBLEM {o.trial} ({o.moment}): {o.problem}")
     if args.cluster_waits:
         print(f"{args.cluster_waits} signals while waiting for a cluster; {len(waits)} problems")
-    return 1 if problems or waits else 0
+    if args.readers:
+        print(f"{args.readers} signals during the readers and writers beside a run; {len(readers)} problems")
+        for line in readers:
+            print(f"PROBLEM {line}")
+    return 1 if problems or waits or readers else 0
 
 
 if __name__ == "__main__":

@@ -4,12 +4,14 @@
 
 An open SIZE x SIZE maze (start in one corner, goal in the other) at max_steps MAX_STEPS: with 10^6 states and
 10^4 steps one exact evaluation is 10^10 state-steps, the largest `max_steps x states` a config may ask for, and
-minutes of compiled work. `mwurl run` of one Q-learning task of 2 episodes is started (one task: it runs in the
-command's own process), and SIGINT is sent at a seeded moment 0.5-3 s after the kernels' warm-up began (its first
-exact evaluation is running then). Printed per trial: the seconds from the signal to the exit, the exit code and the
-stop's line; then the slowest against the target (2 s). With --baseline DIR the same trials run on the checkout in
-DIR (through PYTHONPATH), each given up after --give-up seconds (a baseline whose evaluation is one compiled call
-ignores the signal until it returns), and the ratio of the medians is printed.
+minutes of compiled work. Each checkout first runs a tiny config, so that its kernels are in numba's cache; then
+`mwurl run` of one Q-learning task of 2 episodes is started (one task: it runs in the command's own process), and
+SIGINT is sent at a seeded moment 15-25 s after the kernels' warm-up began (its first exact evaluation, minutes
+long, is running then; in its first seconds the warm-up is still in Python). Printed per trial: the seconds from
+the signal to the exit, the exit code and the stop's line; then the slowest against the target (2 s). With
+--baseline DIR the same trials run on the checkout in DIR (through PYTHONPATH), each given up after --give-up
+seconds (a baseline whose evaluation is one compiled call ignores the signal until it returns), and the ratio of
+the medians is printed.
 """
 
 from __future__ import annotations
@@ -25,6 +27,10 @@ import tempfile
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+
+from moments import traced  # noqa: E402
+
 TARGET = 2.0
 
 
@@ -35,12 +41,13 @@ def write_maze(path: Path, size: int) -> None:
 
 
 def command(code: Path | None) -> tuple[list[str], dict[str, str]]:
-    env = {k: v for k, v in os.environ.items() if not k.startswith("MWURL_")}
-    env["MWURL_TEST_MOMENTS"] = "1"
+    """The installed mwurl, or another checkout's through PYTHONPATH and -P (so that the working directory, where
+    this checkout may be, is not put before it on sys.path)."""
+    env = traced()  # the test harness's hook says the moments on stderr (tests/moments.py)
     if code is None:
         exe = Path(sys.executable).with_name("mwurl")
         return ([str(exe)] if exe.exists() else [sys.executable, "-m", "mwurl_cli"]), env
-    return [sys.executable, "-m", "mwurl_cli"], {**env, "PYTHONPATH": str(code)}
+    return [sys.executable, "-P", "-m", "mwurl_cli"], {**env, "PYTHONPATH": f"{code}{os.pathsep}{env['PYTHONPATH']}"}
 
 
 def trial(config: Path, out: Path, delay: float, code: Path | None, give_up: float) -> tuple[float, int, str]:
@@ -74,10 +81,20 @@ def trial(config: Path, out: Path, delay: float, code: Path | None, give_up: flo
         proc.wait()
 
 
+def warm(base: Path, code: Path | None) -> None:
+    """One run of a tiny config: the checkout's kernels compiled into numba's cache before any trial."""
+    (base / "tiny.txt").write_text("S.G\n")
+    tiny = base / "tiny.yaml"
+    tiny.write_text(f"name: tiny\nmazes: [{base / 'tiny.txt'}]\nepisodes: 2\nmethods:\n  q-learning: {{}}\n")
+    argv, env = command(code)
+    subprocess.run([*argv, "run", str(tiny), "--out", str(base / "warm")], check=True, capture_output=True, env=env)
+
+
 def run_trials(label: str, config: Path, base: Path, args: argparse.Namespace, code: Path | None) -> list[float]:
+    warm(base, code)
     rng, took = random.Random(args.seed), []
     for i in range(args.trials):
-        delay = rng.uniform(0.5, 3.0)
+        delay = rng.uniform(15.0, 25.0)
         seconds, exit_code, line = trial(config, base / f"{label}-{i}", delay, code, args.give_up)
         took.append(seconds)
         print(

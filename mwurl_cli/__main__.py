@@ -7,9 +7,10 @@ import sys
 
 def main() -> None:
     from mwurl_cli import signals
+    from mwurl_cli.trace import moment
 
     signals.install()
-    signals.moment("started")
+    moment("started")
     code: int | str | None = 0
     try:
         with signals.on_urgent(lambda signum: signals.say("interrupted")):  # what a second signal says, at least
@@ -18,7 +19,7 @@ def main() -> None:
         code = e.code
     finally:
         signals.record_only()  # the command has ended: a late signal is recorded, never acted on, as it shuts down
-        signals.moment("ended")
+        moment("ended")
     signum = signals.requested()
     if signum is not None and code in (0, None):
         # A short command (check, show, methods) that finished before it looked at the signal: it was asked to stop.

@@ -19,6 +19,8 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from mwurl_cli.trace import moment
+
 HANDLED = (signal.SIGINT, signal.SIGTERM)
 
 
@@ -122,26 +124,6 @@ def say(line: str) -> None:
     if not _state.said:
         _state.said = True
         os.write(2, (line + "\n").encode("utf-8", "replace"))
-
-
-#: Set (to anything) by tests that must hit a moment of a command with a signal: each moment named by `moment` is
-#: then said on stderr as "moment: NAME", so a test waits for the line instead of guessing a delay. With HOLD set to a
-#: moment's name, the command also waits there until a signal comes: the test's signal lands at that moment exactly.
-MOMENTS, HOLD = "MWURL_TEST_MOMENTS", "MWURL_TEST_HOLD"
-
-
-def moment(name: str) -> None:
-    """Say that the command reached `name` (start-up, waiting for a cluster, the folder made, ...) where a test asked
-    for it (see MOMENTS), and hold there until a signal comes where it asked that (HOLD); nothing otherwise."""
-    if not os.environ.get(MOMENTS):
-        return
-    os.write(2, f"moment: {name}\n".encode())
-    if os.environ.get(HOLD) == name:
-        import time
-
-        until = time.monotonic() + 600  # a test that never sends its signal must not hang the command forever
-        while _state.signum is None and time.monotonic() < until:
-            time.sleep(0.01)
 
 
 def exit_code(signum: int) -> int:

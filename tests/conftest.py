@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 from hypothesis import settings
+from moments import traced
 
 ROOT = Path(__file__).resolve().parent.parent
 #: Hypothesis keeps no example database (it would be a folder in the clone).
@@ -147,12 +148,13 @@ class Process:
 @pytest.fixture
 def spawn(tmp_path):
     """spawn(*args, env=None) -> Process: `mwurl ARGS` in a session of its own (so that its workers can be ended
-    with it), saying its moments (signals.MOMENTS); every one is ended in teardown, pass or fail."""
+    with it), saying its moments (tests/moments.py: the harness's hook); every one is ended in teardown, pass or
+    fail."""
     started: list[Process] = []
 
     def start(*args, env: dict | None = None, cwd: Path | None = None) -> Process:
         inherited = {k: v for k, v in os.environ.items() if not k.startswith("MWURL_")}
-        environment = {**inherited, "MWURL_TEST_MOMENTS": "1", **(env or {})}
+        environment = traced({**inherited, **(env or {})})
         popen = subprocess.Popen(
             [*mwurl_command(), *map(str, args)],
             stdout=subprocess.PIPE,

@@ -334,15 +334,16 @@ def run_readers(seed: int, n: int, base: Path, log=print) -> list[str]:
         if command == "watch":
             _reads_as_running(folder)
         reference = snapshot(folder)
-        problem = _reader_trial(command, sig, folder, rng.uniform(0.05, 2.5), i)
+        code, problem = _reader_trial(command, sig, folder, rng.uniform(0.05, 2.5), i)
         problem = problem or _reader_left(folder, reference)
-        log(f"[reader {i + 1}/{n}] {sig:12} {command:8}: {problem or 'ok'}  (replay: seed {seed}, trial {i})")
+        log(f"[reader {i + 1}/{n}] {sig:12} {command:8}: exit {code}, {problem or 'ok'}  (seed {seed}, trial {i})")
         if problem:
             problems.append(f"{command} {sig} (seed {seed}, trial {i}): {problem}")
     return problems
 
 
-def _reader_trial(command: str, sig: str, folder: Path, delay: float, index: int) -> str | None:
+def _reader_trial(command: str, sig: str, folder: Path, delay: float, index: int) -> tuple[int | None, str | None]:
+    """The command started, signalled after `delay`: (its exit code, the problem with its stop or None)."""
     args = {"watch": ["status", str(folder), "--watch"]}.get(command)
     proc = subprocess.Popen(
         [*mwurl(), *(args or [command, str(folder)])],
@@ -361,7 +362,7 @@ def _reader_trial(command: str, sig: str, folder: Path, delay: float, index: int
         try:
             _, err = proc.communicate(timeout=HANG)
         except subprocess.TimeoutExpired:
-            return f"did not exit within {HANG} s of the signal"
+            return None, f"did not exit within {HANG} s of the signal"
     finally:
         try:
             os.killpg(proc.pid, signal.SIGKILL)
@@ -370,10 +371,10 @@ def _reader_trial(command: str, sig: str, folder: Path, delay: float, index: int
         proc.wait()
     said = [line for line in err.splitlines() if line.strip() and not line.startswith(("note:", "["))]
     if proc.returncode not in (0, EXPECTED_CODE[sig]):
-        return f"exit code {proc.returncode}, expected 0 or {EXPECTED_CODE[sig]}: {err[-400:]!r}"
+        return proc.returncode, f"exit code {proc.returncode}, expected 0 or {EXPECTED_CODE[sig]}: {err[-400:]!r}"
     if "Traceback" in err or "Exception ignored" in err or len(said) > 1:
-        return f"expected at most one line, got {said!r}"
-    return None
+        return proc.returncode, f"expected at most one line, got {said!r}"
+    return proc.returncode, None
 
 
 def _reads_as_running(folder: Path) -> None:

@@ -15,8 +15,8 @@ from test_cli import assert_user_error, mwurl
 from mwurl_cli.config.load import load_config
 from mwurl_cli.config.plan import make_plan
 from mwurl_cli.folder.integrity import read_checkpoint
-from mwurl_cli.run import cluster, task_loop
-from mwurl_cli.run.task_loop import Checkpoint, Done, Rows, run_task
+from mwurl_cli.run import cluster
+from mwurl_cli.run.task_loop import Checkpoint, Done, Pace, Rows, run_task
 
 CSVS = ("episodes.csv", "evals.csv", "policies.csv", "experts.csv", "feedback.csv", "diagnostics.csv", "points.csv")
 EVERY = """\
@@ -195,9 +195,9 @@ def text_of(events: list, name: str) -> str:
     return "".join(e.text for e in events if isinstance(e, Rows) and e.file == name)
 
 
-def here_events(config, task) -> list:
+def here_events(config, task, pace=Pace()) -> list:
     events: list = []
-    run_task(config, task, events.append)
+    run_task(config, task, events.append, pace=pace)
     return events
 
 
@@ -208,7 +208,7 @@ def test_a_unit_on_a_worker_runs_its_tasks_from_the_maze_text_it_carries(tmp_pat
     tasks = make_plan(config).tasks[:3]
     elsewhere = {t: dataclasses.replace(t, maze=tmp_path / "not-here" / t.maze.name) for t in tasks}
     texts = {str(elsewhere[t].maze): t.maze.read_text() for t in tasks}
-    results = cluster._remote(([(config, elsewhere[t], None) for t in tasks], texts, 60.0))
+    results = cluster._remote(([(config, elsewhere[t], None, Pace()) for t in tasks], texts, 60.0))
     assert [paused for _, paused, _ in results] == [None] * 3
     for task, (events, _, _) in zip(tasks, results, strict=True):
         local = here_events(config, task)
@@ -219,16 +219,15 @@ def test_a_unit_on_a_worker_runs_its_tasks_from_the_maze_text_it_carries(tmp_pat
 
 
 def test_a_task_paused_at_each_checkpoint_goes_on_to_the_rows_of_one_run(monkeypatch):
-    """Segments (a checkpoint after every chunk here, as MWURL_CHECKPOINT_SECONDS=0 does; the default period is in
+    """Segments (a checkpoint after every chunk here, Pace(checkpoint_seconds=0); the default period is in
     test_a_long_task_sends_its_rows_and_checkpoints_while_it_runs): each unit stops at its first checkpoint and
     the next goes on from it; the rows add up to those of one run, the steps of the segments to its steps."""
-    monkeypatch.setattr(task_loop, "CHECKPOINT_SECONDS", 0.0)
     config = quickstart(300)
     task = make_plan(config).tasks[0]
-    whole = here_events(config, task)
+    whole = here_events(config, task, Pace(checkpoint_seconds=0.0))
     start, got, segments, timing = None, [], 0, {}
     while True:
-        ((events, paused, _),) = cluster._remote(([(config, task, start)], {}, 0.0))
+        ((events, paused, _),) = cluster._remote(([(config, task, start, Pace(checkpoint_seconds=0.0))], {}, 0.0))
         got += events
         segments += 1
         if paused is None:

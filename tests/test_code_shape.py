@@ -115,7 +115,17 @@ LAYERS = (
     ("methods", ("mwurl_cli.methods",)),
     ("figures", ("mwurl_cli.figures",)),
     ("model", ("mwurl_cli.model",)),
-    ("base", ("mwurl_cli", "mwurl_cli.params", "mwurl_cli.errors", "mwurl_cli.signals", "mwurl_cli.files")),
+    (
+        "base",
+        (
+            "mwurl_cli",
+            "mwurl_cli.params",
+            "mwurl_cli.errors",
+            "mwurl_cli.signals",
+            "mwurl_cli.files",
+            "mwurl_cli.trace",
+        ),
+    ),
 )
 #: Layers that sit beside each other rather than above: neither imports the other.
 BESIDE = {("methods", "figures")}

@@ -27,8 +27,9 @@ from mwurl_cli.config.plan import load_run_config, make_plan
 from mwurl_cli.folder.integrity import LOCK, FolderLock, checkpoint_path
 from mwurl_cli.folder.results import CsvLog, manifest_checksum
 from mwurl_cli.methods.feedback import parse_rating
-from mwurl_cli.run import runner, task_loop
+from mwurl_cli.run import runner
 from mwurl_cli.run.runner import Interrupted, RunOptions, resume_experiment, run_experiment
+from mwurl_cli.run.task_loop import Pace
 
 #: How this process handled SIGINT and SIGTERM before any test here ran (a shell runs a background job with SIGINT
 #: ignored): the tests must leave them so.
@@ -78,13 +79,9 @@ def made(tmp_path_factory):
         if seen[0] > 1000:
             raise KeyboardInterrupt
 
-    saved = task_loop.CHECKPOINT_SECONDS
-    task_loop.CHECKPOINT_SECONDS = 0.0  # a checkpoint after every chunk; tests/test_interruptions.py runs the default
-    try:
-        with pytest.raises(Interrupted) as e:
-            run_experiment(load_config(config), base / "stopped", RunOptions(jobs=1, progress=stop))
-    finally:
-        task_loop.CHECKPOINT_SECONDS = saved
+    every = Pace(checkpoint_seconds=0.0)  # a checkpoint after every chunk; tests/test_interruptions.py runs the default
+    with pytest.raises(Interrupted) as e:
+        run_experiment(load_config(config), base / "stopped", RunOptions(jobs=1, progress=stop, pace=every))
     assert list((e.value.run_dir / "checkpoints").glob("*.ckpt"))
     return config, whole, e.value.run_dir
 
@@ -167,7 +164,6 @@ methods: {{grid-experts: {{}}}}
     labels = [t.label for t in make_plan(load_config(config)).tasks]
     assert checkpoint_path(tmp_path, labels[0]) != checkpoint_path(tmp_path, labels[1])
     whole = run_experiment(load_config(config), tmp_path / "whole", RunOptions(jobs=1)).run_dir
-    monkeypatch.setattr(task_loop, "CHECKPOINT_SECONDS", 0.0)
     seen = [0]
 
     def stop(task, kind, n):  # inside the first maze's task; the second has not started
@@ -176,7 +172,7 @@ methods: {{grid-experts: {{}}}}
             raise KeyboardInterrupt
 
     with pytest.raises(Interrupted) as e:
-        run_experiment(load_config(config), tmp_path / "stopped", RunOptions(jobs=1, progress=stop))
+        run_experiment(load_config(config), tmp_path / "stopped", RunOptions(jobs=1, progress=stop, pace=Pace(0.0)))
     (ckpt,) = list((e.value.run_dir / "checkpoints").glob("*.ckpt"))
     assert ckpt == checkpoint_path(e.value.run_dir, labels[0])
     at = json.loads(ckpt.read_bytes().split(b"\n")[1])["episodes"]

@@ -20,6 +20,7 @@ from mwurl_cli.methods.reward_strategies import goal_distances
 from mwurl_cli.model.gym_import import check_environments, environments_of, load_gym, parse_source
 from mwurl_cli.model.maze import load_maze
 from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, greedy_policy, optimal_values
+from mwurl_cli.run.task_loop import Pace
 
 CLIFF = str(ROOT / "mazes" / "cliff.txt")
 
@@ -319,13 +320,11 @@ methods:
 @pytest.mark.parametrize("period", [None, 0.0])  # the default checkpoint period, and one after every chunk
 def test_an_interrupted_gym_run_resumes_to_the_same_rows(tmp_path, monkeypatch, period):
     from mwurl_cli.config.load import load_config
-    from mwurl_cli.run import task_loop
     from mwurl_cli.run.runner import Interrupted, RunOptions, resume_experiment, run_experiment
 
     config = load_config(write(tmp_path / "taxi.yaml", RESUMED))
     ref = run_experiment(config, tmp_path / "ref", RunOptions(jobs=1)).run_dir
-    if period is not None:
-        monkeypatch.setattr(task_loop, "CHECKPOINT_SECONDS", period)
+    pace = Pace() if period is None else Pace(checkpoint_seconds=period)
     seen = [0]
 
     def stop_after(task, kind, n):
@@ -334,7 +333,7 @@ def test_an_interrupted_gym_run_resumes_to_the_same_rows(tmp_path, monkeypatch, 
             raise KeyboardInterrupt
 
     with pytest.raises(Interrupted) as e:
-        run_experiment(config, tmp_path / "cut", RunOptions(jobs=1, progress=stop_after))
+        run_experiment(config, tmp_path / "cut", RunOptions(jobs=1, progress=stop_after, pace=pace))
     resume_experiment(e.value.run_dir, RunOptions(jobs=1))
     for name in ("episodes.csv", "evals.csv", "feedback.csv", "policies.csv", "policy-table.csv", "config.yaml"):
         assert (e.value.run_dir / name).read_bytes() == (ref / name).read_bytes(), name

@@ -55,7 +55,7 @@ def ended(session: int) -> None:
 
 
 #: One method whose chunks grow (no evaluation between the start and the end): after a few calls a kernel call
-#: lasts about a second (MWURL_CHUNK_SECONDS=2), so a signal sent as one begins lands inside it.
+#: lasts about half a second (the default chunk), so a signal sent as one begins lands inside it.
 LONG_CALLS = f"""\
 name: calls
 mazes: [{ROOT}/mazes/four-rooms.txt]
@@ -75,7 +75,7 @@ def test_ctrl_c_during_a_compiled_call_with_one_job_stops_cleanly(tmp_path, spaw
     """Defect 1: the signal arrives while a kernel runs (the `calls`-th call had begun and not returned when it was
     sent: the moments say so); the run stops after that call, with one line."""
     config = write(tmp_path / "calls.yaml", LONG_CALLS)
-    process = spawn("run", config, "--jobs", "1", "--out", tmp_path / "out", env={**ENV, "MWURL_CHUNK_SECONDS": "2"})
+    process = spawn("run", config, "--jobs", "1", "--out", tmp_path / "out", env=ENV)
     process.wait_for("moment: kernel call", count=calls)
     returned = sum(line == "moment: kernel returned" for line in list(process.lines))
     process.signal(signal.SIGINT)

@@ -16,8 +16,8 @@ from typer.testing import CliRunner
 from mwurl_cli.cli import app
 from mwurl_cli.config.load import load_config
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.run import task_loop
 from mwurl_cli.run.runner import Interrupted, RunOptions, resume_experiment, run_experiment
+from mwurl_cli.run.task_loop import Pace
 
 #: Long enough (several seconds) to be stopped in the middle; every method, so every kind of state is checkpointed.
 CONFIG = f"""\
@@ -59,7 +59,6 @@ def test_reruns_and_jobs_give_byte_identical_csvs(reference, tmp_path):
 @pytest.mark.slow
 def test_in_process_interrupt_then_resume_is_exact(reference, tmp_path, monkeypatch):
     config, ref = reference
-    monkeypatch.setattr(task_loop, "CHECKPOINT_SECONDS", 0.0)
     seen = [0]
 
     def stop_after(task, kind, n):
@@ -68,7 +67,7 @@ def test_in_process_interrupt_then_resume_is_exact(reference, tmp_path, monkeypa
             raise KeyboardInterrupt
 
     with pytest.raises(Interrupted) as e:
-        run_experiment(load_config(config), tmp_path, RunOptions(jobs=1, progress=stop_after))
+        run_experiment(load_config(config), tmp_path, RunOptions(jobs=1, progress=stop_after, pace=Pace(0.0)))
     run_dir = e.value.run_dir
     assert json.loads((run_dir / "manifest.json").read_text())["status"] == "interrupted"
     assert any((run_dir / "checkpoints").iterdir())
@@ -86,7 +85,7 @@ def test_in_process_interrupt_then_resume_is_exact(reference, tmp_path, monkeypa
 @pytest.mark.parametrize("how", ["SIGINT", "SIGTERM", "SIGKILL"])
 def test_stopped_subprocess_resumes_to_the_uninterrupted_rows(reference, tmp_path, how, spawn):
     config, ref = reference
-    env = {**os.environ, "MWURL_CHECKPOINT_SECONDS": "0", "COLUMNS": "150"}
+    env = {**os.environ, "COLUMNS": "150"}  # the default checkpoint period: what users get
     process = spawn("run", config, "--out", tmp_path / "out", "--jobs", "2", env=env)
     # Stop it at a seeded moment while policy-experts (the slow part, 41 evaluations per seed) is running.
     target = 2 * 41 + random.Random(how).randint(5, 70)  # seeded: a failure repeats
@@ -140,9 +139,8 @@ def test_a_long_stretch_between_evaluations_checkpoints_inside_and_resumes_exact
         CONFIG.replace("eval_every: 50", "eval_every: 2000").replace("episodes: 2000", "episodes: 150"),
     )
     whole = run_experiment(load_config(config), tmp_path / "whole", RunOptions(jobs=1)).run_dir
-    monkeypatch.setattr(task_loop, "CHUNK_SECONDS", 0.0)  # one episode per call
-    monkeypatch.setattr(task_loop, "CHECKPOINT_SECONDS", 0.0)
-    cut = run_experiment(load_config(config), tmp_path / "cut", RunOptions(jobs=1)).run_dir
+    every = Pace(checkpoint_seconds=0.0, chunk_seconds=0.0)  # one episode per call, a checkpoint after each
+    cut = run_experiment(load_config(config), tmp_path / "cut", RunOptions(jobs=1, pace=every)).run_dir
     assert files(cut) == files(whole)
     seen = [0]
 
@@ -152,7 +150,7 @@ def test_a_long_stretch_between_evaluations_checkpoints_inside_and_resumes_exact
             raise KeyboardInterrupt
 
     with pytest.raises(Interrupted) as e:
-        run_experiment(load_config(config), tmp_path / "stopped", RunOptions(jobs=1, progress=stop_after))
+        run_experiment(load_config(config), tmp_path / "stopped", RunOptions(jobs=1, progress=stop_after, pace=every))
     result = resume_experiment(e.value.run_dir, RunOptions(jobs=1))
     starts = result.starts
     assert any(0 < k < 150 for k in starts.values())  # continued from inside the stretch

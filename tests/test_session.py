@@ -10,6 +10,7 @@ from pathlib import Path
 import pexpect
 import pytest
 from conftest import PATIENCE, ROOT, mwurl_command, write
+from moments import traced
 
 CONFIG = ROOT / "configs" / "human-feedback.yaml"
 PROMPT = r"rating for round (\d+)/20 \[-1\.\.1, s, q, \?\]: "
@@ -20,16 +21,11 @@ _CHILDREN: list[pexpect.spawn] = []
 
 
 def spawn(*args: str, moments: bool = False) -> pexpect.spawn:
-    """The command in a pseudo-terminal of 50 x 120, as a person runs it (saying its moments, see signals.MOMENTS,
-    where asked); ended after the test (see below)."""
+    """The command in a pseudo-terminal of 50 x 120, as a person runs it (saying its moments where asked: the
+    harness's hook, tests/moments.py); ended after the test (see below)."""
     cmd = mwurl_command()
-    env = {
-        **os.environ,
-        "COLUMNS": "120",
-        "LINES": "50",
-        "TERM": "xterm",
-        **({"MWURL_TEST_MOMENTS": "1"} if moments else {}),
-    }
+    env = {**os.environ, "COLUMNS": "120", "LINES": "50", "TERM": "xterm"}
+    env = traced(env) if moments else env
     child = pexpect.spawn(cmd[0], [*cmd[1:], *args], env=env, encoding="utf-8", timeout=PATIENCE, dimensions=(50, 120))
     _CHILDREN.append(child)
     return child

@@ -13,8 +13,8 @@ from conftest import ROOT, write
 from test_cli import assert_user_error, mwurl
 
 from mwurl_cli.config.sweep import load_study
-from mwurl_cli.run import task_loop
 from mwurl_cli.run.runner import Interrupted, RunOptions, resume_experiment, run_experiment
+from mwurl_cli.run.task_loop import Pace
 
 BASE = f"""\
 name: study
@@ -174,8 +174,7 @@ def test_jobs_and_interruptions_change_no_row(selected, tmp_path, monkeypatch):
     for name in names:
         assert (one / name).read_bytes() == (selected / name).read_bytes(), name
     for stop_at, period in ((500, None), (500, 0.0), (1250, 0.0)):  # in tuning (default period, every chunk), in test
-        if period is not None:
-            monkeypatch.setattr(task_loop, "CHECKPOINT_SECONDS", period)
+        pace = Pace() if period is None else Pace(checkpoint_seconds=period)
         seen = [0]
 
         def stop_after(task, kind, n, limit=stop_at, seen=seen):
@@ -184,7 +183,9 @@ def test_jobs_and_interruptions_change_no_row(selected, tmp_path, monkeypatch):
                 raise KeyboardInterrupt
 
         with pytest.raises(Interrupted) as e:
-            run_experiment(study, tmp_path / f"cut{stop_at}{period}", RunOptions(jobs=1, progress=stop_after))
+            run_experiment(
+                study, tmp_path / f"cut{stop_at}{period}", RunOptions(jobs=1, progress=stop_after, pace=pace)
+            )
         checked = mwurl("check", e.value.run_dir)
         assert checked.exit_code == 1 and "resume with" in checked.output, checked.output
         resume_experiment(e.value.run_dir, RunOptions(jobs=1))

@@ -10,12 +10,12 @@ from pathlib import Path
 
 import typer
 
-from mwurl_cli import signals
 from mwurl_cli.analysis.compare import CompareResult, compare_runs
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.face.running import finished_line, stoppable, title
 from mwurl_cli.face.table import print_claims, print_summary
 from mwurl_cli.folder.outputs import refuse_checked
+from mwurl_cli.trace import moment
 
 
 @dataclass(frozen=True)
@@ -62,7 +62,7 @@ def _say_figures(figures: list[Path]) -> None:
 def _compared(dirs: list[Path], target: Path | Callable[[], Path], formats: tuple[str, ...]) -> CompareResult:
     result = compare_runs(dirs, target, figures=bool(formats))
     if formats:
-        signals.moment("drawing")
+        moment("drawing")
         for fmt in formats:
             result.figures += draw(result, result.out_dir / "plots", fmt)
     return result

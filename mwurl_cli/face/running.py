@@ -16,6 +16,7 @@ from mwurl_cli.config.load import Config
 from mwurl_cli.face.progress import Display
 from mwurl_cli.face.table import print_claims, print_summary
 from mwurl_cli.run.runner import Interrupted, Paused, RunOptions, RunResult, resume_experiment, run_experiment
+from mwurl_cli.trace import moment
 
 NOTHING_WRITTEN = "interrupted before the run started; nothing was written"
 
@@ -120,7 +121,7 @@ def summarize(result: RunResult, wide: bool = False, quiet: bool = False) -> Non
     from mwurl_cli.analysis.compare import compare_runs, summarize_run
 
     run_dir = result.run_dir
-    signals.moment("summary")
+    moment("summary")
     with signals.saying(finished_line(run_dir)):
         if result.data is not None:
             summary = stoppable(finished_line(run_dir), lambda: summarize_run(result.data))

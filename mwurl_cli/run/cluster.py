@@ -39,6 +39,7 @@ from typing import Any
 
 from mwurl_cli import signals
 from mwurl_cli.errors import MwurlError
+from mwurl_cli.trace import moment
 
 #: How often a unit lost with its worker is run again before the run stops.
 RETRIES = 3
@@ -80,12 +81,12 @@ def _remote(unit: tuple[list[Any], dict[str, str], float]) -> list[tuple[list[An
     jobs, texts, segment = unit
     plan.SUPPLIED.update(texts)
     deadline, out = time.perf_counter() + segment, []
-    for config, task, start in jobs:
+    for config, task, start, pace in jobs:
         if out and time.perf_counter() > deadline:
             break
         t0, kept = time.perf_counter(), _Kept(deadline)
         try:
-            run_task(config, task, kept, start)
+            run_task(config, task, kept, start, pace=pace)
         except _Pause:
             out.append((kept.sent(), kept.events[kept.last], time.perf_counter() - t0))
             break
@@ -253,8 +254,8 @@ class _Units:
             kind = self.took.setdefault(_kind(self.jobs[i]), [0, 0.0])
             kind[0], kind[1] = kind[0] + 1, kind[1] + seconds
             if paused is not None:
-                config, task, _ = self.jobs[i]
-                self.jobs[i] = (config, task, (paused.episodes, paused.state))
+                config, task, _, pace = self.jobs[i]
+                self.jobs[i] = (config, task, (paused.episodes, paused.state), pace)
                 self.carried[i] = _added(self.carried.get(i, {}), paused.timing)
         again = unit[len(results) - 1 : len(results)] if results and results[-1][1] is not None else []
         self.queue.extendleft(reversed(again + unit[len(results) :]))  # at the front, in plan order
@@ -298,7 +299,7 @@ def waited(work: Callable[[], Any], seconds: float, address: str) -> Any:
 
     thread = threading.Thread(target=go, name="mwurl-cluster-wait", daemon=True)
     thread.start()
-    signals.moment("waiting for the cluster")
+    moment("waiting for the cluster")
     until = time.monotonic() + seconds
     while thread.is_alive():
         signals.check()

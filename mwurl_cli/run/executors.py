@@ -20,9 +20,10 @@ from mwurl_cli.config.load import Config
 from mwurl_cli.config.plan import Plan, Task
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.run.pool import run_pool
-from mwurl_cli.run.task_loop import Emit, Event, Rater, representatives, run_task, warm_up
+from mwurl_cli.run.task_loop import Emit, Event, Pace, Rater, representatives, run_task, warm_up
+from mwurl_cli.trace import moment
 
-Job = tuple[Config, Task, tuple[int, bytes] | None]
+Job = tuple[Config, Task, tuple[int, bytes] | None, Pace]
 Handle = Callable[[int, Event], None]
 
 
@@ -59,18 +60,18 @@ class Here:
     def run(self, jobs: list[Job], handle: Handle) -> None:
         if jobs and not self.warmed:
             signals.check()
-            signals.moment("kernels")
+            moment("kernels")
             handle(-1, warm_up(representatives(jobs)))
             self.warmed = True
-        for i, (config, task, start) in enumerate(jobs):
+        for i, (config, task, start, pace) in enumerate(jobs):
             signals.check()
-            signals.moment("task")
+            moment("task")
 
             def emit(event: Event, i: int = i) -> None:
                 handle(i, event)
                 signals.check()  # between kernel calls: the rows of this chunk are written
 
-            run_task(config, task, emit, start, self.rater)
+            run_task(config, task, emit, start, self.rater, pace)
 
 
 @dataclass
@@ -120,8 +121,8 @@ def executor(options: Any, plan: Plan) -> Executor:
 
 def _work(job: Job, emit: Emit) -> None:
     """One job in a worker process."""
-    config, task, start = job
-    run_task(config, task, emit, start)
+    config, task, start, pace = job
+    run_task(config, task, emit, start, pace=pace)
 
 
 def _warm(jobs: list[tuple[Config, Task]], emit: Emit) -> None:

@@ -48,8 +48,9 @@ from mwurl_cli.model.mdp import TabularMDP
 from mwurl_cli.run.cluster import ClusterLost
 from mwurl_cli.run.executors import Executor, executor
 from mwurl_cli.run.selection import report, selection, write_points
-from mwurl_cli.run.task_loop import Rater
+from mwurl_cli.run.task_loop import Pace, Rater
 from mwurl_cli.run.writer import FolderWriter, Progress
+from mwurl_cli.trace import moment
 
 
 class Interrupted(Exception):
@@ -84,6 +85,7 @@ class RunOptions:
     urgent: Urgent | None = None
     overrides: dict[str, Any] = field(default_factory=dict)  # --set, --sweep and the like, for the manifest
     announce: Callable[[dict[str, Any]], None] | None = None  # told where the tasks run, once connected
+    pace: Pace = Pace()  # how often a task checkpoints and how long its calls are (see `task_loop.Pace`)
 
 
 @dataclass
@@ -116,7 +118,7 @@ def run_experiment(config: Config, out: Path = Path("results"), options: RunOpti
             lock, manifest = _make_folder(tmp, plan, data, options, mdps, where)
             run_dir = place_folder(Path(out), config.name, tmp)
             lock.moved_to(run_dir)
-        signals.moment("folder made")
+        moment("folder made")
         try:
             writer = FolderWriter(run_dir, manifest, plan, {}, {}, options.progress)
             return _execute(plan, writer, {t: None for t in plan.tasks}, where, options, lock)
@@ -273,7 +275,7 @@ def _execute(
 
     with signals.on_urgent(stop_now):
         try:
-            plan = _stages(plan, writer, starts, where)
+            plan = _stages(plan, writer, starts, where, options.pace)
             writer.close()
             data = _complete(plan, writer, starts, started)
         except BaseException as e:  # noqa: BLE001 - every way a run ends is recorded here, then raised on
@@ -325,22 +327,24 @@ def _moved(writer: FolderWriter, lock: FolderLock) -> MwurlError:
     )
 
 
-def _stages(plan: Plan, writer: FolderWriter, starts: dict[Task, Any], where: Executor) -> Plan:
+def _stages(plan: Plan, writer: FolderWriter, starts: dict[Task, Any], where: Executor, pace: Pace) -> Plan:
     """The tasks, each sent with its sweep point's config alone, then a sweep's test stage (on the same executor);
     the plan with its test points."""
-    _run(plan, writer, list(starts), starts, where)
+    _run(plan, writer, list(starts), starts, where, pace)
     tests = _select_points(plan, writer)
     if tests is None:
         return plan
     new = list(tests.tasks[len(plan.tasks) :])
     starts.update({t: None for t in new})
     writer.begin(tests, {t: None for t in new})
-    _run(tests, writer, new, starts, where)
+    _run(tests, writer, new, starts, where, pace)
     return tests
 
 
-def _run(plan: Plan, writer: FolderWriter, tasks: list[Task], starts: dict[Task, Any], where: Executor) -> None:
-    jobs = [(plan.config_of(t), t, starts[t]) for t in tasks]
+def _run(
+    plan: Plan, writer: FolderWriter, tasks: list[Task], starts: dict[Task, Any], where: Executor, pace: Pace
+) -> None:
+    jobs = [(plan.config_of(t), t, starts[t], pace) for t in tasks]
     where.run(jobs, lambda i, e: writer.handle(tasks[i], e) if i >= 0 else writer.note(e))
 
 

@@ -8,12 +8,11 @@ process, do that work; a checkpoint never runs ahead of the rows emitted before 
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -37,15 +36,17 @@ from mwurl_cli.model.jit import compile_seconds, mark_warm
 from mwurl_cli.model.maze import ACTIONS
 from mwurl_cli.model.mdp import TabularMDP, evaluate_policy, optimal_values, stationary_reference
 from mwurl_cli.signals import check as check_signals
-from mwurl_cli.signals import moment
+from mwurl_cli.trace import moment
 
-#: A running task checkpoints its method at most this often (seconds of its own compute: kernels and exact
-#: evaluations), after the rows of a chunk;
-#: MWURL_CHECKPOINT_SECONDS=0 checkpoints after every chunk and evaluation point (some resume tests use it).
-CHECKPOINT_SECONDS = float(os.environ.get("MWURL_CHECKPOINT_SECONDS", "2.0"))
-#: Episodes between evaluation points run in calls of about this many seconds of compute; 0 runs one episode per
-#: call (a test uses it: the rows must not depend on how a stretch is cut).
-CHUNK_SECONDS = float(os.environ.get("MWURL_CHUNK_SECONDS", "0.5"))
+
+class Pace(NamedTuple):
+    """How a task's work is cut, never what it computes (`runner.RunOptions.pace`): a running task checkpoints its
+    method at most every `checkpoint_seconds` of its own compute (kernels and exact evaluations), after the rows of
+    a chunk (0: after every chunk and evaluation point); the episodes between evaluation points run in calls of
+    about `chunk_seconds` of compute (0: one episode a call; the rows must not depend on how a stretch is cut)."""
+
+    checkpoint_seconds: float = 2.0
+    chunk_seconds: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -174,14 +175,20 @@ def build_method(config: Config, task: Task, mdp: TabularMDP, rater: Rater | Non
 
 
 def run_task(
-    config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | None = None, rater: Rater | None = None
+    config: Config,
+    task: Task,
+    emit: Emit,
+    start: tuple[int, bytes] | None = None,
+    rater: Rater | None = None,
+    pace: Pace = Pace(),
 ) -> None:
-    """Run one task, or continue it from a checkpoint `start` = (episodes done, method state); see the module.
-    Its rows come in batches (`Batched`)."""
-    _run_task(config, task, Batched(emit), start, rater)
+    """Run one task, or continue it from a checkpoint `start` = (episodes done, method state), at `pace`; see the
+    module. Its rows come in batches (`Batched`)."""
+    _run_task(config, task, Batched(emit), (start, rater, pace))
 
 
-def _run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] | None, rater: Rater | None) -> None:
+def _run_task(config: Config, task: Task, emit: Emit, how: tuple[Any, Rater | None, Pace]) -> None:
+    start, rater, pace = how
     mdp = prepare_mdp(config := config_of(config, task), task.maze)
     spec, method = build_method(config, task, mdp, rater)
     done = 0
@@ -189,7 +196,7 @@ def _run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] |
         done = start[0]
         restore_state(method, mdp, start[1])
     evaluate = _Evaluator(config, mdp, task)
-    clock, chunk = _Clock(), 1  # episodes per call, grown to about CHUNK_SECONDS (rows do not depend on it)
+    clock, chunk = _Clock(), 1  # episodes per call, grown to about pace.chunk_seconds (rows do not depend on it)
     evals, syncs = set(eval_points(config)), set(method.sync_points())
     for point in sorted(p for p in evals | syncs if p > done or (p == 0 and start is None)):
         while done < point:
@@ -199,18 +206,23 @@ def _run_task(config: Config, task: Task, emit: Emit, start: tuple[int, bytes] |
             took = _chunk(spec, method, task, done, count, clock, emit)
             check_signals()  # after every compiled call, whatever the batch holds back (a resume redoes it)
             done += count
-            chunk = chunk * 2 if took < CHUNK_SECONDS / 2 else max(1, chunk // 2) if took > 2 * CHUNK_SECONDS else chunk
-            if done < point and clock.since >= CHECKPOINT_SECONDS:
+            chunk = _grown(chunk, took, pace.chunk_seconds)
+            if done < point and clock.since >= pace.checkpoint_seconds:
                 _checkpoint(method, mdp, done, clock, evaluate, emit)
         if point in evals:
             before = evaluate.seconds
             emit(evaluate.point(method, done))
             clock.since += evaluate.seconds - before  # an exact evaluation is compute a checkpoint saves too
-        due = clock.since >= CHECKPOINT_SECONDS or (point in syncs and method.checkpoint_at_sync)
+        due = clock.since >= pace.checkpoint_seconds or (point in syncs and method.checkpoint_at_sync)
         if due and done < config.episodes:
             _checkpoint(method, mdp, done, clock, evaluate, emit)
     emit(evaluate.final_policy())
     emit(Done(_timing(clock, evaluate)))
+
+
+def _grown(chunk: int, took: float, seconds: float) -> int:
+    """The next call's episodes: doubled while a call takes under half of `seconds`, halved over twice it."""
+    return chunk * 2 if took < seconds / 2 else max(1, chunk // 2) if took > 2 * seconds else chunk
 
 
 def _chunk(spec: MethodSpec, method: Method, task: Task, done: int, count: int, clock: _Clock, emit: Emit) -> float:
@@ -250,7 +262,7 @@ def _timing(clock: _Clock, evaluate: _Evaluator) -> dict[str, float]:
 def representatives(jobs: list[tuple[Config, Task, Any]]) -> list[tuple[Config, Task]]:
     """One job per method (its first) of `jobs`: what `warm_up` runs."""
     first: dict[str, tuple[Config, Task]] = {}
-    for config, task, _ in jobs:
+    for config, task, *_ in jobs:
         first.setdefault(task.method, (config, task))
     return list(first.values())
 

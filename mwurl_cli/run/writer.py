@@ -10,12 +10,12 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from mwurl_cli import signals
 from mwurl_cli.config.plan import Plan, Task
 from mwurl_cli.folder.integrity import checkpoint_path, write_checkpoint
 from mwurl_cli.folder.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, CsvLog, write_manifest
 from mwurl_cli.run.record import ProgressRecord
 from mwurl_cli.run.task_loop import Checkpoint, Done, Event, Rows, Warmed
+from mwurl_cli.trace import moment
 
 #: The most episodes.csv rows kept in memory for the summary (about 40 bytes each); a longer run's summary reads
 #: its folder back instead.
@@ -145,7 +145,7 @@ class FolderWriter:
                 write_manifest(self.run_dir, self.manifest)
                 self.saved = time.monotonic()
             checkpoint_path(self.run_dir, task.label).unlink(missing_ok=True)
-            signals.moment("task done")
+            moment("task done")
             self.record.done(task)
             kind = "done"
         else:  # pragma: no cover - a programming error
