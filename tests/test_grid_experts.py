@@ -10,7 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mwurl_cli.methods import Setting
-from mwurl_cli.methods.grid_experts import GridExperts, GridExpertsParams, _apply
+from mwurl_cli.methods.grid_experts import GridExperts, GridExpertsParams
+from mwurl_cli.methods.kernels.grid_experts import apply_update
 from mwurl_cli.methods.mwu import LINEAR
 from mwurl_cli.model.maze import load_maze, parse_maze
 from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, uniform_policy
@@ -23,12 +24,12 @@ def make(text="S..G\n", max_steps=20, seed=0, slip=0.0, **params):
 
 def test_update_by_hand():
     logw, r_min, r_max = np.zeros((1, 4)), np.array([np.inf]), np.array([-np.inf])
-    _apply(logw, r_min, r_max, 0, 1, -3.0, 0.5, LINEAR)  # first visit: min = max, loss 0
+    apply_update(logw, r_min, r_max, 0, 1, -3.0, 0.5, LINEAR)  # first visit: min = max, loss 0
     np.testing.assert_array_equal(logw, 0.0)
     assert not r_max[0] > r_min[0]  # no signal yet
-    _apply(logw, r_min, r_max, 0, 1, -1.0, 0.5, LINEAR)  # best so far: loss 1 - 2 (2/2) = -1
+    apply_update(logw, r_min, r_max, 0, 1, -1.0, 0.5, LINEAR)  # best so far: loss 1 - 2 (2/2) = -1
     np.testing.assert_allclose(np.exp(logw[0]), [0.5, 1.5, 0.5, 0.5])  # believer w(1 + 1/2), others w(1 - 1/2)
-    _apply(logw, r_min, r_max, 0, 2, -2.0, 0.5, LINEAR)  # middle of [-3, -1]: loss 0
+    apply_update(logw, r_min, r_max, 0, 2, -2.0, 0.5, LINEAR)  # middle of [-3, -1]: loss 0
     np.testing.assert_allclose(np.exp(logw[0]), [0.5, 1.5, 0.5, 0.5])
     assert (r_min[0], r_max[0]) == (-3.0, -1.0)
 

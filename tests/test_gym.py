@@ -97,7 +97,8 @@ def test_taxis_episodes_start_from_its_distribution():
     """A learner's episodes start where initial_state_distrib says: every start state, about equally often."""
     taxi = gym_model("gym:Taxi-v4")
     from mwurl_cli.methods.base import model_of
-    from mwurl_cli.model.kernels import first_state, seed_state
+    from mwurl_cli.model.arrays import seed_state
+    from mwurl_cli.model.kernels import first_state
 
     model, rng = model_of(taxi), seed_state(np.random.SeedSequence(3))
     drawn = np.array([first_state(model, rng) for _ in range(30_000)])

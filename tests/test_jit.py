@@ -1,5 +1,6 @@
-"""Kernels whose numba is imported at their first call: the main process of a pooled run, compare, check and
-export never import it; kernels calling kernels of other modules compile; first calls from threads at once."""
+"""Laziness by structure: compiled code lives in kernel modules imported where a kernel runs, so the main process
+of a pooled run, compare, check and export never import numba; kernels call kernels of other modules as plain numba
+code does (nothing copied or rewritten); first calls from threads at once; the cache goes to the user's folder."""
 
 from __future__ import annotations
 
@@ -43,25 +44,36 @@ def test_a_pooled_run_compare_check_and_export_never_import_numba_in_this_proces
 
 
 @pytest.mark.slow
-def test_kernels_compile_against_each_other_and_forward_from_wherever_they_are_held():
-    """q-learning's kernel inlines kernels.py's step and first_state and its own module's epsilon_at; sarsa's imports
-    epsilon_at from q_learning. After the first call every kernel has its dispatcher; modules still hold the
-    registry's Kernel objects (nothing rewrites them), and a kernel kept in a container before the first call, or
-    defined after it, is called all the same."""
+def test_a_method_module_needs_no_numba_and_its_kernels_are_plain_numba_dispatchers():
+    """Importing every method (the registry) imports no numba; running Q-learning imports its kernel module, whose
+    kernels are numba's own dispatchers, calling the building blocks of model.kernels and, from Sarsa's module, the
+    same epsilon_at dispatcher as Q-learning's module holds."""
     out = _python(
-        "import sys\nfrom mwurl_cli.model import jit\nfrom mwurl_cli.methods import q_learning, sarsa\n"
-        "from mwurl_cli.model import kernels\nheld = {'f': q_learning.epsilon_at}\n"
-        "print('before:', 'numba' in sys.modules)\n"
-        "print(held['f'](5, q_learning.QHyper(0.1, 0.9, 0.5, 0.1, 10, 20)))\n"
+        "import sys\nimport numpy as np\nfrom mwurl_cli import methods\nfrom mwurl_cli.methods import Setting\n"
+        "from mwurl_cli.methods.q_learning import QLearning, QLearningParams\n"
+        "from mwurl_cli.model.maze import parse_maze\nfrom mwurl_cli.model.mdp import build_mdp\n"
+        "print('before:', 'numba' in sys.modules, 'mwurl_cli.methods.kernels.q_learning' in sys.modules)\n"
+        "agent = QLearning(build_mdp(parse_maze('S.G')), QLearningParams(), Setting(1.0, 10, 5),"
+        " np.random.SeedSequence(0))\nprint(agent.run_episodes(0, 5)['steps'].sum() > 0)\n"
         "from numba.core.registry import CPUDispatcher\n"
-        "ks = (q_learning.run_q_learning, sarsa.epsilon_at, kernels.step, q_learning.step)\n"
-        "print('after:', all(type(k) is jit.Kernel and isinstance(k.dispatcher, CPUDispatcher) for k in ks))\n"
-        "print('same:', sarsa.epsilon_at is q_learning.epsilon_at)\n"
-        "@jit.njit(cache=False)\ndef later(x):\n    return x + 1\n"
-        "print('later:', type(later) is jit.Kernel, later(1))\n"
+        "from mwurl_cli.methods.kernels import q_learning, sarsa\nfrom mwurl_cli.model import kernels\n"
+        "ks = (q_learning.run_q_learning, q_learning.epsilon_at, sarsa.run_sarsa, kernels.step)\n"
+        "print('after:', all(isinstance(k, CPUDispatcher) for k in ks), sarsa.epsilon_at is q_learning.epsilon_at)\n"
     )
-    assert "before: False" in out and "0.3" in out, out
-    assert "after: True" in out and "same: True" in out and "later: True 2" in out, out
+    assert "before: False False" in out and "True" in out and "after: True True" in out, out
+
+
+def test_no_function_or_module_globals_are_copied_anywhere():
+    """The lazy wrapper that copied each kernel's globals and swapped dispatchers into the copies is gone: no module
+    of the package builds a function object or touches a function's globals."""
+    package = Path(__file__).resolve().parent.parent / "mwurl_cli"
+    found = [
+        f"{p.relative_to(package)}: {word}"
+        for p in package.rglob("*.py")
+        for word in ("FunctionType(", "__globals__", "__code__")
+        if word in p.read_text(encoding="utf-8")
+    ]
+    assert not found, found
 
 
 @pytest.mark.slow
@@ -82,7 +94,7 @@ def test_the_kernel_cache_goes_to_the_user_cache_folder_never_beside_the_package
         done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**env, **extra})
         assert done.returncode == 0 and done.stdout.strip() == "3.0", done.stderr
         found = [p for p in where.rglob("*") if p.suffix in (".nbi", ".nbc")]
-        assert found and all("mdp" in p.name for p in found), found
+        assert found and all("exact" in p.name for p in found), found
     assert {p for p in package.rglob("*") if p.suffix in (".nbi", ".nbc")} == before
 
 

@@ -9,14 +9,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mwurl_cli.methods import mwu
-from mwurl_cli.model.kernels import seed_state
+from mwurl_cli.methods import mwu as rules
+from mwurl_cli.methods.kernels import mwu
+from mwurl_cli.model.arrays import seed_state
 
 
 def test_two_experts_linear_by_hand():
     logw = np.zeros(2)
     for m in ([1.0, -0.5], [-1.0, 0.5], [0.0, 1.0]):
-        mwu.update(logw, np.array(m), 0.25, mwu.LINEAR)
+        mwu.update(logw, np.array(m), 0.25, rules.LINEAR)
     w = np.array([0.75 * 1.25 * 1.0, 1.125 * 0.875 * 0.75])
     np.testing.assert_allclose(np.exp(logw), w, rtol=1e-15)
     np.testing.assert_allclose(mwu.probabilities(logw), w / w.sum(), rtol=1e-15)
@@ -25,7 +26,7 @@ def test_two_experts_linear_by_hand():
 def test_two_experts_exponential_by_hand():
     logw = np.zeros(2)
     for m in ([1.0, -0.5], [-1.0, 0.5], [0.0, 1.0]):
-        mwu.update(logw, np.array(m), 0.25, mwu.EXP)
+        mwu.update(logw, np.array(m), 0.25, rules.EXP)
     np.testing.assert_allclose(np.exp(logw), np.exp([-0.25 * 0.0, -0.25 * 1.0]), rtol=1e-15)
 
 
@@ -39,7 +40,7 @@ def test_halving_is_the_linear_rule_at_one_half():
 def test_weights_never_underflow():
     logw = np.zeros(2)
     for _ in range(5000):
-        mwu.update(logw, np.array([1.0, 0.0]), 0.5, mwu.LINEAR)
+        mwu.update(logw, np.array([1.0, 0.0]), 0.5, rules.LINEAR)
     # The loser's weight is 0.5^5000: stored as a plain float it would be exactly 0 (and the two weights' ratio
     # lost); as a log-weight it is exact.
     assert np.isfinite(logw).all() and logw[0] == pytest.approx(5000 * np.log(0.5), rel=1e-12) and logw[1] == 0.0
@@ -87,7 +88,7 @@ def test_linear_rule_obeys_the_theorem_for_any_losses(seq, eta):
         alg += float(mwu.probabilities(logw) @ row)
         own += row
         absum += np.abs(row)
-        mwu.update(logw, row, eta, mwu.LINEAR)
+        mwu.update(logw, row, eta, rules.LINEAR)
         assert np.isfinite(logw).all()
         assert (alg <= own + eta * absum + math.log(n) / eta + 1e-9).all()
         assert abs(mwu.probabilities(logw).sum() - 1.0) < 1e-12
@@ -106,5 +107,5 @@ def test_exponential_rule_obeys_hedge_bound(seq, eta):
         alg += float(p @ row)
         second += float(p @ row**2)
         own += row
-        mwu.update(logw, row, eta, mwu.EXP)
+        mwu.update(logw, row, eta, rules.EXP)
         assert (alg <= own + eta * second + math.log(n) / eta + 1e-9).all()

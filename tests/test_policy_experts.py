@@ -11,15 +11,9 @@ from hypothesis import strategies as st
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.methods import Setting
 from mwurl_cli.methods.base import model_of
+from mwurl_cli.methods.kernels.policy_experts import q_pi_scores, score_round
 from mwurl_cli.methods.mwu import softmax_rows
-from mwurl_cli.methods.policy_experts import (
-    EXPERTS,
-    FactoredHyper,
-    PolicyExpertsParams,
-    _q_pi_scores,
-    _score_round,
-    build,
-)
+from mwurl_cli.methods.policy_experts import EXPERTS, FactoredHyper, PolicyExpertsParams, build
 from mwurl_cli.model.maze import load_maze, parse_maze
 from mwurl_cli.model.mdp import Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
 
@@ -156,7 +150,7 @@ def test_one_round_scores_alike_in_both_forms(seed, eta, scaling):
     q = softmax_rows(eta * G)[order]
     stats = np.array([*map(float, before), G.max(axis=1)[agent.live].sum()])
     log, G_f = np.zeros((1, len(EXPERTS.columns))), G.copy()
-    _score_round(G_f, x, h, stats, (order, q, len(order)), actions, visits, steps, log, 0)
+    score_round(G_f, x, h, stats, (order, q, len(order)), actions, visits, steps, log, 0)
     row = np.array(agent._rows[-1], dtype=float)
     np.testing.assert_allclose(np.delete(log[0], 1), np.delete(row, 1), rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(G_f, agent.G, rtol=1e-12, atol=1e-12)
@@ -175,7 +169,7 @@ def test_the_kernels_q_pi_is_the_exact_q_of_the_marginal(seed, eta, scaling):
     expected = agent._scores(agent._signal(agent.marginal()))
     h = FactoredHyper(eta, 4, 1.0, 30, agent.log_n_experts, True, scaling == "max-min", agent._bound())
     x, w = np.zeros_like(G), np.zeros_like(G)
-    _q_pi_scores(model_of(TINY), G, h, w, x)
+    q_pi_scores(model_of(TINY), G, h, w, x)
     np.testing.assert_allclose(x, expected, rtol=0, atol=1e-12)
 
 

@@ -12,8 +12,10 @@ import pytest
 from conftest import CORRIDOR, ROOT
 
 from mwurl_cli.methods import Setting
-from mwurl_cli.methods.q_learning import QHyper, QLearning, QLearningParams, epsilon_at
-from mwurl_cli.model.kernels import argmax_random_tie, seed_state, uniform
+from mwurl_cli.methods.kernels.q_learning import epsilon_at
+from mwurl_cli.methods.q_learning import QHyper, QLearning, QLearningParams
+from mwurl_cli.model.arrays import seed_state
+from mwurl_cli.model.kernels import argmax_random_tie, uniform
 from mwurl_cli.model.maze import load_maze, parse_maze
 from mwurl_cli.model.mdp import Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy
 

@@ -9,18 +9,7 @@ import numpy as np
 
 from mwurl_cli.methods.base import Method, MethodSpec, Setting, episode_log, model_of
 from mwurl_cli.methods.mwu import softmax_rows
-from mwurl_cli.model.jit import njit
-from mwurl_cli.model.kernels import (
-    NEW_EPISODE,
-    end_episode,
-    first_state,
-    record,
-    sample_row,
-    seed_state,
-    softmax_row,
-    step,
-    tally,
-)
+from mwurl_cli.model.arrays import seed_state
 from mwurl_cli.model.mdp import TabularMDP
 from mwurl_cli.params import Check, param
 
@@ -62,12 +51,14 @@ class ActorCritic(Method):
         self.trace = np.zeros((setting.max_steps, 3), dtype=np.int64)
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
+        from mwurl_cli.methods.kernels import actor_critic as compiled  # numba: imported where it runs
+
         p, setting = self.params, self.setting
         h = ACHyper(
             p.alpha_actor, p.alpha_critic, CRITICS[p.critic], p.discount_actor, setting.gamma, setting.max_steps
         )
         out, log = episode_log(count, self.trace)
-        run_actor_critic(model_of(self.mdp), self.train_reward, self.theta, self.v, self.q, self.rng, h, log)
+        compiled.run_actor_critic(model_of(self.mdp), self.train_reward, self.theta, self.v, self.q, self.rng, h, log)
         return out
 
     def policy(self) -> np.ndarray:
@@ -84,54 +75,6 @@ class ACHyper(NamedTuple):
     discount_actor: bool
     gamma: float
     max_steps: int
-
-
-@njit(cache=True)
-def run_actor_critic(model, reward, theta, v, q, rng, h, log):  # pragma: no cover - compiled
-    """One episode per entry of log, learning from `reward` and logging returns in the maze's own reward."""
-    n_actions = theta.shape[1]
-    w = np.zeros(theta.shape)  # w[s] = exp(theta[s] - max): the actor at s, unnormalized, filled when s is entered
-    pi = np.zeros(n_actions)
-    for e in range(log.ret.shape[0]):
-        s, t, acc = first_state(model, rng), 0, NEW_EPISODE
-        total = softmax_row(theta, s, 1.0, w)
-        a = sample_row(w, s, total, rng)
-        while t < h.max_steps:
-            j, s2 = step(model, s, a, rng)
-            record(log, t, s, a, j)
-            r, done = reward[s, a, j], model.terminal[s2]
-            a2, total2 = 0, 0.0
-            if not done:
-                total2 = softmax_row(theta, s2, 1.0, w)  # if s2 is s, w[s] is now the same and pi below still exact
-                a2 = sample_row(w, s2, total2, rng)
-            for b in range(n_actions):
-                pi[b] = w[s, b] / total
-            if h.critic == 0:
-                # delta = R + gamma v(S') - v(S); v(S) += alpha_w delta; theta += alpha_theta I delta grad ln pi(A|S).
-                delta = r + (0.0 if done else h.gamma * v[s2]) - v[s]
-                v[s] += h.alpha_critic * delta
-                signal = delta
-            else:
-                # The paper's Q critic: SARSA's TD error on Q; the actor follows the advantage
-                # Q(S,A) - sum_b pi(b|S) Q(S,b).
-                delta = r + (0.0 if done else h.gamma * q[s2, a2]) - q[s, a]
-                q[s, a] += h.alpha_critic * delta
-                baseline = 0.0
-                for b in range(n_actions):
-                    baseline += pi[b] * q[s, b]
-                signal = q[s, a] - baseline
-            grow = h.alpha_actor * signal * (acc[2] if h.discount_actor else 1.0)  # acc[2] = gamma^t
-            for b in range(n_actions):
-                theta[s, b] += grow * ((1.0 if b == a else 0.0) - pi[b])
-            acc = tally(acc, model.reward[s, a, j], r, h.gamma)
-            t += 1
-            if done:
-                s = s2
-                break
-            # The actor at s' was read before theta[s] changed: still exact unless s' is s (a bump).
-            total = softmax_row(theta, s, 1.0, w) if s2 == s else total2
-            s, a = s2, a2
-        end_episode(log, e, acc, t, model, s)
 
 
 SPEC = MethodSpec(

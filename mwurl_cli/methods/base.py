@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from mwurl_cli.model.kernels import EpisodeLog, Model
+from mwurl_cli.model.arrays import EpisodeLog, Model
 from mwurl_cli.model.mdp import TabularMDP
 
 #: Per-episode arrays every method returns from `run_episodes`, in this column order.

@@ -38,8 +38,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from mwurl_cli.methods.base import Log, Method, Setting, episode_log, model_of
-from mwurl_cli.model.jit import njit
-from mwurl_cli.model.kernels import NEW_EPISODE, end_episode, first_state, randint, seed_state, step, tally
+from mwurl_cli.model.arrays import seed_state
 from mwurl_cli.model.mdp import TabularMDP, optimal_values
 
 #: One row per episode: the mistakes so far, the best expert's (m*, from the weights), and the bounds on M of the
@@ -162,7 +161,9 @@ class FactoredMajority(Majority):
         return 0.0  # an expert correct in every state exists (every state has a correct action): m* = 0
 
     def _play(self, model: Any, log: Any, counts: np.ndarray, stats: np.ndarray) -> None:
-        play_factored(model, self.right, self.n, self.h, self.rng, log, counts, stats)
+        from mwurl_cli.methods.kernels import majority as compiled  # numba: imported where it runs
+
+        compiled.play_factored(model, self.right, self.n, self.h, self.rng, log, counts, stats)
 
 
 class EnumeratedMajority(Majority):
@@ -189,83 +190,9 @@ class EnumeratedMajority(Majority):
         return float(self.logw.max() / self.h.log_beta) + 0.0  # the least-penalized policy's mistakes
 
     def _play(self, model: Any, log: Any, counts: np.ndarray, stats: np.ndarray) -> None:
-        play_enumerated(model, self.right, self.logw, (self.h, self.position), self.rng, log, counts, stats)
+        from mwurl_cli.methods.kernels import majority as compiled  # numba: imported where it runs
 
-
-@njit(cache=True)
-def _vote(scores, s, rng):  # pragma: no cover - compiled
-    """The action of highest score in row s of scores (S, A), ties (within TIE, relative) at random."""
-    best = scores[s, 0]
-    for a in range(1, scores.shape[1]):
-        if scores[s, a] > best:
-            best = scores[s, a]
-    ties = 0
-    for a in range(scores.shape[1]):
-        if scores[s, a] >= best * (1 - 1e-9):
-            ties += 1
-    pick = randint(rng, ties) if ties > 1 else 0
-    for a in range(scores.shape[1]):
-        if scores[s, a] >= best * (1 - 1e-9):
-            if pick == 0:
-                return a
-            pick -= 1
-    return 0
-
-
-@njit(cache=True)
-def play_factored(model, right, n, h, rng, log, counts, stats):  # pragma: no cover - compiled
-    """Episodes of majority play with the factored weights (n (S,): updates per state), one per entry of log;
-    counts[e] the mistakes so far after episode e, stats[0] the mistakes carried across calls."""
-    n_actions = right.shape[1]
-    scores = np.zeros((right.shape[0], n_actions))
-    for e in range(log.ret.shape[0]):
-        s, t, acc = first_state(model, rng), 0, NEW_EPISODE
-        while t < h.max_steps:
-            for a in range(n_actions):  # Algorithm 1, line 4: the weight behind each action, here by state alone
-                scores[s, a] = 1.0 if right[s, a] else math.exp(n[s] * h.log_beta)
-            a = _vote(scores, s, rng)
-            stats[0] += not right[s, a]
-            n[s] += 1  # line 5: every expert wrong in s is multiplied by beta
-            j, s2 = step(model, s, a, rng)
-            acc = tally(acc, model.reward[s, a, j], model.reward[s, a, j], h.gamma)
-            s = s2
-            t += 1
-            if model.terminal[s]:
-                break
-        end_episode(log, e, acc, t, model, s)
-        counts[e] = stats[0]
-
-
-@njit(cache=True)
-def play_enumerated(model, right, logw, hp, rng, log, counts, stats):  # pragma: no cover - compiled
-    """Episodes of majority play over every policy's log-weight logw (N,); hp = (hyper, position (S,): a live
-    state's k, policy i playing (i // A^k) % A there); counts and stats as in `play_factored`."""
-    h, position = hp
-    n_states, n_actions = right.shape
-    scores = np.zeros((n_states, n_actions))
-    for e in range(log.ret.shape[0]):
-        s, t, acc = first_state(model, rng), 0, NEW_EPISODE
-        while t < h.max_steps:
-            k = position[s]
-            top = np.max(logw)
-            scale = n_actions**k
-            for a in range(n_actions):
-                scores[s, a] = 0.0
-            for i in range(logw.shape[0]):  # Algorithm 1, line 4: sum the weights behind each action
-                scores[s, (i // scale) % n_actions] += math.exp(logw[i] - top)
-            a = _vote(scores, s, rng)
-            stats[0] += not right[s, a]
-            for i in range(logw.shape[0]):  # line 5: multiply every expert whose action in s is wrong by beta
-                if not right[s, (i // scale) % n_actions]:
-                    logw[i] += h.log_beta
-            j, s2 = step(model, s, a, rng)
-            acc = tally(acc, model.reward[s, a, j], model.reward[s, a, j], h.gamma)
-            s = s2
-            t += 1
-            if model.terminal[s]:
-                break
-        end_episode(log, e, acc, t, model, s)
-        counts[e] = stats[0]
+        compiled.play_enumerated(model, self.right, self.logw, (self.h, self.position), self.rng, log, counts, stats)
 
 
 def draw_mistakes(table: dict[str, np.ndarray], ax: Any, colour: str, params: dict[str, Any]) -> None:

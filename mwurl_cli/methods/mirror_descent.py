@@ -28,18 +28,7 @@ import numpy as np
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.methods.base import FigureSpec, Log, Method, MethodSpec, Setting, episode_log, model_of
 from mwurl_cli.methods.mwu import softmax_rows
-from mwurl_cli.model.jit import njit
-from mwurl_cli.model.kernels import (
-    NEW_EPISODE,
-    end_episode,
-    first_state,
-    record,
-    sample_row,
-    seed_state,
-    softmax_row,
-    step,
-    tally,
-)
+from mwurl_cli.model.arrays import seed_state
 from mwurl_cli.model.mdp import TabularMDP
 from mwurl_cli.params import Check, param
 
@@ -108,10 +97,14 @@ class MirrorDescent(Method):
         return math.log(self.mdp.n_actions) / (self.params.eta * t) + reward_range(self.mdp) / ((1 - g) ** 2 * t)
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
+        from mwurl_cli.methods.kernels import mirror_descent as compiled  # numba: imported where it runs
+
         out = {}
         for e in range(count):
             played, log = episode_log(1, self.trace)
-            play_softmax(model_of(self.mdp), self.theta, self.rng, self.setting.max_steps, self.setting.gamma, log)
+            compiled.play_softmax(
+                model_of(self.mdp), self.theta, self.rng, self.setting.max_steps, self.setting.gamma, log
+            )
             for key, value in played.items():
                 out.setdefault(key, np.zeros(count, dtype=value.dtype))[e] = value[0]
             self._update(first + e)
@@ -133,24 +126,6 @@ class MirrorDescent(Method):
     def drain_logs(self) -> dict[str, list[tuple]]:
         rows, self._rows = self._rows, []
         return {MIRROR.file: rows}
-
-
-@njit(cache=True)
-def play_softmax(model, theta, rng, max_steps, gamma, log):  # pragma: no cover - compiled
-    """One episode per entry of log, acting by softmax(theta) and learning nothing."""
-    w = np.zeros(theta.shape)
-    for e in range(log.ret.shape[0]):
-        s, t, acc = first_state(model, rng), 0, NEW_EPISODE
-        while t < max_steps:
-            a = sample_row(w, s, softmax_row(theta, s, 1.0, w), rng)
-            j, s2 = step(model, s, a, rng)
-            record(log, t, s, a, j)
-            acc = tally(acc, model.reward[s, a, j], model.reward[s, a, j], gamma)
-            t += 1
-            s = s2
-            if model.terminal[s]:
-                break
-        end_episode(log, e, acc, t, model, s)
 
 
 def draw_gap(mirror: dict[str, np.ndarray], ax: Any, colour: str, params: dict[str, Any]) -> None:

@@ -19,7 +19,7 @@ import numpy as np
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.methods.base import FigureSpec, Log, Method, MethodSpec, Setting, episode_buffers, episode_log, model_of
 from mwurl_cli.methods.majority import MISTAKES, EnumeratedMajority, FactoredMajority, draw_mistakes
-from mwurl_cli.methods.mwu import EXP, RULES, eta_warnings, regret_bound, softmax_rows, update
+from mwurl_cli.methods.mwu import EXP, RULES, eta_warnings, regret_bound, softmax_rows
 from mwurl_cli.methods.rounds import (
     EXACT_LIMIT,
     EXACT_STATES_POLICIES,
@@ -28,20 +28,8 @@ from mwurl_cli.methods.rounds import (
     simulated_episodes,
     simulated_value,
 )
-from mwurl_cli.model.jit import njit
-from mwurl_cli.model.kernels import (
-    NEW_EPISODE,
-    end_episode,
-    first_state,
-    max_row,
-    sample_row,
-    seed_state,
-    softmax_row,
-    step,
-    tally,
-    uniform,
-)
-from mwurl_cli.model.mdp import TabularMDP, _evaluate_kernel, evaluate_policy, optimal_values
+from mwurl_cli.model.arrays import seed_state
+from mwurl_cli.model.mdp import TabularMDP, evaluate_policy, optimal_values
 from mwurl_cli.params import Check, param
 
 #: One row per round: its losses (the sampled policy's, and the expectation under p_t), the cumulative regret
@@ -298,6 +286,9 @@ class EnumeratedExperts(PolicyExperts):
         return self._simulated(_Law(law, episode))
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
+        from mwurl_cli.methods.kernels import policy_experts as compiled  # numba: imported where it runs
+        from mwurl_cli.model.kernels import first_state, uniform
+
         m, setting, model = self.mdp, self.setting, model_of(self.mdp)
         out = episode_buffers(count)
         actions = np.zeros(m.n_states, dtype=np.int64)
@@ -314,7 +305,7 @@ class EnumeratedExperts(PolicyExperts):
                 actions[self.live] = (expert // m.n_actions ** np.arange(len(self.live))) % m.n_actions
                 visits[:] = 0
                 n = min(self.params.n, setting.max_steps - t)
-                state, steps, done = play_round(
+                state, steps, done = compiled.play_round(
                     model, state, actions, self.G, self.params.eta, n, setting.gamma, self.rng, visits, acc
                 )
                 t += steps
@@ -368,6 +359,8 @@ class EnumeratedExperts(PolicyExperts):
         p_visited = self._tensor(before).sum(axis=others, keepdims=True) / self.cumulative[-1]
         expected = float((p_visited * loss).sum())
         second = float((p_visited * loss**2).sum())
+        from mwurl_cli.methods.kernels.mwu import update  # numba: imported where it runs
+
         factor = np.zeros(loss.size)
         update(factor, loss.ravel(), self.params.eta, self.rule)
         tensor = self._tensor(self.logw)
@@ -401,6 +394,8 @@ class FactoredExperts(PolicyExperts):
         return self._simulated(_Law(law, episode))
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
+        from mwurl_cli.methods.kernels import policy_experts as compiled  # numba: imported where it runs
+
         m, setting = self.mdp, self.setting
         capacity = count * -(-setting.max_steps // self.params.n)
         log = np.zeros((capacity, len(EXPERTS.columns)))
@@ -418,7 +413,7 @@ class FactoredExperts(PolicyExperts):
         )
         x = np.zeros((m.n_states, m.n_actions)) if q_pi else self.fixed_x
         out, episodes = episode_log(count, np.zeros((0, 3), dtype=np.int64))
-        rows = run_factored(model_of(m), self.G, x, h, first, self.rng, stats, episodes, log)
+        rows = compiled.run_factored(model_of(m), self.G, x, h, first, self.rng, stats, episodes, log)
         self.rounds, self.alg_loss, self.abs_sum, self.sum_max = int(stats[0]), *map(float, stats[1:])
         self._rows.append(log[:rows])
         return out
@@ -461,31 +456,6 @@ class _History:
         return float(np.abs(1.0 - 2.0 * per_round).sum())
 
 
-@njit(cache=True)
-def play_round(model, s, actions, G, eta, n, gamma, rng, visits, acc):  # pragma: no cover - compiled
-    """Follow one deterministic policy for up to n steps from s; actions[s] == -1 is drawn from softmax(eta G[s]).
-
-    Counts visits (S,) of the states acted in, adds to acc = (return, discounted return, scale) of the episode;
-    returns (state, steps, episode ended).
-    """
-    w = np.zeros(G.shape)
-    t, tallied = 0, (acc[0], acc[1], acc[2], 0.0)
-    while t < n:
-        if actions[s] < 0:
-            actions[s] = sample_row(w, s, softmax_row(G, s, eta, w), rng)
-        a = actions[s]
-        j, s2 = step(model, s, a, rng)
-        r = model.reward[s, a, j]
-        tallied = tally(tallied, r, r, gamma)
-        visits[s] += 1
-        s = s2
-        t += 1
-        if model.terminal[s]:
-            break
-    acc[0], acc[1], acc[2] = tallied[0], tallied[1], tallied[2]
-    return s, t, bool(model.terminal[s])
-
-
 class FactoredHyper(NamedTuple):
     """The factored kernel's numbers (log_n: ln N of the bound, N = |A|^L); with q_pi, the signal is the exact Q of
     the current marginal policy, recomputed at every round and scaled per state (max_min) or by one affine map of
@@ -499,118 +469,6 @@ class FactoredHyper(NamedTuple):
     q_pi: bool = False
     max_min: bool = True
     bound: float = 1.0
-
-
-@njit(cache=True)
-def run_factored(model, G, x, h, first, rng, stats, episodes, log):  # pragma: no cover - compiled
-    """Episodes of factored policy experts with fixed scores x (S, A), one per entry of `episodes` (the episode
-    log); one row per round into log; returns the rows.
-
-    stats = (rounds, sum_t p_t.l_t, sum_t p_t.l_t^2, sum_s max_a G(s, a)) is carried across calls. The law of each
-    round is the product of the per-state softmaxes of eta G, drawn state by state at first visit.
-    """
-    n_states, n_actions = G.shape
-    actions = np.full(n_states, -1, dtype=np.int64)
-    visits = np.zeros(n_states, dtype=np.int64)
-    order = np.zeros(h.n, dtype=np.int64)  # the states acted in this round, in order of first visit
-    q = np.zeros((h.n, n_actions))  # and their q_s before the round
-    w = np.zeros(G.shape)
-    rows = 0
-    for e in range(episodes.ret.shape[0]):
-        s, t, acc = first_state(model, rng), 0, NEW_EPISODE
-        while True:
-            if h.q_pi:
-                _q_pi_scores(model, G, h, w, x)
-            k, steps, done = 0, 0, False
-            while steps < min(h.n, h.max_steps - t):
-                if actions[s] < 0:
-                    total = softmax_row(G, s, h.eta, w)  # q_s = softmax(eta G(s, .))
-                    actions[s] = sample_row(w, s, total, rng)
-                    for b in range(n_actions):
-                        q[k, b] = w[s, b] / total
-                    order[k] = s
-                    k += 1
-                a = actions[s]
-                j, s2 = step(model, s, a, rng)
-                acc = tally(acc, model.reward[s, a, j], model.reward[s, a, j], h.gamma)
-                visits[s] += 1
-                s = s2
-                steps += 1
-                if model.terminal[s]:
-                    done = True
-                    break
-            t += steps
-            _score_round(G, x, h, stats, (order, q, k), actions, visits, steps, log, rows)
-            log[rows, 1] = first + e
-            rows += 1
-            if done or t >= h.max_steps:
-                break
-        end_episode(episodes, e, acc, t, model, s)
-    return rows
-
-
-@njit(cache=True)
-def _q_pi_scores(model, G, h, w, x):  # pragma: no cover - compiled
-    """x (S, A): the exact Q over max_steps - 1 steps of the marginal policy softmax(eta G), scaled to [0, 1]; `w` is
-    scratch (S, A)."""
-    n_states, n_actions = G.shape
-    k_count = model.prob.shape[2]
-    weight = np.zeros((n_states, n_actions * k_count))
-    r_pi = np.zeros(n_states)
-    for s in range(n_states):
-        total = softmax_row(G, s, h.eta, w)
-        for a in range(n_actions):
-            pi = w[s, a] / total
-            for j in range(k_count):
-                weight[s, a * k_count + j] = pi * model.prob[s, a, j]
-                r_pi[s] += pi * model.prob[s, a, j] * model.reward[s, a, j]
-    targets = model.next_state.reshape(n_states, n_actions * k_count)
-    v, _ = _evaluate_kernel(targets, weight, r_pi, model.terminal, model.goal, h.gamma, h.max_steps - 1, False)
-    for s in range(n_states):
-        lo, hi = np.inf, -np.inf
-        for a in range(n_actions):
-            acc = 0.0
-            for j in range(k_count):
-                acc += model.prob[s, a, j] * (model.reward[s, a, j] + h.gamma * v[model.next_state[s, a, j]])
-            x[s, a] = acc
-            lo, hi = min(lo, acc), max(hi, acc)
-        for a in range(n_actions):
-            if not h.max_min:
-                x[s, a] = min(1.0, max(0.0, (x[s, a] + h.bound) / (2.0 * h.bound)))
-            else:  # a state where every action scores the same is uninformative: the neutral 1/2
-                x[s, a] = (x[s, a] - lo) / (hi - lo) if hi > lo else 0.5
-
-
-@njit(cache=True, inline="always")
-def _score_round(G, x, h, stats, picked, actions, visits, steps, log, row):  # pragma: no cover - compiled
-    """A round's losses and update: l_t(i) = 1 - 2 sum_s (N_t(s)/n_t) x_t(s, pi_i(s)), G(s, .) += 2 (N_t(s)/n_t)
-    x_t(s, .) for the k states of picked = (order, q, k), acted in (first visit first) with q_s before the round;
-    the round's row of experts.csv (but its episode) into log[row]."""
-    order, q, k = picked
-    sampled, mean, var = 0.0, 0.0, 0.0
-    for i in range(k):
-        v = order[i]
-        wv = visits[v] / steps
-        sampled += wv * x[v, actions[v]]
-        m1, m2 = 0.0, 0.0
-        for b in range(G.shape[1]):
-            m1 += q[i, b] * x[v, b]
-            m2 += q[i, b] * x[v, b] * x[v, b]
-        mean += wv * m1
-        var += wv * wv * (m2 - m1 * m1)
-        old = max_row(G, v)
-        for b in range(G.shape[1]):
-            G[v, b] += 2.0 * wv * x[v, b]
-        stats[3] += max_row(G, v) - old
-        actions[v] = -1
-        visits[v] = 0
-    expected = 1.0 - 2.0 * mean
-    stats[0] += 1.0
-    stats[1] += expected
-    stats[2] += expected * expected + 4.0 * var  # E_p[l^2]: the states' choices are independent
-    log[row, 0], log[row, 2], log[row, 3], log[row, 4] = stats[0], steps, 1.0 - 2.0 * sampled, expected
-    log[row, 5] = stats[1] - (stats[0] - stats[3])  # regret against min_i L(i) = T - sum_s max_a G
-    log[row, 6] = h.eta * stats[2] + h.log_n / h.eta  # AHK Theorem 2.3
 
 
 def draw_regret(experts: dict[str, np.ndarray], ax: Any, colour: str, params: dict[str, Any]) -> None:

@@ -8,18 +8,7 @@ from typing import NamedTuple
 import numpy as np
 
 from mwurl_cli.methods.base import Method, MethodSpec, Setting, episode_log, model_of
-from mwurl_cli.model.jit import njit
-from mwurl_cli.model.kernels import (
-    NEW_EPISODE,
-    end_episode,
-    epsilon_greedy,
-    first_state,
-    max_row,
-    record,
-    seed_state,
-    step,
-    tally,
-)
+from mwurl_cli.model.arrays import seed_state
 from mwurl_cli.model.mdp import TabularMDP, greedy_policy
 from mwurl_cli.params import Check, param, prob
 
@@ -58,8 +47,10 @@ class QLearning(Method):
         self.trace = np.zeros((setting.max_steps, 3), dtype=np.int64)
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
+        from mwurl_cli.methods.kernels import q_learning as compiled  # numba: imported where it runs
+
         out, log = episode_log(count, self.trace)
-        run_q_learning(model_of(self.mdp), self.train_reward, self.q, self.rng, q_hyper(self), first, log)
+        compiled.run_q_learning(model_of(self.mdp), self.train_reward, self.q, self.rng, q_hyper(self), first, log)
         return out
 
     def policy(self) -> np.ndarray:
@@ -68,7 +59,9 @@ class QLearning(Method):
 
     def behaviour(self, episode: int) -> np.ndarray:
         """The epsilon-greedy policy of episode `episode`: a random action with probability epsilon, else greedy."""
-        return epsilon_greedy_policy(self.q, epsilon_at(episode, q_hyper(self)))
+        from mwurl_cli.methods.kernels import q_learning as compiled  # numba: imported where it runs
+
+        return epsilon_greedy_policy(self.q, compiled.epsilon_at(episode, q_hyper(self)))
 
 
 def epsilon_greedy_policy(q: np.ndarray, epsilon: float) -> np.ndarray:
@@ -92,37 +85,6 @@ def q_hyper(method: QLearning) -> QHyper:
     p, setting = method.params, method.setting
     eps1 = p.epsilon if p.epsilon_final is None else p.epsilon_final
     return QHyper(p.alpha, setting.gamma, p.epsilon, eps1, p.epsilon_decay or setting.episodes, setting.max_steps)
-
-
-@njit(cache=True, inline="always")
-def epsilon_at(episode, h):  # pragma: no cover - compiled
-    """Linear decay from h.eps0 to h.eps1 over h.decay episodes, then h.eps1."""
-    frac = min(1.0, episode / h.decay)
-    return h.eps0 + (h.eps1 - h.eps0) * frac
-
-
-@njit(cache=True)
-def run_q_learning(model, reward, q, rng, h, first, log):  # pragma: no cover - compiled
-    """Episodes first, first + 1, ... of epsilon-greedy Q-learning on `reward` (one per entry of log), updating
-    q (S, A) and rng (4,) in place; returns are logged in the maze's own reward and in `reward`."""
-    for e in range(log.ret.shape[0]):
-        eps = epsilon_at(first + e, h)
-        s, t, acc = first_state(model, rng), 0, NEW_EPISODE
-        while t < h.max_steps:
-            a = epsilon_greedy(q, s, eps, rng)
-            j, s2 = step(model, s, a, rng)
-            record(log, t, s, a, j)
-            # §2.3: Q(s,a) <- (1-alpha) Q(s,a) + alpha (r + gamma max_a Q(s',a)); no bootstrap from a terminal s'.
-            target = reward[s, a, j]
-            if not model.terminal[s2]:
-                target += h.gamma * max_row(q, s2)
-            q[s, a] += h.alpha * (target - q[s, a])
-            acc = tally(acc, model.reward[s, a, j], reward[s, a, j], h.gamma)
-            s = s2
-            t += 1
-            if model.terminal[s]:
-                break
-        end_episode(log, e, acc, t, model, s)
 
 
 SPEC = MethodSpec(

@@ -14,7 +14,7 @@ from mwurl_cli.errors import MwurlError
 from mwurl_cli.methods import actor_critic, q_learning
 from mwurl_cli.methods.base import DIAGNOSTICS, FigureSpec, Log, Method, MethodSpec, Setting, episode_buffers
 from mwurl_cli.methods.feedback import FeedbackSource, Oracle, Replay, RoundInfo, read_ratings
-from mwurl_cli.methods.mwu import RULES, eta_warnings, probabilities, update
+from mwurl_cli.methods.mwu import RULES, eta_warnings
 from mwurl_cli.methods.q_learning import QLearningParams
 from mwurl_cli.methods.reward_strategies import STRATEGIES, strategy_rewards
 from mwurl_cli.model.mdp import TabularMDP
@@ -153,6 +153,8 @@ class RewardExperts(Method):
 
     def combined_reward(self) -> np.ndarray:
         """R^t(s, a, s') = sum_k c_k R_k with c = w / sum w (normalized) or c = w (raw), shape (S, A, 3)."""
+        from mwurl_cli.methods.kernels.mwu import probabilities  # numba: imported where it runs
+
         c = probabilities(self.logw) if self.params.combine == "normalized" else np.exp(self.logw)
         return (c @ self.R.reshape(len(c), -1)).reshape(self.R.shape[1:])
 
@@ -171,6 +173,8 @@ class RewardExperts(Method):
         return out
 
     def _rate(self, episode: int, last: dict[str, np.ndarray]) -> None:
+        from mwurl_cli.methods.kernels.mwu import probabilities, update  # numba: imported where it runs
+
         before = probabilities(self.logw)
         steps = int(last["steps"][-1])
         info = RoundInfo(

@@ -1,14 +1,11 @@
-"""The kernels' one registry: `njit` records a kernel, and numba is imported at the first call of any kernel.
+"""numba for the kernel modules, and where its cache lives.
 
-A command that runs no kernel (`mwurl check`, `compare`, `status`, `ls`, the main process of `mwurl run --jobs 2`,
-which only plans, hands out tasks and writes) never pays numba's import, about 0.4 s on this project's machine.
-
-`njit(**options)` returns a `Kernel`: the Python function, its numba options and, from the first call of any kernel
-on, its numba dispatcher, to which every call goes. At that first call, `compile_all` makes a dispatcher for every
-kernel recorded so far. numba resolves the kernels a kernel calls from its globals when it compiles it, so each
-dispatcher is made from a copy of its function whose globals are a copy of its module's with every `Kernel` in it
-replaced by that kernel's dispatcher; modules themselves are never changed, and a kernel held anywhere (a module, a
-container, a default argument) forwards its calls. Numbers, caching and `NUMBA_DISABLE_JIT=1` are numba's own.
+Laziness is by structure: compiled code lives in kernel modules of its own (`model.kernels`, the building blocks;
+`model.exact`, the exact evaluation; `methods.kernels.*`, one per method), which import numba through `njit` here
+and are imported only where a kernel is about to run (a method's `run_episodes`, `evaluate_policy`). A command that
+runs no kernel (`mwurl check`, `compare`, `status`, `ls`, the main process of `mwurl run --jobs 2`, which only
+plans, hands out tasks and writes) never imports numba, about 0.4 s on this project's machine. numba resolves the
+kernels a kernel calls from its own module's globals, as in any numba code: nothing is copied or rewritten.
 
 numba's cache goes to a folder of the user's (see `cache_folder`), never beside the installed package: a
 site-packages folder may be read-only or shared, and files left there outlive an uninstall.
@@ -20,83 +17,36 @@ import os
 import sys
 import threading
 import time
-import types
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-_kernels: list[Kernel] = []
 _numba: Any = None
-_lock = threading.RLock()  # a Dask worker's threads may call their first kernels at once
+_lock = threading.Lock()  # a Dask worker's threads may import their first kernel module at once
+#: The package's modules of compiled code, relative to it (see the module): their files decide whether numba's
+#: cache holds mwurl's kernels (`cache_is_warm`).
+KERNEL_FILES = ("model/kernels.py", "model/exact.py", "methods/kernels/*.py")
 
 
-def njit(**options: Any) -> Callable[[Callable], Kernel]:
-    """As `numba.njit(**options)`, recorded in the registry: the dispatcher is made at the first kernel call."""
-
-    def wrap(fn: Callable) -> Kernel:
-        kernel = Kernel(fn, options)
-        with _lock:
-            _kernels.append(kernel)
-        return kernel
-
-    return wrap
+def njit(**options: Any) -> Callable[[Callable], Any]:
+    """numba.njit(**options), numba imported (with its cache in `cache_folder()`) at the first kernel defined."""
+    return numba_module().njit(**options)
 
 
-class Kernel:
-    """A recorded kernel: calls (and a dispatcher's attributes) go to its numba dispatcher, made on first use."""
-
-    def __init__(self, fn: Callable, options: dict[str, Any]):
-        self.fn, self.options, self.dispatcher = fn, options, None
-        self.__name__, self.__qualname__, self.__doc__ = fn.__name__, fn.__qualname__, fn.__doc__
-        self.__module__, self.__wrapped__ = fn.__module__, fn
-
-    def __call__(self, *args: Any) -> Any:
-        if self.dispatcher is None:
-            compile_all()
-        return self.dispatcher(*args)
-
-    def __getattr__(self, name: str) -> Any:
-        if name.startswith("__") or name in ("fn", "options", "dispatcher"):
-            raise AttributeError(name)
-        if self.dispatcher is None:
-            compile_all()
-        return getattr(self.dispatcher, name)
-
-
-def compile_all() -> None:
-    """Import numba (its cache in `cache_folder()`) and make a dispatcher for every kernel that has none yet."""
+def numba_module() -> Any:
+    """numba, imported once, its cache set to `cache_folder()` and its compilations timed (`compile_seconds`)."""
     global _numba
     with _lock:
         if _numba is None:
-            _numba = _import_numba()
-        fresh = [k for k in _kernels if k.dispatcher is None]
-        copies = [_copy(k.fn) for k in fresh]
-        for kernel, copy in zip(fresh, copies, strict=True):
-            kernel.dispatcher = _numba.njit(**kernel.options)(copy)
-        for copy in copies:  # every dispatcher exists now; numba reads these globals when it compiles, later
-            scope = copy.__globals__
-            for name, value in scope.items():
-                if type(value) is Kernel:
-                    scope[name] = value.dispatcher
+            os.environ.setdefault("NUMBA_CACHE_DIR", str(cache_folder()))
+            import numba
+            import numba.core.event
 
-
-def _import_numba() -> Any:
-    os.environ.setdefault("NUMBA_CACHE_DIR", str(cache_folder()))
-    import numba
-    import numba.core.event
-
-    if numba.config.CACHE_DIR != os.environ["NUMBA_CACHE_DIR"]:
-        numba.config.reload_config()  # numba was imported before mwurl chose its cache folder
-    numba.core.event.register("numba:compile", _compile_timer(numba.core.event.Listener))
-    return numba
-
-
-def _copy(fn: Callable) -> Callable:
-    """`fn` with a copy of its module's globals, for numba to read the kernels it calls from."""
-    copy = types.FunctionType(fn.__code__, dict(fn.__globals__), fn.__name__, fn.__defaults__, fn.__closure__)
-    copy.__qualname__, copy.__module__, copy.__doc__ = fn.__qualname__, fn.__module__, fn.__doc__
-    copy.__kwdefaults__ = fn.__kwdefaults__
-    return copy
+            if numba.config.CACHE_DIR != os.environ["NUMBA_CACHE_DIR"]:
+                numba.config.reload_config()  # numba was imported before mwurl chose its cache folder
+            numba.core.event.register("numba:compile", _compile_timer(numba.core.event.Listener))
+            _numba = numba
+    return _numba
 
 
 def cache_folder() -> Path:
@@ -114,12 +64,13 @@ def cache_folder() -> Path:
 
 
 def _fingerprint() -> str:
-    """The source files of every recorded kernel as they are now (path, modification time, size): numba's cache
-    holds a kernel for as long as its file is unchanged."""
+    """The kernel modules' files as they are now (path, modification time, size): numba's cache holds a kernel for
+    as long as its file is unchanged. Read from the disk, without importing them."""
     import hashlib
 
-    files = sorted({k.fn.__code__.co_filename for k in _kernels})
-    stamps = [(f, os.stat(f).st_mtime_ns, os.stat(f).st_size) for f in files if os.path.exists(f)]
+    package = Path(__file__).resolve().parent.parent
+    files = sorted(p for pattern in KERNEL_FILES for p in package.glob(pattern))
+    stamps = [(str(f), f.stat().st_mtime_ns, f.stat().st_size) for f in files]
     return hashlib.sha256(repr(stamps).encode()).hexdigest()[:16]
 
 

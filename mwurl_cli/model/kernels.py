@@ -8,30 +8,23 @@ and writes them with `end_episode`, so that its body is its method's loop and no
 
 The generator is xoshiro256** (Blackman and Vigna) on a 4-word uint64 state array that the caller owns, so no
 kernel touches global random state. Its state is seeded from ``np.random.SeedSequence`` (see `seed_state`).
-Everything here also runs, more slowly and with the same numbers, under ``NUMBA_DISABLE_JIT=1``.
+Everything here also runs, more slowly and with the same numbers, under ``NUMBA_DISABLE_JIT=1``. This module imports
+numba (see `jit`): it is imported only by kernel modules, where a kernel is about to run; the types and the
+generator's seeding are in `arrays`, which does not.
 The helpers are inlined into the kernels that call them (``inline="always"``): LLVM does not inline a call into
 another cached module, and passing its array structs costs more than the few operations the helper does.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
+from mwurl_cli.model.arrays import NEW_EPISODE, EpisodeLog, Model  # noqa: F401 - the kernels' types
 from mwurl_cli.model.jit import njit
 
 _ROT7, _ROT45, _SHIFT17 = np.uint64(7), np.uint64(45), np.uint64(17)
 _FIVE, _NINE, _SHIFT11 = np.uint64(5), np.uint64(9), np.uint64(11)
 _TO_UNIT = 1.0 / 9007199254740992.0  # 2**-53
-
-
-def seed_state(seq: np.random.SeedSequence) -> np.ndarray:
-    """A fresh generator state (4,) uint64 drawn from `seq`; never all zero."""
-    state = seq.generate_state(4, dtype=np.uint64)
-    if not state.any():  # pragma: no cover - probability 2**-256
-        state[0] = 1
-    return state
 
 
 @njit(cache=True, inline="always")
@@ -84,20 +77,6 @@ def sample_outcome(prob, s, a, state):  # pragma: no cover - compiled
     return j
 
 
-class Model(NamedTuple):
-    """The model as the kernels read it (see `mdp.TabularMDP`): outcomes j of each (s, a) with their next state,
-    probability and the maze's own reward (returns are logged in it); terminal and goal flags; the start states and
-    the running sums of their probabilities (see `first_state`)."""
-
-    next_state: np.ndarray  # (S, A, K) int64
-    prob: np.ndarray  # (S, A, K)
-    reward: np.ndarray  # (S, A, K)
-    terminal: np.ndarray  # (S,) bool
-    goal: np.ndarray  # (S,) bool
-    start: np.ndarray  # (n,) int64
-    start_cdf: np.ndarray  # (n,) running sums of the start probabilities
-
-
 @njit(cache=True, inline="always")
 def first_state(model, state):  # pragma: no cover - compiled
     """An episode's first state: the start itself where there is one (no random number is drawn, so a maze's runs
@@ -110,22 +89,6 @@ def first_state(model, state):  # pragma: no cover - compiled
     while i < n - 1 and model.start_cdf[i] <= u:
         i += 1
     return model.start[i]
-
-
-class EpisodeLog(NamedTuple):
-    """What a kernel writes for episode e of its call (arrays of the call's length), and the last episode's trace
-    (max_steps, 3): rows (state, action, outcome), its first steps[-1] rows; a person's session replays it."""
-
-    ret: np.ndarray  # return in the maze's reward
-    disc: np.ndarray  # discounted return
-    steps: np.ndarray  # int64
-    goal: np.ndarray  # int8: the episode ended at a goal
-    train: np.ndarray  # return in the reward the method learns from
-    trace: np.ndarray  # (max_steps, 3) int64
-
-
-#: The bookkeeping of an episode as it starts: (return, discounted return, discount scale, training return).
-NEW_EPISODE = (0.0, 0.0, 1.0, 0.0)
 
 
 @njit(cache=True, inline="always")

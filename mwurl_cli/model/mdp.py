@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from mwurl_cli.model.jit import njit
 from mwurl_cli.model.maze import (
     ACTIONS,
     CLIFF,
@@ -335,11 +333,13 @@ def evaluate_policy(
     s, a, k = mdp.prob.shape
     weight = (policy[:, :, None] * mdp.prob).reshape(s, a * k)
     r_pi = np.einsum("sa,saj,saj->s", policy, mdp.prob, mdp.reward)
-    outcomes = _kept_outcomes(mdp.next_state.reshape(s, a * k), weight, float(gamma))
-    arrays = _start_arrays(mdp.goal, success)
+    from mwurl_cli.model import exact  # compiled: imported where it runs (see model.jit)
+
+    outcomes = exact.kept_outcomes(mdp.next_state.reshape(s, a * k), weight, float(gamma))
+    arrays = exact.start_arrays(mdp.goal, success)
     per = max(1, PIECE_OUTCOME_STEPS // max(1, int(outcomes[0].sum())))
     for first in range(0, int(horizon), per):
-        settled, arrays = _induction(
+        settled, arrays = exact.induction(
             outcomes, r_pi, mdp.terminal, arrays, success, first, min(int(horizon), first + per)
         )
         if settled:
@@ -348,98 +348,16 @@ def evaluate_policy(
     return Evaluation(arrays[0], arrays[1], mdp.start_states, mdp.start_prob)
 
 
-@njit(cache=True)
-def _evaluate_kernel(
-    next_state, weight, r_pi, terminal, goal, gamma, horizon, with_success
-):  # pragma: no cover - compiled
-    """`evaluate_policy` in one compiled call (values and success probabilities), for a kernel that evaluates a
-    policy inside its own loop (policy-experts' q-pi signal, whose sizes are bounded for it)."""
-    outcomes = _kept_outcomes(next_state, weight, gamma)
-    arrays = _start_arrays(goal, with_success)
-    _, arrays = _induction(outcomes, r_pi, terminal, arrays, with_success, 0, horizon)
-    return arrays[0], arrays[1]
-
-
-@njit(cache=True)
-def _kept_outcomes(next_state, weight, gamma):  # pragma: no cover - compiled
-    """Only the outcomes the policy can produce, in their order (a greedy policy has 3 of 12): the same sums. Per
-    state, their count, next states, weights and weights times gamma."""
-    n, m = weight.shape
-    count = np.zeros(n, dtype=np.int64)
-    target = np.zeros((n, m), dtype=np.int64)
-    w = np.zeros((n, m))
-    gw = np.zeros((n, m))
-    for s in range(n):
-        for j in range(m):
-            if weight[s, j] != 0.0:
-                target[s, count[s]] = next_state[s, j]
-                w[s, count[s]] = weight[s, j]
-                gw[s, count[s]] = gamma * weight[s, j]
-                count[s] += 1
-    return count, target, w, gw
-
-
-@njit(cache=True)
-def _start_arrays(goal, with_success):  # pragma: no cover - compiled
-    """(values, success probabilities, and their next-step buffers) at the horizon's end: 0, and 1 at a goal."""
-    n = goal.shape[0]
-    p = np.zeros(n)
-    for s in range(n):
-        p[s] = 1.0 if goal[s] and with_success else 0.0
-    return np.zeros(n), p, np.zeros(n), p.copy()
-
-
-@njit(cache=True)
-def _induction(outcomes, r_pi, terminal, arrays, with_success, first, last):  # pragma: no cover - compiled
-    """Steps first .. last - 1 of the backward induction from `arrays` = (v, p, v_new, p_new); (settled, arrays).
-
-    Each step is a function of the last one alone, so once a step leaves every number bitwise as it was, all later
-    steps would too: stop there (a policy that reaches the goal settles long before a long horizon). Exact. The
-    values' sums are the same whether the probabilities (all 0 without with_success) are computed beside them."""
-    count, target, w, gw = outcomes
-    v, p, v_new, p_new = arrays
-    n = count.shape[0]
-    for it in range(first, last):
-        for s in range(n):
-            if terminal[s]:
-                continue
-            acc_v = r_pi[s]
-            acc_p = 0.0
-            for j in range(count[s]):
-                t = target[s, j]
-                acc_v += gw[s, j] * v[t]
-                if with_success:
-                    acc_p += w[s, j] * p[t]
-            v_new[s] = acc_v
-            p_new[s] = acc_p
-        v, v_new = v_new, v
-        p, p_new = p_new, p
-        if it % 4 == 3 and _settled(v, v_new, p, p_new):
-            return True, (v, p, v_new, p_new)
-    return False, (v, p, v_new, p_new)
-
-
-@njit(cache=True)
-def _settled(v, v_old, p, p_old):  # pragma: no cover - compiled
-    """Whether a step left every value and probability bitwise as it was (0.0 and -0.0 differ: they print
-    differently); stops at the first difference, which comes at once while the values still move."""
-    for s in range(v.shape[0]):
-        a, b, c, d = v[s], v_old[s], p[s], p_old[s]
-        if a != b or c != d or (a == 0.0 and math.copysign(1.0, a) != math.copysign(1.0, b)):
-            return False
-        if c == 0.0 and math.copysign(1.0, c) != math.copysign(1.0, d):
-            return False
-    return True
-
-
 def optimal_values(mdp: TabularMDP, gamma: float, horizon: int) -> tuple[np.ndarray, np.ndarray]:
     """Best expected return over all policies within `horizon` steps: V_H (S,) and Q_H (S, A) of the first step.
     Runs in pieces (see PIECE_OUTCOME_STEPS), with the numbers of one call."""
+    from mwurl_cli.model import exact  # compiled: imported where it runs (see model.jit)
+
     n, a, k = mdp.prob.shape
     v, v_new, q = np.zeros(n), np.zeros(n), np.zeros((n, a))
     per = max(1, PIECE_OUTCOME_STEPS // (n * a * k))
     for first in range(0, int(horizon), per):
-        v, v_new = _optimal_steps(
+        v, v_new = exact.optimal_steps(
             mdp.next_state,
             mdp.prob,
             mdp.reward,
@@ -450,31 +368,6 @@ def optimal_values(mdp: TabularMDP, gamma: float, horizon: int) -> tuple[np.ndar
         )
         check_signals()
     return v, q
-
-
-@njit(cache=True)
-def _optimal_steps(next_state, prob, reward, terminal, gamma, arrays, steps):  # pragma: no cover - compiled
-    """`steps` steps of the optimum's backward induction from arrays = (v, v_new, q); (v, v_new) after them, q of
-    the last step in place."""
-    v, v_new, q = arrays
-    n, a_count, k_count = prob.shape
-    for _ in range(steps):
-        for s in range(n):
-            if terminal[s]:
-                continue
-            best = -np.inf
-            for a in range(a_count):
-                acc = 0.0
-                for k in range(k_count):
-                    pr = prob[s, a, k]
-                    if pr != 0.0:
-                        acc += pr * (reward[s, a, k] + gamma * v[next_state[s, a, k]])
-                q[s, a] = acc
-                if acc > best:
-                    best = acc
-            v_new[s] = best
-        v, v_new = v_new, v
-    return v, v_new
 
 
 def value_iteration(
@@ -524,26 +417,6 @@ def greedy_policy(q: np.ndarray) -> np.ndarray:
     The numbers of `(q == q.max(1, keepdims=True)) / that.sum(1, keepdims=True)`, bit for bit (a row with a NaN is
     all NaN, as there), in a kernel: a method's policy is taken at every evaluation point, and numpy's four whole-
     array steps cost 10 us on a small maze against 1.3 us."""
-    return _greedy_kernel(np.asarray(q, dtype=np.float64))
+    from mwurl_cli.model import exact  # compiled: imported where it runs (see model.jit)
 
-
-@njit(cache=True, error_model="numpy")
-def _greedy_kernel(q):  # pragma: no cover - compiled
-    n, m = q.shape
-    out = np.zeros((n, m))
-    for s in range(n):
-        best = q[s, 0]
-        for a in range(1, m):
-            x = q[s, a]
-            if x != x:  # numpy's max is NaN where any entry is: nothing equals it, 0 / 0 in every entry
-                best = x
-                break
-            if x > best:
-                best = x
-        count = 0
-        for a in range(m):
-            if q[s, a] == best:
-                count += 1
-        for a in range(m):
-            out[s, a] = (1.0 if q[s, a] == best else 0.0) / count
-    return out
+    return exact.greedy(np.asarray(q, dtype=np.float64))
