@@ -4,8 +4,10 @@ read from YAML."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
+import typing
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
@@ -15,21 +17,28 @@ import yaml
 
 @dataclass(frozen=True)
 class Check:
-    """A constraint on one value: its kind, an optional interval, or a set of choices."""
+    """A constraint on one value: an optional interval, or a set of choices. Its kind (float, int, str, bool, a list
+    of them, a mapping of names to numbers) and whether it may be null come from the field's annotation (see
+    `checks_of`); `kind` is given only where no annotation says it: "schedule" (every k episodes, or {log: N}) and
+    "section" (the parameters of the method a sibling field names)."""
 
-    kind: str  # "float", "int", "str", "bool", "floats", "ints" (lists), "weights" (name: number), "section"
     lo: float | None = None
     hi: float | None = None
     lo_open: bool = False
     hi_open: bool = False
     choices: tuple[str, ...] = ()
+    kind: str = ""  # "float", "int", "str", "bool", "floats", "ints", "weights", "schedule", "section"
     nullable: bool = False
     section_of: str = ""  # kind "section": the sibling field naming the method whose parameters this holds
     path: bool = False  # a file name: resolved like a maze (working directory, then the config's folder), kept absolute
 
     def describe(self) -> str:
         """The accepted values, as a phrase for messages and `mwurl methods`."""
-        if self.choices:
+        if self.kind == "weights":
+            text = f"a mapping of {' | '.join(self.choices)} to numbers"
+        elif self.kind == "schedule":
+            text = "an integer in [1, inf), or {log: N} (about N points spread logarithmically, N in [2, 10000])"
+        elif self.choices:
             text = " | ".join(self.choices)
         elif self.lo is not None or self.hi is not None:
             left = "(" if self.lo_open else "["
@@ -47,68 +56,109 @@ class Check:
                 "floats": "a list of numbers",
                 "ints": "a list of integers",
                 "section": f"the parameters of the {self.section_of}",
-            }.get(self.kind, "")
-        if self.kind == "weights":
-            text = f"a mapping of {' | '.join(self.choices)} to numbers"
-        if self.kind == "schedule":
-            text = "an integer in [1, inf), or {log: N} (about N points spread logarithmically, N in [2, 10000])"
+            }[self.kind]
         return text + (" or null" if self.nullable else "")
 
 
-def param(default: Any, doc: str, check: Check) -> Any:
+def param(default: Any, doc: str, check: Check = Check()) -> Any:
     """A dataclass field carrying its doc and check, for config validation and `mwurl methods`."""
     return dataclasses.field(default=default, metadata={"doc": doc, "check": check})
 
 
-def prob(default: Any, doc: str, *, hi_open: bool = False, nullable: bool = False) -> Any:
+def prob(default: Any, doc: str, *, hi_open: bool = False) -> Any:
     """A field holding a probability in [0, 1] (or [0, 1)); fractions such as 2/3 are accepted."""
-    return param(default, doc, Check("float", 0.0, 1.0, hi_open=hi_open, nullable=nullable))
+    return param(default, doc, Check(0.0, 1.0, hi_open=hi_open))
+
+
+#: A field's annotation -> its kind (a `| None` in it makes the value nullable).
+KINDS = {
+    float: "float",
+    int: "int",
+    str: "str",
+    bool: "bool",
+    tuple[float, ...]: "floats",
+    tuple[int, ...]: "ints",
+    tuple[tuple[str, float], ...]: "weights",
+}
+
+
+@functools.cache
+def checks_of(cls: type) -> dict[str, Check]:
+    """Every documented field's check, its kind and nullability from the field's annotation (a field whose check
+    names its kind keeps it)."""
+    hints = typing.get_type_hints(cls)
+    out = {}
+    for name, f in fields_of(cls).items():
+        check, hint = f.metadata["check"], hints[name]
+        args = typing.get_args(hint)
+        nullable = type(None) in args and hint is not Any
+        bare = next((a for a in args if a is not type(None)), hint) if nullable else hint
+        kind = check.kind or KINDS.get(bare)
+        if kind is None:
+            raise TypeError(f"{cls.__name__}.{name}: no kind for the annotation {hint!r}; give Check(kind=...)")
+        out[name] = dataclasses.replace(check, kind=kind, nullable=nullable or check.nullable)
+    return out
 
 
 def coerce(value: Any, check: Check) -> tuple[Any, str | None]:
-    """Convert `value` to the checked kind; returns (value, None) or (None, why it is not accepted)."""
+    """Convert `value` to the checked kind (see `checks_of`); returns (value, None) or (None, why it is not
+    accepted)."""
     if value is None:
         return (None, None) if check.nullable else (None, f"must be {check.describe()}, not null")
-    if check.kind in ("floats", "ints"):
-        if not isinstance(value, list):
+    return CONVERTERS[check.kind](value, check)
+
+
+def _items(value: Any, check: Check) -> tuple[Any, str | None]:
+    """A list of numbers ("floats") or integers ("ints"), each checked as one."""
+    if not isinstance(value, list):
+        return None, f"must be {check.describe()}; got {shown(value)}"
+    out = []
+    for item in value:
+        one, why = coerce(item, dataclasses.replace(check, kind=check.kind[:-1], nullable=False))
+        if why:
+            return None, f"item {item!r} {why}"
+        out.append(one)
+    return tuple(out), None
+
+
+def _weights(value: Any, check: Check) -> tuple[Any, str | None]:
+    """A mapping of names (the check's choices) to numbers, kept as ((name, number), ...)."""
+    pairs = list(value.items()) if isinstance(value, dict) else value
+    if not isinstance(pairs, list) or not pairs or not all(isinstance(p, (list, tuple)) and len(p) == 2 for p in pairs):
+        return None, f"must be {check.describe()}, such as {{{check.choices[0]}: 1.0}}; got {shown(value)}"
+    out = []
+    for key, number in pairs:
+        if key not in check.choices:
+            return None, f"names unknown strategy {key!r} (valid: {', '.join(check.choices)})"
+        one, why = coerce(number, Check(kind="float"))
+        if why:
+            return None, f"scale of {key!r} {why}"
+        out.append((key, one))
+    return tuple(out), None
+
+
+def _schedule(value: Any, check: Check) -> tuple[Any, str | None]:
+    """Every k episodes (an integer k >= 1), or {log: N}: kept as ("log", N)."""
+    if isinstance(value, dict):
+        if set(value) != {"log"}:
             return None, f"must be {check.describe()}; got {shown(value)}"
-        out = []
-        for item in value:
-            one, why = coerce(item, dataclasses.replace(check, kind=check.kind[:-1], nullable=False))
-            if why:
-                return None, f"item {item!r} {why}"
-            out.append(one)
-        return tuple(out), None
-    if check.kind == "weights":
-        pairs = list(value.items()) if isinstance(value, dict) else value
-        if (
-            not isinstance(pairs, list)
-            or not pairs
-            or not all(isinstance(p, (list, tuple)) and len(p) == 2 for p in pairs)
-        ):
-            return None, f"must be {check.describe()}, such as {{{check.choices[0]}: 1.0}}; got {shown(value)}"
-        out = []
-        for key, number in pairs:
-            if key not in check.choices:
-                return None, f"names unknown strategy {key!r} (valid: {', '.join(check.choices)})"
-            one, why = coerce(number, Check("float"))
-            if why:
-                return None, f"scale of {key!r} {why}"
-            out.append((key, one))
-        return tuple(out), None
-    if check.kind == "schedule":  # every k episodes, or {log: N}: kept as ("log", N)
-        if isinstance(value, dict):
-            if set(value) != {"log"}:
-                return None, f"must be {check.describe()}; got {shown(value)}"
-            n, why = coerce(value["log"], Check("int", 2, 10_000))
-            return (None, f"log {why}") if why else (("log", n), None)
-        return coerce(value, Check("int", 1, None))
-    if check.kind == "bool":
-        return (value, None) if isinstance(value, bool) else (None, f"must be true or false; got {shown(value)}")
-    if check.kind == "str":
-        if not isinstance(value, str) or (check.choices and value not in check.choices):
-            return None, f"must be one of {check.describe()}; got {shown(value)}"
-        return str(value), None
+        n, why = coerce(value["log"], Check(2, 10_000, kind="int"))
+        return (None, f"log {why}") if why else (("log", n), None)
+    return coerce(value, Check(1, None, kind="int"))
+
+
+def _bool(value: Any, check: Check) -> tuple[Any, str | None]:
+    return (value, None) if isinstance(value, bool) else (None, f"must be true or false; got {shown(value)}")
+
+
+def _str(value: Any, check: Check) -> tuple[Any, str | None]:
+    if not isinstance(value, str) or (check.choices and value not in check.choices):
+        return None, f"must be one of {check.describe()}; got {shown(value)}"
+    return str(value), None
+
+
+def _numeric(value: Any, check: Check) -> tuple[Any, str | None]:
+    """A float or an int (kind "int": a whole number) within the check's interval."""
     number = _number(value)
     if number is _TOO_LARGE:
         return None, f"must be {check.describe()}; got {shown(value)}, too large for a number"
@@ -125,6 +175,19 @@ def coerce(value: Any, check: Check) -> tuple[Any, str | None]:
     if check.hi is not None and (number > check.hi or (check.hi_open and number == check.hi)):
         return None, f"must be {check.describe()}; got {shown(value)}"
     return number, None
+
+
+#: How a value of each kind is read (see `coerce`).
+CONVERTERS = {
+    "float": _numeric,
+    "int": _numeric,
+    "str": _str,
+    "bool": _bool,
+    "floats": _items,
+    "ints": _items,
+    "weights": _weights,
+    "schedule": _schedule,
+}
 
 
 #: What `_number` returns for a number beyond a float's range (1e400, a 400-digit integer).

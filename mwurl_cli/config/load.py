@@ -16,7 +16,7 @@ from mwurl_cli.errors import CONTROL, MwurlError, printable
 from mwurl_cli.methods import REGISTRY, Setting
 from mwurl_cli.model.gym_import import GymSource, is_gym, parse_source, time_limit
 from mwurl_cli.model.mdp import Dynamics, Rewards
-from mwurl_cli.params import Check, Loader, coerce, fields_of, load_yaml, param, shown
+from mwurl_cli.params import Check, Loader, checks_of, coerce, fields_of, load_yaml, param, shown
 
 #: Bounds on what a config may ask for, so that `check` refuses a run that could not fit in memory or finish, and
 #: no return can overflow: a config is data, and a typo (1e12 for 1e2) must not take the machine down.
@@ -38,28 +38,28 @@ CONFIG_YAML = "config.yaml"
 class Settings:
     """The top-level scalars of a config."""
 
-    name: str = param("run", "name of the run; the results folder is results/<name>-<timestamp>", Check("str"))
+    name: str = param("run", "name of the run; the results folder is results/<name>-<timestamp>", Check())
     gamma: float = param(
-        1.0, "discount factor in [0, 1]; 1 is the undiscounted return within max_steps", Check("float", 0.0, 1.0)
+        1.0, "discount factor in [0, 1]; 1 is the undiscounted return within max_steps", Check(0.0, 1.0)
     )
-    episodes: int = param(500, "episodes per method, maze and seed", Check("int", 1, EPISODES_MAX))
+    episodes: int = param(500, "episodes per method, maze and seed", Check(1, EPISODES_MAX))
     max_steps: int = param(
         200,
         "episode length limit H; truncation, not termination; also the horizon of exact evaluation",
-        Check("int", 1, MAX_STEPS_MAX),
+        Check(1, MAX_STEPS_MAX),
     )
-    seed: int = param(0, "base seed; seed k of the run draws from SeedSequence([seed, k])", Check("int", 0, 2**63 - 1))
+    seed: int = param(0, "base seed; seed k of the run draws from SeedSequence([seed, k])", Check(0, 2**63 - 1))
     cluster: str | None = param(
         None,
         "run the tasks on a Dask cluster: tcp://host:port, a scheduler file (.json) or local:N; --cluster wins "
         "(where a run runs never changes its numbers, so the results folder does not record it)",
-        Check("str", nullable=True),
+        Check(),
     )
     eval_every: Any = param(
         10,
         "evaluate the current policy exactly every this many episodes (and at 0 and the end), or {log: N}: about N "
         "points spread logarithmically over the run (and 0 and the end), for long runs",
-        Check("schedule"),
+        Check(kind="schedule"),
     )
 
 
@@ -309,13 +309,12 @@ def validate_section(cls: type, raw: Any, path: tuple[str, ...], where: _Where) 
     dotted = ".".join(path)
     if not isinstance(raw, dict):
         raise MwurlError(f"{where.value(path)}: {dotted} must be a mapping of keys, not {raw!r}")
-    fields = fields_of(cls)
+    checks = checks_of(cls)
     for key in raw:
-        if key not in fields:
-            raise _unknown(key, list(fields), path, where)
+        if key not in checks:
+            raise _unknown(key, list(checks), path, where)
     kwargs = {}
-    for name, f in fields.items():
-        check = f.metadata["check"]
+    for name, check in checks.items():
         if check.kind == "section":
             continue
         if name in raw:
@@ -323,10 +322,9 @@ def validate_section(cls: type, raw: Any, path: tuple[str, ...], where: _Where) 
             if why:
                 raise MwurlError(f"{where.value((*path, name))}: {'.'.join((*path, name))} {why}")
             kwargs[name] = value
-    for name, f in fields.items():
-        check = f.metadata["check"]
+    for name, check in checks.items():
         if check.kind == "section":  # parameters of another method, named by a sibling field (reward-experts' learner)
-            owner = kwargs.get(check.section_of, fields[check.section_of].default)
+            owner = kwargs.get(check.section_of, fields_of(cls)[check.section_of].default)
             kwargs[name] = validate_section(REGISTRY[owner].params, raw.get(name), (*path, name), where)
     try:
         return cls(**kwargs)
@@ -468,7 +466,7 @@ def _resolve_paths(params: Any, base_dir: Path) -> Any:
     changes = {}
     for f in dataclasses.fields(params):
         value = getattr(params, f.name)
-        if f.metadata["check"].path and value and not Path(value).is_absolute():
+        if checks_of(type(params))[f.name].path and value and not Path(value).is_absolute():
             found = next((c for c in (Path(value), base_dir / value) if c.exists()), Path(value))
             changes[f.name] = str(found.resolve())
     return dataclasses.replace(params, **changes) if changes else params

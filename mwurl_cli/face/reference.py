@@ -18,7 +18,7 @@ from mwurl_cli.errors import MwurlError
 from mwurl_cli.methods import REGISTRY
 from mwurl_cli.model.maze import ALPHABET
 from mwurl_cli.model.mdp import Dynamics, Rewards
-from mwurl_cli.params import fields_of
+from mwurl_cli.params import checks_of, fields_of
 
 Row = tuple[str, str, str, str]  # key, default, accepted values, meaning
 
@@ -31,8 +31,9 @@ def shown(value: Any) -> str:
 
 def rows_of(cls: type, prefix: str = "") -> list[Row]:
     """A parameter dataclass's fields as reference rows (its defaults, checks and one-line docs)."""
+    checks = checks_of(cls)
     return [
-        (prefix + name, shown(f.default), f.metadata["check"].describe(), f.metadata["doc"])
+        (prefix + name, shown(f.default), checks[name].describe(), f.metadata["doc"])
         for name, f in fields_of(cls).items()
     ]
 

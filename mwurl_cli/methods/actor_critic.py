@@ -20,21 +20,15 @@ CRITICS = {"v": 0, "q": 1}
 class ActorCriticParams:
     """Hyperparameters of tabular one-step actor-critic."""
 
-    alpha_actor: float = param(
-        0.1, "step size of the softmax preferences theta(s, a)", Check("float", 0.0, None, lo_open=True)
-    )
-    alpha_critic: float = param(
-        0.2, "step size of the critic V(s) (or Q(s, a))", Check("float", 0.0, 1.0, lo_open=True)
-    )
+    alpha_actor: float = param(0.1, "step size of the softmax preferences theta(s, a)", Check(0.0, None, lo_open=True))
+    alpha_critic: float = param(0.2, "step size of the critic V(s) (or Q(s, a))", Check(0.0, 1.0, lo_open=True))
     critic: str = param(
         "v",
         "v: TD error delta = r + gamma V(s') - V(s) drives the actor; q: the paper's Q critic (SARSA) with advantage "
         "Q - sum_a pi Q",
-        Check("str", choices=tuple(CRITICS)),
+        Check(choices=tuple(CRITICS)),
     )
-    discount_actor: bool = param(
-        True, "scale the actor's step by gamma^t, as in Sutton & Barto's pseudo-code", Check("bool")
-    )
+    discount_actor: bool = param(True, "scale the actor's step by gamma^t, as in Sutton & Barto's pseudo-code", Check())
 
 
 class ActorCritic(Method):

@@ -21,15 +21,15 @@ class GridExpertsParams:
     eta: float = param(
         0.1,
         "MWU learning rate in (0, 1); the theorem of §3 assumes eta <= 1/2",
-        Check("float", 0.0, 1.0, lo_open=True, hi_open=True),
+        Check(0.0, 1.0, lo_open=True, hi_open=True),
     )
     n: int = param(
         5,
         "window: the loss of (s_t, a_t) uses G = r_t + ... + r_{t+n-1}, applied n steps later",
-        Check("int", 1, 10_000_000),
+        Check(1, 10_000_000),
     )
     update: str = param(
-        "linear", "linear: w(1 -/+ eta l) as in the paper; exp: w exp(-/+ eta l)", Check("str", choices=tuple(RULES))
+        "linear", "linear: w(1 -/+ eta l) as in the paper; exp: w exp(-/+ eta l)", Check(choices=tuple(RULES))
     )
 
 

@@ -45,7 +45,7 @@ class MirrorDescentParams:
     eta: float = param(
         1.0,
         "step size: pi(a|s) is multiplied by exp(eta A(s, a) / (1 - gamma)) in every state at every update",
-        Check("float", 0.0, None, lo_open=True),
+        Check(0.0, None, lo_open=True),
     )
 
 

@@ -56,47 +56,47 @@ class PolicyExpertsParams:
         None,
         "MWU learning rate in (0, 1), 0.1 where not given; the linear rule's theorem assumes eta <= 1/2; halving's "
         "is fixed at 1/2 (a wrong expert's weight is halved)",
-        Check("float", 0.0, 1.0, lo_open=True, hi_open=True, nullable=True),
+        Check(0.0, 1.0, lo_open=True, hi_open=True),
     )
     play: str = param(
         "sample",
         "how a round picks what it plays: sample (Algorithm 2, the meta-algorithm: one policy drawn with "
         "probability w_i / W for n steps) or majority (Algorithm 1, weighted majority: at every step the action "
         "whose experts carry the most weight, ties at random; wrong experts multiplied by 1 - eta, see update)",
-        Check("str", choices=("sample", "majority")),
+        Check(choices=("sample", "majority")),
     )
     n: int = param(
-        10, "steps per round with one sampled policy (cut short at the end of an episode)", Check("int", 1, 10_000_000)
+        10, "steps per round with one sampled policy (cut short at the end of an episode)", Check(1, 10_000_000)
     )
     update: str = param(
         "linear",
         "linear: w(1 - eta l) (Algorithm 2, the paper's); exp: w exp(-eta l) (Hedge); halving (play: majority "
         "only): a wrong expert's weight halved (§3.1)",
-        Check("str", choices=(*RULES, "halving")),
+        Check(choices=(*RULES, "halving")),
     )
     form: str = param(
         "auto",
         "enumerate every policy, or the factored exact form (exp only); auto: enumerate up to max_experts",
-        Check("str", choices=("auto", "enumerate", "factored")),
+        Check(choices=("auto", "enumerate", "factored")),
     )
-    max_experts: int = param(4**10, "largest number of policies to enumerate (at most 4^12)", Check("int", 1, 4**12))
+    max_experts: int = param(4**10, "largest number of policies to enumerate (at most 4^12)", Check(1, 4**12))
     signal: str = param(
         "immediate",
         "score x(s, a): immediate expected reward (the paper's), q-star (Q*), or q-pi (Q of the current policy); "
         "with play: majority, what makes an action correct: the highest expected immediate reward, or optimal by Q*",
-        Check("str", choices=("immediate", "q-star", "q-pi")),
+        Check(choices=("immediate", "q-star", "q-pi")),
     )
     scaling: str = param(
         "max-min",
         "max-min over each state's actions (the paper's), or none: one fixed affine map of the whole signal to [0, 1]",
-        Check("str", choices=("max-min", "none")),
+        Check(choices=("max-min", "none")),
     )
     deploy: str = param(
         "marginal",
         "the policy evaluated as the method's (value, success, gap): marginal, q_s(a) = P_p(pi_i(s) = a), defined "
         "from the first episode (uniform) and the default, so earlier runs keep their numbers; or leader, the "
         "policy of highest weight (one the rounds can play). What the rounds do is behaviour_value either way",
-        Check("str", choices=("marginal", "leader")),
+        Check(choices=("marginal", "leader")),
     )
 
     def __post_init__(self) -> None:

@@ -20,17 +20,17 @@ class QLearningParams:
     alpha: float = param(
         0.1,
         "learning rate of Q(s,a) <- (1-alpha) Q(s,a) + alpha (r + gamma max_a' Q(s',a'))",
-        Check("float", 0.0, 1.0, lo_open=True),
+        Check(0.0, 1.0, lo_open=True),
     )
     epsilon: float = prob(0.1, "exploration: a uniformly random action with this probability, else a greedy one")
     epsilon_final: float | None = prob(
-        None, "if set, epsilon decays linearly to this value over epsilon_decay episodes", nullable=True
+        None, "if set, epsilon decays linearly to this value over epsilon_decay episodes"
     )
     epsilon_decay: int | None = param(
-        None, "episodes over which epsilon decays (null: the whole run)", Check("int", 1, 100_000_000, nullable=True)
+        None, "episodes over which epsilon decays (null: the whole run)", Check(1, 100_000_000)
     )
     q_init: float = param(
-        0.0, "initial Q for every (s, a); above the best return it explores optimistically", Check("float", -1e9, 1e9)
+        0.0, "initial Q for every (s, a); above the best return it explores optimistically", Check(-1e9, 1e9)
     )
 
 

@@ -43,52 +43,50 @@ AT_AVERAGE = 1e-12  # |w_k / sum w - 1/K| at or below this counts as "at 1/K" (t
 class RewardExpertsParams:
     """Hyperparameters of reward-strategy experts."""
 
-    eta: float = param(0.1, "MWU learning rate in (0, 1)", Check("float", 0.0, 1.0, lo_open=True, hi_open=True))
-    strategies: tuple = param(
+    eta: float = param(0.1, "MWU learning rate in (0, 1)", Check(0.0, 1.0, lo_open=True, hi_open=True))
+    strategies: tuple[tuple[str, float], ...] = param(
         (("task", 1.0), ("progress", 1.0), ("safety", 1.0)),
         "the strategies R_k and their scales: " + "; ".join(f"{k}: {v}" for k, v in STRATEGIES.items()),
-        Check("weights", choices=tuple(STRATEGIES)),
+        Check(choices=tuple(STRATEGIES)),
     )
     combine: str = param(
         "normalized",
         "R = sum_k (w_k / sum_j w_j) R_k (normalized), or the paper's raw sum_k w_k R_k",
-        Check("str", choices=("normalized", "raw")),
+        Check(choices=("normalized", "raw")),
     )
-    update: str = param(
-        "linear", "linear: w(1 - eta l) (the paper's); exp: w exp(-eta l)", Check("str", choices=tuple(RULES))
-    )
-    init_weights: tuple | None = param(
+    update: str = param("linear", "linear: w(1 - eta l) (the paper's); exp: w exp(-eta l)", Check(choices=tuple(RULES)))
+    init_weights: tuple[float, ...] | None = param(
         None,
         "initial weights, one positive number per strategy (null: all 1)",
-        Check("floats", 0.0, None, lo_open=True, nullable=True),
+        Check(0.0, None, lo_open=True),
     )
     perturbation: float = param(
         1e-3,
         "log-weights start at log(init) + perturbation * U(-1, 1), seeded: equal weights never move (every loss is 0)",
-        Check("float", 0.0, None),
+        Check(0.0, None),
     )
-    feedback_every: int = param(
-        10, "episodes of the inner learner per round; then one rating H", Check("int", 1, 100_000_000)
-    )
+    feedback_every: int = param(10, "episodes of the inner learner per round; then one rating H", Check(1, 100_000_000))
     feedback: str = param(
         "oracle",
         "who rates: oracle (a simulated person, exact), replay (ratings from replay_file) or human (you, at the "
         "terminal)",
-        Check("str", choices=("oracle", "replay", "human")),
+        Check(choices=("oracle", "replay", "human")),
     )
     noise: float = prob(0.0, "oracle: standard deviation of Gaussian noise added to H before clipping")
     replay_file: str | None = param(
         None,
         "replay: a feedback.csv of an earlier run, or a text file with one rating per line",
-        Check("str", nullable=True, path=True),
+        Check(path=True),
     )
     learner: str = param(
         "q-learning",
         "the inner learner trained on the combined reward",
-        Check("str", choices=("q-learning", "actor-critic")),
+        Check(choices=("q-learning", "actor-critic")),
     )
     learner_params: Any = param(
-        QLearningParams(), "parameters of the inner learner (see its own entry)", Check("section", section_of="learner")
+        QLearningParams(),
+        "parameters of the inner learner (see its own entry)",
+        Check(kind="section", section_of="learner"),
     )
 
 

@@ -25,7 +25,7 @@ class SarsaParams(QLearningParams):
         0.1,
         "step size of Q(s,a) <- Q(s,a) + alpha (r + gamma Q(s',a') - Q(s,a)) (Expected Sarsa: the expectation of "
         "Q(s',.) under the epsilon-greedy policy in place of Q(s',a'))",
-        Check("float", 0.0, 1.0, lo_open=True),
+        Check(0.0, 1.0, lo_open=True),
     )
 
 

@@ -40,31 +40,31 @@ class Dynamics:
     wind: tuple[int, ...] | None = param(
         None,
         "upward push per column, one integer >= 0 per column, read from the column the move starts in (null: no wind)",
-        Check("ints", 0, None, nullable=True),
+        Check(0, None),
     )
     cliff: str = param(
         "teleport",
         "entering a cliff cell sends the agent back to the start (teleport) or ends the episode (terminate)",
-        Check("str", choices=("teleport", "terminate")),
+        Check(choices=("teleport", "terminate")),
     )
     moves: str = param(
         "four",
         "the actions: four (up, right, down, left), king (the eight compass moves, Sutton & Barto Exercise 6.9) or "
         "king+stay (and a ninth that stays put); a slip turns a move by a right angle, never a stay",
-        Check("str", choices=("four", "king", "king+stay")),
+        Check(choices=("four", "king", "king+stay")),
     )
     stochastic_wind: bool = param(
         False,
         "in a column with wind, the push is the column's wind, one more or one less, each with probability 1/3 "
         "(Sutton & Barto Exercise 6.10); needs wind",
-        Check("bool"),
+        Check(),
     )
     wind_border: str = param(
         "bump",
         "how a windy move meets the border, which the book leaves open: bump (the move first, bumping at a wall or "
         "the border, then the push, stopped by them) or clip (one displacement, move plus push, clipped at the "
         "border, as common implementations do); they differ only on moves that cross the border",
-        Check("str", choices=("bump", "clip")),
+        Check(choices=("bump", "clip")),
     )
 
     def action_set(self) -> tuple[tuple[str, ...], tuple[tuple[int, int], ...], int]:
@@ -95,15 +95,15 @@ class Rewards:
     step: float = param(
         -1.0,
         "a move that enters no goal, hole or cliff and bumps into no wall",
-        Check("float", -REWARD_MAX, REWARD_MAX),
+        Check(-REWARD_MAX, REWARD_MAX),
     )
-    goal: float = param(0.0, "the move into a goal cell (the episode ends)", Check("float", -REWARD_MAX, REWARD_MAX))
-    hole: float = param(-100.0, "the move into a hole (the episode ends)", Check("float", -REWARD_MAX, REWARD_MAX))
-    cliff: float = param(-100.0, "the move into a cliff cell", Check("float", -REWARD_MAX, REWARD_MAX))
+    goal: float = param(0.0, "the move into a goal cell (the episode ends)", Check(-REWARD_MAX, REWARD_MAX))
+    hole: float = param(-100.0, "the move into a hole (the episode ends)", Check(-REWARD_MAX, REWARD_MAX))
+    cliff: float = param(-100.0, "the move into a cliff cell", Check(-REWARD_MAX, REWARD_MAX))
     bump: float | None = param(
         None,
         "a move into a wall or the border, the agent stays (null: the same as step)",
-        Check("float", -REWARD_MAX, REWARD_MAX, nullable=True),
+        Check(-REWARD_MAX, REWARD_MAX),
     )
 
 
