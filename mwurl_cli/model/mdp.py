@@ -335,6 +335,9 @@ def evaluate_policy(
     r_pi = np.einsum("sa,saj,saj->s", policy, mdp.prob, mdp.reward)
     from mwurl_cli.model import exact  # compiled: imported where it runs (see model.jit)
 
+    if mdp.prob.size * int(horizon) <= PIECE_OUTCOME_STEPS:  # one piece: one call (a small maze's is a few us)
+        args = (mdp.next_state.reshape(s, a * k), weight, r_pi, mdp.terminal, mdp.goal, float(gamma), int(horizon))
+        return Evaluation(*exact.evaluate_whole(*args, success), mdp.start_states, mdp.start_prob)
     outcomes = exact.kept_outcomes(mdp.next_state.reshape(s, a * k), weight, float(gamma))
     arrays = exact.start_arrays(mdp.goal, success)
     per = max(1, PIECE_OUTCOME_STEPS // max(1, int(outcomes[0].sum())))
