@@ -18,7 +18,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
-    rich_markup_mode="markdown",  # a docstring's single line breaks are the source's, not the help's
+    rich_markup_mode=None,  # plain help: click joins a docstring's lines; rich's help costs 0.15 s a command
 )
 
 
@@ -65,7 +65,7 @@ ClusterOption = Annotated[
     typer.Option(
         "--cluster",
         metavar="ADDRESS",
-        help="Run the tasks on a Dask cluster (pip install 'mwurl\\[dask]'): tcp://host:port, a scheduler file "
+        help="Run the tasks on a Dask cluster (pip install 'mwurl[dask]'): tcp://host:port, a scheduler file "
         "(scheduler.json) or local:N (N local worker processes); never changes a result.",
     ),
 ]
@@ -154,7 +154,7 @@ def run(
     set_: SetOption = None,
     sweep: SweepOption = None,
     out: Annotated[
-        Path, typer.Option(help="Folder under which the results folder `<name>-<timestamp>` is made.")
+        Path, typer.Option(help="Folder under which the results folder <name>-<timestamp> is made.")
     ] = Path("results"),
     jobs: JobsOption = None,
     cluster: ClusterOption = None,
@@ -226,7 +226,7 @@ def compare(
         Path | None,
         typer.Option(
             help="With a config: the folder under which the run is made (default results). With several results "
-            "folders: where the comparison goes (default `results/compare-<timestamp>`)."
+            "folders: where the comparison goes (default results/compare-<timestamp>)."
         ),
     ] = None,
     format: FormatsOption = None,
@@ -270,7 +270,7 @@ def plot(
     folders: Annotated[list[Path], typer.Argument(metavar="RESULTS_DIR...", help="Results folders to draw.")],
     out: Annotated[
         Path | None,
-        typer.Option(help="With several folders: where the figures go (default `results/compare-<timestamp>`)."),
+        typer.Option(help="With several folders: where the figures go (default results/compare-<timestamp>)."),
     ] = None,
     format: FormatsOption = None,
 ) -> None:
@@ -376,7 +376,7 @@ def export(
         ExportFormat,
         typer.Option(
             "--format",
-            help="parquet (pip install 'mwurl\\[parquet]') or tensorboard (pip install 'mwurl\\[tensorboard]').",
+            help="parquet (pip install 'mwurl[parquet]') or tensorboard (pip install 'mwurl[tensorboard]').",
         ),
     ] = ExportFormat.parquet,
     out: Annotated[Path | None, typer.Option(help="Where the files go (default FOLDER/FORMAT).")] = None,
