@@ -195,16 +195,16 @@ def test_bad_eval_every_is_one_line(tmp_path, value, words):
 
 @pytest.mark.slow
 def test_the_summary_is_the_same_from_memory_and_read_back(tmp_path, monkeypatch):
-    """mwurl run keeps a short run's rows in memory for its summary; a run past writer.KEPT_ROWS (5 million rows by
+    """mwurl run keeps a short run's rows in memory for its summary; a run past observers.KEPT_ROWS (5 million rows by
     default, lowered here) reads its folder back. Each gives the summary.csv that mwurl compare DIR writes (the two
     runs' timings differ, so each is compared with its own folder's)."""
-    from mwurl_cli.run import writer
+    from mwurl_cli.run import observers
 
     config = tmp_path / "log.yaml"
     config.write_text(LOG_CONFIG)
     summaries = []
-    for kept in (writer.KEPT_ROWS, 10):
-        monkeypatch.setattr(writer, "KEPT_ROWS", kept)
+    for kept in (observers.KEPT_ROWS, 10):
+        monkeypatch.setattr(observers, "KEPT_ROWS", kept)
         out = tmp_path / f"out{kept}"
         assert CliRunner().invoke(app, ["run", str(config), "--out", str(out)]).exit_code == 0
         (run_dir,) = list(out.iterdir())

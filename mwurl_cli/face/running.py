@@ -13,7 +13,7 @@ import typer
 
 from mwurl_cli import signals
 from mwurl_cli.config.load import Config
-from mwurl_cli.face.progress import Display
+from mwurl_cli.face.display import Display
 from mwurl_cli.face.table import print_claims, print_summary
 from mwurl_cli.run.runner import Interrupted, Paused, RunOptions, RunResult, resume_experiment, run_experiment
 from mwurl_cli.trace import moment

@@ -95,7 +95,7 @@ class Processes:
         run_pool(_work, jobs, self.workers, handle, kind=lambda job: _kind(job[1]), prelude=(_warm, prelude))
 
 
-def executor(options: Any, plan: Plan) -> Executor:
+def choose_executor(options: Any, plan: Plan) -> Executor:
     """Where `options` (`runner.RunOptions`) send the plan's tasks: --cluster ADDRESS (a Dask cluster, see
     `cluster`) where given, else --jobs N on this machine: N processes (default: one per core), here when one, or
     when a person rates (a person at this terminal is one, so a session runs its tasks one after the other)."""

@@ -14,10 +14,12 @@ from mwurl_cli.config.plan import Plan, Task
 from mwurl_cli.config.sweep import shown_value
 from mwurl_cli.folder.progress import HEARTBEAT_SECONDS, RECORD_SECONDS, write_progress
 from mwurl_cli.folder.results import EVALS_CSV
+from mwurl_cli.run.task_loop import Done, Event, Rows, Warmed
 
 
 class ProgressRecord:
-    """The progress of one command's run of a folder (a resume starts its own)."""
+    """The progress of one command's run of a folder (a resume starts its own): an observer of the writer (see
+    `observers.Observer`)."""
 
     def __init__(self, run_dir: Any, command: str):
         self.run_dir, self.command = run_dir, command
@@ -33,9 +35,9 @@ class ProgressRecord:
         self.lock = threading.Lock()  # the heartbeat writes from a thread of its own
         self.beating: threading.Event | None = None
 
-    def begin(self, plan: Plan, finished: set[str], episodes_total: int, episodes_done: int) -> None:
+    def begin(self, plan: Plan, finished: set[str], episodes_done: int) -> None:
         self.plan, self.finished = plan, set(finished)
-        self.episodes_total, self.episodes_done = episodes_total, episodes_done
+        self.episodes_total, self.episodes_done = plan.work()[1], episodes_done
         self.episodes_then = episodes_done
         self.write(force=True)
         if self.beating is None:
@@ -49,20 +51,26 @@ class ProgressRecord:
             if time.time() - self.written >= HEARTBEAT_SECONDS:
                 self.write(force=True)
 
-    def ready(self) -> None:
+    def ready(self, event: Warmed) -> None:
         if self.clock_started is None:
             self.clock_started, self.episodes_then = time.monotonic(), self.episodes_done
 
-    def rows(self, task: Task, file: str, episodes: int, values: dict[str, np.ndarray] | None) -> None:
+    def applied(self, task: Task, event: Event) -> None:
+        if isinstance(event, Rows):
+            self._rows(task, event)
+        elif isinstance(event, Done):
+            self._done(task)
+
+    def _rows(self, task: Task, event: Rows) -> None:
         self.running.add(task.label)
-        self.episodes_done += episodes
-        if episodes:
+        self.episodes_done += event.episodes
+        if event.episodes:
             self.last = f"{task.label}: episodes"
-        if file == EVALS_CSV and values is not None and self._tuning(task):
-            self.values.setdefault(task, []).extend(values["value"].tolist())
+        if event.file == EVALS_CSV and event.values is not None and self._tuning(task):
+            self.values.setdefault(task, []).extend(event.values["value"].tolist())
         self.write()
 
-    def done(self, task: Task) -> None:
+    def _done(self, task: Task) -> None:
         self.running.discard(task.label)
         self.finished.add(task.label)
         self.last = f"{task.label} done"
@@ -72,7 +80,7 @@ class ProgressRecord:
             self.scores.setdefault((task.point, task.method, task.maze.stem), []).append(score)
         self.write()
 
-    def end(self, status: str, failure: str | None = None) -> None:
+    def ended(self, status: str, failure: str | None) -> None:
         """The run ended (complete, interrupted, failed): no task runs any more, and the heartbeat stops."""
         if self.beating is not None:
             self.beating.set()

@@ -46,10 +46,12 @@ from mwurl_cli.methods.feedback import SessionPaused
 from mwurl_cli.model.gym_import import environments_of, write_maps
 from mwurl_cli.model.mdp import TabularMDP
 from mwurl_cli.run.cluster import ClusterLost
-from mwurl_cli.run.executors import Executor, executor
+from mwurl_cli.run.executors import Executor, choose_executor
+from mwurl_cli.run.observers import KeptRows, Observer, Progress, Shown
+from mwurl_cli.run.record import ProgressRecord
 from mwurl_cli.run.selection import report, selection, write_points
 from mwurl_cli.run.task_loop import Pace, Rater
-from mwurl_cli.run.writer import FolderWriter, Progress
+from mwurl_cli.run.writer import FolderWriter
 from mwurl_cli.trace import moment
 
 
@@ -109,34 +111,40 @@ def run_experiment(config: Config, out: Path = Path("results"), options: RunOpti
     on the disk have been checked."""
     mdps = check_config(config)
     plan = make_plan(config)
-    where = executor(options, plan)
+    executor = choose_executor(options, plan)
     try:
-        _connect(where, options)
+        _connect(executor, options)
         data = config_to_dict(config)
         tmp = Path(out) / f".{config.name}.{os.getpid()}.partial"
         with signals.on_urgent(lambda signum: shutil.rmtree(tmp, ignore_errors=True)):
-            lock, manifest = _make_folder(tmp, plan, data, options, mdps, where)
+            lock, manifest = _make_folder(tmp, plan, data, options, mdps, executor)
             run_dir = place_folder(Path(out), config.name, tmp)
             lock.moved_to(run_dir)
         moment("folder made")
         try:
-            writer = FolderWriter(run_dir, manifest, plan, {}, {}, options.progress)
-            return _execute(plan, writer, {t: None for t in plan.tasks}, where, options, lock)
+            writer = FolderWriter(run_dir, manifest, plan, {}, {}, _observers(run_dir, options))
+            return _run_and_record(plan, writer, {t: None for t in plan.tasks}, executor, options, lock)
         finally:
             lock.release()
     finally:
-        where.close()
+        executor.close()
 
 
-def _connect(where: Executor, options: RunOptions) -> None:
-    where.connect()
+def _observers(run_dir: Path, options: RunOptions) -> list[Observer]:
+    """Who watches the writer: the folder's progress record, the rows kept for the summary, the display if any."""
+    observers: list[Observer] = [ProgressRecord(run_dir, options.command), KeptRows()]
+    return observers + ([Shown(options.progress)] if options.progress is not None else [])
+
+
+def _connect(executor: Executor, options: RunOptions) -> None:
+    executor.connect()
     signals.check()
     if options.announce:
-        options.announce(where.describe())
+        options.announce(executor.describe())
 
 
 def _make_folder(
-    tmp: Path, plan: Plan, data: dict[str, Any], options: RunOptions, mdps: list[TabularMDP], where: Executor
+    tmp: Path, plan: Plan, data: dict[str, Any], options: RunOptions, mdps: list[TabularMDP], executor: Executor
 ) -> tuple[FolderLock, dict[str, Any]]:
     """The new folder's first files under the temporary name `tmp`; a folder that could not be made whole (a full
     disk, a folder that cannot be written) is removed, and the reason is one MwurlError."""
@@ -155,7 +163,7 @@ def _make_folder(
         if config.points:
             write_points(tmp, config)
         write_maps(tmp, [m for m in mdps if m.source is not None])
-        manifest = _new_manifest(tmp, plan, data, options, mdps, where)
+        manifest = _new_manifest(tmp, plan, data, options, mdps, executor)
         write_manifest(tmp, manifest)
     except OSError as e:
         if lock is not None:
@@ -185,7 +193,7 @@ def _check_room(base: Path, data: dict[str, Any], mazes: list[Path]) -> None:
 
 
 def _new_manifest(
-    tmp: Path, plan: Plan, data: dict[str, Any], options: RunOptions, mdps: list[TabularMDP], where: Executor
+    tmp: Path, plan: Plan, data: dict[str, Any], options: RunOptions, mdps: list[TabularMDP], executor: Executor
 ) -> dict[str, Any]:
     manifest: dict[str, Any] = {
         "format": FORMAT,
@@ -195,7 +203,7 @@ def _new_manifest(
         "status": "running",
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "identity": folder_identity(tmp, data),
-        "executor": where.describe(),
+        "executor": executor.describe(),
         "files": {},
         "tasks": {},
     }
@@ -220,9 +228,9 @@ def resume_experiment(run_dir: Path, options: RunOptions = RunOptions()) -> RunR
             raise MwurlError(f"{run_dir}: the run is already complete; nothing to resume")
         manifest, plan = opened.manifest, opened.plan
         folder = inspect_rows(run_dir, plan, manifest)
-        where = executor(options, plan)
+        executor = choose_executor(options, plan)
         try:
-            _connect(where, options)  # before any byte of the folder changes
+            _connect(executor, options)  # before any byte of the folder changes
             for name in folder.files:
                 keep_rows(run_dir / name, folder.keep.get(name, {}), folder.finished)
             for path in leftovers(run_dir):
@@ -231,23 +239,23 @@ def resume_experiment(run_dir: Path, options: RunOptions = RunOptions()) -> RunR
             counts = {t.label: dict(c.rows) if c else {} for t, c in folder.starts.items()}
             hashes = {t.label: folder.hashes_of(t) if c else {} for t, c in folder.starts.items()}
             resumed = {"at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": options.command}
-            manifest.setdefault("resumed", []).append({**resumed, "executor": where.describe()})
+            manifest.setdefault("resumed", []).append({**resumed, "executor": executor.describe()})
             manifest["status"] = "running"
             make_reserve(run_dir)
             write_manifest(run_dir, manifest)
-            writer = FolderWriter(run_dir, manifest, plan, counts, hashes, options.progress)
-            result = _execute(plan, writer, starts, where, options, lock)
+            writer = FolderWriter(run_dir, manifest, plan, counts, hashes, _observers(run_dir, options))
+            result = _run_and_record(plan, writer, starts, executor, options, lock)
         finally:
-            where.close()
+            executor.close()
     result.starts = {t: (s[0] if s else 0) for t, s in starts.items()}
     return result
 
 
-def _execute(
+def _run_and_record(
     plan: Plan,
     writer: FolderWriter,
     starts: dict[Task, tuple[int, bytes] | None],
-    where: Executor,
+    executor: Executor,
     options: RunOptions,
     lock: FolderLock,
 ) -> RunResult:
@@ -264,7 +272,7 @@ def _execute(
         """A second signal: the folder closed and marked interrupted as far as it can be at this moment (the signal
         may have come in the middle of a write: closing that file then raises), and the stop's line said anyway."""
         try:
-            for step in (writer.close, lambda: _finish(writer, "interrupted", started)):
+            for step in (writer.close, lambda: _record_end(writer, "interrupted", started)):
                 try:
                     step()
                 except Exception:  # noqa: BLE001 - each step on its own: a failed close must not leave it running
@@ -275,14 +283,14 @@ def _execute(
 
     with signals.on_urgent(stop_now):
         try:
-            plan = _stages(plan, writer, starts, where, options.pace)
+            plan = _run_stages(plan, writer, starts, executor, options.pace)
             writer.close()
-            data = _complete(plan, writer, starts, started)
+            data = _seal(plan, writer, starts, started)
         except BaseException as e:  # noqa: BLE001 - every way a run ends is recorded here, then raised on
             writer.close()
-            status, raised = _ending(e, writer, lock)
+            status, raised = _end_of(e, writer, lock)
             try:
-                _finish(writer, status, started, None if raised is e and status == "failed" else str(raised))
+                _record_end(writer, status, started, None if raised is e and status == "failed" else str(raised))
             except OSError:
                 pass
             if raised is e:
@@ -291,7 +299,7 @@ def _execute(
     return RunResult(writer.run_dir, writer.manifest["tasks"], data)
 
 
-def _ending(e: BaseException, writer: FolderWriter, lock: FolderLock) -> tuple[str, BaseException]:
+def _end_of(e: BaseException, writer: FolderWriter, lock: FolderLock) -> tuple[str, BaseException]:
     """The manifest status of a run that ended with `e`, and what to raise for it."""
     if isinstance(e, KeyboardInterrupt | signals.Stop):
         return "interrupted", Interrupted(writer.run_dir, getattr(e, "signum", signal.SIGINT))
@@ -327,25 +335,25 @@ def _moved(writer: FolderWriter, lock: FolderLock) -> MwurlError:
     )
 
 
-def _stages(plan: Plan, writer: FolderWriter, starts: dict[Task, Any], where: Executor, pace: Pace) -> Plan:
+def _run_stages(plan: Plan, writer: FolderWriter, starts: dict[Task, Any], executor: Executor, pace: Pace) -> Plan:
     """The tasks, each sent with its sweep point's config alone, then a sweep's test stage (on the same executor);
     the plan with its test points."""
-    _run(plan, writer, list(starts), starts, where, pace)
+    _hand_out(plan, writer, list(starts), starts, executor, pace)
     tests = _select_points(plan, writer)
     if tests is None:
         return plan
     new = list(tests.tasks[len(plan.tasks) :])
     starts.update({t: None for t in new})
     writer.begin(tests, {t: None for t in new})
-    _run(tests, writer, new, starts, where, pace)
+    _hand_out(tests, writer, new, starts, executor, pace)
     return tests
 
 
-def _run(
-    plan: Plan, writer: FolderWriter, tasks: list[Task], starts: dict[Task, Any], where: Executor, pace: Pace
+def _hand_out(
+    plan: Plan, writer: FolderWriter, tasks: list[Task], starts: dict[Task, Any], executor: Executor, pace: Pace
 ) -> None:
     jobs = [(plan.config_of(t), t, starts[t], pace) for t in tasks]
-    where.run(jobs, lambda i, e: writer.handle(tasks[i], e) if i >= 0 else writer.note(e))
+    executor.run(jobs, lambda i, e: writer.handle(tasks[i], e) if i >= 0 else writer.note(e))
 
 
 def _select_points(plan: Plan, writer: FolderWriter) -> Plan | None:
@@ -365,7 +373,7 @@ def _select_points(plan: Plan, writer: FolderWriter) -> Plan | None:
     return tests
 
 
-def _complete(plan: Plan, writer: FolderWriter, starts: dict[Task, Any], started: float) -> RunData | None:
+def _seal(plan: Plan, writer: FolderWriter, starts: dict[Task, Any], started: float) -> RunData | None:
     """After the last task: the files in plan order, the manifest complete; the run's data in memory when every
     task ran whole in this command."""
     run_dir, manifest = writer.run_dir, writer.manifest
@@ -375,12 +383,13 @@ def _complete(plan: Plan, writer: FolderWriter, starts: dict[Task, Any], started
         path.unlink(missing_ok=True)
     if (run_dir / CHECKPOINTS).is_dir() and not any((run_dir / CHECKPOINTS).iterdir()):
         (run_dir / CHECKPOINTS).rmdir()
-    _finish(writer, "complete", started)
+    _record_end(writer, "complete", started)
     return _in_memory(plan, writer) if whole else None
 
 
 def _in_memory(plan: Plan, writer: FolderWriter) -> RunData | None:
-    tables = writer.tables(plan)
+    kept = next(o for o in writer.observers if isinstance(o, KeptRows))
+    tables = kept.tables(plan)
     if tables is None:
         return None
     names = writer.manifest["files"]
@@ -394,7 +403,7 @@ def _in_memory(plan: Plan, writer: FolderWriter) -> RunData | None:
     )
 
 
-def _finish(writer: FolderWriter, status: str, started: float, failure: str | None = None) -> None:
+def _record_end(writer: FolderWriter, status: str, started: float, failure: str | None = None) -> None:
     """The manifest says how the run ended, with the size of every CSV as the run leaves it (what `mwurl status`
     compares, cheaply, with the files); on a full disk the folder's reserve makes the room to say it."""
     writer.manifest.update(
@@ -412,5 +421,7 @@ def _finish(writer: FolderWriter, status: str, started: float, failure: str | No
             write_manifest(writer.run_dir, writer.manifest)
         release_reserve(writer.run_dir)
     finally:
-        writer.record.run_dir = writer.run_dir
-        writer.record.end(status, failure)
+        for o in writer.observers:
+            if isinstance(o, ProgressRecord):
+                o.run_dir = writer.run_dir  # the folder may have moved (see `_moved`)
+        writer.ended(status, failure)

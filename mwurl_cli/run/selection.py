@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from mwurl_cli.analysis.study import point_scores
-from mwurl_cli.config.load import Config, _Where
+from mwurl_cli.config.load import Config, Where
 from mwurl_cli.config.sweep import check_spec, select_of, shown_value
 from mwurl_cli.files import write_atomic
 from mwurl_cli.folder.results import POINTS_CSV
@@ -21,7 +21,7 @@ def selection(config: Config, evals: dict[str, np.ndarray]) -> list[dict[str, An
     """Each method's best tuning point per maze and combination of model values, by the sweep's metric over the
     tuning seeds (mean over seeds; ties go to the lower point id), with the runner-up: what the manifest keeps and
     `with_tests` reruns. `evals`: evals.csv as columns."""
-    spec_metric, test_seeds = select_of(config.sweep.get("select"), _Where(config.source, None), config)
+    spec_metric, test_seeds = select_of(config.sweep.get("select"), Where(config.source, None), config)
     scores = point_scores(evals, spec_metric)
     groups: dict[tuple, list[tuple[float, int]]] = {}
     for p in config.points:
@@ -74,7 +74,7 @@ def _seed_range(seeds: list[int]) -> str:
 
 def write_points(run_dir: Path, config: Config) -> None:
     """points.csv: point, phase, the tuning point a test point reruns, its methods, its seeds, each swept key."""
-    keys = [k for k, _ in check_spec(config.sweep, _Where(config.source, None), config).params]
+    keys = [k for k, _ in check_spec(config.sweep, Where(config.source, None), config).params]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["point", "phase", "of", "methods", "seeds", *keys])

@@ -2,7 +2,7 @@
 
 Every display is told the work in all and what is already done (`start`: a resumed run begins where it stopped),
 when the kernels are ready (`ready`: compiling them is a phase of its own, and the time estimate starts after it),
-and each task's events (`__call__`, see `run.writer.Progress`).
+and each task's events (`__call__`, see `run.observers.Progress`).
 """
 
 from __future__ import annotations
@@ -106,10 +106,13 @@ class Bar:
     def ready(self, event: Any) -> None:
         if self.timing or self.id is None:
             return
-        self.timing = True
         line = ready_line(event)
         if line:
             self.bar.console.print(line, style="grey50")
+        self._start_clock()
+
+    def _start_clock(self) -> None:
+        self.timing = True
         self.bar.update(self.id, description=self._runs())
         self.bar.start_task(self.id)
 
@@ -120,7 +123,7 @@ class Bar:
         if self.id is None:
             return
         if not self.timing:  # a cluster's workers warm up on their own: the first event starts the clock
-            self.ready(type("Warmed", (), {"compile_seconds": 0.0, "seconds": 0.0})())
+            self._start_clock()
         if kind == "episodes":
             self.bar.advance(self.id, n)
         elif kind == "done":
