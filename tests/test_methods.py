@@ -34,21 +34,31 @@ GAMMA = {"mirror-descent": 0.95}
 OPEN5 = build_mdp(load_maze(ROOT / "mazes" / "open5.txt"), rewards=Rewards(step=-1, goal=0))
 
 
-def test_every_method_has_a_learning_case():
-    assert (
-        set(LEARNING)
-        == set(REGISTRY)
-        == {
-            "q-learning",
-            "sarsa",
-            "expected-sarsa",
-            "actor-critic",
-            "policy-experts",
-            "grid-experts",
-            "reward-experts",
-            "mirror-descent",
-        }
-    )
+def test_every_method_brings_every_part():
+    """A method added to the registry comes whole: a learning case here, a summary, a documented and checked field
+    for every parameter, a colour of its own (a hex colour no other method has), and its name in docs/methods.md
+    and the README."""
+    import dataclasses
+
+    assert set(LEARNING) == set(REGISTRY)
+    docs, readme = (ROOT / "docs" / "methods.md").read_text(), (ROOT / "README.md").read_text()
+    colours = [spec.colour for spec in REGISTRY.values()]
+    assert len(set(c.lower() for c in colours)) == len(colours), colours
+    for name, spec in REGISTRY.items():
+        assert spec.name == name and spec.summary.strip(), name
+        assert len(spec.colour) == 7 and spec.colour[0] == "#" and int(spec.colour[1:], 16) >= 0, name
+        for f in dataclasses.fields(spec.params):
+            assert f.metadata.get("doc", "").strip() and "check" in f.metadata, (name, f.name)
+        assert f"`{name}`" in docs and name in readme, name
+
+
+def test_figures_draw_each_method_in_its_own_colour():
+    from mwurl_cli.figures import style
+
+    style.use_palette({spec.name: spec.colour for spec in REGISTRY.values()})
+    for name, spec in REGISTRY.items():
+        assert style.look(name) == style.Look(spec.colour, "-")
+        assert style.look(f"{name}@a").colour == spec.colour != style.look("no-such-method").colour
 
 
 @pytest.mark.parametrize("name", sorted(REGISTRY))

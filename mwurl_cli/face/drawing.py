@@ -71,7 +71,10 @@ def _compared(dirs: list[Path], target: Path | Callable[[], Path], formats: tupl
 def draw(result: CompareResult, folder: Path, fmt: str) -> list[Path]:
     """Every figure of a comparison in one format; returns the files written."""
     from mwurl_cli.figures.draw import draw_comparison, draw_sweep
+    from mwurl_cli.figures.style import use_palette
+    from mwurl_cli.methods import REGISTRY
 
+    use_palette({spec.name: spec.colour for spec in REGISTRY.values()})
     paths: list[Path] = []
     for panels, heats in result.sweeps:
         paths += draw_sweep(panels, heats, folder, fmt)

@@ -2,10 +2,10 @@
 per variant of a method, fonts and sizes a paper's column takes, and the one place where figures are saved.
 
 Colours are Paul Tol's "muted" scheme, distinguishable with the common colour-vision deficiencies, one per method
-by its name (never by its position in a figure, so a method keeps its colour when another is added or removed).
-A variant of a method (`policy-experts@q-star`, or the same method from another folder, `q-learning [run-b]`) has
-its method's colour and a line style of its own, chosen by its name: variants read as one family, and past the ten
-colours it is the line style that tells entries apart.
+by its name (each method brings its own; `use_palette` installs them), never by its position in a figure, so a
+method keeps its colour when another is added or removed. A variant of a method (`policy-experts@q-star`, or the
+same method from another folder, `q-learning [run-b]`) has its method's colour and a line style of its own, chosen
+by its name: variants read as one family, and past the ten colours it is the line style that tells entries apart.
 """
 
 from __future__ import annotations
@@ -24,18 +24,10 @@ from matplotlib.figure import Figure  # noqa: E402
 from mwurl_cli import signals  # noqa: E402
 from mwurl_cli.files import write_output  # noqa: E402
 
-#: A colour per method, by its name (Tol's muted scheme).
-COLOURS = {
-    "q-learning": "#332288",  # indigo
-    "sarsa": "#CC6677",  # rose
-    "expected-sarsa": "#44AA99",  # teal
-    "actor-critic": "#DDAA33",  # sand, darkened for lines on white
-    "policy-experts": "#882255",  # wine
-    "grid-experts": "#117733",  # green
-    "reward-experts": "#88CCEE",  # cyan
-    "mirror-descent": "#999933",  # olive
-}
-#: Colours of methods this table does not name, chosen by a hash of the name.
+#: A colour per method, by its name: each method brings its own (`MethodSpec.colour`) and the face installs them all
+#: before drawing (`use_palette`); figures names no method.
+PALETTE: dict[str, str] = {}
+#: Colours of labels the palette does not name, chosen by a hash of the name.
 SPARE = ("#AA4499", "#555555")
 #: Line styles of a method's variants (solid is the method itself), chosen by a hash of the variant's name.
 DASHES = ((0, (5, 2)), (0, (1, 1.5)), (0, (6, 2, 1.5, 2)), (0, (11, 3)), (0, (3, 1.5, 1, 1.5, 1, 1.5)))
@@ -77,6 +69,12 @@ class Look:
         return {"color": self.colour, "ls": self.dashes}
 
 
+def use_palette(colours: dict[str, str]) -> None:
+    """Install the methods' colours (method name -> colour) for every figure drawn after."""
+    PALETTE.clear()
+    PALETTE.update(colours)
+
+
 def method_of(label: str) -> str:
     """The method a label names: policy-experts@q-star and `policy-experts [run-b]` are policy-experts."""
     return label.partition(" [")[0].partition("@")[0]
@@ -85,7 +83,7 @@ def method_of(label: str) -> str:
 def look(label: str) -> Look:
     """The colour of the label's method and, for a variant, a line style of its own."""
     method = method_of(label)
-    colour = COLOURS.get(method) or SPARE[_hash(method) % len(SPARE)]
+    colour = PALETTE.get(method) or SPARE[_hash(method) % len(SPARE)]
     return Look(colour, "-" if label == method else DASHES[_hash(label) % len(DASHES)])
 
 

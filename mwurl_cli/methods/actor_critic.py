@@ -76,4 +76,5 @@ SPEC = MethodSpec(
     params=ActorCriticParams,
     build=ActorCritic,
     summary="one-step actor-critic with a softmax actor and a V (or the paper's Q) critic (paper §2.4)",
+    colour="#DDAA33",  # sand, darkened for lines on white (Paul Tol's muted scheme)
 )

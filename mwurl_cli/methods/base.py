@@ -122,7 +122,8 @@ def no_warnings(params: Any) -> list[tuple[str, str]]:
 class MethodSpec:
     """A registry entry: what the runner, the config, the results and the figures know of a method.
 
-    Only `name`, `params`, `build` and `summary` are required; every other hook has a default that means "none".
+    Only `name`, `params`, `build`, `summary` and `colour` are required; every other hook has a default that means
+    "none".
     """
 
     name: str
@@ -131,6 +132,8 @@ class MethodSpec:
     build: Callable[..., Method]
     """build(mdp, params, setting, seed_sequence, rater=None) -> Method; `rater` is given when `person(params)`."""
     summary: str
+    colour: str
+    """The method's colour in every figure (its variants share it, each with a line style of its own)."""
     check: Callable[[TabularMDP, Any, Setting, str], None] | None = None
     """Refuse, before anything runs, a maze or setting this method cannot take (raises MwurlError)."""
     logs: tuple[Log, ...] = ()

@@ -87,6 +87,7 @@ SPEC = MethodSpec(
     params=GridExpertsParams,
     build=GridExperts,
     summary="one MWU expert per (state, action), believers vs non-believers on n-step reward windows (paper §4.2)",
+    colour="#117733",  # green (Paul Tol's muted scheme)
     logs=(DIAGNOSTICS,),
     warnings=eta_warnings,
 )

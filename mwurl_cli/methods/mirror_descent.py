@@ -184,6 +184,7 @@ SPEC = MethodSpec(
     params=MirrorDescentParams,
     build=MirrorDescent,
     summary="exact policy mirror descent (softmax NPG): a Hedge per state, every state, exact Q (AKLM 2021 Thm 16)",
+    colour="#999933",  # olive (Paul Tol's muted scheme)
     check=check,
     refuse=refuse,
     logs=(MIRROR,),

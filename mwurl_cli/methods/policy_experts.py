@@ -514,6 +514,7 @@ SPEC = MethodSpec(
     params=PolicyExpertsParams,
     build=build,
     summary="every deterministic policy an MWU expert, rounds of n steps, max-min scaled losses (paper §4.1)",
+    colour="#882255",  # wine (Paul Tol's muted scheme)
     check=check,
     logs=(EXPERTS, MISTAKES),
     figures=(

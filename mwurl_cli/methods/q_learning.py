@@ -92,4 +92,5 @@ SPEC = MethodSpec(
     params=QLearningParams,
     build=QLearning,
     summary="tabular Q-learning, epsilon-greedy with random tie-breaking (paper §2.3)",
+    colour="#332288",  # indigo (Paul Tol's muted scheme)
 )

@@ -274,6 +274,7 @@ SPEC = MethodSpec(
     params=RewardExpertsParams,
     build=RewardExperts,
     summary="MWU over reward strategies rated by a person (or an oracle), an inner learner on their mix (paper §4.3)",
+    colour="#88CCEE",  # cyan (Paul Tol's muted scheme)
     check=check,
     logs=(FEEDBACK, DIAGNOSTICS),
     figures=(FigureSpec("weights", FEEDBACK.file, "strategy weights and ratings", draw_weights),),

@@ -53,10 +53,12 @@ SARSA = MethodSpec(
     params=SarsaParams,
     build=Sarsa,
     summary="Sarsa: on-policy TD control, epsilon-greedy (Sutton & Barto §6.4)",
+    colour="#CC6677",  # rose (Paul Tol's muted scheme)
 )
 EXPECTED_SARSA = MethodSpec(
     name="expected-sarsa",
     params=SarsaParams,
     build=ExpectedSarsa,
     summary="Expected Sarsa: the expectation of Q(s', .) under the epsilon-greedy policy (Sutton & Barto §6.6)",
+    colour="#44AA99",  # teal (Paul Tol's muted scheme)
 )
