@@ -58,9 +58,9 @@ class MazeEnv(gymnasium.Env):
         rewards: dict[str, float] | None = None,
         render_mode: str | None = None,
     ):
-        from mwurl_cli.config.load import _Where, validate_section
+        from mwurl_cli.config.load import Where, validate_section
 
-        where = _Where(f"{ENV_ID}({maze})", None)
+        where = Where(f"{ENV_ID}({maze})", None)
         given = {"slip": slip, "wind": wind, "cliff": cliff, "moves": moves, "stochastic_wind": stochastic_wind}
         dynamics = validate_section(Dynamics, given, ("dynamics",), where)
         reward = validate_section(Rewards, dict(rewards or {}), ("rewards",), where)

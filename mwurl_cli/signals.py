@@ -33,12 +33,15 @@ class Stop(Exception):
 
 
 class _State:
-    signum: int | None = None
-    immediate: int = 0
-    said: bool = False
-    urgent: list[Callable[[int], None]] = []
-    lines: list[str] = []  # what a stop means at this moment, innermost last (see `saying`)
-    line: str | None = None  # the innermost of them when the first signal came
+    """The process's signal state: one instance, `_state`."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self.immediate = 0
+        self.said = False
+        self.urgent: list[Callable[[int], None]] = []
+        self.lines: list[str] = []  # what a stop means at this moment, innermost last (see `saying`)
+        self.line: str | None = None  # the innermost of them when the first signal came
 
 
 _state = _State()

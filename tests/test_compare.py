@@ -17,8 +17,8 @@ from hypothesis import strategies as st
 from matplotlib.figure import Figure
 from typer.testing import CliRunner
 
+from mwurl_cli.analysis.comparable import collect
 from mwurl_cli.analysis.compare import compare_runs
-from mwurl_cli.analysis.comparison import collect
 from mwurl_cli.analysis.figure_data import figure_data
 from mwurl_cli.cli import app
 from mwurl_cli.config.load import load_config

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from mwurl_cli import signals
-from mwurl_cli.analysis.comparison import Comparison, Entry, collect, final_returns, seed_evals
+from mwurl_cli.analysis.comparable import Comparison, Entry, collect, final_returns, seed_evals
 from mwurl_cli.analysis.figure_data import figure_data
 from mwurl_cli.analysis.reproductions import Measured, measure_claims
 from mwurl_cli.analysis.stats import bootstrap_ci, iqm, mann_whitney, probability_of_improvement

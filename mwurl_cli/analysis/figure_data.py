@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from mwurl_cli.analysis.comparison import Comparison, Entry, seed_curves, seed_evals
+from mwurl_cli.analysis.comparable import Comparison, Entry, seed_curves, seed_evals
 from mwurl_cli.analysis.stats import LEVEL, bootstrap_band, bootstrap_ci, iqm, probability_of_improvement, smooth
 from mwurl_cli.folder.results import POLICY_TABLE_CSV
 from mwurl_cli.methods import spec_of

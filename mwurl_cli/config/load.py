@@ -114,7 +114,7 @@ TOP_KEYS = (
 )
 
 
-class _Where:
+class Where:
     """Where each dotted key of the raw config came from: file:line:col, or the override that set it."""
 
     def __init__(self, source: str, node: yaml.Node | None):
@@ -182,7 +182,7 @@ def parse_config(
 
 def parse_raw(
     text: str, source: str, overrides: list[str] = (), options: dict[str, Any] | None = None
-) -> tuple[dict, _Where]:
+) -> tuple[dict, Where]:
     """The config's YAML as plain data with the overrides applied, and where each key came from."""
     if len(text) > CONFIG_BYTES_MAX:
         raise MwurlError(f"{source}: {len(text)} characters; a config holds at most {CONFIG_BYTES_MAX}")
@@ -199,21 +199,21 @@ def parse_raw(
         raise MwurlError(f"{where}: YAML syntax error: {problem}") from None
     if raw is None:
         raise MwurlError(f"{source}: the config is empty; it needs at least `mazes:` and `methods:`")
-    where = _Where(source, node)
+    where = Where(source, node)
     if not isinstance(raw, dict):
         raise MwurlError(
             f"{source}:1:1: the config must be a mapping of keys ({', '.join(TOP_KEYS)}), not a {type(raw).__name__}"
         )
     for expr in overrides:
         key, value = parse_override(expr)
-        _assign(raw, key, value, where, f"--set {expr if len(expr) <= 80 else expr[:60] + '...'}")
+        assign_key(raw, key, value, where, f"--set {expr if len(expr) <= 80 else expr[:60] + '...'}")
     for dotted, value in (options or {}).items():
         if value is not None:
-            _assign(raw, tuple(dotted.split(".")), value[0], where, value[1])
+            assign_key(raw, tuple(dotted.split(".")), value[0], where, value[1])
     return raw, where
 
 
-def validate_raw(raw: dict, where: _Where, base_dir: Path) -> Config:
+def validate_raw(raw: dict, where: Where, base_dir: Path) -> Config:
     """The Config of raw config data (see `parse_raw`); a `sweep:` block is kept as written, a `claims:` block
     checked against the config's methods, mazes and swept keys (see `config.claims`)."""
     block = raw.get("sweep")
@@ -282,7 +282,7 @@ def parse_override(expr: str) -> tuple[tuple[str, ...], Any]:
     return parts, value
 
 
-def _assign(raw: dict, path: tuple[str, ...], value: Any, where: _Where, origin: str) -> None:
+def assign_key(raw: dict, path: tuple[str, ...], value: Any, where: Where, origin: str) -> None:
     node = raw
     for i, part in enumerate(path[:-1]):
         nxt = node.get(part)
@@ -295,14 +295,14 @@ def _assign(raw: dict, path: tuple[str, ...], value: Any, where: _Where, origin:
     where.set_origin(path, origin)
 
 
-def _unknown(key: Any, valid: list[str], path: tuple[str, ...], where: _Where, what: str = "key") -> MwurlError:
+def _unknown(key: Any, valid: list[str], path: tuple[str, ...], where: Where, what: str = "key") -> MwurlError:
     near = difflib.get_close_matches(str(key), valid, n=1)
     hint = f"; did you mean {near[0]!r}?" if near else ""
     dotted = ".".join((*path, str(key)))
     return MwurlError(f"{where.key((*path, str(key)))}: unknown {what} {dotted!r}{hint} (valid: {', '.join(valid)})")
 
 
-def validate_section(cls: type, raw: Any, path: tuple[str, ...], where: _Where) -> Any:
+def validate_section(cls: type, raw: Any, path: tuple[str, ...], where: Where) -> Any:
     """Build the parameter dataclass `cls` from a raw mapping, checking every key and value."""
     if raw is None:
         raw = {}
@@ -332,7 +332,7 @@ def validate_section(cls: type, raw: Any, path: tuple[str, ...], where: _Where) 
         raise MwurlError(f"{where.value(path)}: {dotted}: {e}") from None
 
 
-def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
+def _validate(raw: dict, where: Where, base_dir: Path) -> Config:
     for key in raw:
         if key not in TOP_KEYS:
             raise _unknown(key, list(TOP_KEYS), (), where)
@@ -381,7 +381,7 @@ def _validate(raw: dict, where: _Where, base_dir: Path) -> Config:
     )
 
 
-def _checked_sizes(settings: Settings, raw: dict, where: _Where, sizes: tuple[int, int, int]) -> Settings:
+def _checked_sizes(settings: Settings, raw: dict, where: Where, sizes: tuple[int, int, int]) -> Settings:
     """The bounds of one run (its tasks: mazes x methods x seeds; one task's steps) and its name (default: the
     config file's)."""
     mazes, methods, seeds = sizes
@@ -411,7 +411,7 @@ def _checked_sizes(settings: Settings, raw: dict, where: _Where, sizes: tuple[in
     return settings
 
 
-def _refused(methods: list[tuple[str, Any]], settings: Settings, where: _Where) -> None:
+def _refused(methods: list[tuple[str, Any]], settings: Settings, where: Where) -> None:
     """A method's refusal of the run's setting (MethodSpec.refuse), at the place of the key it names."""
     setting = Setting(settings.gamma, settings.max_steps, settings.episodes)
     for name, params in methods:
@@ -443,7 +443,7 @@ def select_methods(config: Config, names: list[str]) -> Config:
     return dataclasses.replace(config, methods=tuple(chosen.items()))
 
 
-def _methods(methods_raw: dict, where: _Where, base_dir: Path) -> list[tuple[str, Any]]:
+def _methods(methods_raw: dict, where: Where, base_dir: Path) -> list[tuple[str, Any]]:
     """The config's methods, each key a registered name (or name@variant) with its validated parameters."""
     methods = []
     for name, params in methods_raw.items():
@@ -477,7 +477,7 @@ def base_method(name: str) -> str:
     return name.partition("@")[0]
 
 
-def _mazes(value: Any, where: _Where, base_dir: Path) -> tuple[Path | GymSource, ...]:
+def _mazes(value: Any, where: Where, base_dir: Path) -> tuple[Path | GymSource, ...]:
     if isinstance(value, str):
         value = [value]
     if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
@@ -510,7 +510,7 @@ def _mazes(value: Any, where: _Where, base_dir: Path) -> tuple[Path | GymSource,
 STEM_MAX = 100
 
 
-def _check_stem(stem: str, where: _Where) -> None:
+def _check_stem(stem: str, where: Where) -> None:
     """A maze's name (its file's stem) keys its rows and names its figures: plain text, at most STEM_MAX bytes."""
     if found := CONTROL.search(stem):
         raise MwurlError(
@@ -524,7 +524,7 @@ def _check_stem(stem: str, where: _Where) -> None:
         )
 
 
-def _gym_max_steps(mazes: tuple[Path | GymSource, ...], where: _Where) -> int | None:
+def _gym_max_steps(mazes: tuple[Path | GymSource, ...], where: Where) -> int | None:
     """The time limit registered for the config's gym: environments, the default max_steps where they agree."""
     limits = {m.text: time_limit(m, where.value(("mazes",))) for m in mazes if isinstance(m, GymSource)}
     found = {v for v in limits.values() if v is not None}
@@ -537,7 +537,7 @@ def _gym_max_steps(mazes: tuple[Path | GymSource, ...], where: _Where) -> int | 
     return found.pop() if found else None
 
 
-def _seeds(value: Any, where: _Where) -> tuple[int, ...]:
+def _seeds(value: Any, where: Where) -> tuple[int, ...]:
     at = where.value(("seeds",))
     if isinstance(value, bool):
         raise MwurlError(f"{at}: seeds must be a count (5) or a list of seed indices ([0, 3, 7]); got {shown(value)}")

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from mwurl_cli.config.load import TASKS_MAX, Config, _Where, parse_override, parse_raw, read_config_text, validate_raw
+from mwurl_cli.config.load import TASKS_MAX, Config, Where, parse_override, parse_raw, read_config_text, validate_raw
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.signals import check as check_signals
 
@@ -105,7 +105,7 @@ def load_study(
 
 def test_stage(config: Config) -> tuple[int, int]:
     """(tasks, episodes) of a sweep's test stage: one run per selected (model values, method, maze) per test seed."""
-    _, seeds = select_of(config.sweep.get("select"), _Where(config.source, None), config)
+    _, seeds = select_of(config.sweep.get("select"), Where(config.source, None), config)
     groups = {}
     for p in config.points:
         model = frozen(tuple((k, v) for k, v in p.values if not k.startswith("methods.")))
@@ -123,7 +123,7 @@ def _cli_sweep(expr: str) -> tuple[str, list[Any]]:
     return key.strip(), values
 
 
-def check_spec(block: Any, where: _Where, base: Config) -> Spec:
+def check_spec(block: Any, where: Where, base: Config) -> Spec:
     """The sweep block's own keys and values, checked before any point is made."""
 
     def at(*path: str) -> str:
@@ -154,7 +154,7 @@ def check_spec(block: Any, where: _Where, base: Config) -> Spec:
     return Spec(method, samples or 0, seed, checked, metric, test_seeds)
 
 
-def _values(key: str, value: Any, method: str, where: _Where, base: Config) -> Any:
+def _values(key: str, value: Any, method: str, where: Where, base: Config) -> Any:
     at = where.value(("sweep", "params", key))
     parts = key.split(".")
     if parts[0] == "methods" and (len(parts) < 3 or parts[1] not in base.method_names):
@@ -183,7 +183,7 @@ def _values(key: str, value: Any, method: str, where: _Where, base: Config) -> A
     raise MwurlError(f"{at}: sweep key {key} must be a list of values (or, for random, a range {{min, max}})")
 
 
-def select_of(block: Any, where: _Where, base: Config) -> tuple[str | None, tuple[int, ...]]:
+def select_of(block: Any, where: Where, base: Config) -> tuple[str | None, tuple[int, ...]]:
     if block is None:
         return None, ()
     at = where.value(("sweep", "select"))
@@ -221,7 +221,7 @@ def _draw(value: Any, rng: np.random.Generator) -> Any:
     return int(round(x)) if value["int"] else float(x)
 
 
-def tuning_points(spec: Spec, raw: dict, where: _Where, base_dir: Path, base: Config) -> list[Point]:
+def tuning_points(spec: Spec, raw: dict, where: Where, base_dir: Path, base: Config) -> list[Point]:
     """The points, each validated as the config it is: per combination of the model keys' values, one point per
     swept method and combination of its own keys' values (in the config's order of methods), and one for the
     methods with no swept key. A random sweep draws `samples` values of every key (numpy's PCG64 seeded with the
@@ -274,17 +274,17 @@ def frozen(values: tuple) -> tuple:
     return tuple((k, yaml.safe_dump(v, default_flow_style=True)) for k, v in values)
 
 
-def _point_config(raw: dict, where: _Where, base_dir: Path, pid: int, values: tuple, methods: list[str]) -> Config:
+def _point_config(raw: dict, where: Where, base_dir: Path, pid: int, values: tuple, methods: list[str]) -> Config:
     """The resolved config of one point: the base with its values set (errors name the point and key) and only
     its methods."""
-    from mwurl_cli.config.load import _assign
+    from mwurl_cli.config.load import assign_key
 
     mine = copy.deepcopy(raw)
     here = copy.copy(where)
     here.keys, here.values = dict(where.keys), dict(where.values)
     shown = ", ".join(f"{k}={shown_value(v)}" for k, v in values) or "the methods with no swept key"
     for key, value in values:
-        _assign(mine, tuple(key.split(".")), value, here, f"{where.source}: sweep point {pid} ({shown})")
+        assign_key(mine, tuple(key.split(".")), value, here, f"{where.source}: sweep point {pid} ({shown})")
     mine["methods"] = {m: mine["methods"][m] for m in methods}
     return validate_raw(mine, here, base_dir)
 
