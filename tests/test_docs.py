@@ -6,8 +6,8 @@ from __future__ import annotations
 import re
 
 import pytest
+from commands import cli
 from conftest import ROOT
-from test_cli import mwurl
 
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), ROOT / "mazes" / "README.md"]
 #: A path in backticks or a link that names one of the project's files.
@@ -40,8 +40,40 @@ def test_no_page_points_outside_the_project(page):
 
 
 def test_the_config_reference_is_what_mwurl_config_prints():
-    out = mwurl("config", "--markdown")
+    out = cli("config", "--markdown")
     assert out.exit_code == 0, out.output
     page = (ROOT / "docs" / "config.md").read_text()
     tables = page[page.index("## config: top-level keys") :]
     assert tables.strip() == out.output.strip(), "docs/config.md is out of date: mwurl config --markdown makes it"
+
+
+def folder_map() -> set[str]:
+    """The modules docs/architecture.md's folder map lists, as paths under mwurl_cli/ (a folder's entries are
+    indented below it; a line of bare file names lists several)."""
+    page = (ROOT / "docs" / "architecture.md").read_text()
+    block = page.split("## The folders", 1)[1].split("```", 2)[1]
+    listed, parents = set(), []
+    for line in block.splitlines()[2:]:  # after the fence's own line and mwurl_cli/
+        if not line.strip():
+            continue
+        depth = (len(line) - len(line.lstrip())) // 2 - 1
+        del parents[depth:]
+        words = line.split()
+        names = words if all(w.endswith(".py") for w in words) else words[:1]
+        for name in names:
+            if name.endswith("/"):
+                parents.append(name)
+            else:
+                listed.add("".join(parents) + name)
+    return listed
+
+
+def test_the_folder_map_lists_every_module_and_nothing_else():
+    """docs/architecture.md's map of the package against the tree: every module listed (a package's __init__.py
+    only where it holds more than its docstring), every module listed there."""
+    package = ROOT / "mwurl_cli"
+    modules = {str(p.relative_to(package)) for p in package.rglob("*.py") if "__pycache__" not in p.parts}
+    listed = folder_map()
+    assert listed - modules == set(), "listed in docs/architecture.md but not in the package"
+    missing = {m for m in modules - listed if not m.endswith("__init__.py") or "\nREGISTRY" in (package / m).read_text()}
+    assert missing == set(), "modules docs/architecture.md's folder map does not list"
