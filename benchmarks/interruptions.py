@@ -27,7 +27,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from interruptions import CONFIG, _env, counts, mwurl, run_readers, run_schedule  # noqa: E402
+from commands import mwurl_command  # noqa: E402
+from interruptions import CONFIG, _env, counts, run_readers, run_schedule  # noqa: E402
 from moments import traced  # noqa: E402
 
 NOTHING = "interrupted before the run started; nothing was written"
@@ -48,7 +49,7 @@ def cluster_waits(n: int, seed: int, base: Path) -> list[str]:
     for i in range(n):
         signum = (signal.SIGTERM, signal.SIGINT)[i % 2]
         out = base / f"wait-{i}"
-        cmd = [*mwurl(), "run", str(config), "--out", str(out), "--cluster", silent]
+        cmd = [*mwurl_command(), "run", str(config), "--out", str(out), "--cluster", silent]
         env = traced(_env())
         proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=env)
         for line in proc.stderr:  # the wait has begun

@@ -153,9 +153,9 @@ def run(
     ] = None,
     set_: SetOption = None,
     sweep: SweepOption = None,
-    out: Annotated[
-        Path, typer.Option(help="Folder under which the results folder <name>-<timestamp> is made.")
-    ] = Path("results"),
+    out: Annotated[Path, typer.Option(help="Folder under which the results folder <name>-<timestamp> is made.")] = Path(
+        "results"
+    ),
     jobs: JobsOption = None,
     cluster: ClusterOption = None,
     feedback: Annotated[

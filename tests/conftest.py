@@ -6,12 +6,12 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
 
 import pytest
+from commands import PATIENCE, mwurl_command  # noqa: F401 - the tests import them from here too
 from hypothesis import settings
 from moments import traced
 
@@ -21,7 +21,6 @@ settings.register_profile("mwurl", database=None)
 settings.load_profile("mwurl")
 #: How long a test waits for an event before it calls the wait a hang: far longer than any event takes on a busy
 #: machine, so that only a hang reaches it.
-PATIENCE = 300
 MAZES = sorted((ROOT / "mazes").glob("*.txt"))
 
 CORRIDOR = "S.G\n"
@@ -43,12 +42,6 @@ methods:
   grid-experts: {{{{}}}}
   reward-experts: {{{{feedback_every: 10}}}}
 """
-
-
-def mwurl_command() -> list[str]:
-    """The installed `mwurl` beside this Python, as a user runs it (or `python -m mwurl_cli` without one)."""
-    exe = Path(sys.executable).with_name("mwurl")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "mwurl_cli"]
 
 
 def wait_until(condition, what: str, timeout: float = PATIENCE, every: float = 0.02):

@@ -18,6 +18,8 @@ from collections import Counter, defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
+from commands import mwurl_command
+
 ROOT = Path(__file__).resolve().parent.parent
 
 #: Five methods (reward-experts rated by the simulated person), two seeds; about 6 s with --jobs 1 on 2 cores.
@@ -48,13 +50,6 @@ COMPARED = (
 )
 SIGNALS = ("SIGINT", "SIGINT-twice", "SIGTERM", "SIGKILL")
 EXPECTED_CODE = {"SIGINT": 130, "SIGINT-twice": 130, "SIGTERM": 143, "SIGKILL": -signal.SIGKILL}
-
-
-def mwurl() -> list[str]:
-    import sys
-
-    exe = Path(sys.executable).with_name("mwurl")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "mwurl_cli"]
 
 
 def files(run_dir: Path) -> dict[str, bytes]:
@@ -113,7 +108,7 @@ def measure_walls(config: Path, base: Path, needed: set[str]) -> tuple[dict[str,
             out = base / f"ref-{command}-{jobs}"
             t0 = time.perf_counter()
             subprocess.run(
-                [*mwurl(), command, str(config), "--out", str(out), "--jobs", str(jobs)],
+                [*mwurl_command(), command, str(config), "--out", str(out), "--jobs", str(jobs)],
                 check=True,
                 capture_output=True,
                 env=_env(),
@@ -138,7 +133,7 @@ def run_trial(
 ) -> Outcome:
     """Start, stop, check the stop, resume, compare."""
     proc = subprocess.Popen(
-        [*mwurl(), trial.command, str(config), "--out", str(out), "--jobs", str(trial.jobs)],
+        [*mwurl_command(), trial.command, str(config), "--out", str(out), "--jobs", str(trial.jobs)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -258,7 +253,7 @@ def _resume_and_compare(trial: Trial, out: Path, reference: dict[str, bytes]) ->
         return f"{run_dir} has no manifest: neither absent nor resumable"
     if json.loads(manifest.read_text())["status"] != "complete":
         done = subprocess.run(
-            [*mwurl(), "resume", str(run_dir), "--jobs", str(trial.jobs)],
+            [*mwurl_command(), "resume", str(run_dir), "--jobs", str(trial.jobs)],
             capture_output=True,
             text=True,
             timeout=120,
@@ -266,7 +261,7 @@ def _resume_and_compare(trial: Trial, out: Path, reference: dict[str, bytes]) ->
         )
         if done.returncode != 0:
             return f"resume exited {done.returncode}: {done.stderr[-600:]!r}"
-    check = subprocess.run([*mwurl(), "check", str(run_dir)], capture_output=True, text=True, env=_env())
+    check = subprocess.run([*mwurl_command(), "check", str(run_dir)], capture_output=True, text=True, env=_env())
     if check.returncode != 0:
         return f"check after resume exited {check.returncode}: {check.stdout}{check.stderr}"
     got = files(run_dir)
@@ -324,7 +319,7 @@ def run_readers(seed: int, n: int, base: Path, log=print) -> list[str]:
     as it was but for whole files of its own (READER_OUTPUTS), with no temporary file and `mwurl check` exit 0."""
     config = base / "readers.yaml"
     config.write_text(CONFIG.replace("episodes: 2500", "episodes: 300"))
-    subprocess.run([*mwurl(), "run", str(config), "--out", str(base / "made")], check=True, capture_output=True)
+    subprocess.run([*mwurl_command(), "run", str(config), "--out", str(base / "made")], check=True, capture_output=True)
     (made,) = (base / "made").iterdir()
     rng, problems = random.Random(seed), []
     for i in range(n):
@@ -346,7 +341,7 @@ def _reader_trial(command: str, sig: str, folder: Path, delay: float, index: int
     """The command started, signalled after `delay`: (its exit code, the problem with its stop or None)."""
     args = {"watch": ["status", str(folder), "--watch"]}.get(command)
     proc = subprocess.Popen(
-        [*mwurl(), *(args or [command, str(folder)])],
+        [*mwurl_command(), *(args or [command, str(folder)])],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
@@ -406,5 +401,5 @@ def _reader_left(folder: Path, reference: dict[str, bytes]) -> str | None:
         from mwurl_cli.folder.results import write_manifest
 
         write_manifest(folder, {**json.loads(now["manifest.json"]), "status": "complete"})  # the watch's copy
-    done = subprocess.run([*mwurl(), "check", str(folder)], capture_output=True, text=True, env=_env())
+    done = subprocess.run([*mwurl_command(), "check", str(folder)], capture_output=True, text=True, env=_env())
     return None if done.returncode == 0 else f"check exited {done.returncode}: {done.stdout}{done.stderr}"

@@ -8,43 +8,30 @@ import subprocess
 import sys
 
 import pytest
+from commands import cli, refused
 from conftest import ROOT, mwurl_command, write
 from typer.testing import CliRunner
 
 from mwurl_cli import __version__
-from mwurl_cli.cli import app
 
 runner = CliRunner()
 
 
-def mwurl(*args: str):
-    return runner.invoke(app, [str(a) for a in args])
-
-
-def assert_user_error(result, *words: str) -> None:
-    assert result.exit_code == 2, result.output
-    lines = [line for line in result.output.splitlines() if line.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error: "), result.output
-    assert "Traceback" not in result.output
-    for w in words:
-        assert w in lines[0], lines[0]
-
-
 def test_help_names_the_extras_with_their_brackets():
     """Help text is rich markup: an extra's name in brackets must be escaped to be shown."""
-    assert "'mwurl[dask]'" in mwurl("run", "--help").output
-    shown = mwurl("export", "--help").output
+    assert "'mwurl[dask]'" in cli("run", "--help").output
+    shown = cli("export", "--help").output
     assert "'mwurl[parquet]'" in shown and "'mwurl[tensorboard]'" in shown
 
 
 def test_version_and_help():
-    assert mwurl("--version").output.strip() == f"mwurl {__version__}"
-    out = mwurl("run", "--help").output
+    assert cli("--version").output.strip() == f"mwurl {__version__}"
+    out = cli("run", "--help").output
     assert "--set" in out and "--jobs" in out and "--method" in out
 
 
 def test_run_prints_summary_and_writes_results(small_config, tmp_path):
-    result = mwurl("run", small_config, "--out", tmp_path / "res", "--jobs", "1", "--episodes", "30")
+    result = cli("run", small_config, "--out", tmp_path / "res", "--jobs", "1", "--episodes", "30")
     assert result.exit_code == 0, result.output
     assert "q-learning" in result.output and "open5" in result.output
     run_dir = next((tmp_path / "res").iterdir())
@@ -54,7 +41,7 @@ def test_run_prints_summary_and_writes_results(small_config, tmp_path):
 
 
 def test_run_with_method_and_maze_options(small_config, tmp_path):
-    result = mwurl(
+    result = cli(
         "run",
         small_config,
         "--out",
@@ -73,13 +60,13 @@ def test_run_with_method_and_maze_options(small_config, tmp_path):
 
 
 def test_check_show_methods(small_config):
-    out = mwurl("check", small_config)
+    out = cli("check", small_config)
     assert out.exit_code == 0 and out.output.startswith("ok: ") and "3 seed(s)" in out.output
-    shown = mwurl("show", ROOT / "mazes" / "maze10.txt")
+    shown = cli("show", ROOT / "mazes" / "maze10.txt")
     assert shown.exit_code == 0 and "10x10" in shown.output
-    values = mwurl("show", ROOT / "mazes" / "cliff.txt", "--values", "--config", ROOT / "configs" / "cliff.yaml")
+    values = cli("show", ROOT / "mazes" / "cliff.txt", "--values", "--config", ROOT / "configs" / "cliff.yaml")
     assert values.exit_code == 0 and "optimal value from the start -13" in values.output
-    listing = mwurl("methods")
+    listing = cli("methods")
     assert listing.exit_code == 0 and "q-learning" in listing.output and "epsilon_final" in listing.output
 
 
@@ -97,9 +84,9 @@ def test_check_show_methods(small_config):
 )
 def test_bad_maze_through_the_cli(tmp_path, maze, words):
     path = write(tmp_path / "bad.txt", maze)
-    assert_user_error(mwurl("show", path), str(path), words)
+    refused(cli("show", path), str(path), words)
     config = write(tmp_path / "c.yaml", f"mazes: [{path}]\nmethods: {{q-learning: {{}}}}\n")
-    assert_user_error(mwurl("run", config, "--out", tmp_path / "res"), str(path), words)
+    refused(cli("run", config, "--out", tmp_path / "res"), str(path), words)
     assert not (tmp_path / "res").exists() or not any((tmp_path / "res").iterdir())
 
 
@@ -118,7 +105,7 @@ def test_bad_maze_through_the_cli(tmp_path, maze, words):
     ],
 )
 def test_bad_options_through_the_cli(small_config, tmp_path, args, words):
-    assert_user_error(mwurl("run", small_config, "--out", tmp_path, *args), words)
+    refused(cli("run", small_config, "--out", tmp_path, *args), words)
 
 
 @pytest.mark.parametrize(
@@ -140,7 +127,7 @@ def test_bad_options_through_the_cli(small_config, tmp_path, args, words):
 def test_bad_config_through_the_cli(tmp_path, text, words):
     path = write(tmp_path / "c.yaml", text)
     for command in ("run", "check"):
-        assert_user_error(mwurl(command, path, *(["--out", tmp_path] if command == "run" else [])), str(path), words)
+        refused(cli(command, path, *(["--out", tmp_path] if command == "run" else [])), str(path), words)
 
 
 TINY = f"{ROOT}/mazes/tiny.txt"
@@ -170,7 +157,7 @@ TINY = f"{ROOT}/mazes/tiny.txt"
 )
 def test_bad_method_settings_through_the_cli(tmp_path, methods, words):
     config = write(tmp_path / "c.yaml", f"mazes: [{TINY}]\nmethods: {methods}\n")
-    assert_user_error(mwurl("run", config, "--out", tmp_path / "res"), words)
+    refused(cli("run", config, "--out", tmp_path / "res"), words)
     assert not (tmp_path / "res").exists()
 
 
@@ -189,7 +176,7 @@ def test_bad_replay_files_through_the_cli(tmp_path, ratings, words):
         f"mazes: [{TINY}]\nepisodes: 50\nmethods: {{reward-experts: "
         f"{{feedback: replay, replay_file: {replay}, feedback_every: 10}}}}\n",
     )
-    assert_user_error(mwurl("run", config, "--out", tmp_path / "res"), words)
+    refused(cli("run", config, "--out", tmp_path / "res"), words)
 
 
 def test_bad_maze_files_and_output_through_the_cli(tmp_path):
@@ -202,11 +189,11 @@ def test_bad_maze_files_and_output_through_the_cli(tmp_path):
         ("adir", "is a directory"),
     ]:
         config = write(tmp_path / f"{name}.yaml", f"mazes: [{tmp_path / name}]\nmethods: {{q-learning: {{}}}}\n")
-        assert_user_error(mwurl("run", config, "--out", tmp_path / "res"), words)
-        assert_user_error(mwurl("show", tmp_path / name), words)
+        refused(cli("run", config, "--out", tmp_path / "res"), words)
+        refused(cli("show", tmp_path / name), words)
     blocker = write(tmp_path / "file", "")
     config = write(tmp_path / "ok.yaml", f"mazes: [{TINY}]\nmethods: {{q-learning: {{}}}}\n")
-    assert_user_error(mwurl("run", config, "--out", blocker / "sub"), "cannot create the results folder")
+    refused(cli("run", config, "--out", blocker / "sub"), "cannot create the results folder")
 
 
 def test_maze_too_large_for_enumerated_policy_experts(tmp_path):
@@ -214,17 +201,17 @@ def test_maze_too_large_for_enumerated_policy_experts(tmp_path):
         tmp_path / "c.yaml", f"mazes: [{ROOT}/mazes/maze10.txt]\nmethods: {{policy-experts: {{update: linear}}}}\n"
     )
     for command in ("run", "check"):
-        assert_user_error(mwurl(command, config), "maze10.txt: maze10 has", "4^", "update: exp")
+        refused(cli(command, config), "maze10.txt: maze10 has", "4^", "update: exp")
 
 
 def test_eta_above_one_half_warns_for_the_linear_rule_only(tmp_path):
     config = write(tmp_path / "c.yaml", f"mazes: [{ROOT}/mazes/tiny.txt]\nmethods: {{grid-experts: {{eta: 0.7}}}}\n")
-    result = mwurl("check", config)
+    result = cli("check", config)
     assert result.exit_code == 0 and "warning: " in result.output and "eta = 0.7 is above 1/2" in result.output
     exp = write(
         tmp_path / "e.yaml", f"mazes: [{ROOT}/mazes/tiny.txt]\nmethods: {{grid-experts: {{eta: 0.7, update: exp}}}}\n"
     )
-    assert "warning" not in mwurl("check", exp).output
+    assert "warning" not in cli("check", exp).output
 
 
 @pytest.mark.parametrize(
@@ -240,15 +227,15 @@ def test_gamma_one_without_a_step_cost_warns_in_check_and_run(tmp_path, settings
         tmp_path / "c.yaml", f"mazes: [{ROOT}/mazes/open5.txt]\nepisodes: 5\n{settings}methods: {{q-learning: {{}}}}\n"
     )
     for args in (["check", config], ["run", config, "--out", tmp_path / "out"]):
-        result = mwurl(*args)
+        result = cli(*args)
         assert result.exit_code == 0, result.output
         assert ("gamma = 1 with no cost per step" in result.output) == warned, result.output
 
 
 def test_missing_files_through_the_cli(tmp_path):
-    assert_user_error(mwurl("run", tmp_path / "none.yaml"), "no such config file")
-    assert_user_error(mwurl("check", tmp_path), "not a results folder (no manifest.json)")
-    assert_user_error(mwurl("show", tmp_path / "none.txt"), "no such maze file")
+    refused(cli("run", tmp_path / "none.yaml"), "no such config file")
+    refused(cli("check", tmp_path), "not a results folder (no manifest.json)")
+    refused(cli("show", tmp_path / "none.txt"), "no such maze file")
 
 
 def test_help_imports_neither_numba_nor_matplotlib():

@@ -9,8 +9,8 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from commands import cli, refused
 from conftest import PATIENCE, ROOT, wait_until, write
-from test_cli import assert_user_error, mwurl
 
 from mwurl_cli.config.load import load_config
 from mwurl_cli.config.plan import make_plan
@@ -49,7 +49,7 @@ def only(out: Path) -> Path:
 
 
 def here(config: Path, out: Path) -> Path:
-    assert mwurl("run", config, "--out", out, "--jobs", "1").exit_code == 0
+    assert cli("run", config, "--out", out, "--jobs", "1").exit_code == 0
     return only(out)
 
 
@@ -89,7 +89,7 @@ def test_a_local_cluster_writes_the_rows_of_jobs_1(tmp_path, text, monkeypatch):
     real = cluster.connect
     monkeypatch.setattr(cluster, "connect", lambda address: connected.append(address) or real(address))
     config = write(tmp_path / "c.yaml", text.format(root=ROOT, episodes=60))
-    ran = mwurl("run", config, "--out", tmp_path / "dask", "--cluster", "local:2")
+    ran = cli("run", config, "--out", tmp_path / "dask", "--cluster", "local:2")
     assert ran.exit_code == 0, ran.output
     assert connected == ["local:2"]
     assert files(only(tmp_path / "dask")) == files(here(config, tmp_path / "here"))
@@ -100,15 +100,15 @@ def test_a_local_cluster_writes_the_rows_of_jobs_1(tmp_path, text, monkeypatch):
 def test_a_scheduler_and_two_workers_write_the_rows_of_jobs_1(tmp_path, scheduler, text):
     file, _, _ = scheduler
     config = write(tmp_path / "c.yaml", text.format(root=ROOT, episodes=60))
-    ran = mwurl("run", config, "--out", tmp_path / "dask", "--cluster", file)
+    ran = cli("run", config, "--out", tmp_path / "dask", "--cluster", file)
     assert ran.exit_code == 0, ran.output
     assert files(only(tmp_path / "dask")) == files(here(config, tmp_path / "here"))
 
 
 @pytest.mark.slow
 def test_no_scheduler_at_the_address_is_one_line(tmp_path):
-    result = mwurl("run", ROOT / "configs" / "quickstart.yaml", "--cluster", "tcp://127.0.0.1:9", "--out", tmp_path)
-    assert_user_error(result, "--cluster tcp://127.0.0.1:9: no scheduler answers there")
+    result = cli("run", ROOT / "configs" / "quickstart.yaml", "--cluster", "tcp://127.0.0.1:9", "--out", tmp_path)
+    refused(result, "--cluster tcp://127.0.0.1:9: no scheduler answers there")
 
 
 @pytest.mark.slow
@@ -116,7 +116,7 @@ def test_workers_of_other_versions_are_refused(tmp_path, monkeypatch):
     real = cluster.versions
     monkeypatch.setattr(cluster, "versions", lambda: {**real(), "numba": "0.0.1"})  # this process's, not theirs
     config = write(tmp_path / "c.yaml", EVERY.format(root=ROOT, episodes=20))
-    assert_user_error(mwurl("run", config, "--out", tmp_path, "--cluster", "local:1"), "runs other versions", "numba")
+    refused(cli("run", config, "--out", tmp_path, "--cluster", "local:1"), "runs other versions", "numba")
 
 
 @pytest.mark.slow
@@ -146,7 +146,7 @@ def test_an_interrupted_client_resumes_on_the_cluster_and_a_lost_scheduler_is_on
     folder = only(tmp_path / "dask")
     assert "resume with: mwurl resume" in err, err
     assert json.loads((folder / "manifest.json").read_text())["status"] == "interrupted"
-    resumed = mwurl("resume", folder, "--cluster", "local:2")
+    resumed = cli("resume", folder, "--cluster", "local:2")
     assert resumed.exit_code == 0, resumed.output
     assert files(folder) == files(reference)
     # the scheduler lost mid-run: the run stops, kept and resumable, with one line
@@ -181,7 +181,7 @@ def test_an_interrupted_client_resumes_on_the_cluster_and_a_lost_scheduler_is_on
     assert len(lines) == 1 and "the cluster was lost" in lines[0] and "resume with" in lines[0], err
     assert "Traceback" not in err
     lost = only(base / "out")
-    assert mwurl("resume", lost).exit_code == 0
+    assert cli("resume", lost).exit_code == 0
     assert files(lost) == files(here(longer, tmp_path / "here-longer"))
 
 
@@ -309,7 +309,7 @@ def test_a_long_task_sends_its_rows_and_checkpoints_while_it_runs(tmp_path, spaw
     process.signal(signal.SIGINT)
     code, _, err = process.finish()
     assert "resume with: mwurl resume" in err, err
-    resumed = mwurl("resume", folder, "--cluster", "local:2")
+    resumed = cli("resume", folder, "--cluster", "local:2")
     assert resumed.exit_code == 0, resumed.output
     assert files(folder) == files(here(config, tmp_path / "here"))
 

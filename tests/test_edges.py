@@ -11,12 +11,12 @@ import json
 import shutil
 import signal
 import socket
-import subprocess
 import threading
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, mwurl_command, write
+from commands import cli, command, one_error
+from conftest import ROOT, write
 
 #: Four rooms with two methods: long enough (thousands of episodes) that a test can act while it runs.
 PROBE = f"""\
@@ -31,31 +31,6 @@ methods:
   q-learning: {{alpha: 0.5}}
   policy-experts: {{update: exp, signal: q-star}}
 """
-
-
-def mwurl(*args, cwd: Path | None = None) -> tuple[int, str, str]:
-    """The installed command in a process of its own, as a user runs it."""
-    done = subprocess.run([*mwurl_command(), *map(str, args)], capture_output=True, text=True, cwd=cwd)
-    return done.returncode, done.stdout, done.stderr
-
-
-def cli(*args) -> tuple[int, str, str]:
-    """The same command line in this process (typer's runner): what it prints, without a process's start-up."""
-    from typer.testing import CliRunner
-
-    from mwurl_cli.cli import app
-
-    result = CliRunner().invoke(app, [str(a) for a in args])
-    return result.exit_code, result.stdout, result.stderr
-
-
-def assert_one_error(code: int, err: str, *words: str) -> str:
-    lines = [line for line in err.splitlines() if line.strip() and not line.startswith("[")]
-    assert code == 2 and len(lines) == 1 and lines[0].startswith("error: "), err
-    assert "Traceback" not in err
-    for word in words:
-        assert word in lines[0], lines[0]
-    return lines[0]
 
 
 @pytest.fixture
@@ -75,15 +50,16 @@ CLUSTERS = [
 def test_a_cluster_that_is_not_there_is_one_line_and_no_folder(probe, tmp_path, address, words, monkeypatch):
     write(tmp_path / "dead.json", json.dumps({"address": "tcp://127.0.0.1:1", "type": "Scheduler"}))
     monkeypatch.chdir(tmp_path)
-    code, _, err = cli("run", probe, "--cluster", address, "--out", tmp_path / "out")
-    assert_one_error(code, err, f"--cluster {address}", *words)
+    result = cli("run", probe, "--cluster", address, "--out", tmp_path / "out")
+    code, err = result.exit_code, result.stderr
+    one_error(code, err, f"--cluster {address}", *words)
     assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.slow
 def test_a_missing_scheduler_file_through_the_installed_command(probe, tmp_path):
-    code, _, err = mwurl("run", probe, "--cluster", "no-such-dir/scheduler.json", "--out", tmp_path / "out")
-    assert_one_error(code, err, "no such scheduler file")
+    code, _, err = command("run", probe, "--cluster", "no-such-dir/scheduler.json", "--out", tmp_path / "out")
+    one_error(code, err, "no such scheduler file")
     assert not (tmp_path / "out").exists()
 
 
@@ -121,8 +97,8 @@ def talker():
 
 @pytest.mark.slow
 def test_a_server_that_is_not_dask_is_one_line_and_no_folder(probe, tmp_path, talker):
-    code, _, err = mwurl("run", probe, "--cluster", talker, "--out", tmp_path / "out")
-    assert_one_error(code, err, f"--cluster {talker}", "something answers there, but not a Dask scheduler")
+    code, _, err = command("run", probe, "--cluster", talker, "--out", tmp_path / "out")
+    one_error(code, err, f"--cluster {talker}", "something answers there, but not a Dask scheduler")
     assert not (tmp_path / "out").exists()
 
 
@@ -174,35 +150,36 @@ def test_no_room_for_the_first_files_is_refused_before_anything_is_made(probe, t
     "key", ["methods.q-learning.epsilon", "rewards.step", "gamma", "dynamics.slip", "episodes", "seed"]
 )
 def test_numbers_too_large_for_a_float_are_one_line_naming_the_key(tmp_path, key, value):
-    code, _, err = cli("check", ROOT / "configs" / "quickstart.yaml", "--set", f"{key}={value}")
-    assert_one_error(code, err, key, "too large for a number")
+    result = cli("check", ROOT / "configs" / "quickstart.yaml", "--set", f"{key}={value}")
+    code, err = result.exit_code, result.stderr
+    one_error(code, err, key, "too large for a number")
 
 
 def test_a_number_too_large_in_a_config_file_names_its_line(tmp_path):
     text = (ROOT / "configs" / "quickstart.yaml").read_text().replace("episodes: 300", "episodes: 1e400")
-    code, _, err = mwurl("check", write(tmp_path / "big.yaml", text))
-    assert_one_error(code, err, "big.yaml:", "episodes must be an integer", "too large for a number")
+    code, _, err = command("check", write(tmp_path / "big.yaml", text))
+    one_error(code, err, "big.yaml:", "episodes must be an integer", "too large for a number")
 
 
 @pytest.mark.slow
 def test_a_plan_too_large_to_hold_is_refused_with_its_count_and_the_bound(tmp_path):
-    code, _, err = mwurl("check", ROOT / "configs" / "all-methods.yaml", "--set", "seeds=100000")
-    assert_one_error(code, err, "2 maze(s) x 7 method(s) x 100000 seed(s) = 1400000 tasks", "at most 100000")
+    code, _, err = command("check", ROOT / "configs" / "all-methods.yaml", "--set", "seeds=100000")
+    one_error(code, err, "2 maze(s) x 7 method(s) x 100000 seed(s) = 1400000 tasks", "at most 100000")
     aliases = ["  q-learning: &p {alpha: 0.5}", *(f"  q-learning@v{i}: *p" for i in range(3000))]
     many = write(tmp_path / "many.yaml", f"mazes: [{ROOT}/mazes/open5.txt]\nmethods:\n" + "\n".join(aliases) + "\n")
-    code, _, err = mwurl("check", many, "--set", "seeds=100000")
-    assert_one_error(code, err, "3001 method(s) x 100000 seed(s) = 300100000 tasks", "at most 100000")
+    code, _, err = command("check", many, "--set", "seeds=100000")
+    one_error(code, err, "3001 method(s) x 100000 seed(s) = 300100000 tasks", "at most 100000")
     sweep = (ROOT / "configs" / "study-eta.yaml").read_text()
-    code, _, err = mwurl("check", write(tmp_path / "sweep.yaml", sweep), "--set", "seeds=3000")
-    assert_one_error(code, err, "more than 100000 tasks in its first", "a run holds at most that")
+    code, _, err = command("check", write(tmp_path / "sweep.yaml", sweep), "--set", "seeds=3000")
+    one_error(code, err, "more than 100000 tasks in its first", "a run holds at most that")
 
 
 @pytest.mark.slow
 def test_a_refused_comparison_makes_no_folder(tmp_path):
     bad = tmp_path / "bad"
     bad.mkdir()
-    code, _, err = mwurl("compare", bad, bad, "--out", tmp_path / "cmp")
-    assert_one_error(code, err, "not a results folder")
+    code, _, err = command("compare", bad, bad, "--out", tmp_path / "cmp")
+    one_error(code, err, "not a results folder")
     assert not (tmp_path / "cmp").exists()
 
 
@@ -224,11 +201,11 @@ def stopped(probe, tmp_path) -> Path:
 @pytest.mark.slow
 def test_a_lock_file_that_is_a_folder_is_refused_alike_by_check_and_resume(stopped):
     (stopped / ".owner.lock").mkdir()
-    for command in ("check", "resume"):
-        code, _, err = mwurl(command, stopped)
-        assert_one_error(code, err, ".owner.lock: a directory, not mwurl's lock file; remove it")
+    for verb in ("check", "resume"):
+        code, _, err = command(verb, stopped)
+        one_error(code, err, ".owner.lock: a directory, not mwurl's lock file; remove it")
     (stopped / ".owner.lock").rmdir()
-    code, out, _ = mwurl("check", stopped)
+    code, out, _ = command("check", stopped)
     assert code == 1 and "resume with" in out
 
 
@@ -237,9 +214,9 @@ def test_a_folder_in_use_is_refused_alike_by_check_and_resume(stopped):
     from mwurl_cli.folder.integrity import FolderLock
 
     with FolderLock(stopped, "mwurl run probe.yaml (held by the test)"):
-        for command in ("check", "resume", "compare"):
-            code, _, err = mwurl(command, stopped)
-            assert_one_error(code, err, "in use by another mwurl", "held by the test")
+        for verb in ("check", "resume", "compare"):
+            code, _, err = command(verb, stopped)
+            one_error(code, err, "in use by another mwurl", "held by the test")
 
 
 @pytest.mark.slow
@@ -251,10 +228,10 @@ def test_a_folder_moved_while_its_run_writes_is_followed_where_it_went(tmp_path,
     moved = tmp_path / "elsewhere"
     folder.rename(moved)
     code, _, err = process.finish()
-    line = assert_one_error(code, err, f"the results folder was moved to {moved}", f"resume with: mwurl resume {moved}")
+    line = one_error(code, err, f"the results folder was moved to {moved}", f"resume with: mwurl resume {moved}")
     assert str(folder) in line
     assert json.loads((moved / "manifest.json").read_text())["status"] == "interrupted"
-    code, out, _ = mwurl("check", moved)
+    code, out, _ = command("check", moved)
     assert code == 1 and f"mwurl resume {moved}" in out
 
 
@@ -269,8 +246,9 @@ def test_a_folder_moved_while_its_run_writes_is_followed_where_it_went(tmp_path,
 )
 def test_gymnasium_keywords_are_checked_against_the_environment(tmp_path, entry, words):
     config = write(tmp_path / "g.yaml", f"mazes: ['{entry}']\nmethods:\n  q-learning: {{}}\n")
-    code, _, err = cli("check", config)
-    assert_one_error(code, err, *words)
+    result = cli("check", config)
+    code, err = result.exit_code, result.stderr
+    one_error(code, err, *words)
 
 
 @pytest.mark.slow
@@ -287,4 +265,4 @@ def test_a_signal_during_a_sweeps_final_summary_says_what_is_kept(tmp_path, spaw
     said = [line for line in err.splitlines() if line.strip() and not line.startswith("[")]
     assert code == 143 and len(said) == 1 and said[0].startswith("interrupted after the run: its rows are complete")
     (folder,) = list((tmp_path / "out").iterdir())
-    assert mwurl("check", folder)[0] == 0
+    assert command("check", folder)[0] == 0

@@ -15,6 +15,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from commands import refused
 from conftest import ROOT, THREE_METHODS, mwurl_command, write
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -55,15 +56,6 @@ def assert_refused_untouched(folder: Path, args: list, *words: str) -> None:
         line = refused(cli(*command), *words)
         assert all(w in line for w in words)
     assert snapshot(folder) == before
-
-
-def refused(result, *words: str) -> str:
-    lines = [line for line in result.output.splitlines() if line.strip() and not line.startswith("[")]  # progress
-    assert result.exit_code == 2, result.output
-    assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in result.output, result.output
-    for w in words:
-        assert w in lines[0], lines[0]
-    return lines[0]
 
 
 @pytest.fixture(scope="module")

@@ -10,8 +10,8 @@ import warnings
 import gymnasium
 import numpy as np
 import pytest
+from commands import cli, refused
 from conftest import ROOT, write
-from test_cli import assert_user_error, mwurl
 
 import mwurl_cli.gym  # noqa: F401 - registers mwurl/Maze-v0
 from mwurl_cli.face.render import render_episode
@@ -152,7 +152,7 @@ def test_every_method_runs_on_a_gym_environment_through_the_cli(tmp_path, maze, 
     undiscounted = [name for name in REGISTRY if name != "mirror-descent"]  # mirror descent needs gamma < 1
     methods = "\n".join(f"  {name}: {params.get(name, '{}')}" for name in undiscounted)
     config = write(tmp_path / "gym.yaml", GYM_RUN.format(maze=maze, methods=methods))
-    out = mwurl("run", config, "--out", tmp_path / "results")
+    out = cli("run", config, "--out", tmp_path / "results")
     assert out.exit_code == 0, out.output
     (folder,) = (tmp_path / "results").iterdir()
     with open(folder / "evals.csv") as f:
@@ -161,24 +161,24 @@ def test_every_method_runs_on_a_gym_environment_through_the_cli(tmp_path, maze, 
     assert {f"{float(r['optimal']):.6f}" for r in rows} == {optimal}
     assert "max_steps: 200" in (folder / "config.yaml").read_text()  # the registered time limit (or mwurl's 200)
     assert "environments" in (folder / "manifest.json").read_text()
-    compared = mwurl("compare", folder)
+    compared = cli("compare", folder)
     assert compared.exit_code == 0, compared.output
     assert (folder / "plots" / f"{rows[0]['maze']}-policies.png").is_file()
-    checked = mwurl("check", folder)
+    checked = cli("check", folder)
     assert checked.exit_code == 0, checked.output
 
 
 @pytest.mark.parametrize("maze", ["gym:FrozenLake8x8-v1", "gym:CliffWalking-v1", "gym:Taxi-v4"])
 def test_mirror_descent_runs_on_a_gym_environment_and_refuses_gamma_one(tmp_path, maze):
     methods = "  mirror-descent: {}"
-    refused = mwurl("check", write(tmp_path / "one.yaml", GYM_RUN.format(maze=maze, methods=methods)))
+    refused = cli("check", write(tmp_path / "one.yaml", GYM_RUN.format(maze=maze, methods=methods)))
     assert refused.exit_code == 2
     assert refused.output.strip() == (
         f"error: {tmp_path / 'one.yaml'}: gamma: is 1; mirror-descent needs gamma < 1 (its exact values and "
         "Theorem 16's bound are discounted)"
     )  # the config's gamma is named (it is not in the file: the default), not the maze
     config = write(tmp_path / "md.yaml", "gamma: 0.95\n" + GYM_RUN.format(maze=maze, methods=methods))
-    out = mwurl("run", config, "--out", tmp_path / "results")
+    out = cli("run", config, "--out", tmp_path / "results")
     assert out.exit_code == 0, out.output
     (folder,) = (tmp_path / "results").iterdir()
     with open(folder / "mirror.csv") as f:
@@ -188,11 +188,11 @@ def test_mirror_descent_runs_on_a_gym_environment_and_refuses_gamma_one(tmp_path
 
 def test_check_and_show_take_gym_entries(tmp_path):
     config = write(tmp_path / "g.yaml", GYM_RUN.format(maze="gym:Taxi-v4", methods="  q-learning: {}"))
-    out = mwurl("check", config)
+    out = cli("check", config)
     assert out.exit_code == 0 and "Taxi-v4 (401 states)" in out.output, out.output
-    shown = mwurl("show", "gym:CliffWalking-v1", "--values")
+    shown = cli("show", "gym:CliffWalking-v1", "--values")
     assert shown.exit_code == 0 and "optimal value from the start -13" in shown.output
-    shown = mwurl("show", "gym:Taxi-v4", "--values")
+    shown = cli("show", "gym:Taxi-v4", "--values")
     assert shown.exit_code == 0 and "optimal value from the start 7.93" in shown.output and "pickup" in shown.output
 
 
@@ -218,15 +218,15 @@ gymnasium.register("mwurltest/NoModel-v0", entry_point=NoModel)
 )
 def test_bad_gym_entries_get_one_line(tmp_path, entry, words):
     config = write(tmp_path / "g.yaml", GYM_RUN.format(maze=f"'{entry}'", methods="  q-learning: {}"))
-    assert_user_error(mwurl("check", config), *words)
+    refused(cli("check", config), *words)
 
 
 def test_time_limits_that_differ_need_max_steps(tmp_path):
     both = "gym:FrozenLake-v1, gym:FrozenLake8x8-v1"
     config = write(tmp_path / "g.yaml", GYM_RUN.format(maze=both, methods="  q-learning: {}"))
-    assert_user_error(mwurl("check", config), "time limits differ", "set max_steps")
+    refused(cli("check", config), "time limits differ", "set max_steps")
     fixed = write(tmp_path / "h.yaml", GYM_RUN.format(maze=both, methods="  q-learning: {}") + "max_steps: 150\n")
-    assert mwurl("check", fixed).exit_code == 0
+    assert cli("check", fixed).exit_code == 0
 
 
 def test_without_gymnasium_a_gym_entry_says_what_to_install(tmp_path, monkeypatch):
@@ -234,7 +234,7 @@ def test_without_gymnasium_a_gym_entry_says_what_to_install(tmp_path, monkeypatc
 
     monkeypatch.setitem(sys.modules, "gymnasium", None)
     config = write(tmp_path / "g.yaml", GYM_RUN.format(maze="gym:Taxi-v4", methods="  q-learning: {}"))
-    assert_user_error(mwurl("check", config), "pip install 'mwurl[gym]'")
+    refused(cli("check", config), "pip install 'mwurl[gym]'")
 
 
 # Export: mwurl mazes as Gymnasium environments
@@ -301,7 +301,7 @@ def test_the_gymnasium_tutorial_q_learning_loop_reaches_mwurls_optimum():
 
 def test_dynamics_and_rewards_set_for_gym_environments_alone_are_flagged(tmp_path):
     text = GYM_RUN.format(maze="gym:CliffWalking-v1", methods="  q-learning: {}") + "rewards: {step: -2}\n"
-    out = mwurl("check", write(tmp_path / "g.yaml", text))
+    out = cli("check", write(tmp_path / "g.yaml", text))
     assert out.exit_code == 0 and "warning:" in out.output and "rewards applies to maze files" in out.output
 
 

@@ -17,10 +17,9 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, mwurl_command, write
-from typer.testing import CliRunner
+from commands import cli, command, one_error, refused
+from conftest import ROOT, write
 
-from mwurl_cli.cli import app
 from mwurl_cli.folder.results import write_manifest
 
 SMALL = f"""\
@@ -37,25 +36,6 @@ methods:
 """
 
 
-def cli(*args) -> tuple[int, str]:
-    result = CliRunner().invoke(app, [str(a) for a in args])
-    return result.exit_code, result.output
-
-
-def mwurl(*args, env: dict | None = None, timeout: float = 300) -> tuple[int, str, str]:
-    done = subprocess.run([*mwurl_command(), *map(str, args)], capture_output=True, text=True, env=env, timeout=timeout)
-    return done.returncode, done.stdout, done.stderr
-
-
-def one_error(code: int, out: str, *words: str) -> str:
-    lines = [line for line in out.splitlines() if line.strip()]
-    assert code == 2 and len(lines) == 1 and lines[0].startswith("error: "), out
-    assert "Traceback" not in out
-    for word in words:
-        assert word in lines[0], lines[0]
-    return lines[0]
-
-
 def snapshot(folder: Path) -> dict[str, bytes]:
     return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
 
@@ -64,7 +44,8 @@ def snapshot(folder: Path) -> dict[str, bytes]:
 def made(tmp_path_factory) -> Path:
     base = tmp_path_factory.mktemp("hostile")
     config = write(base / "small.yaml", SMALL)
-    code, out = cli("run", config, "--out", base / "out", "--jobs", "1", "--quiet")
+    result = cli("run", config, "--out", base / "out", "--jobs", "1", "--quiet")
+    code, out = result.exit_code, result.output
     assert code == 0, out
     (folder,) = (base / "out").iterdir()
     return folder
@@ -86,35 +67,36 @@ def _edit_manifest(folder: Path, change) -> None:
 @pytest.mark.parametrize("target", ["manifest.json", "episodes.csv", "evals.csv", "config.yaml", "mazes/open5.txt"])
 def test_report_never_writes_over_a_file_the_folder_checks(folder, target):
     before = snapshot(folder)
-    one_error(*cli("report", folder, "--out", folder / target), "which the results folder checks", "nothing")
+    refused(cli("report", folder, "--out", folder / target), "which the results folder checks", "nothing")
     assert snapshot(folder) == before
-    assert cli("check", folder)[0] == 0
+    assert cli("check", folder).exit_code == 0
 
 
 def test_a_link_that_points_into_the_folder_is_refused_like_its_target(folder, tmp_path):
     link = tmp_path / "report.html"
     link.symlink_to(folder / "evals.csv")
     before = snapshot(folder)
-    one_error(*cli("report", folder, "--out", link), f"would replace {folder / 'evals.csv'}")
+    refused(cli("report", folder, "--out", link), f"would replace {folder / 'evals.csv'}")
     assert snapshot(folder) == before and link.is_symlink()
 
 
 @pytest.mark.parametrize("target", ["manifest.json", "mazes", "."])
 def test_export_never_writes_into_or_over_what_the_folder_checks(folder, target):
     before = snapshot(folder)
-    one_error(*cli("export", folder, "--out", folder / target), "write the parquet export elsewhere")
+    refused(cli("export", folder, "--out", folder / target), "write the parquet export elsewhere")
     assert snapshot(folder) == before
 
 
 def test_export_to_a_file_is_one_line(folder, tmp_path):
-    one_error(*cli("export", folder, "--out", write(tmp_path / "a-file", "x")), "is a file, not a folder")
+    refused(cli("export", folder, "--out", write(tmp_path / "a-file", "x")), "is a file, not a folder")
 
 
 def test_a_report_beside_the_rows_is_written_whole(folder):
-    code, out = cli("report", folder)
+    result = cli("report", folder)
+    code, out = result.exit_code, result.output
     assert code == 0 and (folder / "report.html").stat().st_size > 10_000, out
     assert not [p for p in folder.iterdir() if p.name.endswith(".tmp")]
-    assert cli("check", folder)[0] == 0
+    assert cli("check", folder).exit_code == 0
 
 
 # --- 6. bad --out: a folder, a FIFO, a device, /proc, a full disk ---------------------------------------------------
@@ -129,7 +111,7 @@ def test_a_report_to_a_folder_a_fifo_a_device_or_proc_is_one_line(folder, tmp_pa
         (Path("/dev/full"), "is a device, not a file"),
         (Path("/proc/mwurl-report.html"), "cannot write the report"),
     ):
-        one_error(*cli("report", folder, "--out", target), str(target), *words.split(";")[:1])
+        refused(cli("report", folder, "--out", target), str(target), *words.split(";")[:1])
     assert not (folder / "report.html").exists()
 
 
@@ -199,7 +181,7 @@ EVIL = "esc\x1b]0;HACKED\x07\x1b[31mRED\x1b[2J[bold]B\u202e"
 
 def test_a_config_name_with_control_characters_is_refused(tmp_path):
     config = write(tmp_path / "e.yaml", SMALL.replace("name: small", 'name: "esc\\e]0;HACKED\\a"'))
-    one_error(*cli("check", config), "name holds the control character \\x1b")
+    refused(cli("check", config), "name holds the control character \\x1b")
 
 
 def test_names_from_a_folder_reach_ls_status_and_the_report_as_text(folder, tmp_path):
@@ -208,8 +190,8 @@ def test_names_from_a_folder_reach_ls_status_and_the_report_as_text(folder, tmp_
         m["command"] = f"mwurl run {EVIL}"
 
     _edit_manifest(folder, evil)
-    _, listed, _ = mwurl("ls", folder.parent, env={**os.environ, "COLUMNS": "300"})
-    code, shown, _ = mwurl("status", folder)
+    _, listed, _ = command("ls", folder.parent, env={**os.environ, "COLUMNS": "300"})
+    code, shown, _ = command("status", folder)
     for out in (listed, shown):
         assert "\x1b" not in out and "\x07" not in out and "\u202e" not in out, out
     assert "esc\\x1b]0;HACKED\\x07" in listed and "[bold]" in shown and "\\u202e" in shown
@@ -254,7 +236,7 @@ def _record(folder: Path, **fields) -> None:
 def test_watch_ends_on_a_record_of_another_host_or_no_process(folder, fields, state):
     _edit_manifest(folder, lambda m: m.update(status="running"))
     _record(folder, status="running", **fields)
-    code, out, err = mwurl("status", folder, "--watch", timeout=60)
+    code, out, err = command("status", folder, "--watch", timeout=60)
     assert code == 1 and f"{folder}: {state}" in out and "resume with" in out and not err, out + err
 
 
@@ -287,10 +269,12 @@ DAMAGED_RECORDS = [
 def test_a_damaged_progress_record_is_a_note_and_ls_goes_on(folder, text):
     _edit_manifest(folder, lambda m: m.update(status="running"))
     (folder / "progress.json").write_text(text)
-    code, out = cli("status", folder)
+    result = cli("status", folder)
+    code, out = result.exit_code, result.output
     assert code == 1 and f"{folder}: stopped" in out and "Traceback" not in out, out
     assert "the progress record" in out or "its process is gone" in out, out  # a pid of no process: gone
-    code, out = cli("ls", folder.parent)
+    result = cli("ls", folder.parent)
+    code, out = result.exit_code, result.output
     assert code == 0 and "folder" in out and "stopped" in out, out
 
 
@@ -300,18 +284,20 @@ def test_a_damaged_progress_record_is_a_note_and_ls_goes_on(folder, text):
 )
 def test_a_damaged_manifest_is_one_line_for_every_reader_and_ls_shows_it(folder, text, words):
     (folder / "manifest.json").write_text(text)
-    for command in ("status", "check", "report", "compare", "resume"):
-        one_error(*cli(command, folder), "manifest.json", words)
-    code, out = cli("ls", folder.parent)
+    for verb in ("status", "check", "report", "compare", "resume"):
+        refused(cli(verb, folder), "manifest.json", words)
+    result = cli("ls", folder.parent)
+    code, out = result.exit_code, result.output
     assert code == 0 and "damaged" in out, out
 
 
 def test_a_manifest_of_wrong_types_is_one_line_or_shown_as_it_reads(folder):
     _edit_manifest(folder, lambda m: m.update(command=["not", "text"], started=7, wall_seconds="long"))
-    code, out = cli("status", folder)
+    result = cli("status", folder)
+    code, out = result.exit_code, result.output
     assert code == 0 and "command: -" in out and "Traceback" not in out, out
     _edit_manifest(folder, lambda m: m.update(tasks={"a": {"rows": "many"}}))
-    one_error(*cli("status", folder), "'tasks' must map")
+    refused(cli("status", folder), "'tasks' must map")
 
 
 # --- 7. path components longer than a file name may be ----------------------------------------------------------
@@ -327,15 +313,16 @@ def test_a_name_longer_than_the_system_allows_is_one_line(folder, tmp_path):
         ("ls", long),
         ("check", write(tmp_path / "m.yaml", SMALL.replace(f"{ROOT}/mazes/open5.txt", str(long)))),
     ):
-        one_error(*cli(*args))
-    code, out = cli("run", tmp_path / "m.yaml", "--maze", f"{long}.txt", "--out", tmp_path / "out")
+        refused(cli(*args))
+    result = cli("run", tmp_path / "m.yaml", "--maze", f"{long}.txt", "--out", tmp_path / "out")
+    code, out = result.exit_code, result.output
     one_error(code, out)
 
 
 def test_a_maze_name_too_long_for_its_figures_is_refused(tmp_path):
     maze = write(tmp_path / (("m" * 245) + ".txt"), (ROOT / "mazes" / "open5.txt").read_text())
-    one_error(
-        *cli("check", write(tmp_path / "m.yaml", SMALL.replace(f"{ROOT}/mazes/open5.txt", str(maze)))), "at most 100"
+    refused(
+        cli("check", write(tmp_path / "m.yaml", SMALL.replace(f"{ROOT}/mazes/open5.txt", str(maze)))), "at most 100"
     )
 
 
@@ -346,14 +333,14 @@ def test_a_maze_name_too_long_for_its_figures_is_refused(tmp_path):
 def test_an_eta_that_would_overflow_mirror_descent_is_refused(tmp_path, eta, gamma):
     config = write(tmp_path / "md.yaml", SMALL.replace("  policy-experts: {update: exp, signal: q-star}\n", ""))
     args = ["--method", "mirror-descent", "--set", f"methods.mirror-descent.eta={eta}", "--set", f"gamma={gamma}"]
-    one_error(*cli("run", config, *args, "--out", tmp_path / "out"), "methods.mirror-descent.eta", "overflow")
+    refused(cli("run", config, *args, "--out", tmp_path / "out"), "methods.mirror-descent.eta", "overflow")
     assert not (tmp_path / "out").exists()
 
 
 def test_mirror_descent_at_gamma_one_names_gamma(tmp_path):
     config = write(tmp_path / "md.yaml", SMALL.replace("  policy-experts: {update: exp, signal: q-star}\n", ""))
     for args in (["--method", "mirror-descent"], ["--set", "methods.mirror-descent.eta=1"]):
-        line = one_error(*cli("run", config, *args, "--out", tmp_path / "out"), "gamma: is 1", "needs gamma < 1")
+        line = refused(cli("run", config, *args, "--out", tmp_path / "out"), "gamma: is 1", "needs gamma < 1")
         assert "open5" not in line
 
 
@@ -363,17 +350,18 @@ def test_mirror_descent_at_gamma_one_names_gamma(tmp_path):
 def test_an_edited_csv_makes_status_refuse_as_check_does(folder):
     path = folder / "evals.csv"
     path.write_text(path.read_text().replace(",", ";", 3))  # same size: found by check alone
-    assert cli("check", folder)[0] == 2
-    code, out = cli("status", folder)
+    assert cli("check", folder).exit_code == 2
+    result = cli("status", folder)
+    code, out = result.exit_code, result.output
     assert code == 0 and "its rows were not read: mwurl check" in out, out
     path.write_text(path.read_text() + "x\n")  # a different size: status refuses too
-    one_error(*cli("status", folder), "evals.csv", "where the run left", "mwurl check")
+    refused(cli("status", folder), "evals.csv", "where the run left", "mwurl check")
 
 
 def test_a_lock_file_that_is_a_folder_makes_status_refuse_as_resume_does(folder):
     (folder / ".owner.lock").mkdir()
-    for command in ("status", "resume", "check"):
-        one_error(*cli(command, folder), ".owner.lock: a directory")
+    for verb in ("status", "resume", "check"):
+        refused(cli(verb, folder), ".owner.lock: a directory")
 
 
 @pytest.mark.slow
@@ -384,7 +372,8 @@ def test_a_stopped_run_shows_no_running_task(tmp_path, spawn):
     process.signal(signal.SIGINT)
     assert process.finish()[0] == 130
     (run_dir,) = (tmp_path / "out").iterdir()
-    code, out = cli("status", run_dir)
+    result = cli("status", run_dir)
+    code, out = result.exit_code, result.output
     assert code == 1 and ", 0 running," in out, out
 
 
@@ -393,12 +382,12 @@ def test_a_stopped_run_shows_no_running_task(tmp_path, spawn):
 
 def test_an_empty_cluster_address_is_refused(tmp_path):
     config = write(tmp_path / "s.yaml", SMALL)
-    one_error(*cli("run", config, "--cluster", "", "--out", tmp_path / "out"), "--cluster ''", "give an address")
+    refused(cli("run", config, "--cluster", "", "--out", tmp_path / "out"), "--cluster ''", "give an address")
     assert not (tmp_path / "out").exists()
 
 
 def test_no_plots_with_a_format_is_refused(folder):
-    one_error(*cli("compare", folder, "--no-plots", "--format", "svg"), "--format", "--no-plots")
+    refused(cli("compare", folder, "--no-plots", "--format", "svg"), "--format", "--no-plots")
 
 
 @pytest.mark.parametrize(
@@ -409,7 +398,7 @@ def test_no_plots_with_a_format_is_refused(folder):
     ],
 )
 def test_text_is_not_taken_for_a_number_or_a_boolean(tmp_path, line, words):
-    one_error(*cli("check", write(tmp_path / "c.yaml", SMALL + line + "\n")), words)
+    refused(cli("check", write(tmp_path / "c.yaml", SMALL + line + "\n")), words)
 
 
 @pytest.mark.slow
@@ -430,7 +419,7 @@ def test_an_interrupted_plot_says_what_it_left(folder, spawn):
     code, _, err = process.finish()
     assert code == 130 and "no row was changed" in err and "each one there is whole" in err, err
     assert not [p for p in folder.rglob("*") if p.name.endswith(".tmp")]
-    assert cli("check", folder)[0] == 0
+    assert cli("check", folder).exit_code == 0
 
 
 def test_an_oserror_of_the_machine_is_one_line(monkeypatch, folder):
@@ -440,4 +429,4 @@ def test_an_oserror_of_the_machine_is_one_line(monkeypatch, folder):
         raise OSError(errno.ENOSPC, "No space left on device", str(folder / "x"))
 
     monkeypatch.setattr(status, "status_of", full)
-    one_error(*cli("status", folder), "no space left on its disk")
+    refused(cli("status", folder), "no space left on its disk")

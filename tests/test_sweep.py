@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from commands import cli, refused
 from conftest import ROOT, write
-from test_cli import assert_user_error, mwurl
 
 from mwurl_cli.config.sweep import load_study
 from mwurl_cli.run.runner import Interrupted, RunOptions, resume_experiment, run_experiment
@@ -55,7 +55,7 @@ def test_a_3x3_grid_is_9_points_each_with_the_rows_of_a_plain_run_of_its_config(
     study = load_study(config)
     q_points = [p for p in study.points if p.methods == ("q-learning",)]
     assert len(q_points) == 9 and len(study.points) == 10  # and one for grid-experts, whose keys are not swept
-    out = mwurl("run", config, "--out", tmp_path / "sweep")
+    out = cli("run", config, "--out", tmp_path / "sweep")
     assert out.exit_code == 0, out.output
     folder = one_folder(tmp_path / "sweep")
     points = list(csv.DictReader(open(folder / "points.csv")))
@@ -63,7 +63,7 @@ def test_a_3x3_grid_is_9_points_each_with_the_rows_of_a_plain_run_of_its_config(
     for p in (q_points[0], q_points[4], q_points[8], study.points[1]):
         sets = [f"--set={k}={v}" for k, v in p.values]
         plain_out = tmp_path / f"plain{p.id}"
-        ran = mwurl("run", write(tmp_path / "base.yaml", BASE), "--out", plain_out, "-m", p.methods[0], *sets)
+        ran = cli("run", write(tmp_path / "base.yaml", BASE), "--out", plain_out, "-m", p.methods[0], *sets)
         assert ran.exit_code == 0, ran.output
         plain = one_folder(plain_out)
         for name in ("episodes.csv", "evals.csv", "policies.csv"):
@@ -99,7 +99,7 @@ def test_a_random_sweep_is_the_same_with_its_seed_and_differs_with_another(tmp_p
 @pytest.fixture(scope="module")
 def selected(tmp_path_factory) -> Path:
     base = tmp_path_factory.mktemp("selected")
-    out = mwurl("run", write(base / "select.yaml", SELECT), "--out", base / "out", "--jobs", "2")
+    out = cli("run", write(base / "select.yaml", SELECT), "--out", base / "out", "--jobs", "2")
     assert out.exit_code == 0, out.output
     assert "selected: open5, q-learning: point" in out.output
     return one_folder(base / "out")
@@ -107,7 +107,7 @@ def selected(tmp_path_factory) -> Path:
 
 @pytest.mark.slow
 def test_test_seeds_never_overlap_tuning_seeds_and_the_winner_is_best_on_the_tuning_metric(selected, tmp_path):
-    compared = mwurl("compare", selected)
+    compared = cli("compare", selected)
     assert compared.exit_code == 0, compared.output
     rows = list(csv.DictReader(open(selected / "sweep.csv")))
     points = {r["point"]: r for r in csv.DictReader(open(selected / "points.csv"))}
@@ -125,13 +125,13 @@ def test_test_seeds_never_overlap_tuning_seeds_and_the_winner_is_best_on_the_tun
     summary = list(csv.DictReader(open(selected / "summary.csv")))
     assert {r["method"] for r in summary} == {"q-learning", "grid-experts"}
     assert all(r["seeds"] == "3" for r in summary)  # the final comparison: the test runs alone
-    checked = mwurl("check", selected)
+    checked = cli("check", selected)
     assert checked.exit_code == 0, checked.output
 
 
 def test_overlapping_test_seeds_are_refused(tmp_path):
     text = GRID + "  select: {metric: final, test_seeds: [1, 5]}\n"
-    assert_user_error(mwurl("check", write(tmp_path / "s.yaml", text)), "test seeds [1]", "must be others")
+    refused(cli("check", write(tmp_path / "s.yaml", text)), "test seeds [1]", "must be others")
 
 
 @pytest.mark.slow
@@ -142,7 +142,7 @@ def test_the_figures_plot_what_sweep_csv_holds(selected):
     from mwurl_cli.figures.sweep import plot_heatmap, plot_sensitivity
     from mwurl_cli.folder.results import load_run
 
-    mwurl("compare", selected)
+    cli("compare", selected)
     run = load_run(selected)
     measures = seed_measures(run)
     table = sweep_rows(run, measures)
@@ -186,7 +186,7 @@ def test_jobs_and_interruptions_change_no_row(selected, tmp_path, monkeypatch):
             run_experiment(
                 study, tmp_path / f"cut{stop_at}{period}", RunOptions(jobs=1, progress=stop_after, pace=pace)
             )
-        checked = mwurl("check", e.value.run_dir)
+        checked = cli("check", e.value.run_dir)
         assert checked.exit_code == 1 and "resume with" in checked.output, checked.output
         resume_experiment(e.value.run_dir, RunOptions(jobs=1))
         for name in names:
@@ -209,16 +209,16 @@ def test_jobs_and_interruptions_change_no_row(selected, tmp_path, monkeypatch):
     ],
 )
 def test_bad_sweeps_get_one_line_naming_the_point_or_key(tmp_path, block, words):
-    assert_user_error(mwurl("check", write(tmp_path / "s.yaml", BASE + block)), *words)
+    refused(cli("check", write(tmp_path / "s.yaml", BASE + block)), *words)
 
 
 def test_the_sweep_option_crosses_its_keys_from_the_command_line(tmp_path):
     config = write(tmp_path / "base.yaml", BASE)
-    out = mwurl(
+    out = cli(
         "check", config, "--sweep", "methods.q-learning.alpha=0.1,0.5", "--sweep", "methods.q-learning.epsilon=0.1,0.2"
     )
     assert out.exit_code == 0 and "a sweep of 5 points" in out.output, out.output
-    assert_user_error(mwurl("check", config, "--sweep", "methods.q-learning.alpha"), "expected KEY=V1,V2")
+    refused(cli("check", config, "--sweep", "methods.q-learning.alpha"), "expected KEY=V1,V2")
 
 
 def test_a_duplicated_row_in_a_sweeps_folder_is_named(selected, tmp_path):
@@ -227,14 +227,14 @@ def test_a_duplicated_row_in_a_sweeps_folder_is_named(selected, tmp_path):
     copy = Path(shutil.copytree(selected, tmp_path / "copy"))
     text = lines(copy / "episodes.csv")
     (copy / "episodes.csv").write_text("\n".join([*text[:5], text[4], *text[5:]]) + "\n")
-    assert_user_error(mwurl("check", copy), "episodes.csv:6", "point 0/q-learning/open5/seed 0")
+    refused(cli("check", copy), "episodes.csv:6", "point 0/q-learning/open5/seed 0")
 
 
 @pytest.mark.slow
 def test_points_of_different_models_are_different_problems_in_the_comparison(tmp_path):
     text = BASE + "sweep:\n  params:\n    dynamics.slip: [0.0, 0.3]\n    methods.q-learning.alpha: [0.2, 0.8]\n"
     text += "  select: {metric: final, test_seeds: 2}\n"
-    out = mwurl("run", write(tmp_path / "s.yaml", text), "--out", tmp_path / "out")
+    out = cli("run", write(tmp_path / "s.yaml", text), "--out", tmp_path / "out")
     assert out.exit_code == 0, out.output
     folder = one_folder(tmp_path / "out")
     summary = list(csv.DictReader(open(folder / "summary.csv")))
