@@ -44,6 +44,15 @@ methods:
 """
 
 
+def needs(module: str, extra: str):
+    """A mark that skips a test, with the reason, where an optional extra is not installed (CI installs every
+    extra and fails on any skip: see .ci/run)."""
+    import importlib.util
+
+    missing = importlib.util.find_spec(module) is None
+    return pytest.mark.skipif(missing, reason=f"the {extra} extra is not installed: pip install -e '.[{extra}]'")
+
+
 def wait_until(condition, what: str, timeout: float = PATIENCE, every: float = 0.02):
     """Poll `condition()` until it gives something true and return that; only a hang reaches `timeout` (it fails,
     saying `what` never happened). The one place tests wait for an event they cannot be told of."""

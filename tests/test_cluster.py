@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 from commands import cli, refused
-from conftest import PATIENCE, ROOT, wait_until, write
+from conftest import PATIENCE, ROOT, needs, wait_until, write
 
 from mwurl_cli.config.load import load_config
 from mwurl_cli.config.plan import make_plan
@@ -314,6 +314,7 @@ def test_a_long_task_sends_its_rows_and_checkpoints_while_it_runs(tmp_path, spaw
     assert files(folder) == files(here(config, tmp_path / "here"))
 
 
+@needs("distributed", "dask")
 def test_a_unit_whose_workers_keep_dying_or_that_the_scheduler_cancelled_stops_the_run_in_one_line():
     """After its retries a unit's KilledWorker, and futures the scheduler cancelled when it lost this client, are
     the cluster lost (one line; the runner keeps the folder resumable), not a traceback."""

@@ -75,5 +75,7 @@ def test_the_folder_map_lists_every_module_and_nothing_else():
     modules = {str(p.relative_to(package)) for p in package.rglob("*.py") if "__pycache__" not in p.parts}
     listed = folder_map()
     assert listed - modules == set(), "listed in docs/architecture.md but not in the package"
-    missing = {m for m in modules - listed if not m.endswith("__init__.py") or "\nREGISTRY" in (package / m).read_text()}
+    missing = {
+        m for m in modules - listed if not m.endswith("__init__.py") or "\nREGISTRY" in (package / m).read_text()
+    }
     assert missing == set(), "modules docs/architecture.md's folder map does not list"

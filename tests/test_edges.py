@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 from commands import cli, command, one_error
-from conftest import ROOT, write
+from conftest import ROOT, needs, write
 
 #: Four rooms with two methods: long enough (thousands of episodes) that a test can act while it runs.
 PROBE = f"""\
@@ -38,11 +38,14 @@ def probe(tmp_path) -> Path:
     return write(tmp_path / "probe.yaml", PROBE)
 
 
+DASK = needs("distributed", "dask")
 CLUSTERS = [
-    ("no-such-dir/scheduler.json", ["no such scheduler file", "dask scheduler --scheduler-file"]),
-    ("local:0", ["local:N needs a number of workers N >= 1"]),
-    pytest.param("tcp://127.0.0.1:1", ["no scheduler answers there"], marks=pytest.mark.slow),  # Dask's 5 s
-    pytest.param("dead.json", ["no scheduler answers there"], marks=pytest.mark.slow),
+    pytest.param(
+        "no-such-dir/scheduler.json", ["no such scheduler file", "dask scheduler --scheduler-file"], marks=DASK
+    ),
+    pytest.param("local:0", ["local:N needs a number of workers N >= 1"], marks=DASK),
+    pytest.param("tcp://127.0.0.1:1", ["no scheduler answers there"], marks=[DASK, pytest.mark.slow]),  # Dask's 5 s
+    pytest.param("dead.json", ["no scheduler answers there"], marks=[DASK, pytest.mark.slow]),
 ]
 
 
@@ -235,6 +238,7 @@ def test_a_folder_moved_while_its_run_writes_is_followed_where_it_went(tmp_path,
     assert code == 1 and f"mwurl resume {moved}" in out
 
 
+@needs("gymnasium", "gym")
 @pytest.mark.parametrize(
     "entry, words",
     [

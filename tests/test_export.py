@@ -6,7 +6,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import polars as pl
 import pytest
 from conftest import THREE_METHODS, write
 from typer.testing import CliRunner
@@ -15,6 +14,8 @@ from mwurl_cli.analysis.export import _summary_kinds
 from mwurl_cli.cli import app
 from mwurl_cli.folder.results import read_csv
 from mwurl_cli.methods import column_kinds
+
+pl = pytest.importorskip("polars", reason="the parquet extra is not installed: pip install -e '.[parquet]'")
 
 
 @pytest.fixture(scope="module")

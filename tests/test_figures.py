@@ -6,19 +6,13 @@ from __future__ import annotations
 from collections import defaultdict
 
 import pytest
+from commands import cli
 from conftest import ROOT
 from matplotlib.colors import to_hex
 from matplotlib.lines import Line2D
-from typer.testing import CliRunner
 
-from mwurl_cli.cli import app
 from mwurl_cli.figures import draw
 from mwurl_cli.figures.style import method_of
-
-
-def cli(*args: object):
-    return CliRunner().invoke(app, [str(a) for a in args])
-
 
 SMALL = ["--set", "episodes=30", "--set", "seeds=2", "--jobs", "1", "--quiet"]
 

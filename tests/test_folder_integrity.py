@@ -15,14 +15,12 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from commands import refused
+from commands import cli, refused
 from conftest import ROOT, THREE_METHODS, mwurl_command, write
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from interruptions import files
-from typer.testing import CliRunner
 
-from mwurl_cli.cli import app
 from mwurl_cli.config.load import load_config
 from mwurl_cli.config.plan import load_run_config, make_plan
 from mwurl_cli.folder.integrity import LOCK, FolderLock, checkpoint_path
@@ -39,10 +37,6 @@ SIGINT_AT_IMPORT, SIGTERM_AT_IMPORT = signal.getsignal(signal.SIGINT), signal.ge
 ENV = {**{k: v for k, v in os.environ.items() if not k.startswith("MWURL_")}, "COLUMNS": "200"}
 
 CONFIG = THREE_METHODS.format(name="folder")
-
-
-def cli(*args: object):
-    return CliRunner().invoke(app, [str(a) for a in args])
 
 
 def snapshot(folder: Path) -> dict[str, bytes]:

@@ -7,13 +7,11 @@ from __future__ import annotations
 import csv
 import warnings
 
-import gymnasium
 import numpy as np
 import pytest
 from commands import cli, refused
 from conftest import ROOT, write
 
-import mwurl_cli.gym  # noqa: F401 - registers mwurl/Maze-v0
 from mwurl_cli.face.render import render_episode
 from mwurl_cli.methods import REGISTRY
 from mwurl_cli.methods.reward_strategies import goal_distances
@@ -21,6 +19,10 @@ from mwurl_cli.model.gym_import import check_environments, environments_of, load
 from mwurl_cli.model.maze import load_maze
 from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, greedy_policy, optimal_values
 from mwurl_cli.run.task_loop import Pace
+
+gymnasium = pytest.importorskip("gymnasium", reason="the gym extra is not installed: pip install -e '.[gym]'")
+
+import mwurl_cli.gym  # noqa: E402, F401 - registers mwurl/Maze-v0
 
 CLIFF = str(ROOT / "mazes" / "cliff.txt")
 

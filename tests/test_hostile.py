@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 from commands import cli, command, one_error, refused
-from conftest import ROOT, write
+from conftest import ROOT, needs, write
 
 from mwurl_cli.folder.results import write_manifest
 
@@ -80,6 +80,7 @@ def test_a_link_that_points_into_the_folder_is_refused_like_its_target(folder, t
     assert snapshot(folder) == before and link.is_symlink()
 
 
+@needs("polars", "parquet")
 @pytest.mark.parametrize("target", ["manifest.json", "mazes", "."])
 def test_export_never_writes_into_or_over_what_the_folder_checks(folder, target):
     before = snapshot(folder)
@@ -87,6 +88,7 @@ def test_export_never_writes_into_or_over_what_the_folder_checks(folder, target)
     assert snapshot(folder) == before
 
 
+@needs("polars", "parquet")
 def test_export_to_a_file_is_one_line(folder, tmp_path):
     refused(cli("export", folder, "--out", write(tmp_path / "a-file", "x")), "is a file, not a folder")
 

@@ -7,7 +7,7 @@ import csv
 import numpy as np
 import pytest
 from conftest import ROOT, write
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from mwurl_cli.config.load import load_config
@@ -142,6 +142,7 @@ def test_replay_files(tmp_path):
     st.lists(st.floats(-1, 1, allow_nan=False), min_size=1, max_size=40),
     st.sampled_from(["linear", "exp"]),
 )
+@example(0.75, [-1.0, 1.0, 1.0, 1.0], "linear")  # a weight rounds to 1.0 (see the last assert)
 def test_long_runs_keep_weights_finite_and_losses_in_range(eta, ratings, rule):
     class Scripted:
         def rate(self, info):
@@ -151,5 +152,7 @@ def test_long_runs_keep_weights_finite_and_losses_in_range(eta, ratings, rule):
     agent.run_episodes(0, 200)
     rows = FEEDBACK.named(agent.drain_logs()["feedback.csv"])
     assert np.isfinite(agent.logw).all() and len(rows) == 3 * 40
-    assert all(abs(r["loss"]) <= 1 and 0 < r["weight_before"] < 1 and 0 < r["weight_after"] < 1 for r in rows)
+    # A weight never reaches 0; one strategy's can round to exactly 1.0 once the others' are below 1e-16 of it
+    # (eta 0.75, ratings -1, 1, 1, 1: the others' weights are e^-43 of progress's after 35 rounds).
+    assert all(abs(r["loss"]) <= 1 and 0 < r["weight_before"] <= 1 and 0 < r["weight_after"] <= 1 for r in rows)
     np.testing.assert_allclose(sum(r["weight_after"] for r in rows[-3:]), 1.0)

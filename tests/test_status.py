@@ -11,17 +11,11 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from commands import cli
 from conftest import ROOT, THREE_METHODS, mwurl_command, write
-from typer.testing import CliRunner
 
-from mwurl_cli.cli import app
 from mwurl_cli.config.load import load_config
 from mwurl_cli.run.runner import Interrupted, RunOptions, run_experiment
-
-
-def cli(*args):
-    result = CliRunner().invoke(app, [str(a) for a in args])
-    return result.exit_code, result.stdout
 
 
 def snapshot(folder: Path) -> dict[str, tuple[bytes, int]]:
@@ -46,7 +40,8 @@ def stopped(tmp_path) -> Path:
 
 def test_status_of_a_stopped_folder_says_how_to_resume_and_changes_nothing(stopped):
     before = snapshot(stopped)
-    code, out = cli("status", stopped)
+    result = cli("status", stopped)
+    code, out = result.exit_code, result.stdout
     assert code == 1, out
     assert f"{stopped}: interrupted" in out and "tasks 3 finished, 0 running, 3 left of 6" in out
     assert f"resume with: mwurl resume {stopped}" in out
@@ -60,13 +55,13 @@ def test_status_of_a_folder_whose_writer_died_says_it_stopped(stopped):
     write_manifest(stopped, {**manifest, "status": "running"})  # as a killed run leaves it
     record = json.loads((stopped / "progress.json").read_text())
     (stopped / "progress.json").write_text(json.dumps({**record, "status": "running", "pid": 2**22 + 7}))
-    code, out = cli("status", stopped)
+    result = cli("status", stopped)
+    code, out = result.exit_code, result.stdout
     assert code == 1 and f"{stopped}: stopped" in out and "its process is gone" in out, out
 
 
 def test_status_of_a_damaged_or_missing_folder_is_one_line(tmp_path, stopped):
-    code, out = cli("status", tmp_path / "nothing")
-    assert code == 2
+    assert cli("status", tmp_path / "nothing").exit_code == 2
     manifest = (stopped / "manifest.json").read_text()
     (stopped / "manifest.json").write_text(manifest.replace('"status": "interrupted"', '"status": "complete"'))
     done = subprocess.run([*mwurl_command(), "status", str(stopped)], capture_output=True, text=True)
@@ -106,9 +101,10 @@ def test_status_during_a_run_reports_progress_and_leaves_its_files_as_an_unwatch
 
 def test_ls_lists_every_folder_with_its_status_and_overrides(tmp_path, stopped):
     config = write(tmp_path / "small.yaml", THREE_METHODS.format(name="small"))
-    assert cli("run", config, "--out", tmp_path / "out", "--set", "episodes=40")[0] == 0
-    assert cli("run", config, "--out", tmp_path / "out", "--seeds", "1", "--episodes", "30")[0] == 0
-    code, out = cli("ls", tmp_path / "out", "--format", "json")
+    assert cli("run", config, "--out", tmp_path / "out", "--set", "episodes=40").exit_code == 0
+    assert cli("run", config, "--out", tmp_path / "out", "--seeds", "1", "--episodes", "30").exit_code == 0
+    result = cli("ls", tmp_path / "out", "--format", "json")
+    code, out = result.exit_code, result.stdout
     assert code == 0
     rows = {r["name"]: r for r in json.loads(out)}
     assert len(rows) == 3
@@ -116,14 +112,17 @@ def test_ls_lists_every_folder_with_its_status_and_overrides(tmp_path, stopped):
     made = sorted(r["overrides"] for n, r in rows.items() if n != stopped.name)
     assert made == ["--seeds 1 --episodes 30", "--set episodes=40"], made
     assert {r["config"] for r in rows.values()} == {"short", "small"}
-    code, out = cli("ls", tmp_path / "out", "--status", "interrupted", "--format", "csv")
+    result = cli("ls", tmp_path / "out", "--status", "interrupted", "--format", "csv")
+    code, out = result.exit_code, result.stdout
     assert out.splitlines()[0].startswith("name,status,started") and len(out.splitlines()) == 2
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
 def _browser(html: Path, shot: Path) -> str:
     """The page as headless Chromium renders it (a screenshot into `shot`), and its DOM after load."""
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    assert chromium, "the report's test needs Chromium: apt-get install chromium (the README's test command does)"
+    chromium = CHROMIUM
     flags = [
         "--headless",
         "--no-sandbox",
@@ -155,6 +154,9 @@ def _browser(html: Path, shot: Path) -> str:
     return dom
 
 
+@pytest.mark.skipif(
+    CHROMIUM is None, reason="needs Chromium: apt-get install chromium (the README's test command does)"
+)
 @pytest.mark.slow
 @pytest.mark.parametrize("config", ["quickstart.yaml", "study-eta.yaml"])
 def test_the_report_is_one_page_that_a_browser_draws_whole(tmp_path, config):
@@ -165,7 +167,8 @@ def test_the_report_is_one_page_that_a_browser_draws_whole(tmp_path, config):
         load_config(source) if "study" not in config else _study(source), tmp_path / "out", RunOptions(jobs=2)
     ).run_dir
     before = snapshot(run_dir)
-    code, out = cli("report", run_dir, "--out", tmp_path / "report.html")
+    result = cli("report", run_dir, "--out", tmp_path / "report.html")
+    code, out = result.exit_code, result.stdout
     assert code == 0 and "report: " in out, out
     assert snapshot(run_dir) == before  # the report changed nothing in the folder
     dom = _browser(tmp_path / "report.html", tmp_path / "report.png")
