@@ -10,6 +10,7 @@ import numpy as np
 from mwurl_cli.methods.base import Method, MethodSpec, Setting, episode_log, model_of
 from mwurl_cli.methods.mwu import softmax_rows
 from mwurl_cli.model.arrays import seed_state
+from mwurl_cli.model.jit import kernel_module
 from mwurl_cli.model.mdp import TabularMDP
 from mwurl_cli.params import Check, param
 
@@ -45,7 +46,7 @@ class ActorCritic(Method):
         self.trace = np.zeros((setting.max_steps, 3), dtype=np.int64)
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
-        from mwurl_cli.methods.kernels import actor_critic as compiled  # numba: imported where it runs
+        compiled = kernel_module("mwurl_cli.methods.kernels.actor_critic")
 
         p, setting = self.params, self.setting
         h = ACHyper(

@@ -10,6 +10,7 @@ import numpy as np
 from mwurl_cli.methods.base import DIAGNOSTICS, Method, MethodSpec, Setting, episode_log, model_of
 from mwurl_cli.methods.mwu import RULES, eta_warnings, softmax_rows
 from mwurl_cli.model.arrays import seed_state
+from mwurl_cli.model.jit import kernel_module
 from mwurl_cli.model.mdp import TabularMDP
 from mwurl_cli.params import Check, param
 
@@ -47,7 +48,7 @@ class GridExperts(Method):
         self._rows: list[tuple] = []  # (first episode, entropy (n,), share (n,)) per call
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
-        from mwurl_cli.methods.kernels import grid_experts as compiled  # numba: imported where it runs
+        compiled = kernel_module("mwurl_cli.methods.kernels.grid_experts")
 
         p, setting = self.params, self.setting
         h = GridHyper(p.eta, p.n, RULES[p.update], setting.gamma, setting.max_steps)

@@ -39,6 +39,7 @@ import numpy as np
 
 from mwurl_cli.methods.base import Log, Method, Setting, episode_log, model_of
 from mwurl_cli.model.arrays import seed_state
+from mwurl_cli.model.jit import kernel_module
 from mwurl_cli.model.mdp import TabularMDP, optimal_values
 
 #: One row per episode: the mistakes so far, the best expert's (m*, from the weights), and the bounds on M of the
@@ -161,7 +162,7 @@ class FactoredMajority(Majority):
         return 0.0  # an expert correct in every state exists (every state has a correct action): m* = 0
 
     def _play(self, model: Any, log: Any, counts: np.ndarray, stats: np.ndarray) -> None:
-        from mwurl_cli.methods.kernels import majority as compiled  # numba: imported where it runs
+        compiled = kernel_module("mwurl_cli.methods.kernels.majority")
 
         compiled.play_factored(model, self.right, self.n, self.h, self.rng, log, counts, stats)
 
@@ -190,7 +191,7 @@ class EnumeratedMajority(Majority):
         return float(self.logw.max() / self.h.log_beta) + 0.0  # the least-penalized policy's mistakes
 
     def _play(self, model: Any, log: Any, counts: np.ndarray, stats: np.ndarray) -> None:
-        from mwurl_cli.methods.kernels import majority as compiled  # numba: imported where it runs
+        compiled = kernel_module("mwurl_cli.methods.kernels.majority")
 
         compiled.play_enumerated(model, self.right, self.logw, (self.h, self.position), self.rng, log, counts, stats)
 

@@ -29,6 +29,7 @@ from mwurl_cli.errors import MwurlError
 from mwurl_cli.methods.base import FigureSpec, Log, Method, MethodSpec, Setting, episode_log, model_of
 from mwurl_cli.methods.mwu import softmax_rows
 from mwurl_cli.model.arrays import seed_state
+from mwurl_cli.model.jit import kernel_module
 from mwurl_cli.model.mdp import TabularMDP
 from mwurl_cli.params import Check, param
 
@@ -97,7 +98,7 @@ class MirrorDescent(Method):
         return math.log(self.mdp.n_actions) / (self.params.eta * t) + reward_range(self.mdp) / ((1 - g) ** 2 * t)
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
-        from mwurl_cli.methods.kernels import mirror_descent as compiled  # numba: imported where it runs
+        compiled = kernel_module("mwurl_cli.methods.kernels.mirror_descent")
 
         out = {}
         for e in range(count):

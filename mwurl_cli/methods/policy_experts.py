@@ -29,6 +29,7 @@ from mwurl_cli.methods.rounds import (
     simulated_value,
 )
 from mwurl_cli.model.arrays import seed_state
+from mwurl_cli.model.jit import kernel_module
 from mwurl_cli.model.mdp import TabularMDP, evaluate_policy, optimal_values
 from mwurl_cli.params import Check, param
 
@@ -286,7 +287,7 @@ class EnumeratedExperts(PolicyExperts):
         return self._simulated(_Law(law, episode))
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
-        from mwurl_cli.methods.kernels import policy_experts as compiled  # numba: imported where it runs
+        compiled = kernel_module("mwurl_cli.methods.kernels.policy_experts")
         from mwurl_cli.model.kernels import first_state, uniform
 
         m, setting, model = self.mdp, self.setting, model_of(self.mdp)
@@ -359,10 +360,10 @@ class EnumeratedExperts(PolicyExperts):
         p_visited = self._tensor(before).sum(axis=others, keepdims=True) / self.cumulative[-1]
         expected = float((p_visited * loss).sum())
         second = float((p_visited * loss**2).sum())
-        from mwurl_cli.methods.kernels.mwu import update  # numba: imported where it runs
+        mwu = kernel_module("mwurl_cli.methods.kernels.mwu")
 
         factor = np.zeros(loss.size)
-        update(factor, loss.ravel(), self.params.eta, self.rule)
+        mwu.update(factor, loss.ravel(), self.params.eta, self.rule)
         tensor = self._tensor(self.logw)
         tensor += factor.reshape(loss.shape)
         np.subtract(self.logw, self.logw.max(), out=self.w)
@@ -394,7 +395,7 @@ class FactoredExperts(PolicyExperts):
         return self._simulated(_Law(law, episode))
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
-        from mwurl_cli.methods.kernels import policy_experts as compiled  # numba: imported where it runs
+        compiled = kernel_module("mwurl_cli.methods.kernels.policy_experts")
 
         m, setting = self.mdp, self.setting
         capacity = count * -(-setting.max_steps // self.params.n)

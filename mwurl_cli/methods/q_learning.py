@@ -9,6 +9,7 @@ import numpy as np
 
 from mwurl_cli.methods.base import Method, MethodSpec, Setting, episode_log, model_of
 from mwurl_cli.model.arrays import seed_state
+from mwurl_cli.model.jit import kernel_module
 from mwurl_cli.model.mdp import TabularMDP, greedy_policy
 from mwurl_cli.params import Check, param, prob
 
@@ -47,7 +48,7 @@ class QLearning(Method):
         self.trace = np.zeros((setting.max_steps, 3), dtype=np.int64)
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
-        from mwurl_cli.methods.kernels import q_learning as compiled  # numba: imported where it runs
+        compiled = kernel_module("mwurl_cli.methods.kernels.q_learning")
 
         out, log = episode_log(count, self.trace)
         compiled.run_q_learning(model_of(self.mdp), self.train_reward, self.q, self.rng, q_hyper(self), first, log)
@@ -59,7 +60,7 @@ class QLearning(Method):
 
     def behaviour(self, episode: int) -> np.ndarray:
         """The epsilon-greedy policy of episode `episode`: a random action with probability epsilon, else greedy."""
-        from mwurl_cli.methods.kernels import q_learning as compiled  # numba: imported where it runs
+        compiled = kernel_module("mwurl_cli.methods.kernels.q_learning")
 
         return epsilon_greedy_policy(self.q, compiled.epsilon_at(episode, q_hyper(self)))
 

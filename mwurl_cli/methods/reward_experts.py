@@ -17,6 +17,7 @@ from mwurl_cli.methods.feedback import FeedbackSource, Oracle, Replay, RoundInfo
 from mwurl_cli.methods.mwu import RULES, eta_warnings
 from mwurl_cli.methods.q_learning import QLearningParams
 from mwurl_cli.methods.reward_strategies import STRATEGIES, strategy_rewards
+from mwurl_cli.model.jit import kernel_module
 from mwurl_cli.model.mdp import TabularMDP
 from mwurl_cli.params import Check, param, prob
 
@@ -151,9 +152,9 @@ class RewardExperts(Method):
 
     def combined_reward(self) -> np.ndarray:
         """R^t(s, a, s') = sum_k c_k R_k with c = w / sum w (normalized) or c = w (raw), shape (S, A, 3)."""
-        from mwurl_cli.methods.kernels.mwu import probabilities  # numba: imported where it runs
+        mwu = kernel_module("mwurl_cli.methods.kernels.mwu")
 
-        c = probabilities(self.logw) if self.params.combine == "normalized" else np.exp(self.logw)
+        c = mwu.probabilities(self.logw) if self.params.combine == "normalized" else np.exp(self.logw)
         return (c @ self.R.reshape(len(c), -1)).reshape(self.R.shape[1:])
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
@@ -171,9 +172,9 @@ class RewardExperts(Method):
         return out
 
     def _rate(self, episode: int, last: dict[str, np.ndarray]) -> None:
-        from mwurl_cli.methods.kernels.mwu import probabilities, update  # numba: imported where it runs
+        mwu = kernel_module("mwurl_cli.methods.kernels.mwu")
 
-        before = probabilities(self.logw)
+        before = mwu.probabilities(self.logw)
         steps = int(last["steps"][-1])
         info = RoundInfo(
             self.round + 1,
@@ -189,8 +190,8 @@ class RewardExperts(Method):
         self.round += 1
         loss = np.zeros(len(before)) if h is None else strategy_losses(before, h)
         if h is not None:
-            update(self.logw, loss, self.params.eta, RULES[self.params.update])
-        after = probabilities(self.logw)
+            mwu.update(self.logw, loss, self.params.eta, RULES[self.params.update])
+        after = mwu.probabilities(self.logw)
         rating = "" if h is None else h
         stamp = getattr(self.feedback, "stamp", lambda: "")()
         self._feedback_rows += [

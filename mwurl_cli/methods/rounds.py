@@ -23,6 +23,7 @@ from typing import NamedTuple
 import numpy as np
 
 from mwurl_cli.model.arrays import Model
+from mwurl_cli.model.jit import kernel_module
 from mwurl_cli.model.mdp import TabularMDP
 
 #: Largest S x N x H computed exactly (states x enumerated policies x horizon), and largest S x N (its arrays hold
@@ -71,7 +72,7 @@ class RoundLaw(NamedTuple):
 
 def simulated_value(model: Model, law: RoundLaw, seq: np.random.SeedSequence, episodes: int = SIMULATED):
     """(value, success probability, standard error of the value) of the round process, by simulation."""
-    from mwurl_cli.methods.kernels import rounds as compiled  # numba: imported where it runs
+    compiled = kernel_module("mwurl_cli.methods.kernels.rounds")
     from mwurl_cli.model.arrays import seed_state
 
     out = np.zeros((episodes, 2))

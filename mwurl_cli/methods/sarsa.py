@@ -14,6 +14,7 @@ import numpy as np
 
 from mwurl_cli.methods.base import MethodSpec, episode_log, model_of
 from mwurl_cli.methods.q_learning import QLearning, QLearningParams, q_hyper
+from mwurl_cli.model.jit import kernel_module
 from mwurl_cli.params import Check, param
 
 
@@ -36,7 +37,7 @@ class Sarsa(QLearning):
     expected = False
 
     def run_episodes(self, first: int, count: int) -> dict[str, np.ndarray]:
-        from mwurl_cli.methods.kernels import sarsa as compiled  # numba: imported where it runs
+        compiled = kernel_module("mwurl_cli.methods.kernels.sarsa")
 
         out, log = episode_log(count, self.trace)
         h = q_hyper(self)

@@ -2,7 +2,9 @@
 
 Laziness is by structure: compiled code lives in kernel modules of its own (`model.kernels`, the building blocks;
 `model.exact`, the exact evaluation; `methods.kernels.*`, one per method), which import numba through `njit` here
-and are imported only where a kernel is about to run (a method's `run_episodes`, `evaluate_policy`). A command that
+and are imported only where a kernel is about to run (a method's `run_episodes`, `evaluate_policy`), through
+`kernel_module`: its first call imports the module, later calls are one look-up in `sys.modules` (a function-level
+`from ... import` costs about 1 us a call, which short rounds of reward-experts felt). A command that
 runs no kernel (`mwurl check`, `compare`, `status`, `ls`, the main process of `mwurl run --jobs 2`, which only
 plans, hands out tasks and writes) never imports numba, about 0.4 s on this project's machine. numba resolves the
 kernels a kernel calls from its own module's globals, as in any numba code: nothing is copied or rewritten.
@@ -13,12 +15,14 @@ site-packages folder may be read-only or shared, and files left there outlive an
 
 from __future__ import annotations
 
+import importlib
 import os
 import sys
 import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 _numba: Any = None
@@ -26,6 +30,12 @@ _lock = threading.Lock()  # a Dask worker's threads may import their first kerne
 #: The package's modules of compiled code, relative to it (see the module): their files decide whether numba's
 #: cache holds mwurl's kernels (`cache_is_warm`).
 KERNEL_FILES = ("model/kernels.py", "model/exact.py", "methods/kernels/*.py")
+
+
+def kernel_module(name: str) -> ModuleType:
+    """The module of compiled code `name` (dotted), imported (with numba) at its first use."""
+    module = sys.modules.get(name)
+    return module if module is not None else importlib.import_module(name)
 
 
 def njit(**options: Any) -> Callable[[Callable], Any]:

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mwurl_cli.model.jit import kernel_module
 from mwurl_cli.model.maze import (
     ACTIONS,
     CLIFF,
@@ -333,7 +334,7 @@ def evaluate_policy(
     s, a, k = mdp.prob.shape
     weight = (policy[:, :, None] * mdp.prob).reshape(s, a * k)
     r_pi = np.einsum("sa,saj,saj->s", policy, mdp.prob, mdp.reward)
-    from mwurl_cli.model import exact  # compiled: imported where it runs (see model.jit)
+    exact = kernel_module("mwurl_cli.model.exact")
 
     if mdp.prob.size * int(horizon) <= PIECE_OUTCOME_STEPS:  # one piece: one call (a small maze's is a few us)
         args = (mdp.next_state.reshape(s, a * k), weight, r_pi, mdp.terminal, mdp.goal, float(gamma), int(horizon))
@@ -354,7 +355,7 @@ def evaluate_policy(
 def optimal_values(mdp: TabularMDP, gamma: float, horizon: int) -> tuple[np.ndarray, np.ndarray]:
     """Best expected return over all policies within `horizon` steps: V_H (S,) and Q_H (S, A) of the first step.
     Runs in pieces (see PIECE_OUTCOME_STEPS), with the numbers of one call."""
-    from mwurl_cli.model import exact  # compiled: imported where it runs (see model.jit)
+    exact = kernel_module("mwurl_cli.model.exact")
 
     n, a, k = mdp.prob.shape
     v, v_new, q = np.zeros(n), np.zeros(n), np.zeros((n, a))
@@ -420,6 +421,6 @@ def greedy_policy(q: np.ndarray) -> np.ndarray:
     The numbers of `(q == q.max(1, keepdims=True)) / that.sum(1, keepdims=True)`, bit for bit (a row with a NaN is
     all NaN, as there), in a kernel: a method's policy is taken at every evaluation point, and numpy's four whole-
     array steps cost 10 us on a small maze against 1.3 us."""
-    from mwurl_cli.model import exact  # compiled: imported where it runs (see model.jit)
+    exact = kernel_module("mwurl_cli.model.exact")
 
     return exact.greedy(np.asarray(q, dtype=np.float64))
