@@ -106,8 +106,10 @@ def one_size(python: str, base: Path, tasks: int, where: list[str]) -> dict:
 
 
 def report(rows: list[dict]) -> None:
-    print(f"{'tasks':>8} {'where':>16} {'wall s':>8} {'ms/task':>8} {'marginal':>9} {'RSS MB':>7} "
-          f"{'records MB':>11} {'stderr':>7} {'check s':>8} {'status s':>8} {'compare s':>9} {'MB':>6}")
+    print(
+        f"{'tasks':>8} {'where':>16} {'wall s':>8} {'ms/task':>8} {'marginal':>9} {'RSS MB':>7} "
+        f"{'records MB':>11} {'stderr':>7} {'check s':>8} {'status s':>8} {'compare s':>9} {'MB':>6}"
+    )
     before = None
     for r in rows:
         marginal = ""
@@ -147,8 +149,10 @@ def main() -> int:
             ratio = rows[-1]["wall"] / local["wall"]
             print(f"[cluster: rows {same} to --jobs 2; wall {ratio:.2f}x]", file=sys.stderr, flush=True)
         report(rows)
-        print(f"\nmwurl: {args.python}; rows digest per size: " + ", ".join(f"{r['tasks']} {r['where']} "
-              f"{r['digest']}" for r in rows))
+        print(
+            f"\nmwurl: {args.python}; rows digest per size: "
+            + ", ".join(f"{r['tasks']} {r['where']} {r['digest']}" for r in rows)
+        )
     finally:
         if args.keep is None:
             shutil.rmtree(base, ignore_errors=True)

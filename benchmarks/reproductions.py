@@ -19,7 +19,8 @@ import numpy as np
 
 from mwurl_cli.analysis.reproductions import Measured, measure_claims
 from mwurl_cli.config.load import load_config
-from mwurl_cli.folder.results import load_run, read_csv, task_rows
+from mwurl_cli.folder.csvs import read_csv
+from mwurl_cli.folder.results import load_run, task_rows
 from mwurl_cli.methods import column_kinds
 from mwurl_cli.model.maze import load_maze
 from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, optimal_values, uniform_policy

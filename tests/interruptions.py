@@ -377,7 +377,7 @@ def _reads_as_running(folder: Path) -> None:
     --watch follows it until a signal ends the watch."""
     import socket
 
-    from mwurl_cli.folder.results import write_manifest
+    from mwurl_cli.folder.manifest import write_manifest
 
     manifest = json.loads((folder / "manifest.json").read_text())
     write_manifest(folder, {**manifest, "status": "running"})
@@ -398,7 +398,7 @@ def _reader_left(folder: Path, reference: dict[str, bytes]) -> str | None:
     if any(".tmp" in name for name in now):
         return f"a temporary file was left: {[n for n in now if '.tmp' in n]}"
     if "manifest.json" in now and json.loads(now["manifest.json"]).get("status") == "running":
-        from mwurl_cli.folder.results import write_manifest
+        from mwurl_cli.folder.manifest import write_manifest
 
         write_manifest(folder, {**json.loads(now["manifest.json"]), "status": "complete"})  # the watch's copy
     done = subprocess.run([*mwurl_command(), "check", str(folder)], capture_output=True, text=True, env=_env())

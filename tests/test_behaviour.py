@@ -9,7 +9,7 @@ from conftest import ROOT
 from typer.testing import CliRunner
 
 from mwurl_cli.cli import app
-from mwurl_cli.folder.results import read_csv
+from mwurl_cli.folder.csvs import read_csv
 from mwurl_cli.methods import Setting
 from mwurl_cli.methods.base import model_of
 from mwurl_cli.methods.policy_experts import PolicyExpertsParams, build

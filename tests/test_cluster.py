@@ -14,7 +14,7 @@ from conftest import PATIENCE, ROOT, needs, wait_until, write
 
 from mwurl_cli.config.load import load_config
 from mwurl_cli.config.plan import make_plan
-from mwurl_cli.folder.integrity import read_checkpoint
+from mwurl_cli.folder.checkpoints import read_checkpoint
 from mwurl_cli.run import cluster
 from mwurl_cli.run.task_loop import Checkpoint, Done, Pace, Rows, run_task
 

@@ -152,7 +152,7 @@ def against_the_grain(graph: dict[str, set[str]]) -> list[str]:
 
 
 def test_the_layer_rule_finds_an_arrow_against_the_grain():
-    assert against_the_grain({"mwurl_cli.folder.integrity": {"mwurl_cli.run.runner"}})
+    assert against_the_grain({"mwurl_cli.folder.rows": {"mwurl_cli.run.runner"}})
     assert against_the_grain({"mwurl_cli.analysis.compare": {"mwurl_cli.figures.learning"}})
     assert not against_the_grain({"mwurl_cli.run.runner": {"mwurl_cli.folder.results", "mwurl_cli.model.mdp"}})
 

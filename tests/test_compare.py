@@ -23,7 +23,8 @@ from mwurl_cli.analysis.figure_data import figure_data
 from mwurl_cli.cli import app
 from mwurl_cli.config.load import load_config
 from mwurl_cli.figures.learning import plot_returns, plot_value
-from mwurl_cli.folder.results import load_run, write_manifest
+from mwurl_cli.folder.manifest import write_manifest
+from mwurl_cli.folder.results import load_run
 from mwurl_cli.methods import column_kinds
 from mwurl_cli.run.runner import RunOptions, run_experiment
 

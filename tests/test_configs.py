@@ -7,7 +7,7 @@ import pytest
 from conftest import ROOT
 
 from mwurl_cli.config.load import load_config
-from mwurl_cli.folder.results import read_csv
+from mwurl_cli.folder.csvs import read_csv
 from mwurl_cli.run.runner import RunOptions, run_experiment
 
 

@@ -121,16 +121,16 @@ def test_a_full_disk_while_the_folder_is_made_leaves_nothing(probe, tmp_path, mo
     from typer.testing import CliRunner
 
     from mwurl_cli.cli import app
-    from mwurl_cli.folder import results
+    from mwurl_cli.folder import manifest
 
-    real = results.write_atomic
+    real = manifest.write_atomic
 
     def full(path, data):
         if path.name == "manifest.json":
             raise OSError(errno.ENOSPC, "No space left on device", str(path))
         real(path, data)
 
-    monkeypatch.setattr(results, "write_atomic", full)
+    monkeypatch.setattr(manifest, "write_atomic", full)
     result = CliRunner().invoke(app, ["run", str(probe), "--out", str(tmp_path / "out")])
     assert result.exit_code == 2 and "Traceback" not in result.output
     assert "cannot create the results folder (No space left on device); nothing was kept" in result.output
@@ -214,7 +214,7 @@ def test_a_lock_file_that_is_a_folder_is_refused_alike_by_check_and_resume(stopp
 
 @pytest.mark.slow
 def test_a_folder_in_use_is_refused_alike_by_check_and_resume(stopped):
-    from mwurl_cli.folder.integrity import FolderLock
+    from mwurl_cli.folder.lock import FolderLock
 
     with FolderLock(stopped, "mwurl run probe.yaml (held by the test)"):
         for verb in ("check", "resume", "compare"):

@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from mwurl_cli.analysis.export import _summary_kinds
 from mwurl_cli.cli import app
-from mwurl_cli.folder.results import read_csv
+from mwurl_cli.folder.csvs import read_csv
 from mwurl_cli.methods import column_kinds
 
 pl = pytest.importorskip("polars", reason="the parquet extra is not installed: pip install -e '.[parquet]'")
@@ -111,17 +111,18 @@ def _same(a: dict, b: dict) -> None:
 
 @pytest.mark.slow
 def test_large_files_are_read_by_polars_with_the_csv_modules_values(tmp_path, monkeypatch):
-    import mwurl_cli.folder.results as results
+    import mwurl_cli.folder.csvs as csvs
+    from mwurl_cli.folder.layout import KINDS
 
     config = write(tmp_path / "big.yaml", BIG)
     assert CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "out")]).exit_code == 0
     (folder,) = list((tmp_path / "out").iterdir())
     path = folder / "episodes.csv"
-    assert path.stat().st_size > results.COLUMNAR_BYTES  # the default path: polars reads it
+    assert path.stat().st_size > csvs.COLUMNAR_BYTES  # the default path: polars reads it
     header = path.read_text().partition("\n")[0].split(",")
-    assert results._read_columnar(path, header, [results.KINDS.get(c, "float") for c in header]) is not None
+    assert csvs._read_columnar(path, header, [KINDS.get(c, "float") for c in header]) is not None
     fast = read_csv(path)
-    monkeypatch.setattr(results, "COLUMNAR_BYTES", 10**15)  # the csv module's path, for the same file
+    monkeypatch.setattr(csvs, "COLUMNAR_BYTES", 10**15)  # the csv module's path, for the same file
     _same(fast, read_csv(path))
     monkeypatch.undo()
     lines = path.read_text().splitlines()

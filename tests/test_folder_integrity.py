@@ -23,8 +23,10 @@ from interruptions import files
 
 from mwurl_cli.config.load import load_config
 from mwurl_cli.config.plan import load_run_config, make_plan
-from mwurl_cli.folder.integrity import LOCK, FolderLock, checkpoint_path
-from mwurl_cli.folder.results import CsvLog, manifest_checksum
+from mwurl_cli.folder.checkpoints import checkpoint_path
+from mwurl_cli.folder.csvs import CsvLog
+from mwurl_cli.folder.lock import LOCK, FolderLock
+from mwurl_cli.folder.manifest import manifest_checksum
 from mwurl_cli.methods.feedback import parse_rating
 from mwurl_cli.run import runner
 from mwurl_cli.run.runner import Interrupted, RunOptions, resume_experiment, run_experiment
@@ -547,19 +549,19 @@ def test_the_block_scan_finds_each_tasks_rows_whatever_the_pieces_it_reads(made,
     """A finished folder's files read in pieces of any size (the default SCAN_BYTES is every finished folder's
     check) give each task's count and hash as the manifest records them; a file cut anywhere, or one with a byte
     changed, does not pass (the line-by-line scan then names the line)."""
-    from mwurl_cli.folder import integrity
-    from mwurl_cli.folder.results import read_manifest
+    from mwurl_cli.folder import rows as scanning
+    from mwurl_cli.folder.manifest import read_manifest
 
     whole = made[1]
     manifest, config = read_manifest(whole), load_run_config(whole)
     order = [t.key for t in make_plan(config).tasks]
     labels = {t.key: t.label for t in make_plan(config).tasks}
-    monkeypatch.setattr(integrity, "SCAN_BYTES", piece)
+    monkeypatch.setattr(scanning, "SCAN_BYTES", piece)
     for name, columns in manifest["files"].items():
         limit = {k: manifest["tasks"][labels[k]]["rows"].get(name, 0) for k in order}
         digests = {k: manifest["tasks"][labels[k]]["sha256"].get(name) for k in order}
         path = whole / name
-        rows = integrity.block_scan(path, columns, order, limit, digests)
+        rows = scanning.block_scan(path, columns, order, limit, digests)
         assert rows is not None and rows.counts == {k: n for k, n in limit.items() if n}
         assert {k: h.hexdigest() for k, h in rows.hashes.items()} == {k: digests[k] for k in rows.counts}
         data = path.read_bytes()
@@ -567,5 +569,5 @@ def test_the_block_scan_finds_each_tasks_rows_whatever_the_pieces_it_reads(made,
         for damaged in (data[:at], data[:at] + bytes([data[at] ^ 1]) + data[at + 1 :]):
             other = Path(str(path) + ".damaged")
             other.write_bytes(damaged)
-            assert integrity.block_scan(other, columns, order, limit, digests) is None
+            assert scanning.block_scan(other, columns, order, limit, digests) is None
             other.unlink()

@@ -20,7 +20,7 @@ import pytest
 from commands import cli, command, one_error, refused
 from conftest import ROOT, needs, write
 
-from mwurl_cli.folder.results import write_manifest
+from mwurl_cli.folder.manifest import write_manifest
 
 SMALL = f"""\
 name: small

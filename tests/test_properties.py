@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from mwurl_cli.config.load import TOP_KEYS, parse_config
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.folder.results import format_episode_rows, format_rows
+from mwurl_cli.folder.csvs import format_episode_rows, format_rows
 from mwurl_cli.model.maze import parse_maze
 from mwurl_cli.model.mdp import Dynamics, Rewards, build_mdp, evaluate_policy, greedy_policy
 

@@ -16,7 +16,8 @@ from mwurl_cli.cli import app
 from mwurl_cli.config.load import load_config
 from mwurl_cli.config.plan import eval_points
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.folder.results import place_folder, read_csv
+from mwurl_cli.folder.csvs import read_csv
+from mwurl_cli.folder.results import place_folder
 from mwurl_cli.methods import column_kinds
 from mwurl_cli.run.runner import RunOptions, run_experiment
 

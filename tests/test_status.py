@@ -50,7 +50,7 @@ def test_status_of_a_stopped_folder_says_how_to_resume_and_changes_nothing(stopp
 
 def test_status_of_a_folder_whose_writer_died_says_it_stopped(stopped):
     manifest = json.loads((stopped / "manifest.json").read_text())
-    from mwurl_cli.folder.results import write_manifest
+    from mwurl_cli.folder.manifest import write_manifest
 
     write_manifest(stopped, {**manifest, "status": "running"})  # as a killed run leaves it
     record = json.loads((stopped / "progress.json").read_text())

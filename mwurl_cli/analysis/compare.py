@@ -19,8 +19,10 @@ from mwurl_cli.analysis.figure_data import figure_data
 from mwurl_cli.analysis.reproductions import Measured, measure_claims
 from mwurl_cli.analysis.stats import bootstrap_ci, iqm, mann_whitney, probability_of_improvement
 from mwurl_cli.analysis.study import heatmaps, is_sweep, seed_measures, sensitivity, sweep_rows, write_sweep
-from mwurl_cli.folder.integrity import EarlierFolder, FolderLock
-from mwurl_cli.folder.results import RunData, load_run, write_summary
+from mwurl_cli.folder.csvs import write_summary
+from mwurl_cli.folder.lock import FolderLock
+from mwurl_cli.folder.manifest import EarlierFolder
+from mwurl_cli.folder.results import RunData, load_run
 from mwurl_cli.methods import column_kinds
 
 #: Gap threshold of "episodes to 5%": the gap as a fraction of |optimal|.

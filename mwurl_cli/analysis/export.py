@@ -26,19 +26,12 @@ import numpy as np
 from mwurl_cli import signals
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.files import write_output
-from mwurl_cli.folder.integrity import EarlierFolder, FolderLock
+from mwurl_cli.folder.csvs import read_csv
+from mwurl_cli.folder.layout import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS_2, EVALS_CSV, KINDS, SUMMARY_CSV
+from mwurl_cli.folder.lock import FolderLock
+from mwurl_cli.folder.manifest import EarlierFolder
 from mwurl_cli.folder.outputs import refuse_checked
-from mwurl_cli.folder.results import (
-    EPISODE_COLUMNS,
-    EPISODES_CSV,
-    EVAL_COLUMNS_2,
-    EVALS_CSV,
-    KINDS,
-    SUMMARY_CSV,
-    RunData,
-    read_csv,
-    task_rows,
-)
+from mwurl_cli.folder.results import RunData, task_rows
 from mwurl_cli.methods import column_kinds
 
 FORMATS = ("parquet", "tensorboard")

@@ -18,7 +18,7 @@ import numpy as np
 
 from mwurl_cli.analysis.comparable import Comparison, Entry, seed_curves, seed_evals
 from mwurl_cli.analysis.stats import LEVEL, bootstrap_band, bootstrap_ci, iqm, probability_of_improvement, smooth
-from mwurl_cli.folder.results import POLICY_TABLE_CSV
+from mwurl_cli.folder.layout import POLICY_TABLE_CSV
 from mwurl_cli.methods import spec_of
 
 #: Points drawn of a learning curve: a run of millions of episodes is drawn at this many, evenly spread.

@@ -17,7 +17,8 @@ from mwurl_cli.analysis.stats import bootstrap_ci, final_window
 from mwurl_cli.config.sweep import shown_value
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.files import write_atomic
-from mwurl_cli.folder.results import POINTS_CSV, RunData
+from mwurl_cli.folder.layout import POINTS_CSV
+from mwurl_cli.folder.results import RunData
 
 SWEEP_CSV = "sweep.csv"
 #: Interim performance: the mean exact value over the evaluation points in the first INTERIM of the episodes (after

@@ -22,8 +22,8 @@ from mwurl_cli import __version__, signals
 from mwurl_cli.analysis.compare import CompareResult, compare_runs
 from mwurl_cli.errors import printable
 from mwurl_cli.files import check_target, write_output
+from mwurl_cli.folder.manifest import read_manifest
 from mwurl_cli.folder.outputs import refuse_checked
-from mwurl_cli.folder.results import read_manifest
 
 #: Columns of the page's summary table: (summary.csv column, header, digits).
 TABLE = (

@@ -17,9 +17,9 @@ import typer
 
 from mwurl_cli.errors import MwurlError, printable
 from mwurl_cli.files import read_json
-from mwurl_cli.folder.integrity import LOCK, check_identity, check_lock_file, check_manifest, manifest_path
+from mwurl_cli.folder.lock import LOCK, check_lock_file
+from mwurl_cli.folder.manifest import check_identity, check_manifest, manifest_path, read_manifest
 from mwurl_cli.folder.progress import freshness, read_progress, writer_alive
-from mwurl_cli.folder.results import read_manifest
 
 #: Exit codes, as `mwurl check`'s: 0 running or complete, 1 stopped (resumable), 2 not a sound folder.
 CODES = {"running": 0, "complete": 0, "interrupted": 1, "failed": 1, "stopped": 1, "stale": 1}

@@ -10,16 +10,11 @@ from typing import Any
 from mwurl_cli.config.load import Config
 from mwurl_cli.config.plan import Plan, check_config, load_run_config, make_plan
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.folder.integrity import (
-    check_identity,
-    check_lock_file,
-    check_manifest,
-    inspect_rows,
-    leftovers,
-    manifest_path,
-    owner_of,
-)
-from mwurl_cli.folder.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, read_csv, read_manifest
+from mwurl_cli.folder.csvs import read_csv
+from mwurl_cli.folder.layout import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV
+from mwurl_cli.folder.lock import check_lock_file, owner_of
+from mwurl_cli.folder.manifest import check_identity, check_manifest, manifest_path, read_manifest
+from mwurl_cli.folder.rows import inspect_rows, leftovers
 from mwurl_cli.methods import column_kinds
 from mwurl_cli.model.gym_import import check_environments, environments_of
 

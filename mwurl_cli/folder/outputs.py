@@ -9,8 +9,8 @@ from pathlib import Path
 
 from mwurl_cli.config.load import CONFIG_YAML
 from mwurl_cli.errors import MwurlError
+from mwurl_cli.folder.layout import CHECKPOINTS, MANIFEST
 from mwurl_cli.folder.progress import PROGRESS
-from mwurl_cli.folder.results import CHECKPOINTS, MANIFEST
 
 #: The files at the top of a results folder that its checks (or its writer) read, beside every CSV there.
 CHECKED_FILES = (MANIFEST, CONFIG_YAML, ".owner.lock", PROGRESS)

@@ -10,7 +10,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from mwurl_cli.config.plan import Plan, Task
-from mwurl_cli.folder.results import EPISODES_CSV, EVALS_CSV
+from mwurl_cli.folder.layout import EPISODES_CSV, EVALS_CSV
 from mwurl_cli.run.task_loop import Done, Event, Rows, Warmed
 
 
@@ -98,7 +98,7 @@ class KeptRows:
         pass
 
     def tables(self, plan: Plan) -> dict[str, dict[str, np.ndarray]] | None:
-        """episodes.csv and evals.csv as `results.read_csv` would read them back (every task must have run whole
+        """episodes.csv and evals.csv as `csvs.read_csv` would read them back (every task must have run whole
         here): the same columns and values, tasks in plan order; None when the run was too long to keep them."""
         if self.values is None:
             return None

@@ -12,8 +12,8 @@ import numpy as np
 
 from mwurl_cli.config.plan import Plan, Task
 from mwurl_cli.config.sweep import shown_value
+from mwurl_cli.folder.layout import EVALS_CSV
 from mwurl_cli.folder.progress import HEARTBEAT_SECONDS, RECORD_SECONDS, write_progress
-from mwurl_cli.folder.results import EVALS_CSV
 from mwurl_cli.run.task_loop import Done, Event, Rows, Warmed
 
 

@@ -24,10 +24,11 @@ from mwurl_cli.config.load import Config, config_to_dict
 from mwurl_cli.config.plan import Plan, Task, check_config, make_plan
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.folder.audit import open_folder
-from mwurl_cli.folder.integrity import FORMAT, FolderLock, folder_identity, inspect_rows, keep_rows, leftovers
+from mwurl_cli.folder.csvs import read_csv
+from mwurl_cli.folder.layout import CHECKPOINTS, EVALS_CSV
+from mwurl_cli.folder.lock import FolderLock
+from mwurl_cli.folder.manifest import FORMAT, folder_identity, write_manifest
 from mwurl_cli.folder.results import (
-    CHECKPOINTS,
-    EVALS_CSV,
     RESERVE_BYTES,
     LazyCsvs,
     RunData,
@@ -35,12 +36,10 @@ from mwurl_cli.folder.results import (
     file_sizes,
     make_reserve,
     place_folder,
-    read_csv,
     release_reserve,
-    sort_rows,
     write_config,
-    write_manifest,
 )
+from mwurl_cli.folder.rows import inspect_rows, keep_rows, leftovers, sort_rows
 from mwurl_cli.methods import column_kinds
 from mwurl_cli.methods.feedback import SessionPaused
 from mwurl_cli.model.gym_import import environments_of, write_maps

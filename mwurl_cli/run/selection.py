@@ -14,7 +14,7 @@ from mwurl_cli.analysis.study import point_scores
 from mwurl_cli.config.load import Config, Where
 from mwurl_cli.config.sweep import check_spec, select_of, shown_value
 from mwurl_cli.files import write_atomic
-from mwurl_cli.folder.results import POINTS_CSV
+from mwurl_cli.folder.layout import POINTS_CSV
 
 
 def selection(config: Config, evals: dict[str, np.ndarray]) -> list[dict[str, Any]]:

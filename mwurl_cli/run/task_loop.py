@@ -18,8 +18,8 @@ import numpy as np
 
 from mwurl_cli.config.load import Config
 from mwurl_cli.config.plan import Task, config_of, eval_points, prepare_mdp, seed_sequence, setting_of
-from mwurl_cli.folder.checkpoint import restore_state, save_state
-from mwurl_cli.folder.results import (
+from mwurl_cli.folder.csvs import format_episode_rows, format_rows
+from mwurl_cli.folder.layout import (
     EPISODE_COLUMNS,
     EPISODES_CSV,
     EVAL_COLUMNS,
@@ -28,9 +28,8 @@ from mwurl_cli.folder.results import (
     POLICY_COLUMNS,
     POLICY_TABLE_COLUMNS,
     POLICY_TABLE_CSV,
-    format_episode_rows,
-    format_rows,
 )
+from mwurl_cli.folder.state import restore_state, save_state
 from mwurl_cli.methods import EPISODE_FIELDS, Method, MethodSpec, spec_of
 from mwurl_cli.model.jit import compile_seconds, mark_warm
 from mwurl_cli.model.maze import ACTIONS

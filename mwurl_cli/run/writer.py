@@ -8,8 +8,10 @@ from pathlib import Path
 from typing import Any
 
 from mwurl_cli.config.plan import Plan, Task
-from mwurl_cli.folder.integrity import checkpoint_path, write_checkpoint
-from mwurl_cli.folder.results import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV, CsvLog, write_manifest
+from mwurl_cli.folder.checkpoints import checkpoint_path, write_checkpoint
+from mwurl_cli.folder.csvs import CsvLog
+from mwurl_cli.folder.layout import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV
+from mwurl_cli.folder.manifest import write_manifest
 from mwurl_cli.run.observers import Observer
 from mwurl_cli.run.task_loop import Checkpoint, Done, Event, Rows, Warmed
 from mwurl_cli.trace import moment
