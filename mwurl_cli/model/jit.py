@@ -35,7 +35,9 @@ KERNEL_FILES = ("model/kernels.py", "model/exact.py", "methods/kernels/*.py")
 def kernel_module(name: str) -> ModuleType:
     """The module of compiled code `name` (dotted), imported (with numba) at its first use."""
     module = sys.modules.get(name)
-    return module if module is not None else importlib.import_module(name)
+    if module is None or getattr(module.__spec__, "_initializing", False):  # another thread may be importing it
+        module = importlib.import_module(name)  # which waits for that thread, as an import statement does
+    return module
 
 
 def njit(**options: Any) -> Callable[[Callable], Any]:
