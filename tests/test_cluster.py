@@ -249,7 +249,7 @@ def test_short_tasks_go_to_the_workers_in_groups():
 
     config = quickstart(10)
     config = dataclasses.replace(config, seeds=tuple(range(40)))
-    jobs = [(config, t, None) for t in make_plan(config).tasks]
+    jobs = [(config, t, None, Pace()) for t in make_plan(config).tasks]
     got: dict[int, list] = {}
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as lc:
         with Client(lc) as client:
@@ -305,7 +305,7 @@ def test_a_long_task_sends_its_rows_and_checkpoints_while_it_runs(tmp_path, spaw
         covered.rows["evals.csv"] >= 1
         and (folder / "evals.csv").read_text().count("\n") - 1 >= covered.rows["evals.csv"]
     )
-    assert json.loads((folder / "manifest.json").read_text())["tasks"] == {}
+    assert json.loads((folder / "manifest.json").read_text())["journal"]["lines"] == 0
     process.signal(signal.SIGINT)
     code, _, err = process.finish()
     assert "resume with: mwurl resume" in err, err
