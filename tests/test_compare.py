@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import hashlib
-import json
 import subprocess
 from collections import defaultdict
 from pathlib import Path
@@ -12,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import ROOT, mwurl_command, write
+from folders import rewrite_journal
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from matplotlib.figure import Figure
@@ -23,7 +23,6 @@ from mwurl_cli.analysis.figure_data import figure_data
 from mwurl_cli.cli import app
 from mwurl_cli.config.load import load_config
 from mwurl_cli.figures.learning import plot_returns, plot_value
-from mwurl_cli.folder.manifest import write_manifest
 from mwurl_cli.folder.results import load_run
 from mwurl_cli.methods import column_kinds
 from mwurl_cli.run.runner import RunOptions, run_experiment
@@ -177,10 +176,8 @@ def test_unfinished_seeds_are_left_out_and_said(run_dir, tmp_path):
     lines = (copy / "episodes.csv").read_text().splitlines()
     keep = [line for line in lines if not (line.startswith("q-learning,open5,2,") and int(line.split(",")[3]) >= 30)]
     (copy / "episodes.csv").write_text("\n".join(keep) + "\n")
-    manifest = json.loads((copy / "manifest.json").read_text())
-    manifest["status"] = "interrupted"
-    del manifest["tasks"]["q-learning/open5/seed 2"]  # as a run stopped in that task, before its first checkpoint
-    write_manifest(copy, manifest)
+    # as a run stopped in that task, before its first checkpoint
+    rewrite_journal(copy, lambda label: label != "q-learning/open5/seed 2", status="interrupted")
     result = compare_runs([copy], copy, figures=False)
     assert any("left out seed 2 of q-learning on open5" in n and "30 of 60 episodes" in n for n in result.notes)
     row = next(r for r in result.rows if r["maze"] == "open5" and r["method"] == "q-learning")

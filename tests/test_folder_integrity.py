@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 from commands import cli, refused
 from conftest import ROOT, THREE_METHODS, mwurl_command, write
+from folders import finished
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from interruptions import files
@@ -554,12 +555,13 @@ def test_the_block_scan_finds_each_tasks_rows_whatever_the_pieces_it_reads(made,
 
     whole = made[1]
     manifest, config = read_manifest(whole), load_run_config(whole)
+    done = finished(whole)
     order = [t.key for t in make_plan(config).tasks]
     labels = {t.key: t.label for t in make_plan(config).tasks}
     monkeypatch.setattr(scanning, "SCAN_BYTES", piece)
     for name, columns in manifest["files"].items():
-        limit = {k: manifest["tasks"][labels[k]]["rows"].get(name, 0) for k in order}
-        digests = {k: manifest["tasks"][labels[k]]["sha256"].get(name) for k in order}
+        limit = {k: done[labels[k]]["rows"].get(name, 0) for k in order}
+        digests = {k: done[labels[k]]["sha256"].get(name) for k in order}
         path = whole / name
         rows = scanning.block_scan(path, columns, order, limit, digests)
         assert rows is not None and rows.counts == {k: n for k, n in limit.items() if n}

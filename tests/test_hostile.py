@@ -298,8 +298,8 @@ def test_a_manifest_of_wrong_types_is_one_line_or_shown_as_it_reads(folder):
     result = cli("status", folder)
     code, out = result.exit_code, result.output
     assert code == 0 and "command: -" in out and "Traceback" not in out, out
-    _edit_manifest(folder, lambda m: m.update(tasks={"a": {"rows": "many"}}))
-    refused(cli("status", folder), "'tasks' must map")
+    _edit_manifest(folder, lambda m: m.update(journal={"lines": "many", "link": "", "rows": 0}))
+    refused(cli("status", folder), "'journal' must hold")
 
 
 # --- 7. path components longer than a file name may be ----------------------------------------------------------

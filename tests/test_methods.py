@@ -11,6 +11,7 @@ import sys
 import numpy as np
 import pytest
 from conftest import ROOT
+from folders import finished
 from typer.testing import CliRunner
 
 from mwurl_cli.cli import app
@@ -180,7 +181,7 @@ def test_every_method_into_one_results_folder(tmp_path):
     for extra in ("experts.csv", "feedback.csv", "diagnostics.csv", "mirror.csv"):
         assert (run_dir / extra).stat().st_size > 0
     manifest = json.loads((run_dir / "manifest.json").read_text())
-    assert manifest["status"] == "complete" and len(manifest["tasks"]) == 2 * 2 * len(REGISTRY)
+    assert manifest["status"] == "complete" and len(finished(run_dir)) == 2 * 2 * len(REGISTRY)
 
 
 def test_methods_lists_every_method_and_parameter():

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import yaml
 from conftest import ROOT
+from folders import finished
 from typer.testing import CliRunner
 
 from mwurl_cli.cli import app
@@ -36,7 +37,7 @@ def test_results_folder_layout(small_config, tmp_path):
     run_dir = run(cfg, tmp_path / "res", jobs=1)
     assert run_dir.name.startswith("small-")
     manifest = json.loads((run_dir / "manifest.json").read_text())
-    assert manifest["status"] == "complete" and manifest["seeds"] == [0, 1, 2] and len(manifest["tasks"]) == 3
+    assert manifest["status"] == "complete" and manifest["seeds"] == [0, 1, 2] and len(finished(run_dir)) == 3
     assert yaml.safe_load((run_dir / "config.yaml").read_text())["episodes"] == 40
     episodes = read_csv(run_dir / "episodes.csv", ("method", "maze", "seed", "episode", "return"))
     assert len(episodes["episode"]) == 3 * 40
@@ -70,7 +71,7 @@ def test_speed_is_the_tasks_own_compute_without_compiling(small_config, tmp_path
 
     run_dir = run(load_config(small_config), tmp_path / "res", jobs=1)
     manifest = json.loads((run_dir / "manifest.json").read_text())
-    tasks = manifest["tasks"]
+    tasks = finished(run_dir)
     assert manifest["kernels"]["processes"] == 1 and manifest["kernels"]["seconds"] > 0
     for t in tasks.values():  # the warm-up compiled (or loaded) every kernel before the first task
         assert t["compile_seconds"] == 0 and t["steps"] > 0 and t["seconds"] > 0

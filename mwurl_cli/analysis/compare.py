@@ -98,7 +98,7 @@ def _row(maze: str, e: Entry, finals: dict[str, np.ndarray], best: str | None, r
 def _timing(entry: Entry) -> tuple[float, float, float]:
     """Environment steps and compute seconds of an entry's finished seeds, from the manifest, and steps per second.
     The seconds are the tasks' own (kernels); numba's compiling is left out of them (see `run.task_loop`)."""
-    tasks = entry.run.manifest.get("tasks", {})
+    tasks = entry.run.tasks
     steps = sum(float(tasks.get(f"{entry.method}/{entry.maze}/seed {s}", {}).get("steps", 0)) for s in entry.seeds)
     seconds = sum(float(tasks.get(f"{entry.method}/{entry.maze}/seed {s}", {}).get("seconds", 0)) for s in entry.seeds)
     return steps, seconds, steps / seconds if seconds > 0 else math.nan

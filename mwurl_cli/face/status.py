@@ -17,6 +17,7 @@ import typer
 
 from mwurl_cli.errors import MwurlError, printable
 from mwurl_cli.files import read_json
+from mwurl_cli.folder.journal import recorded
 from mwurl_cli.folder.lock import LOCK, check_lock_file
 from mwurl_cli.folder.manifest import check_identity, check_manifest, manifest_path, read_manifest
 from mwurl_cli.folder.progress import freshness, read_progress, writer_alive
@@ -124,8 +125,7 @@ def lines_of(s: Status) -> list[str]:
     episodes = r.get("episodes")
     if episodes:
         out.append(f"  episodes {episodes['done']:,} of {episodes['total']:,}")
-    rows = sum(sum(t.get("rows", {}).values()) for t in m.get("tasks", {}).values())
-    out.append(f"  rows of finished tasks: {rows:,}")
+    out.append(f"  rows of finished tasks: {recorded(m)[1]:,}")
     out.append(f"  time: {_time_line(s)}")
     if r.get("last"):
         out.append(f"  last: {r['last']}")
@@ -149,8 +149,9 @@ def _text(m: dict[str, Any], key: str) -> str:
 
 
 def _stages_of(manifest: dict[str, Any]) -> dict[str, dict[str, int]]:
-    """Without a progress record (an earlier folder): the finished tasks the manifest lists."""
-    return {"run": {"total": len(manifest.get("tasks", {})), "finished": len(manifest.get("tasks", {}))}}
+    """Without a progress record (an earlier folder): the finished tasks the manifest records."""
+    finished = recorded(manifest)[0]
+    return {"run": {"total": finished, "finished": finished}}
 
 
 def _time_line(s: Status) -> str:

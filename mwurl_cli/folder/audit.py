@@ -11,6 +11,7 @@ from mwurl_cli.config.load import Config
 from mwurl_cli.config.plan import Plan, check_config, load_run_config, make_plan
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.folder.csvs import read_csv
+from mwurl_cli.folder.journal import JOURNAL, Journal, finished_tasks
 from mwurl_cli.folder.layout import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVALS_CSV
 from mwurl_cli.folder.lock import check_lock_file, owner_of
 from mwurl_cli.folder.manifest import check_identity, check_manifest, manifest_path, read_manifest
@@ -27,6 +28,7 @@ class Opened:
     manifest: dict[str, Any]
     config: Config
     plan: Plan
+    journal: Journal  # the finished tasks, verified line by line
 
 
 def open_folder(run_dir: Path, runnable: bool = True, locked_here: bool = False) -> Opened:
@@ -47,7 +49,9 @@ def open_folder(run_dir: Path, runnable: bool = True, locked_here: bool = False)
     config = load_run_config(run_dir, manifest.get("selection"))
     if runnable and manifest["status"] != "complete":
         check_environments(run_dir, manifest.get("environments", {}), environments_of(check_config(config)))
-    return Opened(run_dir, manifest, config, make_plan(config))
+    plan = make_plan(config)
+    journal = finished_tasks(run_dir, manifest, {t.label for t in plan.tasks})
+    return Opened(run_dir, manifest, config, plan, journal)
 
 
 @dataclass
@@ -60,6 +64,7 @@ class Audit:
     finished: int
     restarts: dict[str, int] = field(default_factory=dict)  # unfinished task -> episodes it would resume from
     notes: list[str] = field(default_factory=list)
+    records: dict[str, dict[str, Any]] = field(default_factory=dict)  # finished task -> its record (the journal's)
 
     @property
     def complete(self) -> bool:
@@ -79,13 +84,15 @@ def audit_folder(run_dir: Path, values: bool = True, runnable: bool = True, lock
             if (opened.run_dir / name).is_file():
                 columns = {EPISODES_CSV: EPISODE_COLUMNS, EVALS_CSV: EVAL_COLUMNS}.get(name)
                 read_csv(opened.run_dir / name, columns, kinds.get(name))
-    rows = inspect_rows(opened.run_dir, plan, manifest)
-    finished = sum(t.label in manifest["tasks"] for t in plan.tasks)
+    rows = inspect_rows(opened.run_dir, plan, manifest, opened.journal.tasks)
+    finished = len(opened.journal.tasks)
     if manifest["status"] == "complete" and finished < len(plan.tasks):
         raise MwurlError(
             f"{manifest_path(opened.run_dir)}: status complete, but {len(plan.tasks) - finished} of "
-            f"{len(plan.tasks)} tasks are not recorded as finished; the manifest was edited"
+            f"{len(plan.tasks)} tasks are not recorded as finished; the manifest or the journal was edited"
         )
     notes = [f"{p}: left by an interrupted write; resume removes it" for p in leftovers(opened.run_dir)]
     restarts = {t.label: (c.episodes if c else 0) for t, c in rows.starts.items()}
-    return Audit(opened.run_dir, manifest["status"], len(plan.tasks), finished, restarts, notes)
+    if opened.journal.cut:
+        notes.append(f"{opened.run_dir / JOURNAL}: its last line was cut short by a kill; resume drops it")
+    return Audit(opened.run_dir, manifest["status"], len(plan.tasks), finished, restarts, notes, opened.journal.tasks)

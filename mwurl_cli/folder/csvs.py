@@ -69,12 +69,17 @@ class CsvLog:
         return start, self.size - start
 
     def sync(self) -> None:
-        """Put the rows appended so far on the disk (before a checkpoint that counts them)."""
-        self._file.flush()
-        os.fsync(self._file.fileno())
+        """Put the rows appended so far on the disk (before a checkpoint that counts them); closed, it is there."""
+        if not self._file.closed:
+            self._file.flush()
+            os.fsync(self._file.fileno())
 
     def close(self) -> None:
-        self._file.close()
+        """Closed after its rows are put on the disk (see `sync`)."""
+        try:
+            self.sync()
+        finally:
+            self._file.close()
 
 
 def read_csv(

@@ -16,7 +16,12 @@ from mwurl_cli.errors import MwurlError
 from mwurl_cli.files import read_json, write_atomic
 from mwurl_cli.folder.layout import MANIFEST
 
-FORMAT = 3  # 2: manifests that record identity, headers and row counts; 3: evals.csv with the behaviour columns
+#: The folder format this mwurl writes. 2: manifests that record identity, headers and row counts; 3: evals.csv
+#: with the behaviour columns; 4: finished tasks in tasks.journal (see `journal`), no longer listed in the manifest.
+FORMAT = 4
+#: The formats this mwurl checks, compares and resumes: a folder of format 3 is upgraded to 4 when it is resumed
+#: (its manifest's list of finished tasks becomes its journal); read-only commands leave it as it is.
+ACCOUNTABLE = (3, 4)
 
 
 STATUSES = ("running", "complete", "interrupted", "failed")
@@ -84,7 +89,7 @@ def check_manifest(path: Path, manifest: Any) -> dict[str, Any]:
 
     if not isinstance(manifest, dict):
         raise bad("not a JSON object")
-    if manifest.get("format") != FORMAT:
+    if manifest.get("format") not in ACCOUNTABLE:
         raise EarlierFolder(
             f"{path}: written by an earlier mwurl (folder format {manifest.get('format', 1)}, this one writes "
             f"{FORMAT}); this folder can be compared, but not checked or resumed"
@@ -93,11 +98,15 @@ def check_manifest(path: Path, manifest: Any) -> dict[str, Any]:
         raise bad("its checksum does not match its contents: it was edited")
     if manifest.get("status") not in STATUSES:
         raise bad(f"status {manifest.get('status')!r} is not one of {', '.join(STATUSES)}")
-    tasks, files, identity = manifest.get("tasks"), manifest.get("files"), manifest.get("identity")
-    if not isinstance(tasks, dict) or not all(
-        isinstance(t, dict) and is_counts(t.get("rows")) and is_digests(t.get("sha256")) for t in tasks.values()
-    ):
-        raise bad("'tasks' must map each finished task to its timings, row counts and checksums")
+    files, identity = manifest.get("files"), manifest.get("identity")
+    if manifest["format"] == 3:
+        tasks = manifest.get("tasks")
+        if not isinstance(tasks, dict) or not all(
+            isinstance(t, dict) and is_counts(t.get("rows")) and is_digests(t.get("sha256")) for t in tasks.values()
+        ):
+            raise bad("'tasks' must map each finished task to its timings, row counts and checksums")
+    elif not _is_journal_record(manifest.get("journal")):
+        raise bad("'journal' must hold the journal's number of lines, its last link and its rows")
     if not isinstance(files, dict) or not all(
         isinstance(c, list) and all(isinstance(x, str) for x in c) for c in files.values()
     ):
@@ -105,6 +114,14 @@ def check_manifest(path: Path, manifest: Any) -> dict[str, Any]:
     if not isinstance(identity, dict) or not isinstance(identity.get("mazes"), dict):
         raise bad("'identity' must hold the config and maze hashes")
     return manifest
+
+
+def _is_journal_record(record: Any) -> bool:
+    return (
+        isinstance(record, dict)
+        and all(type(record.get(k)) is int and record[k] >= 0 for k in ("lines", "rows"))
+        and isinstance(record.get("link"), str)
+    )
 
 
 def is_digests(digests: Any) -> bool:

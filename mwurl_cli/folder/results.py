@@ -17,8 +17,9 @@ from mwurl_cli.config.load import CONFIG_YAML
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.files import write_atomic
 from mwurl_cli.folder.csvs import read_csv
+from mwurl_cli.folder.journal import finished_tasks
 from mwurl_cli.folder.layout import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVAL_COLUMNS_2, EVALS_CSV, SUMMARY_CSV
-from mwurl_cli.folder.manifest import read_manifest
+from mwurl_cli.folder.manifest import FORMAT, read_manifest
 
 
 def place_folder(base: Path, name: str, tmp: Path, now: float | None = None) -> Path:
@@ -116,6 +117,8 @@ class RunData:
     episodes: dict[str, np.ndarray]
     evals: dict[str, np.ndarray]
     extras: Mapping[str, dict[str, np.ndarray]]
+    #: Each finished task's record by label (its journal line: rows, SHA-256, timing).
+    tasks: Mapping[str, dict[str, Any]] = field(default_factory=dict, kw_only=True)
     _rows: dict[str, dict[tuple, np.ndarray | slice]] = field(
         default_factory=dict, repr=False, compare=False, kw_only=True
     )
@@ -170,10 +173,13 @@ def task_rows(table: dict[str, np.ndarray], keys: tuple[str, ...]) -> dict[tuple
     return {tuple(_plain(table[c][g[0]]) for c in keys): g for g in groups}
 
 
-def load_run(run_dir: Path, kinds: Mapping[str, Mapping[str, str]] | None = None) -> RunData:
+def load_run(
+    run_dir: Path, kinds: Mapping[str, Mapping[str, str]] | None = None, tasks: Mapping[str, Any] | None = None
+) -> RunData:
     """Load a finished or interrupted results folder; anything missing or corrupt raises MwurlError with its place.
 
-    `kinds`: the column kinds of the methods' logs by file name (methods.column_kinds())."""
+    `kinds`: the column kinds of the methods' logs by file name (methods.column_kinds()); `tasks`: the finished
+    tasks' records where the caller has read them (an audit), else read here."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise MwurlError(f"{run_dir}: {'not a folder' if run_dir.exists() else 'no such results folder'}")
@@ -204,7 +210,16 @@ def load_run(run_dir: Path, kinds: Mapping[str, Mapping[str, str]] | None = None
         read_csv(run_dir / EPISODES_CSV, EPISODE_COLUMNS),
         _evals(run_dir / EVALS_CSV),
         extras,
+        tasks=tasks if tasks is not None else _tasks_of(run_dir, manifest),
     )
+
+
+def _tasks_of(run_dir: Path, manifest: Any) -> Mapping[str, Any]:
+    """The finished tasks' records: the journal's (folder format 4), or the manifest's list (earlier formats)."""
+    if isinstance(manifest, dict) and manifest.get("format") == FORMAT and isinstance(manifest.get("journal"), dict):
+        return finished_tasks(run_dir, manifest).tasks
+    listed = manifest.get("tasks") if isinstance(manifest, dict) else None
+    return listed if isinstance(listed, dict) else {}
 
 
 def _evals(path: Path) -> dict[str, np.ndarray]:

@@ -201,17 +201,17 @@ class FolderRows:
         return {name: rows.hashes[task.key] for name, rows in self.files.items() if task.key in rows.hashes}
 
 
-def inspect_rows(run_dir: Path, plan: Plan, manifest: dict[str, Any]) -> FolderRows:
-    """Account for every row of the folder: a finished task's rows must be exactly those the manifest counts, an
-    unfinished one's at least those its checkpoint covers (none without one). The first discrepancy raises
-    MwurlError naming the file, the line or the task, and what to do."""
+def inspect_rows(run_dir: Path, plan: Plan, manifest: dict[str, Any], done: dict[str, dict[str, Any]]) -> FolderRows:
+    """Account for every row of the folder: a finished task's rows must be exactly those its record (`done`, the
+    journal's line by label) counts, an unfinished one's at least those its checkpoint covers (none without one).
+    The first discrepancy raises MwurlError naming the file, the line or the task, and what to do."""
     tasks = plan.by_key
     finished, starts, expected, digests = set(), {}, {}, {}
     for key, task in tasks.items():
-        done = manifest["tasks"].get(task.label)
-        if done is not None:
+        record = done.get(task.label)
+        if record is not None:
             finished.add(key)
-            expected[key], digests[key] = done["rows"], done["sha256"]
+            expected[key], digests[key] = record["rows"], record["sha256"]
             continue
         path = checkpoint_path(run_dir, task.label)
         starts[task] = read_checkpoint(path, task.label, plan.episodes(task)) if path.is_file() else None
@@ -257,32 +257,32 @@ def inspect_rows(run_dir: Path, plan: Plan, manifest: dict[str, Any]) -> FolderR
     return FolderRows(finished, starts, keep, files)
 
 
-def sort_rows(run_dir: Path, plan: Any, names: list[str], blocks: dict[str, list] | None = None) -> None:
+def sort_rows(run_dir: Path, plan: Any, names: list[str], blocks: dict[str, Any] | None = None) -> None:
     """After a run: put the rows of each named CSV in plan order (`plan.rank`; a task's rows as produced), so a run
     gives byte-identical files however its tasks were scheduled, interrupted or resumed. Each file is rewritten as
-    its header and then each task's byte ranges in plan order: `blocks` (file -> (task, offset, length) per append)
-    where the writer made and located every append (a fresh run), else found by `task_blocks`. A file already in
-    plan order is left as it is."""
+    its header and then each task's byte ranges in plan order: `blocks` (file -> flat (rank, offset, length) per
+    append) where the writer made and located every append (a fresh run), else found by `task_blocks`. A file
+    already in plan order is left as it is."""
     for name in names:
         path = run_dir / name
         if not path.is_file():
             continue
-        found = blocks.get(name, []) if blocks is not None else task_blocks(path, plan)
-        ranks = [plan.rank[task] for task, _, _ in found]
-        if all(a <= b for a, b in zip(ranks, ranks[1:], strict=False)):
+        flat = blocks.get(name, ()) if blocks is not None else task_blocks(path, plan)
+        found = np.asarray(flat, dtype=np.int64).reshape(-1, 3)
+        if not len(found) or (np.diff(found[:, 0]) >= 0).all():
             continue
-        ordered = sorted(range(len(found)), key=lambda i: (ranks[i], i))
-        copy_ranges(path, [found[i][1:] for i in ordered])
+        ordered = np.argsort(found[:, 0], kind="stable")
+        copy_ranges(path, found[ordered, 1:].tolist())
 
 
-def task_blocks(path: Path, plan: Any) -> list[tuple[Any, int, int]]:
-    """(task, byte offset, length) of each run of consecutive rows of one task in a CSV file; a task's key is read
-    only where a line's prefix changes (rows come in blocks of one task each)."""
-    out: list[tuple[Any, int, int]] = []
+def task_blocks(path: Path, plan: Any) -> list[int]:
+    """(rank of the task, byte offset, length) of each run of consecutive rows of one task in a CSV file, flat; a
+    task's key is read only where a line's prefix changes (rows come in blocks of one task each)."""
+    out: list[int] = []
     with open(path, "rb") as f:
         header = f.readline()
         k = key_width(header.decode("utf-8"))
-        offset, prefix, task = len(header), b"\0", None
+        offset, prefix = len(header), b"\0"
         for line in f:
             if not line.startswith(prefix):
                 text = line.decode("utf-8")
@@ -291,10 +291,8 @@ def task_blocks(path: Path, plan: Any) -> list[tuple[Any, int, int]]:
                 else:
                     fields = text.split(",", k)
                     prefix = (",".join(fields[:k]) + ",").encode("utf-8")
-                task = plan.by_key[parse_key(fields, k)]
-                out.append((task, offset, 0))
-            last = out[-1]
-            out[-1] = (last[0], last[1], last[2] + len(line))
+                out += (plan.rank[plan.by_key[parse_key(fields, k)]], offset, 0)
+            out[-1] += len(line)
             offset += len(line)
     return out
 

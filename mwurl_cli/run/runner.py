@@ -23,8 +23,9 @@ from mwurl_cli import __version__, signals
 from mwurl_cli.config.load import Config, config_to_dict
 from mwurl_cli.config.plan import Plan, Task, check_config, make_plan
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.folder.audit import open_folder
+from mwurl_cli.folder.audit import Opened, open_folder
 from mwurl_cli.folder.csvs import read_csv
+from mwurl_cli.folder.journal import JOURNAL, JournalWriter, cut_to, finished_tasks, first_link, journal_of_tasks
 from mwurl_cli.folder.layout import CHECKPOINTS, EVALS_CSV
 from mwurl_cli.folder.lock import FolderLock
 from mwurl_cli.folder.manifest import FORMAT, folder_identity, write_manifest
@@ -39,7 +40,7 @@ from mwurl_cli.folder.results import (
     release_reserve,
     write_config,
 )
-from mwurl_cli.folder.rows import inspect_rows, keep_rows, leftovers, sort_rows
+from mwurl_cli.folder.rows import FolderRows, inspect_rows, keep_rows, leftovers, sort_rows
 from mwurl_cli.methods import column_kinds
 from mwurl_cli.methods.feedback import SessionPaused
 from mwurl_cli.model.gym_import import environments_of, write_maps
@@ -94,7 +95,6 @@ class RunResult:
     """Where a finished run is, and what its tasks took."""
 
     run_dir: Path
-    timings: dict[str, dict[str, float]]
     #: The folder's data as `results.load_run` would read it, when every task ran whole in this command (its summary
     #: needs no reading back); None after a resume.
     data: RunData | None = None
@@ -121,7 +121,8 @@ def run_experiment(config: Config, out: Path = Path("results"), options: RunOpti
             lock.moved_to(run_dir)
         moment("folder made")
         try:
-            writer = FolderWriter(run_dir, manifest, plan, {}, {}, _observers(run_dir, options))
+            journal = JournalWriter(run_dir, manifest["journal"]["link"])
+            writer = FolderWriter(run_dir, manifest, plan, ({}, {}), journal, _observers(run_dir, options))
             return _run_and_record(plan, writer, {t: None for t in plan.tasks}, executor, options, lock)
         finally:
             lock.release()
@@ -194,6 +195,7 @@ def _check_room(base: Path, data: dict[str, Any], mazes: list[Path]) -> None:
 def _new_manifest(
     tmp: Path, plan: Plan, data: dict[str, Any], options: RunOptions, mdps: list[TabularMDP], executor: Executor
 ) -> dict[str, Any]:
+    identity = folder_identity(tmp, data)
     manifest: dict[str, Any] = {
         "format": FORMAT,
         "version": __version__,
@@ -201,10 +203,10 @@ def _new_manifest(
         "seeds": list(plan.config.seeds),
         "status": "running",
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "identity": folder_identity(tmp, data),
+        "identity": identity,
         "executor": executor.describe(),
         "files": {},
-        "tasks": {},
+        "journal": {"lines": 0, "link": first_link(identity["config_sha256"]), "rows": 0},
     }
     if options.overrides:
         manifest["overrides"] = options.overrides
@@ -226,28 +228,50 @@ def resume_experiment(run_dir: Path, options: RunOptions = RunOptions()) -> RunR
         if opened.manifest["status"] == "complete":
             raise MwurlError(f"{run_dir}: the run is already complete; nothing to resume")
         manifest, plan = opened.manifest, opened.plan
-        folder = inspect_rows(run_dir, plan, manifest)
+        folder = inspect_rows(run_dir, plan, manifest, opened.journal.tasks)
         executor = choose_executor(options, plan)
         try:
             _connect(executor, options)  # before any byte of the folder changes
-            for name in folder.files:
-                keep_rows(run_dir / name, folder.keep.get(name, {}), folder.finished)
-            for path in leftovers(run_dir):
-                path.unlink(missing_ok=True)
+            journal = _prepare_resume(run_dir, opened, folder, executor, options)
             starts = {t: ((c.episodes, c.state) if c else None) for t, c in folder.starts.items()}
-            counts = {t.label: dict(c.rows) if c else {} for t, c in folder.starts.items()}
-            hashes = {t.label: folder.hashes_of(t) if c else {} for t, c in folder.starts.items()}
-            resumed = {"at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": options.command}
-            manifest.setdefault("resumed", []).append({**resumed, "executor": executor.describe()})
-            manifest["status"] = "running"
-            make_reserve(run_dir)
-            write_manifest(run_dir, manifest)
-            writer = FolderWriter(run_dir, manifest, plan, counts, hashes, _observers(run_dir, options))
+            counts = {t.label: dict(c.rows) for t, c in folder.starts.items() if c}
+            hashes = {t.label: folder.hashes_of(t) for t, c in folder.starts.items() if c}
+            writer = FolderWriter(run_dir, manifest, plan, (counts, hashes), journal, _observers(run_dir, options))
             result = _run_and_record(plan, writer, starts, executor, options, lock)
         finally:
             executor.close()
     result.starts = {t: (s[0] if s else 0) for t, s in starts.items()}
     return result
+
+
+def _prepare_resume(
+    run_dir: Path, opened: Opened, folder: FolderRows, executor: Executor, options: RunOptions
+) -> JournalWriter:
+    """The folder as the resume goes on from it: each file's rows past what is accounted for dropped, leftovers of
+    interrupted writes removed, the journal's last line cut short by a kill dropped (a folder of format 3 upgraded:
+    its manifest's finished tasks written as its journal), the manifest running again; the journal to append to."""
+    manifest = opened.manifest
+    for name in folder.files:
+        keep_rows(run_dir / name, folder.keep.get(name, {}), folder.finished)
+    for path in leftovers(run_dir):
+        path.unlink(missing_ok=True)
+    if manifest["format"] == 3:  # the one-way upgrade: see folder.manifest.ACCOUNTABLE
+        start = first_link(manifest["identity"]["config_sha256"])
+        record = journal_of_tasks(run_dir, manifest.pop("tasks"), start)
+        manifest["format"] = FORMAT
+    else:
+        cut_to(run_dir, opened.journal)
+        done = opened.journal
+        record = {"lines": len(done.tasks), "link": done.link, "rows": done.rows}
+    journal = JournalWriter(run_dir, record["link"], record["lines"], record["rows"])
+    journal.sync()
+    manifest["journal"] = journal.record()
+    resumed = {"at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": options.command}
+    manifest.setdefault("resumed", []).append({**resumed, "executor": executor.describe()})
+    manifest["status"] = "running"
+    make_reserve(run_dir)
+    write_manifest(run_dir, manifest)
+    return journal
 
 
 def _run_and_record(
@@ -295,7 +319,7 @@ def _run_and_record(
             if raised is e:
                 raise
             raise raised from None
-    return RunResult(writer.run_dir, writer.manifest["tasks"], data)
+    return RunResult(writer.run_dir, data)
 
 
 def _end_of(e: BaseException, writer: FolderWriter, lock: FolderLock) -> tuple[str, BaseException]:
@@ -368,7 +392,7 @@ def _select_points(plan: Plan, writer: FolderWriter) -> Plan | None:
     writer.manifest["selection"] = chosen
     writer.manifest["report"] = report(tests.config, chosen)
     write_points(writer.run_dir, tests.config)
-    write_manifest(writer.run_dir, writer.manifest)
+    writer.save_manifest()
     return tests
 
 
@@ -399,6 +423,7 @@ def _in_memory(plan: Plan, writer: FolderWriter) -> RunData | None:
         writer.manifest,
         *tables.values(),
         LazyCsvs(extras, column_kinds()),
+        tasks=finished_tasks(writer.run_dir, writer.manifest).tasks,
     )
 
 
@@ -409,15 +434,15 @@ def _record_end(writer: FolderWriter, status: str, started: float, failure: str 
         status=status,
         finished=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         wall_seconds=round(time.perf_counter() - started, 3),
-        sizes=file_sizes(writer.run_dir, writer.manifest["files"]),
+        sizes=file_sizes(writer.run_dir, [*writer.manifest["files"], JOURNAL]),
     )
     try:
         try:
-            write_manifest(writer.run_dir, writer.manifest)
+            writer.save_manifest()
         except OSError as e:
             if e.errno not in (errno.ENOSPC, errno.EDQUOT) or not release_reserve(writer.run_dir):
                 raise
-            write_manifest(writer.run_dir, writer.manifest)
+            writer.save_manifest()
         release_reserve(writer.run_dir)
     finally:
         for o in writer.observers:
