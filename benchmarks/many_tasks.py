@@ -40,7 +40,7 @@ methods:
   q-learning: {{alpha: 0.1}}
 """
 #: The files that record finished tasks (whichever of them a folder has).
-RECORDS = ("manifest.json", "journal.jsonl")
+RECORDS = ("manifest.json", "tasks.journal")
 
 
 def mwurl(python: str) -> list[str]:

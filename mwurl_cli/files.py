@@ -111,10 +111,14 @@ def _reason(e: OSError) -> str:
 def read_json(path: Path, limit: int) -> Any:
     """A JSON file of at most `limit` bytes; ValueError (with why) for one that is larger, not JSON, not UTF-8 or
     nested too deeply to read, OSError for one that cannot be read."""
+    chunks, size = [], 0
     with open(path, "rb") as f:
-        data = f.read(limit + 1)
-    if len(data) > limit:
-        raise ValueError(f"larger than {limit:,} bytes")
+        while chunk := f.read(1 << 20):  # never f.read(limit): that would set aside `limit` bytes at once
+            size += len(chunk)
+            if size > limit:
+                raise ValueError(f"larger than {limit:,} bytes")
+            chunks.append(chunk)
+    data = b"".join(chunks)
     try:
         return json.loads(data.decode("utf-8"))
     except RecursionError:

@@ -283,7 +283,7 @@ def _manifest(d: Path, change, checksum: bool = True) -> None:
             lambda d: _manifest(d, lambda m: {**m, "wall_seconds": 1.0}, checksum=False),
             "its checksum does not match its contents: it was edited",
         ),
-        (lambda d: _manifest(d, lambda m: {**m, "tasks": []}), "'tasks' must map each finished task"),
+        (lambda d: _manifest(d, lambda m: {**m, "journal": []}), "'journal' must hold the journal's number of lines"),
         (lambda d: _manifest(d, lambda m: {**m, "status": "done"}), "status 'done' is not one of"),
         (lambda d: _manifest(d, lambda m: {k: v for k, v in m.items() if k != "identity"}), "'identity' must hold"),
         (

@@ -72,3 +72,33 @@ def test_smoothing_at_some_points_is_the_whole_curve_there_bit_for_bit(y, window
     assert smooth(y, window, at).tobytes() == smooth(y, window)[at].tobytes()
     naive = [np.mean(y[max(0, i - window + 1) : i + 1]) for i in range(len(y))]
     np.testing.assert_allclose(smooth(y, window), naive, rtol=1e-9, atol=1e-3)
+
+
+values = st.lists(st.sampled_from([-2.5, -1.0, 0.0, 0.1, 1.0, 3.0]) | st.floats(-1e6, 1e6), min_size=1, max_size=80)
+
+
+@settings(max_examples=300, deadline=None)
+@given(values, values)
+def test_probability_of_improvement_is_the_mean_over_every_pair_to_the_last_bit(x, y):
+    pairs = (np.array(x)[:, None] > np.array(y)[None, :]) + 0.5 * (np.array(x)[:, None] == np.array(y)[None, :])
+    assert probability_of_improvement(np.array(x), np.array(y)) == float(pairs.mean())
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-100, 100), min_size=2, max_size=300), st.integers(1, 5000))
+def test_the_bootstrap_drawn_in_pieces_is_the_bootstrap_drawn_at_once(x, values):
+    """bootstrap_ci holds BOOT_VALUES resampled values at a time; the interval is that of all 2,000 resamples
+    drawn in one call, bit for bit, whatever the size of the pieces."""
+    import mwurl_cli.analysis.stats as stats
+
+    x = np.array(x)
+    rng = np.random.Generator(np.random.PCG64(3))
+    samples = x[rng.integers(0, len(x), size=(stats.N_BOOT, len(x)))]
+    levels = [(1 - stats.LEVEL) / 2, (1 + stats.LEVEL) / 2]
+    whole = tuple(float(v) for v in np.quantile(samples.mean(axis=1), levels))
+    saved = stats.BOOT_VALUES
+    try:
+        stats.BOOT_VALUES = values
+        assert bootstrap_ci(x, rng=np.random.Generator(np.random.PCG64(3))) == whole
+    finally:
+        stats.BOOT_VALUES = saved

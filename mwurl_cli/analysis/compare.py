@@ -22,7 +22,7 @@ from mwurl_cli.analysis.study import heatmaps, is_sweep, seed_measures, sensitiv
 from mwurl_cli.folder.csvs import write_summary
 from mwurl_cli.folder.lock import FolderLock
 from mwurl_cli.folder.manifest import EarlierFolder
-from mwurl_cli.folder.results import RunData, load_run
+from mwurl_cli.folder.results import RunData, load_run, tasks_of
 from mwurl_cli.methods import column_kinds
 
 #: Gap threshold of "episodes to 5%": the gap as a fraction of |optimal|.
@@ -138,11 +138,13 @@ def compare_runs(run_dirs: list[Path], out_dir: Path | Callable[[], Path], figur
                 audit = pool.submit(
                     audit_folder, Path(d), values=False, runnable=False, locked_here=Path(d) in writes_into
                 )
-                runs.append(load_run(Path(d), column_kinds()))  # its values, each bad one named with its line
+                run = load_run(Path(d), column_kinds(), tasks={})  # its values, each bad one named with its line
             try:
-                audit.result()
+                run.tasks = audit.result().records  # the finished tasks' records, read once, by the audit
             except EarlierFolder as e:
                 notes.append(str(e))
+                run.tasks = tasks_of(run.path, run.manifest)
+            runs.append(run)
             signals.check()  # between steps: a Ctrl-C stops the comparison here, never inside a callback
         comparison = collect(runs)
         comparison.notes[:0] = notes

@@ -13,6 +13,8 @@ import numpy as np
 
 LEVEL = 0.95
 N_BOOT = 2000
+#: The most resampled values held at once (32 MB): 100,000 seeds are resampled 40 at a time, not 2,000.
+BOOT_VALUES = 4_000_000
 
 
 def iqm(x: np.ndarray, axis: int = 0) -> np.ndarray:
@@ -32,8 +34,12 @@ def bootstrap_ci(
     if len(x) < 2:
         return math.nan, math.nan
     rng = rng if rng is not None else np.random.Generator(np.random.PCG64(0))
-    samples = x[rng.integers(0, len(x), size=(n_boot, len(x)))]
-    lo, hi = np.quantile(statistic(samples, axis=1), [(1 - level) / 2, (1 + level) / 2])
+    step = max(1, BOOT_VALUES // len(x))  # resamples drawn at a time (the same draws as all at once)
+    stats = [
+        statistic(x[rng.integers(0, len(x), size=(min(step, n_boot - i), len(x)))], axis=1)
+        for i in range(0, n_boot, step)
+    ]
+    lo, hi = np.quantile(np.concatenate(stats), [(1 - level) / 2, (1 + level) / 2])
     return float(lo), float(hi)
 
 
@@ -52,9 +58,13 @@ def bootstrap_band(
 
 
 def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
-    """P(X > Y) + P(X = Y) / 2 for a random seed of each (the Mann-Whitney U of x divided by n_x n_y)."""
-    x, y = np.asarray(x, float)[:, None], np.asarray(y, float)[None, :]
-    return float(((x > y) + 0.5 * (x == y)).mean())
+    """P(X > Y) + P(X = Y) / 2 for a random seed of each (the Mann-Whitney U of x divided by n_x n_y), counted
+    by sorting y: the pairs below and level with each x, in O((n_x + n_y) log n_y) time and memory. The count is
+    exact (halves summed as floats are exact), so it is the mean over all n_x n_y pairs to the last bit."""
+    x, y = np.asarray(x, float), np.sort(np.asarray(y, float))
+    below, level = np.searchsorted(y, x, "left"), np.searchsorted(y, x, "right")
+    u = float(below.sum()) + 0.5 * float((level - below).sum())
+    return float(u / (len(x) * len(y))) if len(x) and len(y) else math.nan
 
 
 def mann_whitney(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:

@@ -19,6 +19,7 @@ from mwurl_cli.errors import MwurlError
 from mwurl_cli.files import write_atomic
 from mwurl_cli.folder.layout import POINTS_CSV
 from mwurl_cli.folder.results import RunData
+from mwurl_cli.params import load_plain
 
 SWEEP_CSV = "sweep.csv"
 #: Interim performance: the mean exact value over the evaluation points in the first INTERIM of the episodes (after
@@ -56,7 +57,7 @@ def read_points(run: RunData) -> list[PointRow]:
                     r["phase"],
                     int(r["of"]) if r["of"] else None,
                     tuple(r["methods"].split()),
-                    {k: yaml.safe_load(r[k]) for k in keys if r[k] != ""},
+                    {k: load_plain(r[k]) for k in keys if r[k] != ""},
                 )
                 for r in reader
             ]

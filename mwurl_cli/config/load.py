@@ -196,6 +196,8 @@ def parse_raw(
         mark = getattr(e, "problem_mark", None)
         where = f"{source}:{mark.line + 1}:{mark.column + 1}" if mark else source
         problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        if "nesting depth" in problem:  # libyaml's own bound (see params.SafeLoader)
+            raise MwurlError(f"{where}: nested too deeply to be a config") from None
         raise MwurlError(f"{where}: YAML syntax error: {problem}") from None
     if raw is None:
         raise MwurlError(f"{source}: the config is empty; it needs at least `mazes:` and `methods:`")

@@ -8,6 +8,7 @@ and each task's events (`__call__`, see `run.observers.Progress`).
 from __future__ import annotations
 
 import sys
+import time
 from typing import Any
 
 import typer
@@ -30,11 +31,17 @@ def ready_line(event: Any) -> str | None:
     return f"compiled the kernels in {event.seconds:.1f} s; later runs load them from {cache_folder()}"
 
 
+#: Off a terminal, a line per finished task where there are at most this many, else a line per percent of them (and
+#: at least every LINE_SECONDS while tasks finish): a log of a 100,000-task study stays about 100 lines long.
+EVERY_TASK, LINE_SECONDS = 100, 10.0
+
+
 class Plain:
     """Progress as plain lines on stderr, for output that is not a terminal."""
 
     def __init__(self) -> None:
         self.n_tasks, self.done, self.said = 0, 0, False
+        self.shown, self.shown_at = 0, time.monotonic()  # the count of the last line, and when it was said
 
     def start(self, tasks: int, episodes: int, done_tasks: int, done_episodes: int) -> None:
         self.n_tasks, self.done = tasks, done_tasks
@@ -49,8 +56,13 @@ class Plain:
         self.said = False  # one line per run, however many workers warm up
 
     def __call__(self, task: Any, kind: str, n: int) -> None:
-        if kind == "done":
-            self.done += 1
+        if kind != "done":
+            return
+        self.done += 1
+        step = 1 if self.n_tasks <= EVERY_TASK else self.n_tasks / 100
+        late = time.monotonic() - self.shown_at >= LINE_SECONDS
+        if self.done - self.shown >= step or late or self.done == self.n_tasks:
+            self.shown, self.shown_at = self.done, time.monotonic()
             typer.echo(f"[{self.done}/{self.n_tasks}] {task.label} done", err=True)
 
     def stop(self) -> None:

@@ -24,6 +24,7 @@ from mwurl_cli.errors import printable
 from mwurl_cli.files import check_target, write_output
 from mwurl_cli.folder.manifest import read_manifest
 from mwurl_cli.folder.outputs import refuse_checked
+from mwurl_cli.params import load_plain
 
 #: Columns of the page's summary table: (summary.csv column, header, digits).
 TABLE = (
@@ -187,7 +188,7 @@ def _methods(run_dirs: list[Path], figures: list[Path]) -> list[str]:
     out = ["<h2>Methods</h2>"]
     seen: set[str] = set()
     for d in run_dirs:
-        config = yaml.safe_load((d / "config.yaml").read_text(encoding="utf-8")) or {}
+        config = load_plain((d / "config.yaml").read_text(encoding="utf-8")) or {}
         for name, params in (config.get("methods") or {}).items():
             if name in seen:
                 continue

@@ -15,6 +15,7 @@ from mwurl_cli.config.load import CONFIG_YAML
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.files import read_json, write_atomic
 from mwurl_cli.folder.layout import MANIFEST
+from mwurl_cli.params import load_plain
 
 #: The folder format this mwurl writes. 2: manifests that record identity, headers and row counts; 3: evals.csv
 #: with the behaviour columns; 4: finished tasks in tasks.journal (see `journal`), no longer listed in the manifest.
@@ -52,7 +53,7 @@ def check_identity(run_dir: Path, identity: dict[str, Any]) -> None:
         raise MwurlError(f"{path}: missing; the folder cannot be resumed without the config it was run with")
     if sha256_of(path) != identity.get("config_sha256"):
         try:
-            now = yaml.safe_load(path.read_text(encoding="utf-8"))
+            now = load_plain(path.read_text(encoding="utf-8"))
         except (yaml.YAMLError, UnicodeDecodeError):
             now = None
         where = _first_difference(identity.get("config"), now) if isinstance(now, dict) else None

@@ -20,6 +20,7 @@ from mwurl_cli.folder.csvs import read_csv
 from mwurl_cli.folder.journal import finished_tasks
 from mwurl_cli.folder.layout import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVAL_COLUMNS_2, EVALS_CSV, SUMMARY_CSV
 from mwurl_cli.folder.manifest import FORMAT, read_manifest
+from mwurl_cli.params import load_plain
 
 
 def place_folder(base: Path, name: str, tmp: Path, now: float | None = None) -> Path:
@@ -188,7 +189,7 @@ def load_run(
     if not config_path.is_file():
         raise MwurlError(f"{run_dir}: not a results folder (no {CONFIG_YAML})")
     try:
-        config = yaml.safe_load(config_path.read_text(encoding="utf-8"))
+        config = load_plain(config_path.read_text(encoding="utf-8"))
     except yaml.YAMLError as e:
         raise MwurlError(f"{config_path}: corrupt ({str(e).splitlines()[0]})") from None
     if not isinstance(config, dict):
@@ -210,11 +211,11 @@ def load_run(
         read_csv(run_dir / EPISODES_CSV, EPISODE_COLUMNS),
         _evals(run_dir / EVALS_CSV),
         extras,
-        tasks=tasks if tasks is not None else _tasks_of(run_dir, manifest),
+        tasks=tasks if tasks is not None else tasks_of(run_dir, manifest),
     )
 
 
-def _tasks_of(run_dir: Path, manifest: Any) -> Mapping[str, Any]:
+def tasks_of(run_dir: Path, manifest: Any) -> Mapping[str, Any]:
     """The finished tasks' records: the journal's (folder format 4), or the manifest's list (earlier formats)."""
     if isinstance(manifest, dict) and manifest.get("format") == FORMAT and isinstance(manifest.get("journal"), dict):
         return finished_tasks(run_dir, manifest).tasks

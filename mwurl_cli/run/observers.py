@@ -66,9 +66,10 @@ class Shown:
         pass
 
 
-#: The most episodes.csv rows kept in memory for the summary (about 40 bytes each); a longer run's summary reads
-#: its folder back instead.
-KEPT_ROWS = 5_000_000
+#: The most rows (about 40 bytes each) and tasks (about 2 KB of Python objects each) whose columns are kept in
+#: memory for the summary; a larger run's summary reads its folder back instead, which at these sizes takes about
+#: as long as keeping them did (polars reads a million rows in about 0.3 s).
+KEPT_ROWS, KEPT_TASKS = 1_000_000, 5_000
 
 
 class KeptRows:
@@ -91,7 +92,7 @@ class KeptRows:
             return
         self.values[event.file].setdefault(task, []).append(event.values)
         self.kept += event.count
-        if self.kept > KEPT_ROWS:
+        if self.kept > KEPT_ROWS or len(self.values[event.file]) > KEPT_TASKS:
             self.values = None  # too long a run to hold: its summary reads the folder
 
     def ended(self, status: str, failure: str | None) -> None:

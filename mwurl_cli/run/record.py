@@ -26,8 +26,10 @@ class ProgressRecord:
         self.started, self.written = time.time(), 0.0
         self.clock_started: float | None = None  # when the kernels were ready: the estimate's clock
         self.plan: Plan | None = None
-        self.finished: set[str] = set()
-        self.running: set[str] = set()
+        #: per stage ("run"; a sweep's "tune" and "test"): its tasks, and those finished; the running tasks' stages
+        self.totals: dict[str, int] = {}
+        self.finished: dict[str, int] = {}
+        self.running: dict[str, str] = {}
         self.episodes_total, self.episodes_done, self.episodes_then = 0, 0, 0
         self.last, self.failure, self.status = "", None, "running"
         self.values: dict[Task, list[float]] = {}  # a tuning task's exact values at its evaluation points
@@ -36,7 +38,11 @@ class ProgressRecord:
         self.beating: threading.Event | None = None
 
     def begin(self, plan: Plan, finished: set[str], episodes_done: int) -> None:
-        self.plan, self.finished = plan, set(finished)
+        self.plan, self.totals, self.finished = plan, {}, {}
+        for task in plan.tasks:  # once per stage: the counts go on from here (see `_stages`)
+            stage = self._stage(task)
+            self.totals[stage] = self.totals.get(stage, 0) + 1
+            self.finished[stage] = self.finished.get(stage, 0) + (task.label in finished)
         self.episodes_total, self.episodes_done = plan.work()[1], episodes_done
         self.episodes_then = episodes_done
         self.write(force=True)
@@ -62,7 +68,7 @@ class ProgressRecord:
             self._done(task)
 
     def _rows(self, task: Task, event: Rows) -> None:
-        self.running.add(task.label)
+        self.running[task.label] = self._stage(task)
         self.episodes_done += event.episodes
         if event.episodes:
             self.last = f"{task.label}: episodes"
@@ -71,8 +77,8 @@ class ProgressRecord:
         self.write()
 
     def _done(self, task: Task) -> None:
-        self.running.discard(task.label)
-        self.finished.add(task.label)
+        stage = self.running.pop(task.label, None) or self._stage(task)
+        self.finished[stage] = self.finished.get(stage, 0) + 1
         self.last = f"{task.label} done"
         if task in self.values:
             values = self.values.pop(task)
@@ -84,7 +90,7 @@ class ProgressRecord:
         """The run ended (complete, interrupted, failed): no task runs any more, and the heartbeat stops."""
         if self.beating is not None:
             self.beating.set()
-        self.failure, self.running, self.status = failure, set(), status
+        self.failure, self.running, self.status = failure, {}, status
         self.write(force=True)
 
     def write(self, force: bool = False) -> None:
@@ -115,13 +121,14 @@ class ProgressRecord:
     def _stages(self) -> dict[str, dict[str, int]]:
         """Tasks finished, running and left: one stage ("run"), or a sweep's "tune" and (once selected) "test"."""
         out: dict[str, dict[str, int]] = {}
-        for task in self.plan.tasks if self.plan else ():
-            stage = "run" if task.point is None else self._phase(task)
-            counts = out.setdefault(stage, {"total": 0, "finished": 0, "running": 0, "left": 0})
-            counts["total"] += 1
-            key = "finished" if task.label in self.finished else "running" if task.label in self.running else "left"
-            counts[key] += 1
+        running = list(self.running.values())
+        for stage, total in self.totals.items():
+            done, now = self.finished.get(stage, 0), running.count(stage)
+            out[stage] = {"total": total, "finished": done, "running": now, "left": total - done - now}
         return out
+
+    def _stage(self, task: Task) -> str:
+        return "run" if task.point is None else self._phase(task)
 
     def _eta(self) -> float | None:
         """Seconds left at the rate of the episodes done since the kernels were ready (None before any)."""
