@@ -1,4 +1,4 @@
-"""The local worker pool: every job once, its events in order, short jobs handed out one ahead, long ones not.
+"""The local worker pool: every job once, its events in order, short jobs handed out ahead in batches, long ones\nnot.
 
 No test here reads the clock: two long jobs show that they run at the same time by waiting for each other (each
 can finish only once the other has started), and the queue's timing is driven by a clock the test owns."""
@@ -10,7 +10,7 @@ from pathlib import Path
 
 from conftest import wait_until
 
-from mwurl_cli.run.pool import SHORT_SECONDS, _Queue, _Worker, run_pool
+from mwurl_cli.run.pool import AHEAD_SECONDS, SHORT_SECONDS, _Queue, _Worker, run_pool
 
 
 def _work(job, emit):
@@ -74,32 +74,39 @@ class _Clock:
         return self.now
 
 
-def test_one_ahead_only_of_a_kind_measured_short():
-    jobs = [("short", 1), ("short", 2), ("short", 3), ("long", 4), ("long", 5)]
+def test_jobs_go_ahead_in_one_message_only_of_a_kind_measured_short():
+    jobs = [("short", i) for i in range(6)] + [("long", 6), ("long", 7)]
     clock = _Clock()
     queue, worker = _Queue(jobs, kind=lambda job: job[0], clock=clock), _Worker(None, _Conn())
     queue.hand_out(worker)
-    assert worker.conn.sent == [jobs[0]]  # nothing is known yet of how long a job takes: one
-    clock.now += SHORT_SECONDS / 2
+    assert worker.conn.sent == [[jobs[0]]]  # nothing is known yet of how long a job takes: one
+    clock.now += AHEAD_SECONDS / 2
     queue.ended(worker)
-    assert abs(queue.seconds["short"] - SHORT_SECONDS / 2) < 1e-9
+    assert abs(queue.seconds["short"] - AHEAD_SECONDS / 2) < 1e-9
     queue.hand_out(worker)
-    assert worker.queued == [1, 2]  # a short kind: one ahead
-    clock.now += SHORT_SECONDS / 2
-    queue.ended(worker)
-    queue.hand_out(worker)
-    assert worker.queued == [2]  # a kind not yet measured (the long one) never goes ahead
+    # the one it runs, then jobs ahead until about AHEAD_SECONDS are queued behind it: in one message
+    assert worker.queued == [1, 2, 3] and worker.conn.sent[-1] == jobs[1:4]
+    clock.now += AHEAD_SECONDS / 2
     queue.ended(worker)
     queue.hand_out(worker)
-    assert worker.queued == [3]  # it goes alone once the worker is free
+    assert worker.queued == [2, 3, 4] and worker.conn.sent[-1] == [jobs[4]]  # topped up to AHEAD_SECONDS
+    clock.now += AHEAD_SECONDS / 2
+    queue.ended(worker)
+    queue.hand_out(worker)
+    assert worker.queued == [3, 4, 5]  # a kind not yet measured (the long one) never goes ahead
+    for _ in range(3):
+        clock.now += AHEAD_SECONDS / 2
+        queue.ended(worker)
+    queue.hand_out(worker)
+    assert worker.queued == [6]  # it goes alone once the worker is free
     clock.now += 2 * SHORT_SECONDS
     queue.ended(worker)
     assert abs(queue.seconds["long"] - 2 * SHORT_SECONDS) < 1e-9
     queue.hand_out(worker)
-    assert worker.queued == [4]  # measured long: still one at a time
+    assert worker.queued == [7]  # measured long: still one at a time
     queue.ended(worker)
     queue.hand_out(worker)
-    assert worker.conn.sent == [*jobs, None] and worker.queued == []  # all out: the worker is told to end
+    assert [j for batch in worker.conn.sent[:-1] for j in batch] == jobs and worker.conn.sent[-1] is None
 
 
 def test_a_job_s_time_runs_from_when_the_one_before_it_ended():
@@ -109,10 +116,23 @@ def test_a_job_s_time_runs_from_when_the_one_before_it_ended():
     queue, worker = _Queue(jobs, kind=lambda job: job[0], clock=clock), _Worker(None, _Conn())
     queue.seconds["k"] = 0.0
     queue.hand_out(worker)
-    assert worker.queued == [0, 1]  # the second sent with the first
+    assert worker.queued == [0, 1, 2] and worker.conn.sent == [jobs]  # all three in one message
     clock.now += 0.3
     queue.ended(worker)
     assert abs(queue.seconds["k"] - 0.3) < 1e-9
     clock.now += 0.05
     queue.ended(worker)
     assert abs(queue.seconds["k"] - 0.05) < 1e-9  # from the first one's end: not the 0.35 s since it was sent
+
+
+def test_a_long_job_s_events_come_while_it_runs_and_a_short_one_s_together():
+    """Events are sent every FLUSH_SECONDS of a job and when it ends: a job of many events is several messages,
+    each event still in its order."""
+    import mwurl_cli.run.pool as pool
+
+    conn = _Conn()
+    sent = pool._Sent(conn)
+    sent("a")
+    sent("b")
+    sent.flush(ended=True)
+    assert conn.sent == [("events", (["a", "b"], True))]

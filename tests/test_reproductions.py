@@ -87,3 +87,22 @@ def test_a_claim_on_a_method_left_out_is_noted_not_failed(tmp_path):
     result = CliRunner().invoke(app, ["run", str(config), "--method", "q-learning", "--out", str(tmp_path / "o")])
     assert result.exit_code == 0, result.output
     assert "sarsa/open5 is not in the folder" in result.output and "0 of 1 claims hold" in result.output
+
+
+def test_a_folder_run_without_a_claimed_method_still_checks_and_compares(tmp_path):
+    """The folder's config keeps a claim on a method that --method left out: check and compare read it, and the
+    claim is noted as not in the folder, as the run's own summary noted it."""
+    config = write(
+        tmp_path / "c.yaml",
+        BASE.replace("  q-learning: {}", "  q-learning: {}\n  sarsa: {}")
+        + "  - {what: sarsa's value, source: nowhere, method: sarsa, measure: value, published: -10, "
+        "tolerance: {exact: 100}}\n",
+    )
+    assert (
+        CliRunner().invoke(app, ["run", str(config), "--method", "q-learning", "--out", str(tmp_path / "o")]).exit_code
+        == 0
+    )
+    (folder,) = list((tmp_path / "o").iterdir())
+    assert CliRunner().invoke(app, ["check", str(folder)]).exit_code == 0
+    compared = CliRunner().invoke(app, ["compare", str(folder), "--no-plots"])
+    assert compared.exit_code == 0 and "sarsa/open5 is not in the folder" in compared.output, compared.output

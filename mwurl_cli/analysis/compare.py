@@ -155,17 +155,6 @@ def compare_runs(run_dirs: list[Path], out_dir: Path | Callable[[], Path], figur
         return result
 
 
-def summarize_run(data: RunData) -> CompareResult:
-    """The summary of a run just made, from its data in memory (`runner.RunResult.data`), into its folder: the
-    same summary.csv as `compare_runs([folder], folder, figures=False)` writes, without reading the rows back."""
-    with FolderLock(data.path):
-        comparison = collect([data])
-        signals.check()
-        result = _summarize_into(comparison, data.path, False, [data] if is_sweep(data) else [])
-        result.claims = measure_claims(data, data.config.get("claims") or [])
-        return result
-
-
 def _summarize_into(comparison: Comparison, out_dir: Path, figures: bool, sweeps: list[RunData]) -> CompareResult:
     rows = summarize(comparison)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -44,15 +44,19 @@ TOLERANCES = ("se", "sd", "exact", "read")
 CLAIMS_MAX = 1000
 
 
-def check_claims(raw: Any, at: str, methods: tuple[str, ...], mazes: tuple[str, ...], swept: set[str]) -> tuple:
+def check_claims(
+    raw: Any, at: str, methods: tuple[str, ...], mazes: tuple[str, ...], swept: set[str], strict: bool = True
+) -> tuple:
     """The claims block as a tuple of checked claims (plain mappings, `each` expanded); `at` is where the block is
-    (file:line:col), `methods` and `mazes` the config's names, `swept` its sweep's keys (dotted)."""
+    (file:line:col), `methods` and `mazes` the config's names, `swept` its sweep's keys (dotted). Not `strict` (a
+    results folder's own config): a claim may name a method the run left out (`--method`), as it was checked when
+    the run started; the report notes it as not in the folder."""
     if not isinstance(raw, list) or not all(isinstance(c, dict) for c in raw):
         raise MwurlError(f"{at}: claims must be a list of claims, each a mapping (see mwurl config)")
     out = []
     for i, claim in enumerate(raw):
         for one in _expanded(claim, f"{at}: claims[{i}]"):
-            out.append(_checked(one, f"{at}: claims[{i}]", methods, mazes, swept))
+            out.append(_checked(one, f"{at}: claims[{i}]", methods, mazes, swept, strict))
             if len(out) > CLAIMS_MAX:
                 raise MwurlError(f"{at}: more than {CLAIMS_MAX} claims")
     return tuple(out)
@@ -86,7 +90,9 @@ def _filled(value: Any, names: dict[str, Any], where: str) -> Any:
         raise MwurlError(f"{where}: {value!r} names {e} that `each` does not give") from None
 
 
-def _checked(c: dict, where: str, methods: tuple[str, ...], mazes: tuple[str, ...], swept: set[str]) -> dict:
+def _checked(
+    c: dict, where: str, methods: tuple[str, ...], mazes: tuple[str, ...], swept: set[str], strict: bool = True
+) -> dict:
     unknown = sorted(set(map(str, c)) - KEYS)
     if unknown:
         raise MwurlError(f"{where}: unknown key {unknown[0]!r} (valid: {', '.join(sorted(KEYS))})")
@@ -95,11 +101,13 @@ def _checked(c: dict, where: str, methods: tuple[str, ...], mazes: tuple[str, ..
             raise MwurlError(f"{where}: {key} must be text (what the claim says, where it is published, ...)")
     if c["measure"] not in MEASURES:
         raise MwurlError(f"{where}: measure {c['measure']!r} is not one of {', '.join(MEASURES)}")
-    _target(c, where, methods, mazes, swept)
+    if strict:
+        _target(c, where, methods, mazes, swept)
     if "than" in c:
         if not isinstance(c["than"], dict) or set(c["than"]) - {"method", "at", "maze"}:
             raise MwurlError(f"{where}: than must be {{method: NAME, at: {{...}}}}, the measure it is compared with")
-        _target({"maze": c.get("maze"), **c["than"]}, f"{where}: than", methods, mazes, swept)
+        if strict:
+            _target({"maze": c.get("maze"), **c["than"]}, f"{where}: than", methods, mazes, swept)
         if c.get("holds", "above") not in ("above", "same") or "published" in c:
             raise MwurlError(f"{where}: an ordering (than) holds above or same, and has no published number")
     elif not _number(c.get("published")):

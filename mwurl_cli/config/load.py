@@ -215,9 +215,10 @@ def parse_raw(
     return raw, where
 
 
-def validate_raw(raw: dict, where: Where, base_dir: Path) -> Config:
+def validate_raw(raw: dict, where: Where, base_dir: Path, strict_claims: bool = True) -> Config:
     """The Config of raw config data (see `parse_raw`); a `sweep:` block is kept as written, a `claims:` block
-    checked against the config's methods, mazes and swept keys (see `config.claims`)."""
+    checked against the config's methods, mazes and swept keys (see `config.claims`; not `strict_claims`: a
+    results folder's config, whose claims may name a method the run left out)."""
     block = raw.get("sweep")
     config = _validate({k: v for k, v in raw.items() if k not in ("sweep", "claims")}, where, base_dir)
     if block is not None:
@@ -225,7 +226,8 @@ def validate_raw(raw: dict, where: Where, base_dir: Path) -> Config:
     if "claims" in raw:
         swept = {str(k) for k in (block.get("params") or {})} if isinstance(block, dict) else set()
         stems = tuple(m.stem for m in config.mazes)
-        claims = check_claims(raw["claims"], where.value(("claims",)), config.method_names, stems, swept)
+        at = where.value(("claims",))
+        claims = check_claims(raw["claims"], at, config.method_names, stems, swept, strict_claims)
         config = dataclasses.replace(config, claims=claims)
     return config
 
@@ -585,7 +587,8 @@ def config_to_dict(config: Config) -> dict[str, Any]:
         "gamma": config.gamma,
         "episodes": config.episodes,
         "max_steps": config.max_steps,
-        "seeds": list(config.seeds),
+        # seeds 0 .. N-1 as their count: a study of 100,000 seeds is one line, not 100,000 of them
+        "seeds": len(config.seeds) if config.seeds == tuple(range(len(config.seeds))) else list(config.seeds),
         "seed": config.seed,
         "eval_every": {"log": config.eval_every[1]} if isinstance(config.eval_every, tuple) else config.eval_every,
         "methods": {name: to_plain(params) for name, params in config.methods},

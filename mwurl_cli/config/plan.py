@@ -33,13 +33,13 @@ class Task:
     seed: int
     point: int | None = None  # a sweep's point (see `config.sweep`); None in a plain run
 
-    @property
+    @cached_property
     def label(self) -> str:
-        """How messages, the manifest and checkpoints name the task: method/maze/seed k (led by its point)."""
+        """How messages, the journal and checkpoints name the task: method/maze/seed k (led by its point)."""
         where = f"{self.method}/{self.maze.stem}/seed {self.seed}"
         return where if self.point is None else f"point {self.point}/{where}"
 
-    @property
+    @cached_property
     def key(self) -> tuple:
         """How the task's rows are keyed in every CSV: (method, maze, seed), led by the point in a sweep."""
         key = (self.method, self.maze.stem, self.seed)
@@ -208,7 +208,7 @@ def load_run_config(run_dir: Path, selection: list | None = None) -> Config:
     path = run_dir / CONFIG_YAML
     if not path.is_file():
         raise MwurlError(f"{run_dir}: not a results folder (no {CONFIG_YAML})")
-    config = _kept_mazes(load_study(path), run_dir)
+    config = _kept_mazes(load_study(path, strict_claims=False), run_dir)
     if config.points:
         points = tuple(dataclasses.replace(p, config=_kept_mazes(p.config, run_dir)) for p in config.points)
         config = dataclasses.replace(config, points=points)

@@ -70,7 +70,11 @@ class Spec:
 
 
 def load_study(
-    path: str | Path, overrides: list[str] = (), options: dict[str, Any] | None = None, sweeps: list[str] = ()
+    path: str | Path,
+    overrides: list[str] = (),
+    options: dict[str, Any] | None = None,
+    sweeps: list[str] = (),
+    strict_claims: bool = True,
 ) -> Config:
     """A config with its sweep's tuning points (`Config.points`); a config without one is returned as it is.
     `sweeps`: `--sweep KEY=V1,V2,...` (grid values, crossed with the block's params; a key given both ways takes
@@ -87,7 +91,7 @@ def load_study(
             key, values = _cli_sweep(expr)
             params[key] = values
             where.set_origin(("sweep", "params", key), f"--sweep {expr}")
-    base = validate_raw(raw, where, base_dir)
+    base = validate_raw(raw, where, base_dir, strict_claims)
     if base.sweep is None:
         return base
     spec = check_spec(base.sweep, where, base)

@@ -117,16 +117,13 @@ def stoppable(line: str, work: Callable[[], Any]) -> Any:
 
 
 def summarize(result: RunResult, wide: bool = False, quiet: bool = False) -> None:
-    """The summary of a run: from its data in memory when every task ran here, else read back from its folder."""
-    from mwurl_cli.analysis.compare import compare_runs, summarize_run
+    """The summary of a run, read back from its folder as `mwurl compare` reads it."""
+    from mwurl_cli.analysis.compare import compare_runs
 
     run_dir = result.run_dir
     moment("summary")
     with signals.saying(finished_line(run_dir)):
-        if result.data is not None:
-            summary = stoppable(finished_line(run_dir), lambda: summarize_run(result.data))
-        else:
-            summary = stoppable(finished_line(run_dir), lambda: compare_runs([run_dir], run_dir, figures=False))
+        summary = stoppable(finished_line(run_dir), lambda: compare_runs([run_dir], run_dir, figures=False))
         print_summary(summary.rows, title(summary), wide, quiet)
         print_claims(summary.claims)
         typer.echo(f"results: {run_dir}")

@@ -142,6 +142,11 @@ def lines_of(s: Status) -> list[str]:
     return [printable(line) for line in out]
 
 
+def _count(seeds: Any) -> int:
+    """A config's seeds as a count: written as their count (0 .. N-1) or as a list."""
+    return seeds if type(seeds) is int else len(seeds) if isinstance(seeds, list) else 0
+
+
 def _text(m: dict[str, Any], key: str) -> str:
     """A manifest's text field, or "" where it holds none (a manifest is checked for its shape, not every type)."""
     value = m.get(key)
@@ -244,7 +249,7 @@ def _row(folder: Path) -> dict[str, Any]:
             "mazes": " ".join(
                 Path(str(m)).stem if not str(m).startswith("gym:") else str(m) for m in config.get("mazes", [])
             ),
-            "seeds": len(config.get("seeds", [])),
+            "seeds": _count(config.get("seeds", [])),
             "episodes": config.get("episodes", ""),
             "size": size,
         }

@@ -77,7 +77,8 @@ class Here:
 @dataclass
 class Processes:
     """Jobs in `workers` spawned processes, each job whole in one of them; each worker warms up the kernels of
-    every method of the jobs before its first."""
+    every method of the jobs before its first. The configs go to each worker once, with its warm-up; a job names
+    its config by number (a config of 100,000 seeds is not pickled 100,000 times)."""
 
     workers: int
 
@@ -91,8 +92,15 @@ class Processes:
         pass
 
     def run(self, jobs: list[Job], handle: Handle) -> None:
-        prelude = representatives(jobs)
-        run_pool(_work, jobs, self.workers, handle, kind=lambda job: _kind(job[1]), prelude=(_warm, prelude))
+        numbers: dict[int, int] = {}  # id of a config -> its number
+        configs: list[Config] = []
+        for config, *_ in jobs:
+            if id(config) not in numbers:
+                numbers[id(config)] = len(configs)
+                configs.append(config)
+        numbered = [(numbers[id(config)], *rest) for config, *rest in jobs]
+        prelude = (_warm, (representatives(jobs), configs))
+        run_pool(_work, numbered, self.workers, handle, kind=lambda job: _kind(job[1]), prelude=prelude)
 
 
 def choose_executor(options: Any, plan: Plan) -> Executor:
@@ -119,14 +127,20 @@ def choose_executor(options: Any, plan: Plan) -> Executor:
     return Here(options.rater if rated else None) if n == 1 else Processes(n)
 
 
-def _work(job: Job, emit: Emit) -> None:
+#: In a worker process: the configs of its jobs, by number (set by its warm-up, `_warm`).
+_CONFIGS: list[Config] = []
+
+
+def _work(job: tuple[int, Task, tuple[int, bytes] | None, Pace], emit: Emit) -> None:
     """One job in a worker process."""
-    config, task, start, pace = job
-    run_task(config, task, emit, start, pace=pace)
+    number, task, start, pace = job
+    run_task(_CONFIGS[number], task, emit, start, pace=pace)
 
 
-def _warm(jobs: list[tuple[Config, Task]], emit: Emit) -> None:
-    """A worker's warm-up, before its first job."""
+def _warm(prelude: tuple[list[tuple[Config, Task]], list[Config]], emit: Emit) -> None:
+    """A worker's warm-up, before its first job; it keeps the configs its jobs name."""
+    jobs, configs = prelude
+    _CONFIGS[:] = configs
     emit(warm_up(jobs))
 
 

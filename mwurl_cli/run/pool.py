@@ -1,11 +1,13 @@
-"""Local worker processes for the runner: one task at a time each, events back over one pipe per worker.
+"""Local worker processes for the runner: jobs handed out in batches, events back over one pipe per worker.
 
-The main process keeps every decision: it hands out tasks (a short one's successor before it ends, see
-SHORT_SECONDS), receives each worker's events and writes them, and
-ends the workers when it stops. Workers ignore SIGINT and SIGTERM (a Ctrl-C reaches the whole process group; the
-main process decides what it means) and die with the main process however it ends, SIGKILL included
-(Linux's parent-death signal, and a check of the parent's pid between tasks elsewhere). A pipe per worker, rather
-than a shared queue, means that a worker killed mid-write can corrupt nothing the others use.
+The main process keeps every decision: it hands out jobs (several at once of a kind measured short, see
+SHORT_SECONDS), receives each worker's events and writes them, and ends the workers when it stops. A worker sends
+a job's events together when the job ends, or every FLUSH_SECONDS while it runs (so a long job's rows and
+checkpoints reach the folder as it goes): a study of tiny jobs costs a message per batch and one back per job, not
+one per event. Workers ignore SIGINT and SIGTERM (a Ctrl-C reaches the whole process group; the main process
+decides what it means) and die with the main process however it ends, SIGKILL included (Linux's parent-death
+signal, and a check of the parent's pid between tasks elsewhere). A pipe per worker, rather than a shared queue,
+means that a worker killed mid-write can corrupt nothing the others use.
 """
 
 from __future__ import annotations
@@ -28,9 +30,12 @@ Work = Callable[[Any, Callable[[Any], None]], None]
 
 #: A job whose kind (see run_pool) last took less than this many seconds is handed to a worker before it ends the
 #: job it has, so it never waits for the main process between short jobs (a sweep's thousand tasks of a few
-#: milliseconds). One ahead at most, and only of a kind measured short, so a long job never waits behind another
-#: while a worker is idle.
-SHORT_SECONDS = 0.2
+#: milliseconds): as many as make about AHEAD_SECONDS of work (at most MAX_AHEAD), sent in one message. Only of a
+#: kind measured short, so a long job never waits behind another while a worker is idle; and the jobs a worker
+#: holds at the end are at most AHEAD_SECONDS of work that the other worker could have done.
+SHORT_SECONDS, AHEAD_SECONDS, MAX_AHEAD = 0.2, 0.05, 256
+#: A running job's events are sent at least this often (and all of them when it ends).
+FLUSH_SECONDS = 0.1
 
 
 def run_pool(
@@ -86,14 +91,16 @@ def _serve_events(workers: dict, queue: _Queue, handle: Callable[[int, Any], Non
                 raise MwurlError(payload)
             if kind == "crash":
                 raise RuntimeError(f"a worker process failed:\n{payload}")
-            if kind == "end":
-                queue.ended(worker)
-                queue.hand_out(worker)
-            elif kind == "ready":
+            if kind == "ready":
                 worker.since = time.monotonic()  # its first job begins after its warm-up
                 handle(-1, payload)
-            else:
-                handle(worker.queued[0], payload)
+                continue
+            events, ended = payload
+            for event in events:
+                handle(worker.queued[0], event)
+            if ended:
+                queue.ended(worker)
+                queue.hand_out(worker)
 
 
 class _Worker:
@@ -116,19 +123,29 @@ class _Queue:
         worker.since = now
 
     def hand_out(self, worker: _Worker) -> None:
-        """Keep the worker busy: a job when it has none, and one ahead of a kind measured short; None (the end)
-        when it has none and none are left."""
-        while self.next < len(self.jobs) and (not worker.queued or len(worker.queued) == 1 and self._short()):
+        """Keep the worker busy: a job when it has none, and jobs ahead of a kind measured short, up to about
+        AHEAD_SECONDS of them queued, sent in one message; None (the end) when it has none and none are left."""
+        batch: list[Any] = []
+        # queued behind the one it runs (jobs handed ahead are of one kind: the last one's time for each)
+        ahead = (len(worker.queued) - 1) * self._seconds(worker.queued[-1]) if worker.queued else 0.0
+        while self.next < len(self.jobs) and len(batch) < MAX_AHEAD:
+            if worker.queued and not (self._seconds(self.next) < SHORT_SECONDS and ahead < AHEAD_SECONDS):
+                break
             if not worker.queued:
                 worker.since = self.clock()
+            else:
+                ahead += self._seconds(self.next)
             worker.queued.append(self.next)
-            worker.conn.send(self.jobs[self.next])
+            batch.append(self.jobs[self.next])
             self.next += 1
-        if not worker.queued:
+        if batch:
+            worker.conn.send(batch)
+        elif not worker.queued:
             worker.conn.send(None)
 
-    def _short(self) -> bool:
-        return self.seconds.get(self.kind(self.jobs[self.next]), SHORT_SECONDS) < SHORT_SECONDS
+    def _seconds(self, i: int) -> float:
+        """What a job of this kind last took (SHORT_SECONDS while none has ended: not short)."""
+        return self.seconds.get(self.kind(self.jobs[i]), SHORT_SECONDS)
 
 
 def _stop(workers: dict) -> None:
@@ -153,18 +170,36 @@ def _serve(conn: Connection, work: Work, parent: int, prelude: tuple[Work, Any] 
         return
     while True:
         try:
-            job = conn.recv()
+            batch = conn.recv()
         except (EOFError, OSError):
             return
-        if job is None or os.getppid() != parent:
+        if batch is None or os.getppid() != parent:
             return
+        for job in batch:
 
-        def step(job: Any = job) -> None:
-            work(job, lambda event: conn.send(("event", event)))
-            conn.send(("end", None))
+            def step(job: Any = job) -> None:
+                sent = _Sent(conn)
+                work(job, sent)
+                sent.flush(ended=True)
 
-        if not _guarded(conn, step):
-            return
+            if not _guarded(conn, step):
+                return
+
+
+class _Sent:
+    """A running job's events, sent to the main process together: when it ends, and every FLUSH_SECONDS."""
+
+    def __init__(self, conn: Connection):
+        self.conn, self.events, self.since = conn, [], time.monotonic()
+
+    def __call__(self, event: Any) -> None:
+        self.events.append(event)
+        if time.monotonic() - self.since >= FLUSH_SECONDS:
+            self.flush()
+
+    def flush(self, ended: bool = False) -> None:
+        self.conn.send(("events", (self.events, ended)))
+        self.events, self.since = [], time.monotonic()
 
 
 def _guarded(conn: Connection, step: Callable[[], None]) -> bool:

@@ -4,6 +4,7 @@ the tuning seeds. It is kept beside the writer's own bookkeeping and never read 
 
 from __future__ import annotations
 
+import csv
 import threading
 import time
 from typing import Any
@@ -72,8 +73,9 @@ class ProgressRecord:
         self.episodes_done += event.episodes
         if event.episodes:
             self.last = f"{task.label}: episodes"
-        if event.file == EVALS_CSV and event.values is not None and self._tuning(task):
-            self.values.setdefault(task, []).extend(event.values["value"].tolist())
+        if event.file == EVALS_CSV and self._tuning(task):  # the value follows the key and the episode
+            k = len(task.key) + 1
+            self.values.setdefault(task, []).extend(float(row[k]) for row in csv.reader(event.text.splitlines()))
         self.write()
 
     def _done(self, task: Task) -> None:

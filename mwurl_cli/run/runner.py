@@ -25,14 +25,12 @@ from mwurl_cli.config.plan import Plan, Task, check_config, make_plan
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.folder.audit import Opened, open_folder
 from mwurl_cli.folder.csvs import read_csv
-from mwurl_cli.folder.journal import JOURNAL, JournalWriter, cut_to, finished_tasks, first_link, journal_of_tasks
+from mwurl_cli.folder.journal import JOURNAL, JournalWriter, cut_to, first_link, journal_of_tasks
 from mwurl_cli.folder.layout import CHECKPOINTS, EVALS_CSV
 from mwurl_cli.folder.lock import FolderLock
 from mwurl_cli.folder.manifest import FORMAT, folder_identity, write_manifest
 from mwurl_cli.folder.results import (
     RESERVE_BYTES,
-    LazyCsvs,
-    RunData,
     copy_mazes,
     file_sizes,
     make_reserve,
@@ -47,7 +45,7 @@ from mwurl_cli.model.gym_import import environments_of, write_maps
 from mwurl_cli.model.mdp import TabularMDP
 from mwurl_cli.run.cluster import ClusterLost
 from mwurl_cli.run.executors import Executor, choose_executor
-from mwurl_cli.run.observers import KeptRows, Observer, Progress, Shown
+from mwurl_cli.run.observers import Observer, Progress, Shown
 from mwurl_cli.run.record import ProgressRecord
 from mwurl_cli.run.selection import report, selection, write_points
 from mwurl_cli.run.task_loop import Pace, Rater
@@ -92,12 +90,9 @@ class RunOptions:
 
 @dataclass
 class RunResult:
-    """Where a finished run is, and what its tasks took."""
+    """Where a finished run is; for a resume, where its tasks started from."""
 
     run_dir: Path
-    #: The folder's data as `results.load_run` would read it, when every task ran whole in this command (its summary
-    #: needs no reading back); None after a resume.
-    data: RunData | None = None
     #: Per task resumed, the episodes it started from (a resume only).
     starts: dict[Task, int] = field(default_factory=dict)
 
@@ -131,8 +126,8 @@ def run_experiment(config: Config, out: Path = Path("results"), options: RunOpti
 
 
 def _observers(run_dir: Path, options: RunOptions) -> list[Observer]:
-    """Who watches the writer: the folder's progress record, the rows kept for the summary, the display if any."""
-    observers: list[Observer] = [ProgressRecord(run_dir, options.command), KeptRows()]
+    """Who watches the writer: the folder's progress record, and the display if there is one."""
+    observers: list[Observer] = [ProgressRecord(run_dir, options.command)]
     return observers + ([Shown(options.progress)] if options.progress is not None else [])
 
 
@@ -308,7 +303,7 @@ def _run_and_record(
         try:
             plan = _run_stages(plan, writer, starts, executor, options.pace)
             writer.close()
-            data = _seal(plan, writer, starts, started)
+            _seal(plan, writer, starts, started)
         except BaseException as e:  # noqa: BLE001 - every way a run ends is recorded here, then raised on
             writer.close()
             status, raised = _end_of(e, writer, lock)
@@ -319,7 +314,7 @@ def _run_and_record(
             if raised is e:
                 raise
             raise raised from None
-    return RunResult(writer.run_dir, data)
+    return RunResult(writer.run_dir)
 
 
 def _end_of(e: BaseException, writer: FolderWriter, lock: FolderLock) -> tuple[str, BaseException]:
@@ -396,9 +391,8 @@ def _select_points(plan: Plan, writer: FolderWriter) -> Plan | None:
     return tests
 
 
-def _seal(plan: Plan, writer: FolderWriter, starts: dict[Task, Any], started: float) -> RunData | None:
-    """After the last task: the files in plan order, the manifest complete; the run's data in memory when every
-    task ran whole in this command."""
+def _seal(plan: Plan, writer: FolderWriter, starts: dict[Task, Any], started: float) -> None:
+    """After the last task: the files in plan order, the manifest complete."""
     run_dir, manifest = writer.run_dir, writer.manifest
     whole = set(starts) == set(plan.tasks) and all(s is None for s in starts.values())
     sort_rows(run_dir, plan, list(manifest["files"]), writer.blocks if whole else None)
@@ -407,24 +401,6 @@ def _seal(plan: Plan, writer: FolderWriter, starts: dict[Task, Any], started: fl
     if (run_dir / CHECKPOINTS).is_dir() and not any((run_dir / CHECKPOINTS).iterdir()):
         (run_dir / CHECKPOINTS).rmdir()
     _record_end(writer, "complete", started)
-    return _in_memory(plan, writer) if whole else None
-
-
-def _in_memory(plan: Plan, writer: FolderWriter) -> RunData | None:
-    kept = next(o for o in writer.observers if isinstance(o, KeptRows))
-    tables = kept.tables(plan)
-    if tables is None:
-        return None
-    names = writer.manifest["files"]
-    extras = {n: writer.run_dir / n for n in names if n not in tables}
-    return RunData(
-        writer.run_dir,
-        config_to_dict(plan.config),
-        writer.manifest,
-        *tables.values(),
-        LazyCsvs(extras, column_kinds()),
-        tasks=finished_tasks(writer.run_dir, writer.manifest).tasks,
-    )
 
 
 def _record_end(writer: FolderWriter, status: str, started: float, failure: str | None = None) -> None:

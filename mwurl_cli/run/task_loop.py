@@ -14,8 +14,6 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any, NamedTuple
 
-import numpy as np
-
 from mwurl_cli.config.load import Config
 from mwurl_cli.config.plan import Task, config_of, eval_points, prepare_mdp, seed_sequence, setting_of
 from mwurl_cli.folder.csvs import format_episode_rows, format_rows
@@ -57,8 +55,6 @@ class Rows:
     text: str
     count: int
     episodes: int = 0
-    #: episodes.csv and evals.csv rows also as numeric columns, for the run's summary without reading them back
-    values: dict[str, Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -126,16 +122,12 @@ class Batched:
 
 def _merged(group: list[Rows]) -> Rows:
     first = group[0]
-    values = None
-    if all(g.values is not None for g in group):
-        values = {k: np.concatenate([g.values[k] for g in group]) for k in first.values}
     return Rows(
         first.file,
         first.columns,
         "".join(g.text for g in group),
         sum(g.count for g in group),
         sum(g.episodes for g in group),
-        values,
     )
 
 
@@ -232,8 +224,7 @@ def _chunk(spec: MethodSpec, method: Method, task: Task, done: int, count: int, 
     clock.add(int(out["steps"].sum()), took, compiled)
     key = task.key
     text = format_episode_rows(key, done, [out[f].tolist() for f in EPISODE_FIELDS])
-    values = {"episode": np.arange(done, done + count), **{f: out[f] for f in EPISODE_FIELDS}}
-    emit(Rows(EPISODES_CSV, task.keyed(EPISODE_COLUMNS), text, count, episodes=count, values=values))
+    emit(Rows(EPISODES_CSV, task.keyed(EPISODE_COLUMNS), text, count, episodes=count))
     logs = {log.file: log for log in spec.logs}
     for name, rows in method.drain_logs().items():
         if rows:
@@ -337,9 +328,7 @@ class _Evaluator:
             self.stationary,
             *self.behaviour(method, done, ev),
         )
-        k = len(self.key)
-        values = {name: np.array([np.nan if v == "" else v]) for name, v in zip(EVAL_COLUMNS[3:], row[k:], strict=True)}
-        return Rows(EVALS_CSV, self.task.keyed(EVAL_COLUMNS), format_rows([row]), 1, values=values)
+        return Rows(EVALS_CSV, self.task.keyed(EVAL_COLUMNS), format_rows([row]), 1)
 
     def behaviour(self, method: Method, done: int, deployed: Any) -> tuple[float, float, float | str]:
         """(value, success, standard error or "" when exact) of what the method does while it learns."""
