@@ -21,7 +21,7 @@ def rewrite_journal(folder: Path, keep: Callable[[str], bool], **manifest_change
     `manifest_changes` applied first, such as status="interrupted")."""
     manifest = read_manifest(folder)
     manifest.update(manifest_changes)
-    tasks = {label: entry for label, entry in finished_tasks(folder, manifest).tasks.items() if keep(label)}
+    tasks = {label: f.entry() for label, f in finished_tasks(folder, manifest).tasks.items() if keep(label)}
     (folder / JOURNAL).unlink()
     manifest["journal"] = journal_of_tasks(folder, tasks, first_link(manifest["identity"]["config_sha256"]))
     if JOURNAL in manifest.get("sizes", {}):

@@ -290,6 +290,8 @@ def _manifest(d: Path, change, checksum: bool = True) -> None:
             lambda d: _manifest(d, lambda m: {k: v for k, v in m.items() if k != "format"}),
             "written by an earlier mwurl",
         ),
+        (lambda d: _manifest(d, lambda m: {**m, "format": 5}), "written by a later mwurl (folder format 5"),
+        (lambda d: _manifest(d, lambda m: {**m, "format": "4"}), "format '4' is not a folder format"),
         (
             lambda d: (d / "episodes.csv").write_text((d / "episodes.csv").read_text().replace(",0,", ",x,", 1)),
             "episodes.csv:2: seed 'x' is not an integer",
@@ -560,16 +562,16 @@ def test_the_block_scan_finds_each_tasks_rows_whatever_the_pieces_it_reads(made,
     labels = {t.key: t.label for t in make_plan(config).tasks}
     monkeypatch.setattr(scanning, "SCAN_BYTES", piece)
     for name, columns in manifest["files"].items():
-        limit = {k: done[labels[k]]["rows"].get(name, 0) for k in order}
-        digests = {k: done[labels[k]]["sha256"].get(name) for k in order}
+        limit = {k: done[labels[k]].rows.get(name, 0) for k in order}
+        digests = {k: done[labels[k]].digest(name) for k in order}
         path = whole / name
-        rows = scanning.block_scan(path, columns, order, limit, digests)
-        assert rows is not None and rows.counts == {k: n for k, n in limit.items() if n}
+        rows = scanning.block_scan(path, columns, order, limit, digests.get, keep=set(order))
+        assert rows is not None and rows.verified and rows.counts == {k: n for k, n in limit.items() if n}
         assert {k: h.hexdigest() for k, h in rows.hashes.items()} == {k: digests[k] for k in rows.counts}
         data = path.read_bytes()
         at = len(data) - 1 - cut % (len(data) - len(",".join(columns)) - 2)  # a byte of a row
         for damaged in (data[:at], data[:at] + bytes([data[at] ^ 1]) + data[at + 1 :]):
             other = Path(str(path) + ".damaged")
             other.write_bytes(damaged)
-            assert scanning.block_scan(other, columns, order, limit, digests) is None
+            assert scanning.block_scan(other, columns, order, limit, digests.get) is None
             other.unlink()

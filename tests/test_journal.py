@@ -61,7 +61,7 @@ def test_each_finished_task_is_one_line_vouched_for_by_the_one_before(made):
         previous = line_link
     assert manifest["journal"]["link"] == previous
     assert set(finished(made)) == {f"q-learning/{m}/seed {s}" for m in ("open5", "tiny") for s in (0, 1)}
-    assert manifest["journal"]["rows"] == sum(sum(e["rows"].values()) for e in finished(made).values())
+    assert manifest["journal"]["rows"] == sum(sum(e.rows.values()) for e in finished(made).values())
 
 
 def _edit(folder: Path) -> None:
@@ -175,7 +175,7 @@ def test_lines_past_the_manifests_count_are_tasks_that_finished_after_its_last_w
 def _as_format_3(folder: Path) -> None:
     """The folder as the mwurl before the journal wrote it: finished tasks listed in the manifest."""
     manifest = read_manifest(folder)
-    manifest["tasks"] = finished(folder)
+    manifest["tasks"] = {label: f.entry() for label, f in finished(folder).items()}
     manifest["format"] = 3
     del manifest["journal"]
     manifest.get("sizes", {}).pop(JOURNAL, None)

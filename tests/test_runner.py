@@ -71,11 +71,11 @@ def test_speed_is_the_tasks_own_compute_without_compiling(small_config, tmp_path
 
     run_dir = run(load_config(small_config), tmp_path / "res", jobs=1)
     manifest = json.loads((run_dir / "manifest.json").read_text())
-    tasks = finished(run_dir)
     assert manifest["kernels"]["processes"] == 1 and manifest["kernels"]["seconds"] > 0
-    for t in tasks.values():  # the warm-up compiled (or loaded) every kernel before the first task
+    lines = [json.loads(line.partition(" ")[2]) for line in (run_dir / "tasks.journal").read_text().splitlines()]
+    for t in lines:  # the warm-up compiled (or loaded) every kernel before the first task
         assert t["compile_seconds"] == 0 and t["steps"] > 0 and t["seconds"] > 0
-    steps, seconds = sum(t["steps"] for t in tasks.values()), sum(t["seconds"] for t in tasks.values())
+    steps, seconds = sum(t["steps"] for t in lines), sum(t["seconds"] for t in lines)
     (row,) = compare_runs([run_dir], tmp_path / "cmp", figures=False).rows
     assert row["steps_per_second"] == pytest.approx(steps / seconds, rel=1e-12)
     assert row["wall_seconds"] == pytest.approx(seconds, rel=1e-12)
@@ -195,22 +195,13 @@ def test_bad_eval_every_is_one_line(tmp_path, value, words):
     assert result.exit_code == 2 and words in result.output and "Traceback" not in result.output, result.output
 
 
-@pytest.mark.slow
-def test_the_summary_is_the_same_from_memory_and_read_back(tmp_path, monkeypatch):
-    """mwurl run keeps a short run's rows in memory for its summary; a run past observers.KEPT_ROWS (5 million rows by
-    default, lowered here) reads its folder back. Each gives the summary.csv that mwurl compare DIR writes (the two
-    runs' timings differ, so each is compared with its own folder's)."""
-    from mwurl_cli.run import observers
-
+def test_the_runs_summary_is_the_one_compare_writes(tmp_path):
+    """mwurl run's summary.csv is the one mwurl compare DIR writes of the same folder, read back."""
     config = tmp_path / "log.yaml"
     config.write_text(LOG_CONFIG)
-    summaries = []
-    for kept in (observers.KEPT_ROWS, 10):
-        monkeypatch.setattr(observers, "KEPT_ROWS", kept)
-        out = tmp_path / f"out{kept}"
-        assert CliRunner().invoke(app, ["run", str(config), "--out", str(out)]).exit_code == 0
-        (run_dir,) = list(out.iterdir())
-        summaries.append((run_dir / "summary.csv").read_bytes())
-        (run_dir / "summary.csv").unlink()
-        assert CliRunner().invoke(app, ["compare", str(run_dir)]).exit_code == 0  # writes it again, from disk
-        assert (run_dir / "summary.csv").read_bytes() == summaries[-1]
+    assert CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "out")]).exit_code == 0
+    (run_dir,) = list((tmp_path / "out").iterdir())
+    ran = (run_dir / "summary.csv").read_bytes()
+    (run_dir / "summary.csv").unlink()
+    assert CliRunner().invoke(app, ["compare", str(run_dir)]).exit_code == 0
+    assert (run_dir / "summary.csv").read_bytes() == ran

@@ -84,14 +84,29 @@ def _count(rows: np.ndarray | slice | tuple) -> int:
 def seed_curves(entry: Entry, column: str = "return") -> np.ndarray:
     """Per-episode values (n_seeds, n_episodes) of one entry's finished seeds."""
     rows = entry.run.rows_of("episodes")
-    return np.array([entry.run.episodes[column][rows[(entry.method, entry.maze, seed)]] for seed in entry.seeds])
+    return _stacked(entry.run.episodes[column], [rows[(entry.method, entry.maze, seed)] for seed in entry.seeds])
 
 
 def seed_evals(entry: Entry, column: str) -> tuple[np.ndarray, np.ndarray]:
     """Evaluation points (n_points,) and the exact `column` at each (n_seeds, n_points)."""
     ev, index = entry.run.evals, entry.run.rows_of("evals")
     rows = [index[(entry.method, entry.maze, seed)] for seed in entry.seeds]
-    return ev["episode"][rows[-1]], np.array([ev[column][r] for r in rows])
+    return ev["episode"][rows[-1]], _stacked(ev[column], rows)
+
+
+def _stacked(values: np.ndarray, rows: list) -> np.ndarray:
+    """values[rows[0]], values[rows[1]], ... as the rows of one array, filled in place (100,000 seeds: no list of
+    100,000 views beside it); a ragged set of rows raises ValueError, as np.array of them does."""
+    if not rows:
+        return np.zeros((0, 0), values.dtype)
+    width = len(values[rows[0]])
+    out = np.empty((len(rows), width), values.dtype)
+    for i, r in enumerate(rows):
+        row = values[r]
+        if len(row) != width:  # not broadcast: a seed with fewer rows is an error, never a repeated value
+            raise ValueError(f"rows of {width} and {len(row)} values do not stack")
+        out[i] = row
+    return out
 
 
 def final_returns(entry: Entry) -> np.ndarray:

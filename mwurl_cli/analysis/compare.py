@@ -99,8 +99,9 @@ def _timing(entry: Entry) -> tuple[float, float, float]:
     """Environment steps and compute seconds of an entry's finished seeds, from the manifest, and steps per second.
     The seconds are the tasks' own (kernels); numba's compiling is left out of them (see `run.task_loop`)."""
     tasks = entry.run.tasks
-    steps = sum(float(tasks.get(f"{entry.method}/{entry.maze}/seed {s}", {}).get("steps", 0)) for s in entry.seeds)
-    seconds = sum(float(tasks.get(f"{entry.method}/{entry.maze}/seed {s}", {}).get("seconds", 0)) for s in entry.seeds)
+    records = [tasks.get(f"{entry.method}/{entry.maze}/seed {s}") for s in entry.seeds]
+    steps = sum(r.steps for r in records if r is not None)
+    seconds = sum(r.seconds for r in records if r is not None)
     return steps, seconds, steps / seconds if seconds > 0 else math.nan
 
 
@@ -120,31 +121,22 @@ class CompareResult:
     figures: list[Path] = field(default_factory=list)  # the files the figures were drawn into
 
 
-def compare_runs(run_dirs: list[Path], out_dir: Path | Callable[[], Path], figures: bool = True) -> CompareResult:
+def compare_runs(
+    run_dirs: list[Path], out_dir: Path | Callable[[], Path], figures: bool = True, audit: bool = True
+) -> CompareResult:
     """Load results folders (each checked as `mwurl check` checks it), summarize them into out_dir/summary.csv and,
     with `figures`, compute what the figures draw; no CSV row changes. `out_dir` may be a function that makes the
-    folder: it is called only once every folder was read, so a refused comparison leaves nothing behind."""
-    from mwurl_cli.folder.audit import audit_folder
+    folder: it is called only once every folder was read, so a refused comparison leaves nothing behind.
 
+    `audit=False` is for the run that has just written the one folder and accounted for every row as it went: its
+    values are read (each bad one named with its line) but its rows are not hashed again, which at 100,000 tasks
+    saves the run 6 s and the memory of reading twice at once."""
     notes, runs = [], []
     into = out_dir if isinstance(out_dir, Path) else None
     writes_into = [Path(d) for d in run_dirs if into is not None and Path(d).resolve() == into.resolve()]
     with FolderLock(into) if writes_into else nullcontext():
         for d in run_dirs:
-            # Every row accounted for (the audit reads and hashes the files) while the values are parsed: the two
-            # share this machine's cores (file reads, hashing and polars' parser run outside the GIL). A bad value
-            # is named first, as when one came after the other.
-            with ThreadPoolExecutor(1) as pool:  # leaving it waits for the audit, whatever load_run raised
-                audit = pool.submit(
-                    audit_folder, Path(d), values=False, runnable=False, locked_here=Path(d) in writes_into
-                )
-                run = load_run(Path(d), column_kinds(), tasks={})  # its values, each bad one named with its line
-            try:
-                run.tasks = audit.result().records  # the finished tasks' records, read once, by the audit
-            except EarlierFolder as e:
-                notes.append(str(e))
-                run.tasks = tasks_of(run.path, run.manifest)
-            runs.append(run)
+            runs.append(_read_folder(Path(d), audit, Path(d) in writes_into, notes))
             signals.check()  # between steps: a Ctrl-C stops the comparison here, never inside a callback
         comparison = collect(runs)
         comparison.notes[:0] = notes
@@ -153,6 +145,26 @@ def compare_runs(run_dirs: list[Path], out_dir: Path | Callable[[], Path], figur
         result = _summarize_into(comparison, target, figures, [r for r in runs if is_sweep(r)])
         result.claims = [m for r in runs for m in measure_claims(r, r.config.get("claims") or [])]
         return result
+
+
+def _read_folder(run_dir: Path, audit: bool, locked_here: bool, notes: list[str]) -> RunData:
+    """One folder's values, with (`audit`) every row accounted for as `mwurl check` does."""
+    from mwurl_cli.folder.audit import audit_folder
+
+    if not audit:
+        return load_run(run_dir, column_kinds())
+    # The audit reads and hashes the files while the values are parsed: the two share this machine's cores (file
+    # reads, hashing and polars' parser run outside the GIL). A bad value is named first, as when one came after
+    # the other.
+    with ThreadPoolExecutor(1) as pool:  # leaving it waits for the audit, whatever load_run raised
+        audited = pool.submit(audit_folder, run_dir, values=False, runnable=False, locked_here=locked_here)
+        run = load_run(run_dir, column_kinds(), tasks={})  # its values, each bad one named with its line
+    try:
+        run.tasks = audited.result().records  # the finished tasks' records, read once, by the audit
+    except EarlierFolder as e:
+        notes.append(str(e))
+        run.tasks = tasks_of(run.path, run.manifest)
+    return run
 
 
 def _summarize_into(comparison: Comparison, out_dir: Path, figures: bool, sweeps: list[RunData]) -> CompareResult:

@@ -13,8 +13,9 @@ import numpy as np
 
 LEVEL = 0.95
 N_BOOT = 2000
-#: The most resampled values held at once (32 MB): 100,000 seeds are resampled 40 at a time, not 2,000.
-BOOT_VALUES = 4_000_000
+#: The most resampled values held at once (8 MB, and as much for their indices): 100,000 seeds are resampled 10 at
+#: a time, not 2,000. The draws are the same whatever it is (tests/test_stats.py).
+BOOT_VALUES = 1_000_000
 
 
 def iqm(x: np.ndarray, axis: int = 0) -> np.ndarray:
@@ -51,7 +52,7 @@ def bootstrap_band(
     if n < 2:
         return np.full(curves.shape[1], np.nan), np.full(curves.shape[1], np.nan)
     draws = rng.integers(0, n, size=(n_boot, n))
-    step = max(1, 4_000_000 // (n * max(1, curves.shape[1])))  # resamples at a time: about 32 MB of them
+    step = max(1, BOOT_VALUES // (n * max(1, curves.shape[1])))  # resamples at a time
     means = np.concatenate([curves[draws[i : i + step]].mean(axis=1) for i in range(0, n_boot, step)])
     lo, hi = np.quantile(means, [(1 - level) / 2, (1 + level) / 2], axis=0)
     return lo, hi

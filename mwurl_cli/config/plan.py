@@ -24,30 +24,36 @@ from mwurl_cli.model.mdp import Dynamics, Rewards, TabularMDP, build_mdp
 from mwurl_cli.signals import check as check_signals
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Task:
-    """One method on one maze with one seed index: the unit of work and of parallelism."""
+    """One method on one maze with one seed index: the unit of work and of parallelism. Slotted, its label and key
+    made once: a study of 100,000 tasks holds 100,000 of them (about 250 bytes each)."""
 
     method: str
     maze: Path | GymSource
     seed: int
     point: int | None = None  # a sweep's point (see `config.sweep`); None in a plain run
+    #: How messages, the journal and checkpoints name the task: method/maze/seed k (led by its point).
+    label: str = field(init=False, repr=False, compare=False)
+    #: How the task's rows are keyed in every CSV: (method, maze, seed), led by the point in a sweep.
+    key: tuple = field(init=False, repr=False, compare=False)
 
-    @cached_property
-    def label(self) -> str:
-        """How messages, the journal and checkpoints name the task: method/maze/seed k (led by its point)."""
-        where = f"{self.method}/{self.maze.stem}/seed {self.seed}"
-        return where if self.point is None else f"point {self.point}/{where}"
-
-    @cached_property
-    def key(self) -> tuple:
-        """How the task's rows are keyed in every CSV: (method, maze, seed), led by the point in a sweep."""
-        key = (self.method, self.maze.stem, self.seed)
-        return key if self.point is None else (self.point, *key)
+    def __post_init__(self) -> None:
+        stem = _stem(self.maze)
+        where = f"{self.method}/{stem}/seed {self.seed}"
+        object.__setattr__(self, "label", where if self.point is None else f"point {self.point}/{where}")
+        key = (self.method, stem, self.seed)
+        object.__setattr__(self, "key", key if self.point is None else (self.point, *key))
 
     def keyed(self, columns: tuple[str, ...]) -> tuple[str, ...]:
         """A file's columns for this task's rows: led by `point` in a sweep."""
         return columns if self.point is None else ("point", *columns)
+
+
+@lru_cache(maxsize=1024)
+def _stem(maze: Path | GymSource) -> str:
+    """A maze's name, one str shared by all its tasks."""
+    return maze.stem
 
 
 @dataclass(frozen=True, eq=False)

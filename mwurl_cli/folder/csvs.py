@@ -124,9 +124,15 @@ def read_csv(
 COLUMNAR_BYTES = 1_000_000
 
 
+#: polars parses a file in pieces of about this many bytes, each into the columns made for the whole file: the
+#: memory is the columns and one piece. Reading a 2-million-row episodes.csv (84 MB) this way peaks at 278 MB and
+#: takes 1.5 s; parsing it at once held polars' whole frame beside the columns: 460 MB, 0.9 s.
+PIECE_BYTES = 8 << 20
+
+
 def _read_columnar(path: Path, header: list[str], kinds: list[str]) -> dict[str, np.ndarray] | None:
-    """The columns as `read_csv` makes them, parsed by polars; None where polars is not installed, the file is
-    small, or anything in it is not as mwurl writes it (the csv module's path then names the line)."""
+    """The columns as `read_csv` makes them, parsed by polars piece by piece; None where polars is not installed,
+    the file is small, or anything in it is not as mwurl writes it (the csv module's path then names the line)."""
     if path.stat().st_size < COLUMNAR_BYTES:
         return None
     try:
@@ -135,37 +141,81 @@ def _read_columnar(path: Path, header: list[str], kinds: list[str]) -> dict[str,
         return None
     types = {"text": pl.String, "int": pl.Int64}
     schema = {name: types.get(kind, pl.Float64) for name, kind in zip(header, kinds, strict=True)}
-    try:
-        frame = pl.read_csv(path, schema=schema, raise_if_empty=False)
-    except Exception:  # a row of the wrong length, a value that is not a number, ...
-        return None
-    data: dict[str, np.ndarray] = {}
-    for name, kind in zip(header, kinds, strict=True):
-        column = frame.get_column(name)
-        if kind == "text":  # as Python strings (an empty field is "" here, not a missing value)
-            data[name] = _strings(column.fill_null(""))
-            continue
-        if kind != "optional" and column.null_count():
+    columns = _Columns(header, kinds, _count_rows(path))
+    with open(path, "rb") as f:
+        head = f.readline()
+        while piece := f.read(PIECE_BYTES):
+            piece += f.readline()  # to the end of the line the piece ends in
+            try:
+                frame = pl.read_csv(head + piece, schema=schema, raise_if_empty=False)
+            except Exception:  # a row of the wrong length, a value that is not a number, ...
+                return None
+            if not columns.add(frame):
+                return None
+    return columns.arrays()
+
+
+def _count_rows(path: Path) -> int:
+    """The lines after the header (a last one without its newline counted)."""
+    lines, last = 0, b"\n"
+    with open(path, "rb") as f:
+        while piece := f.read(PIECE_BYTES):
+            lines, last = lines + piece.count(b"\n"), piece[-1:]
+    return lines - 1 + (last != b"\n")
+
+
+class _Columns:
+    """One array per column for the whole file, filled piece by piece: numbers in place, text as codes into the
+    distinct values (so ten million rows naming a handful of methods hold a handful of str objects)."""
+
+    def __init__(self, header: list[str], kinds: list[str], rows: int):
+        self.kinds, self.at, self.rows = dict(zip(header, kinds, strict=True)), 0, rows
+        self.data = {
+            name: np.empty(rows, np.int32 if kind == "text" else np.int64 if kind == "int" else np.float64)
+            for name, kind in self.kinds.items()
+        }
+        self.distinct: dict[str, dict[str, int]] = {n: {} for n, k in self.kinds.items() if k == "text"}
+
+    def add(self, frame: Any) -> bool:
+        """A piece's rows in place; False for what the csv module's path must name (a missing or non-finite value,
+        more rows than counted)."""
+        n = frame.height
+        if self.at + n > self.rows:
+            return False
+        for name, kind in self.kinds.items():
+            column = frame.drop_in_place(name)
+            if kind == "text":  # an empty field is "" here, not a missing value
+                self.data[name][self.at : self.at + n] = self._codes(name, column.fill_null(""))
+                continue
+            if kind != "optional" and column.null_count():
+                return False
+            values = column.rechunk().to_numpy()
+            if kind == "float" and not np.isfinite(values).all():
+                return False
+            self.data[name][self.at : self.at + n] = values
+        self.at += n
+        return True
+
+    def _codes(self, name: str, column: Any) -> np.ndarray:
+        import polars as pl
+
+        known = self.distinct[name]
+        values = column.unique(maintain_order=True).to_list()  # a handful: the piece's methods, its mazes
+        for value in values:
+            known.setdefault(value, len(known))
+        codes = [known[v] for v in values]
+        return column.replace_strict(values, codes, return_dtype=pl.Int32).to_numpy()
+
+    def arrays(self) -> dict[str, np.ndarray] | None:
+        if self.at != self.rows:
             return None
-        values = column.rechunk().to_numpy()  # one piece first: several are copied piece by piece, 5x slower
-        if kind == "float" and not np.isfinite(values).all():
-            return None
-        data[name] = values.astype(np.int64 if kind == "int" else np.float64, copy=False)
-    return data
-
-
-def _strings(column: Any) -> np.ndarray:
-    """A polars string column as an object array of str, as the csv module's path makes it: through its distinct
-    values, so that ten million rows naming a handful of methods hold a handful of str objects, not ten million."""
-    import polars as pl
-
-    distinct = column.unique(maintain_order=True)
-    try:
-        codes = column.replace_strict(distinct, pl.int_range(len(distinct), eager=True), return_dtype=pl.Int64)
-    except Exception:  # a polars without replace_strict
-        values = column.to_numpy()
-        return values if values.dtype == object else values.astype(object)
-    return np.array(distinct.to_list(), dtype=object)[codes.to_numpy()]
+        out = {}
+        for name, kind in self.kinds.items():
+            if kind == "text":
+                out[name] = np.array(list(self.distinct[name]), dtype=object)[self.data[name]]
+            else:
+                out[name] = self.data[name]
+        return out
 
 
 def _column(path: Path, name: str, column: tuple[str, ...], kind: str) -> np.ndarray:

@@ -22,6 +22,7 @@ from typing import Any
 
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.files import write_atomic
+from mwurl_cli.folder.manifest import is_counts, is_digests
 
 JOURNAL = "tasks.journal"
 #: The most of one line a reader takes (a task's line is a few hundred bytes).
@@ -73,12 +74,44 @@ class JournalWriter:
             self._file.close()
 
 
+class Finished:
+    """A finished task's record as read back, in about 300 bytes whatever the task: its rows per file (one mapping
+    shared by every task with the same counts: read-only), the SHA-256 of each file's rows (as bytes), its
+    environment steps and compute seconds (what the summary's speed is made of)."""
+
+    __slots__ = ("rows", "_names", "_digests", "steps", "seconds")
+
+    def __init__(self, entry: dict[str, Any], shared: dict[Any, Any]):
+        rows, digests = entry.get("rows", {}), entry.get("sha256", {})
+        if not (is_counts(rows) and is_digests(digests)):  # a folder of an earlier mwurl: only its timing is read
+            rows, digests = {}, {}
+        self.rows: dict[str, int] = shared.setdefault(("rows", *sorted(rows.items())), dict(rows))
+        self._names: tuple[str, ...] = shared.setdefault(("names", *sorted(digests)), tuple(sorted(digests)))
+        self._digests = b"".join(bytes.fromhex(digests[n]) for n in self._names)
+        self.steps, self.seconds = float(entry.get("steps", 0)), float(entry.get("seconds", 0))
+
+    def digest(self, name: str) -> str | None:
+        """The SHA-256 (hex) of the task's rows of file `name`, or None where it wrote none."""
+        if name not in self._names:
+            return None
+        i = self._names.index(name) * 32
+        return self._digests[i : i + 32].hex()
+
+    @property
+    def sha256(self) -> dict[str, str]:
+        return {name: self._digests[32 * i : 32 * i + 32].hex() for i, name in enumerate(self._names)}
+
+    def entry(self) -> dict[str, Any]:
+        """The record as a journal line holds it (its timing reduced to steps and seconds)."""
+        return {"rows": dict(self.rows), "sha256": self.sha256, "steps": self.steps, "seconds": self.seconds}
+
+
 @dataclass
 class Journal:
-    """A journal read back and verified: each finished task's line (its rows, SHA-256 and timing) by label, in the
-    order they finished; `recorded` of them vouched for by the manifest; `cut` bytes of a last line cut short."""
+    """A journal read back and verified: each finished task's record by label, in the order they finished;
+    `recorded` of them vouched for by the manifest; `cut` bytes of a last line cut short."""
 
-    tasks: dict[str, dict[str, Any]] = field(default_factory=dict)
+    tasks: dict[str, Finished] = field(default_factory=dict)
     recorded: int = 0
     link: str = ""
     rows: int = 0
@@ -90,8 +123,9 @@ def finished_tasks(run_dir: Path, manifest: dict[str, Any], labels: set[str] | N
     """A checked manifest's finished tasks: its journal read and verified (see `read_journal`), or the list that a
     manifest of folder format 3 holds."""
     if manifest["format"] == 3:
-        tasks = dict(manifest["tasks"])
-        return Journal(tasks, len(tasks), rows=sum(sum(t["rows"].values()) for t in tasks.values()))
+        shared: dict[Any, Any] = {}
+        tasks = {label: Finished(entry, shared) for label, entry in manifest["tasks"].items()}
+        return Journal(tasks, len(tasks), rows=sum(sum(t.rows.values()) for t in tasks.values()))
     start = first_link(str(manifest["identity"].get("config_sha256", "")))
     return read_journal(run_dir, manifest["journal"], start, manifest["status"] == "complete", labels)
 
@@ -111,7 +145,7 @@ def read_journal(
     """The folder's journal, every line checked against the chain, the manifest's record and (where given) the
     planned `labels`; the first thing wrong raises MwurlError naming the line."""
     path = Path(run_dir) / JOURNAL
-    out = Journal(recorded=record["lines"], link=start)
+    out, shared = Journal(recorded=record["lines"], link=start), {}
     if not path.is_file():
         if record["lines"]:
             raise MwurlError(f"{path}: missing, but the manifest records {record['lines']} finished tasks in it")
@@ -121,7 +155,7 @@ def read_journal(
             if not raw.endswith(b"\n"):
                 out.cut = len(raw)
                 break
-            out.link = _line(path, number, raw, out, labels)
+            out.link = _line(path, number, raw, out, labels, shared)
             out.size += len(raw)
             if number == record["lines"] and out.link != record["link"]:
                 raise _bad(path, number, "is not the line the manifest records as the last it counted")
@@ -137,7 +171,7 @@ def read_journal(
     return out
 
 
-def _line(path: Path, number: int, raw: bytes, out: Journal, labels: set[str]) -> str:
+def _line(path: Path, number: int, raw: bytes, out: Journal, labels: set[str] | None, shared: dict) -> str:
     """Check one whole line and add its task to `out`; returns its link."""
     if len(raw) > LINE_BYTES:
         raise _bad(path, number, f"is longer than {LINE_BYTES} bytes")
@@ -153,23 +187,15 @@ def _line(path: Path, number: int, raw: bytes, out: Journal, labels: set[str]) -
         label, rows, digests = entry["task"], entry["rows"], entry["sha256"]
     except (ValueError, KeyError, TypeError):
         raise _bad(path, number, "is not a task's record") from None
-    if not (isinstance(label, str) and _counts(rows) and _digests(digests)):
+    if not (isinstance(label, str) and is_counts(rows) and is_digests(digests)):
         raise _bad(path, number, "is not a task's record")
     if label in out.tasks:
         raise _bad(path, number, f"records {label} a second time")
     if labels is not None and label not in labels:
         raise _bad(path, number, f"records {label}, which the run's config does not plan")
-    out.tasks[label] = entry
+    out.tasks[label] = Finished(entry, shared)
     out.rows += sum(rows.values())
     return line_link
-
-
-def _counts(rows: Any) -> bool:
-    return isinstance(rows, dict) and all(isinstance(k, str) and type(v) is int and v >= 0 for k, v in rows.items())
-
-
-def _digests(digests: Any) -> bool:
-    return isinstance(digests, dict) and all(isinstance(k, str) and isinstance(v, str) for k, v in digests.items())
 
 
 def _bad(path: Path, number: int, why: str) -> MwurlError:

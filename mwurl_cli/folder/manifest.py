@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -90,9 +91,17 @@ def check_manifest(path: Path, manifest: Any) -> dict[str, Any]:
 
     if not isinstance(manifest, dict):
         raise bad("not a JSON object")
-    if manifest.get("format") not in ACCOUNTABLE:
+    written = manifest.get("format", 1)
+    if type(written) is not int or written < 1:
+        raise bad(f"format {written!r} is not a folder format")
+    if written > FORMAT:
+        raise MwurlError(
+            f"{path}: written by a later mwurl (folder format {written}, this one reads up to {FORMAT}); "
+            "upgrade mwurl to read it"
+        )
+    if written not in ACCOUNTABLE:
         raise EarlierFolder(
-            f"{path}: written by an earlier mwurl (folder format {manifest.get('format', 1)}, this one writes "
+            f"{path}: written by an earlier mwurl (folder format {written}, this one writes "
             f"{FORMAT}); this folder can be compared, but not checked or resumed"
         )
     if manifest.get("checksum") != manifest_checksum(manifest):
@@ -126,11 +135,19 @@ def _is_journal_record(record: Any) -> bool:
 
 
 def is_digests(digests: Any) -> bool:
-    return isinstance(digests, dict) and all(isinstance(k, str) and isinstance(v, str) for k, v in digests.items())
+    """A mapping of file names to SHA-256 digests in hex, as the writer records them."""
+    return isinstance(digests, dict) and all(isinstance(k, str) and is_hex_digest(v) for k, v in digests.items())
+
+
+_HEX_DIGEST = re.compile(r"[0-9a-f]{64}")
+
+
+def is_hex_digest(digest: Any) -> bool:
+    return isinstance(digest, str) and _HEX_DIGEST.fullmatch(digest) is not None
 
 
 def is_counts(rows: Any) -> bool:
-    return isinstance(rows, dict) and all(isinstance(k, str) and isinstance(v, int) and v >= 0 for k, v in rows.items())
+    return isinstance(rows, dict) and all(isinstance(k, str) and type(v) is int and v >= 0 for k, v in rows.items())
 
 
 def manifest_path(run_dir: Path) -> Path:

@@ -17,7 +17,7 @@ from mwurl_cli.config.load import CONFIG_YAML
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.files import write_atomic
 from mwurl_cli.folder.csvs import read_csv
-from mwurl_cli.folder.journal import finished_tasks
+from mwurl_cli.folder.journal import Finished, finished_tasks
 from mwurl_cli.folder.layout import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVAL_COLUMNS_2, EVALS_CSV, SUMMARY_CSV
 from mwurl_cli.folder.manifest import FORMAT, read_manifest
 from mwurl_cli.params import load_plain
@@ -129,7 +129,7 @@ class RunData:
         path = self.path / "mazes" / f"{maze}.txt"
         return path.read_text(encoding="utf-8") if path.is_file() else None
 
-    def rows_of(self, which: str) -> dict[tuple, np.ndarray | slice]:
+    def rows_of(self, which: str) -> Mapping[tuple, np.ndarray | slice]:
         """`task_rows(self.episodes or self.evals, (method, maze, seed))`, once per table."""
         if which not in self._rows:
             self._rows[which] = task_rows(getattr(self, which), ("method", "maze", "seed"))
@@ -140,13 +140,32 @@ def _plain(value: Any) -> Any:
     return value.item() if isinstance(value, np.generic) else value
 
 
-def task_rows(table: dict[str, np.ndarray], keys: tuple[str, ...]) -> dict[tuple, np.ndarray | slice]:
+class Blocks(Mapping):
+    """Each task's rows as one block, task -> slice(start, stop): the bounds in two arrays, a slice made when asked
+    for (100,000 tasks hold two arrays and one dict, not 100,000 slices)."""
+
+    def __init__(self, tasks: list[tuple], starts: np.ndarray, stops: np.ndarray):
+        self._at = {task: i for i, task in enumerate(tasks)}
+        self._starts, self._stops = starts, stops
+
+    def __getitem__(self, task: tuple) -> slice:
+        i = self._at[task]
+        return slice(int(self._starts[i]), int(self._stops[i]))
+
+    def __iter__(self) -> Iterator[tuple]:
+        return iter(self._at)
+
+    def __len__(self) -> int:
+        return len(self._at)
+
+
+def task_rows(table: dict[str, np.ndarray], keys: tuple[str, ...]) -> Mapping[tuple, np.ndarray | slice]:
     """The rows of each task of a table read back (episodes.csv, evals.csv), in episode order, by the values of its
     `keys` columns (as Python values); tasks in the order they first appear. Rows are a slice where they are one
     block (`column[rows]` is then a view, not a copy), else an array of indices.
 
     A folder mwurl wrote holds each task's rows in episode order, one after the other (a finished folder after its
-    final sort; the audit checks it), so each task is one block: the rows where the episode goes up by one and the
+    final sort; the audit checks it), so each task is one block: the rows where the episode goes up and the
     number keys (seed, point) stay. A block holding two tasks would end on another one than it starts with (a
     task's rows in it are consecutive), so its text keys (method, maze) are compared at its ends alone: passes
     over number columns, none over text. Tables in any other order (rows of tasks interleaved) are sorted first."""
@@ -154,7 +173,7 @@ def task_rows(table: dict[str, np.ndarray], keys: tuple[str, ...]) -> dict[tuple
     if not n:
         return {}
     episode = table["episode"]
-    changed = episode[1:] != episode[:-1] + 1
+    changed = episode[1:] <= episode[:-1]  # evals.csv's episodes go up by eval_every, episodes.csv's by one
     text = [c for c in keys if table[c].dtype == object]
     for c in keys:
         if c not in text:
@@ -163,8 +182,10 @@ def task_rows(table: dict[str, np.ndarray], keys: tuple[str, ...]) -> dict[tuple
     ends = np.concatenate([starts[1:], [n]]) - 1
     tasks = [tuple(_plain(v) for v in row) for row in zip(*(table[c][starts] for c in keys), strict=True)]
     same = all((table[c][starts] == table[c][ends]).all() for c in text)
-    if same and len(set(tasks)) == len(tasks):
-        return {task: slice(int(a), int(b) + 1) for task, a, b in zip(tasks, starts, ends, strict=True)}
+    if same:
+        blocks = Blocks(tasks, starts, ends + 1)
+        if len(blocks) == len(tasks):
+            return blocks
     codes = [np.unique(table[c], return_inverse=True)[1] for c in keys]
     order = np.lexsort([episode, *reversed(codes)])
     cut = np.zeros(n - 1, dtype=bool)
@@ -220,7 +241,10 @@ def tasks_of(run_dir: Path, manifest: Any) -> Mapping[str, Any]:
     if isinstance(manifest, dict) and manifest.get("format") == FORMAT and isinstance(manifest.get("journal"), dict):
         return finished_tasks(run_dir, manifest).tasks
     listed = manifest.get("tasks") if isinstance(manifest, dict) else None
-    return listed if isinstance(listed, dict) else {}
+    if not isinstance(listed, dict):
+        return {}
+    shared: dict[Any, Any] = {}
+    return {k: Finished(v, shared) for k, v in listed.items() if isinstance(v, dict)}
 
 
 def _evals(path: Path) -> dict[str, np.ndarray]:

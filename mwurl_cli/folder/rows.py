@@ -17,6 +17,7 @@ from mwurl_cli.config.plan import Plan, Task
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.files import replace_with, write_atomic
 from mwurl_cli.folder.checkpoints import Checkpoint, checkpoint_path, read_checkpoint
+from mwurl_cli.folder.journal import Finished
 from mwurl_cli.folder.layout import CHECKPOINTS, EPISODES_CSV, EVALS_CSV, key_label, key_width, parse_key
 from mwurl_cli.folder.manifest import manifest_path
 
@@ -33,6 +34,7 @@ class FileRows:
     counts: dict[TaskKey, int] = field(default_factory=dict)
     hashes: dict[TaskKey, Any] = field(default_factory=dict)
     partial: bool = False
+    verified: bool = False  # every task's counted rows already matched their recorded SHA-256 (`block_scan`)
 
 
 def scan_file(
@@ -99,13 +101,19 @@ SCAN_BYTES = 1 << 24
 
 
 def block_scan(
-    path: Path, columns: list[str], order: list[TaskKey], limit: dict[TaskKey, int], digests: dict[TaskKey, Any]
+    path: Path,
+    columns: list[str],
+    order: list[TaskKey],
+    limit: dict[TaskKey, int],
+    digest: Callable[[TaskKey], str | None],
+    keep: set[TaskKey] = frozenset(),
 ) -> FileRows | None:
     """The fast way to the same answer as `scan_file` for a file whose rows are exactly those counted, task after
     task in plan order (a finished run's, after its final sort): each task's block of lines, found from the counts
-    alone, hashed as the writer hashed it and matched with the recorded SHA-256; about 1 s for 10 million rows,
-    read in pieces of SCAN_BYTES. None at the first thing that does not fit (a row more or fewer, another order, a
-    hash): `scan_file` then reads it line by line and names the line."""
+    alone, hashed as the writer hashed it and matched with the recorded SHA-256 (`digest(key)`); about 1 s for 10
+    million rows, read in pieces of SCAN_BYTES. The running hashes are kept for the tasks in `keep` alone (the
+    unfinished ones a resume goes on hashing). None at the first thing that does not fit (a row more or fewer,
+    another order, a hash): `scan_file` then reads it line by line and names the line."""
     header = (",".join(columns) + "\n").encode("utf-8")
     tasks = [(key, limit[key]) for key in order if limit.get(key, 0)]
     out, at = FileRows(list(columns)), 0  # at: the task whose rows come next
@@ -128,11 +136,14 @@ def block_scan(
                 h.update(view[start:end])
                 used, start = used + left, end
                 key = tasks[at][0]
-                if h.hexdigest() != digests.get(key):
+                if h.hexdigest() != digest(key):
                     return None
-                out.counts[key], out.hashes[key] = limit[key], h
+                out.counts[key] = limit[key]
+                if key in keep:
+                    out.hashes[key] = h
                 at += 1
                 h, left = (hashlib.sha256(), tasks[at][1]) if at < len(tasks) else (None, 0)
+    out.verified = True
     return out if h is None else None
 
 
@@ -201,60 +212,84 @@ class FolderRows:
         return {name: rows.hashes[task.key] for name, rows in self.files.items() if task.key in rows.hashes}
 
 
-def inspect_rows(run_dir: Path, plan: Plan, manifest: dict[str, Any], done: dict[str, dict[str, Any]]) -> FolderRows:
+def inspect_rows(run_dir: Path, plan: Plan, manifest: dict[str, Any], done: dict[str, Finished]) -> FolderRows:
     """Account for every row of the folder: a finished task's rows must be exactly those its record (`done`, the
-    journal's line by label) counts, an unfinished one's at least those its checkpoint covers (none without one).
-    The first discrepancy raises MwurlError naming the file, the line or the task, and what to do."""
+    journal's by label) counts, an unfinished one's at least those its checkpoint covers (none without one). The
+    first discrepancy raises MwurlError naming the file, the line or the task, and what to do."""
     tasks = plan.by_key
-    finished, starts, expected, digests = set(), {}, {}, {}
+    finished, starts, expected = set(), {}, {}
     for key, task in tasks.items():
         record = done.get(task.label)
         if record is not None:
             finished.add(key)
-            expected[key], digests[key] = record["rows"], record["sha256"]
+            expected[key] = record.rows
             continue
         path = checkpoint_path(run_dir, task.label)
         starts[task] = read_checkpoint(path, task.label, plan.episodes(task)) if path.is_file() else None
-        expected[key], digests[key] = (starts[task].rows, starts[task].digests) if starts[task] else ({}, {})
-    files, keep = {}, {}
+        expected[key] = starts[task].rows if starts[task] else {}
+    resumed = {t.key: c for t, c in starts.items() if c is not None}
+
+    def digest(key: TaskKey, name: str) -> str | None:
+        return done[tasks[key].label].digest(name) if key in finished else resumed[key].digests.get(name)
+
     for name in {n for rows in expected.values() for n in rows} - set(manifest["files"]):
         raise MwurlError(
             f"{manifest_path(run_dir)}: rows of {name} are counted but the file is not listed; the manifest was edited"
         )
+    files, keep = {}, {}
     for name, columns in manifest["files"].items():
         limit = {key: rows.get(name, 0) for key, rows in expected.items()}
-        path = run_dir / name
-        if not path.is_file():
-            lost = sum(limit.values())
-            if lost:
-                raise MwurlError(f"{path}: missing, but it held {lost} counted rows; restore it, or start a new run")
+        scanned = _scanned(run_dir / name, columns, plan, limit, lambda key, name=name: digest(key, name), resumed)
+        if scanned is None:
             continue
-        scanned = block_scan(path, columns, list(tasks), limit, {k: d.get(name) for k, d in digests.items()})
-        if scanned is None:  # not every row where and as the run wrote it: read line by line, to say where
-            due = (lambda key: plan.eval_points(tasks[key])) if name == EVALS_CSV else None
-            scanned = scan_file(path, columns, set(tasks), due, limit)
         if scanned.partial and manifest["status"] == "complete":
-            raise MwurlError(f"{path}: its last line is cut short in a complete run; the file was damaged")
-        for key, want in limit.items():
-            have = scanned.counts.get(key, 0)
-            if have < want or (key in finished and have != want):
-                label = tasks[key].label
-                what = "the finished task wrote" if key in finished else "its checkpoint covers"
-                fix = (
-                    "restore the file, or start a new run"
-                    if key in finished
-                    else f"restore the file, or delete {checkpoint_path(run_dir, label)} to rerun that task"
-                )
-                raise MwurlError(
-                    f"{path}: {label} has {have} rows where {what} {want} (rows were lost or duplicated); {fix}"
-                )
-            if want and scanned.hashes[key].hexdigest() != digests[key].get(name):
-                raise MwurlError(
-                    f"{path}: the rows of {tasks[key].label} differ from those the run wrote (their SHA-256 "
-                    "does not match); the file was edited: restore it, or start a new run"
-                )
+            raise MwurlError(f"{run_dir / name}: its last line is cut short in a complete run; the file was damaged")
+        _accounted(run_dir, name, scanned, limit, finished, tasks, lambda key, name=name: digest(key, name))
         files[name], keep[name] = scanned, {k: v for k, v in limit.items() if k not in finished}
     return FolderRows(finished, starts, keep, files)
+
+
+def _scanned(
+    path: Path, columns: list[str], plan: Plan, limit: dict, digest: Callable, resumed: dict
+) -> FileRows | None:
+    """The file scanned (the fast way where it holds exactly the counted rows in plan order); None where it is
+    missing and held no counted row."""
+    if not path.is_file():
+        lost = sum(limit.values())
+        if lost:
+            raise MwurlError(f"{path}: missing, but it held {lost} counted rows; restore it, or start a new run")
+        return None
+    tasks = plan.by_key
+    scanned = block_scan(path, columns, list(tasks), limit, digest, set(resumed))
+    if scanned is None:  # not every row where and as the run wrote it: read line by line, to say where
+        due = (lambda key: plan.eval_points(tasks[key])) if path.name == EVALS_CSV else None
+        scanned = scan_file(path, columns, set(tasks), due, limit)
+    return scanned
+
+
+def _accounted(
+    run_dir: Path, name: str, scanned: FileRows, limit: dict, finished: set, tasks: dict, digest: Callable
+) -> None:
+    """Every task's rows of one file against its count and SHA-256: the first that differs is one MwurlError."""
+    path = run_dir / name
+    for key, want in limit.items():
+        have = scanned.counts.get(key, 0)
+        if have < want or (key in finished and have != want):
+            label = tasks[key].label
+            what = "the finished task wrote" if key in finished else "its checkpoint covers"
+            fix = (
+                "restore the file, or start a new run"
+                if key in finished
+                else f"restore the file, or delete {checkpoint_path(run_dir, label)} to rerun that task"
+            )
+            raise MwurlError(
+                f"{path}: {label} has {have} rows where {what} {want} (rows were lost or duplicated); {fix}"
+            )
+        if want and not scanned.verified and scanned.hashes[key].hexdigest() != digest(key):
+            raise MwurlError(
+                f"{path}: the rows of {tasks[key].label} differ from those the run wrote (their SHA-256 "
+                "does not match); the file was edited: restore it, or start a new run"
+            )
 
 
 def sort_rows(run_dir: Path, plan: Any, names: list[str], blocks: dict[str, Any] | None = None) -> None:
