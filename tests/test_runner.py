@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -91,6 +92,18 @@ def test_never_overwrites_a_results_folder(tmp_path):
     first = place_folder(tmp_path, "x", filled(), now=0)
     second = place_folder(tmp_path, "x", filled(), now=0)
     assert first != second and (first / "a").exists() and (second / "a").exists()
+
+
+def test_a_placed_folder_is_synced_into_its_parent(tmp_path, monkeypatch):
+    """The rename that makes a results folder appear is followed by an fsync of the folder it appears in."""
+    import mwurl_cli.files as files
+
+    synced, fsync = [], os.fsync
+    monkeypatch.setattr(files.os, "fsync", lambda fd: (synced.append(os.readlink(f"/proc/self/fd/{fd}")), fsync(fd)))
+    tmp = tmp_path / ".x.partial"
+    tmp.mkdir()
+    placed = place_folder(tmp_path, "x", tmp, now=0)
+    assert placed.is_dir() and synced == [str(tmp_path)]
 
 
 def test_unwritable_output(tmp_path, small_config):

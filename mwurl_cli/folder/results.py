@@ -3,6 +3,7 @@ lets a full disk still say how the run stopped, and the whole folder loaded as c
 
 from __future__ import annotations
 
+import errno
 import os
 import time
 from collections.abc import Iterator, Mapping
@@ -15,7 +16,7 @@ import yaml
 
 from mwurl_cli.config.load import CONFIG_YAML
 from mwurl_cli.errors import MwurlError
-from mwurl_cli.files import write_atomic
+from mwurl_cli.files import sync_folder, write_atomic
 from mwurl_cli.folder.csvs import read_csv
 from mwurl_cli.folder.journal import Finished, finished_tasks
 from mwurl_cli.folder.layout import EPISODE_COLUMNS, EPISODES_CSV, EVAL_COLUMNS, EVAL_COLUMNS_2, EVALS_CSV, SUMMARY_CSV
@@ -33,9 +34,12 @@ def place_folder(base: Path, name: str, tmp: Path, now: float | None = None) -> 
             continue
         try:
             os.rename(tmp, path)
-            return path
-        except OSError:
-            continue
+        except OSError as e:
+            if e.errno in (errno.EEXIST, errno.ENOTEMPTY):  # made by another run meanwhile: the next name
+                continue
+            raise MwurlError(f"{base}: cannot name the results folder {path.name} ({e.strerror or e})") from None
+        sync_folder(base)  # the rename survives a power cut
+        return path
     raise MwurlError(f"{base}: too many results folders named {name}-{stamp}")  # pragma: no cover
 
 

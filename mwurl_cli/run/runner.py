@@ -112,7 +112,12 @@ def run_experiment(config: Config, out: Path = Path("results"), options: RunOpti
         tmp = Path(out) / f".{config.name}.{os.getpid()}.partial"
         with signals.on_urgent(lambda signum: shutil.rmtree(tmp, ignore_errors=True)):
             lock, manifest = _make_folder(tmp, plan, data, options, mdps, executor)
-            run_dir = place_folder(Path(out), config.name, tmp)
+            try:
+                run_dir = place_folder(Path(out), config.name, tmp)
+            except MwurlError:
+                lock.release()
+                shutil.rmtree(tmp, ignore_errors=True)  # nothing left behind
+                raise
             lock.moved_to(run_dir)
         moment("folder made")
         try:
