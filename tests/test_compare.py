@@ -84,8 +84,28 @@ def test_summary_equals_a_recomputation_from_the_csvs(run_dir):
         assert row["seeds"] == "3"
     for maze in ("open5", "tiny"):
         group = [r for r in rows if r["maze"] == maze]
-        best = max(group, key=lambda r: float(r["final_return"]))
-        assert best["best"] == "True" and sum(r["best"] == "True" for r in group) == 1
+        top = max(float(r["value"]) for r in group)  # the best: the highest mean deployed value, ties all best
+        bests = [r["method"] for r in group if top - float(r["value"]) <= 1e-9 * max(1.0, abs(top))]
+        assert [r["method"] for r in group if r["best"] == "True"] == bests
+        for r in group:
+            assert (r["p_vs_best"] == "nan") == (r["method"] in bests)
+
+
+def test_the_best_is_one_method_in_the_table_the_summary_and_the_figures(run_dir, tmp_path):
+    """In a compare of two folders, the summary's best, its p vs best and the reliability figure's reference are
+    the same method, on one definition; a tie is never broken by name."""
+    import shutil
+
+    from mwurl_cli.analysis.comparable import best_labels
+
+    other = Path(shutil.copytree(run_dir, tmp_path / "other"))
+    result = compare_runs([run_dir, other], tmp_path / "both")
+    for m in result.mazes:
+        rows = [r for r in result.rows if r["maze"] == m.maze]
+        bests = [r["method"] for r in rows if r["best"]]
+        assert bests and m.best == bests[0] and set(m.improvement) == {r["method"] for r in rows} - set(bests)
+    values = {"b": np.array([1.0, 2.0]), "a": np.array([1.5, 1.5 + 1e-12]), "c": np.array([0.0, 1.0])}
+    assert best_labels(values) == ["b", "a"] and best_labels({"a": values["a"]}) == []
 
 
 def test_plotted_lines_are_the_csv_means(run_dir):

@@ -113,3 +113,24 @@ def final_returns(entry: Entry) -> np.ndarray:
     """Each finished seed's mean return over the last tenth of its episodes, shape (n_seeds,)."""
     curves = seed_curves(entry)
     return curves[:, -final_window(curves.shape[1]) :].mean(axis=1)
+
+
+#: Mean final exact values this close (relative to max(1, |highest|)) are the same value: every one of them is best.
+BEST_ROUNDING = 1e-9
+
+
+def final_values(entry: Entry) -> np.ndarray:
+    """Each finished seed's exact value of the policy it deploys at the end, shape (n_seeds,)."""
+    return seed_evals(entry, "value")[1][:, -1]
+
+
+def best_labels(values: dict[str, np.ndarray]) -> list[str]:
+    """The best methods of one maze, by mwurl's one definition: the highest mean final exact value of the deployed
+    policy, every method within rounding of it (BEST_ROUNDING) best too, in the order given; no tie is broken. One
+    method alone is the best of nothing: []."""
+    if len(values) < 2:
+        return []
+    means = {label: float(v.mean()) for label, v in values.items()}
+    top = max(means.values())
+    return [label for label, m in means.items() if top - m <= BEST_ROUNDING * max(1.0, abs(top))]
+

@@ -14,7 +14,15 @@ from typing import Any
 import numpy as np
 
 from mwurl_cli import signals
-from mwurl_cli.analysis.comparable import Comparison, Entry, collect, final_returns, seed_evals
+from mwurl_cli.analysis.comparable import (
+    Comparison,
+    Entry,
+    best_labels,
+    collect,
+    final_returns,
+    final_values,
+    seed_evals,
+)
 from mwurl_cli.analysis.figure_data import figure_data
 from mwurl_cli.analysis.reproductions import Measured, measure_claims
 from mwurl_cli.analysis.stats import bootstrap_ci, iqm, mann_whitney, probability_of_improvement
@@ -31,22 +39,24 @@ NEAR = 0.05
 
 def summarize(comparison: Comparison, seed: int = 0) -> list[dict[str, Any]]:
     """One row per maze and method: final return (mean, 95% bootstrap CI, IQM), exact value, optimal, gap, success,
-    episodes until the gap is first within 5% of |optimal|, speed, and the test against the best final return."""
+    episodes until the gap is first within 5% of |optimal|, speed, and the test against the best (see
+    `comparable.best_labels`: the highest mean final exact value of the deployed policy)."""
     rng = np.random.Generator(np.random.PCG64(seed))
     rows = []
     for maze, entries in comparison.mazes.items():
-        finals = {e.label: final_returns(e) for e in entries}
-        # one method alone on a maze is the best of nothing: no best, nothing compared with it
-        best = max(finals, key=lambda k: finals[k].mean()) if len(entries) > 1 else None
-        rows += [_row(maze, e, finals, best, rng) for e in entries]
+        values = {e.label: final_values(e) for e in entries}
+        bests = best_labels(values)
+        rows += [_row(maze, e, values, bests, rng) for e in entries]
     return rows
 
 
-def _row(maze: str, e: Entry, finals: dict[str, np.ndarray], best: str | None, rng: np.random.Generator) -> dict:
-    """One method's line of the summary (see `summarize`)."""
-    f = finals[e.label]
+def _row(maze: str, e: Entry, values: dict[str, np.ndarray], bests: list[str], rng: np.random.Generator) -> dict:
+    """One method's line of the summary (see `summarize`). Best: see `best_labels`; a method that is not best is
+    compared, seed by seed on the same final exact values, with the first best in the table's order."""
+    f = final_returns(e)
+    versus = values[bests[0]] if bests and e.label not in bests else None
     points, gaps = seed_evals(e, "gap")
-    _, values = seed_evals(e, "value")
+    _, deployed = seed_evals(e, "value")
     _, success = seed_evals(e, "success")
     _, optimal = seed_evals(e, "optimal")
     _, stationary = seed_evals(e, "stationary")
@@ -58,7 +68,7 @@ def _row(maze: str, e: Entry, finals: dict[str, np.ndarray], best: str | None, r
         for g in gaps
     ]
     lo, hi = bootstrap_ci(f, rng=rng)
-    _, p = mann_whitney(f, finals[best]) if best not in (None, e.label) else (math.nan, math.nan)
+    _, p = mann_whitney(values[e.label], versus) if versus is not None else (math.nan, math.nan)
     steps, seconds, rate = _timing(e)
     return {
         "maze": maze,
@@ -69,7 +79,7 @@ def _row(maze: str, e: Entry, finals: dict[str, np.ndarray], best: str | None, r
         "final_return_lo": lo,
         "final_return_hi": hi,
         "final_return_iqm": float(iqm(f)),
-        "value": float(values[:, -1].mean()),
+        "value": float(deployed[:, -1].mean()),
         # the share of seeds whose deployed policy reaches no goal within max_steps (it loops): their
         # value is the time limit's, which is why a mean deployed value can lie far below the optimum
         "no_goal": float((success[:, -1] <= 0.0).mean()),
@@ -87,10 +97,10 @@ def _row(maze: str, e: Entry, finals: dict[str, np.ndarray], best: str | None, r
         "reached_5pct": int(np.isfinite(reach).sum()),
         "steps_per_second": rate,
         "wall_seconds": seconds,
-        "best": e.label == best,
+        "best": e.label in bests,
         "p_vs_best": p,
-        "prob_improvement_vs_best": probability_of_improvement(f, finals[best])
-        if best not in (None, e.label)
+        "prob_improvement_vs_best": probability_of_improvement(values[e.label], versus)
+        if versus is not None
         else math.nan,
     }
 

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from mwurl_cli.analysis.comparable import Comparison, Entry, seed_curves, seed_evals
+from mwurl_cli.analysis.comparable import Comparison, Entry, best_labels, seed_curves, seed_evals
 from mwurl_cli.analysis.stats import LEVEL, bootstrap_band, bootstrap_ci, iqm, probability_of_improvement, smooth
 from mwurl_cli.folder.layout import POLICY_TABLE_CSV
 from mwurl_cli.methods import spec_of
@@ -83,7 +83,7 @@ class MazeFigures:
     window: int  # episodes in the trailing mean of the return curves
     curves: list[Curve]
     profile: tuple[np.ndarray, dict[str, Band]]  # thresholds tau, and per label the fraction of seeds above each
-    best: str  # the label of the highest IQM of the final exact value
+    best: str  # the summary's best (comparable.best_labels), the first in table order where several tie
     improvement: dict[str, Estimate]  # P(best > label) for every other label
     value_range: tuple[float, float]  # one colour scale for every policy map of the maze
 
@@ -101,9 +101,10 @@ def figure_data(comparison: Comparison, seed: int = 0) -> list[MazeFigures]:
         optimal = float(seed_evals(group[0], "optimal")[1][0, -1])
         text = next((t for e in group if (t := e.run.maze_text(maze))), None)
         curves = [_curve(e, window, rng) for e in group]
-        best = max(curves, key=lambda c: (c.estimates["IQM"].point, c.label)).label
         finals = {c.label: c.finals for c in curves}
-        improvement = {c.label: _improvement(finals[best], c.finals, rng) for c in curves if c.label != best}
+        bests = best_labels(finals) or [curves[0].label]  # the summary's best: its first is the reference
+        best = bests[0]
+        improvement = {c.label: _improvement(finals[best], c.finals, rng) for c in curves if c.label not in bests}
         out.append(
             MazeFigures(
                 maze, text, optimal, seeds, window, curves, _profile(finals, rng), best, improvement, _range(curves)

@@ -91,8 +91,9 @@ def _page(run_dirs: list[Path], result: CompareResult, figures: list[Path]) -> s
         _table(result.rows),
         "<p class='meta'>final return: mean over seeds of the last 10% of episodes with its 95% percentile-bootstrap "
         "interval; exact value, gap, success: of the deployed policy at the last evaluation point, computed exactly; "
-        "episodes to 5%: median episodes until the gap is within 5% of |optimal|; p vs best: two-sided Mann-Whitney "
-        "U on the seeds' final returns</p>",
+        "episodes to 5%: median episodes until the gap is within 5% of |optimal|; best method: the highest mean exact "
+        "value of the deployed policy, every method within 1e-9 of it best too; p vs best: two-sided Mann-Whitney U "
+        "on the seeds' deployed values, against the first best in the table's order</p>",
         *_claims(result.claims),
         *_figures_by_maze(result, figures),
         *_methods(run_dirs, figures),

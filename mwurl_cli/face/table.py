@@ -10,6 +10,7 @@ print alike are ties, and all of them are marked), and only where the column's o
 from __future__ import annotations
 
 import math
+import os
 import sys
 import textwrap
 from dataclasses import dataclass
@@ -51,8 +52,16 @@ LEGEND = (
     "final return: mean over seeds of the last 10% of episodes, its 95% bootstrap CI and IQM; deployed, gap, "
     "success: exact, of the policy the method deploys at the end; no goal: the share of seeds whose deployed policy "
     "never reaches a goal within max_steps (it loops); behaviour: of what it does while learning; "
-    "* best of its column (ties all marked); to 5%: median episodes until the gap is within 5% of |optimal|"
+    "best method: the highest mean deployed value (all within 1e-9 of it are best); p vs best: Mann-Whitney U of "
+    "the seeds' deployed values against it; * best of its column (ties all marked); to 5%: median episodes until "
+    "the gap is within 5% of |optimal|"
 )
+
+
+def fitted() -> bool:
+    """Whether the table is fitted to a width: at a terminal, or where COLUMNS says a width (rich reads it too);
+    else (a pipe, a log file) every column at its full width."""
+    return sys.stdout.isatty() or os.environ.get("COLUMNS", "").strip().isdigit()
 
 
 def print_summary(rows: list[dict[str, Any]], title: str, wide: bool = False, quiet: bool = False) -> None:
@@ -64,7 +73,7 @@ def print_summary(rows: list[dict[str, Any]], title: str, wide: bool = False, qu
 
     cells = summary_cells(rows)
     widths = [max([len(c.header), *(len(r[i][0]) for r in cells)]) for i, c in enumerate(COLUMNS)]
-    tty = sys.stdout.isatty()
+    tty = fitted()
     width = Console().width if tty else 10_000
     shown = len(COLUMNS) if wide or not tty else 2
     while shown < len(COLUMNS) and sum(w + 3 for w in widths[: shown + 1]) + 1 <= width:

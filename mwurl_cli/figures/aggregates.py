@@ -87,7 +87,8 @@ def plot_improvement(m: Any, *, ax: Axes | None = None) -> Axes:
     ax = ax if ax is not None else new_figure(COLUMN, 0.7 + 0.24 * max(1, len(m.improvement))).subplots()
     others = list(m.improvement)
     if not others:
-        ax.text(0.5, 0.5, f"only {m.best} ran here:\nnothing to compare", ha="center", va="center", color="0.3")
+        why = f"only {m.best} ran here" if len(m.curves) < 2 else "every method ties for best"
+        ax.text(0.5, 0.5, f"{why}:\nnothing to compare", ha="center", va="center", color="0.3")
         ax.set_axis_off()
         return ax
     for i, label in enumerate(others):
