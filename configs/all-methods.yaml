@@ -1,4 +1,5 @@
-# Every method on the same mazes and seeds, into one results folder.
+# Every method that learns from episodes (seven of the eight) on the same mazes and seeds, into one results
+# folder. The eighth, mirror-descent, plans from the exact Q: configs/reproductions/mirror-descent.yaml.
 name: all-methods
 mazes: [mazes/tiny.txt, mazes/open5.txt]
 rewards: {step: -1, goal: 0, hole: -10}

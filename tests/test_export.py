@@ -41,7 +41,9 @@ def test_every_csv_becomes_a_parquet_file_with_the_same_values(run_dir, tmp_path
         assert frame.columns == list(table) and frame.height == len(next(iter(table.values())))
         for column, values in table.items():
             got = frame[column]
-            if values.dtype == object:
+            if values.dtype == object and got.dtype == pl.Boolean:  # summary.csv's flag
+                assert column == "best" and [str(v) for v in got.to_list()] == values.tolist()
+            elif values.dtype == object:
                 assert got.dtype == pl.String and got.to_list() == values.tolist()
             elif values.dtype.kind == "i":
                 assert got.dtype == pl.Int64 and np.array_equal(got.to_numpy(), values)
@@ -54,6 +56,7 @@ def test_every_csv_becomes_a_parquet_file_with_the_same_values(run_dir, tmp_path
                 assert (got.is_null().to_numpy() == np.isnan(values)).all() or not np.isnan(values).any()
     summary = pl.read_parquet(tmp_path / "pq" / "summary.parquet")
     assert summary["seeds"].dtype == pl.Int64 and summary["method"].dtype == pl.String
+    assert summary["best"].dtype == pl.Boolean and summary["best"].sum() >= 1  # a flag, not the text "True"
     evals = pl.read_parquet(tmp_path / "pq" / "evals.parquet")
     exact = evals.filter(pl.col("method") == "q-learning")["behaviour_se"]
     assert exact.null_count() == len(exact)  # exact behaviour values: no standard error

@@ -99,6 +99,24 @@ def test_status_during_a_run_reports_progress_and_leaves_its_files_as_an_unwatch
         assert (folder / name).read_bytes() == (quiet / name).read_bytes(), name
 
 
+@pytest.mark.slow
+def test_status_says_what_a_run_does_before_its_first_task(tmp_path, spawn):
+    """Before any process has its kernels ready, status says so, not only that the time left is not known."""
+    process = spawn("run", ROOT / "configs" / "quickstart.yaml", "--out", tmp_path, "--jobs", "1")
+    process.wait_for("moment: kernels")
+    (folder,) = [p for p in tmp_path.iterdir() if not p.name.startswith(".")]
+    os.kill(process.popen.pid, signal.SIGSTOP)
+    try:
+        done = subprocess.run([*mwurl_command(), "status", str(folder)], capture_output=True, text=True)
+    finally:
+        os.kill(process.popen.pid, signal.SIGCONT)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "tasks 0 finished, 0 running, 30 left" in done.stdout, done.stdout
+    assert "starting the workers and compiling or loading the kernels" in done.stdout, done.stdout
+    code, _, err = process.finish()
+    assert code == 0, err
+
+
 def test_ls_lists_every_folder_with_its_status_and_overrides(tmp_path, stopped):
     config = write(tmp_path / "small.yaml", THREE_METHODS.format(name="small"))
     assert cli("run", config, "--out", tmp_path / "out", "--set", "episodes=40").exit_code == 0

@@ -173,6 +173,8 @@ def _means_between(episodes: dict[str, np.ndarray], rows: np.ndarray | None, poi
 
 def _series(pl, name: str, values: np.ndarray, kinds: dict[str, str]):
     kind = kinds.get(name, "float")
+    if kind == "text" and name == "best" and set(values.tolist()) <= {"True", "False"}:  # summary.csv's flag
+        return pl.Series(name, [v == "True" for v in values.tolist()], dtype=pl.Boolean)
     if kind == "text":
         return pl.Series(name, values.tolist(), dtype=pl.String)
     if kind == "optional":

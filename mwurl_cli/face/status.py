@@ -170,7 +170,8 @@ def _time_line(s: Status) -> str:
     if s.state == "running":
         elapsed += max(0.0, time.time() - r.get("updated", time.time()))
         eta = r.get("eta")
-        left = f", about {_duration(eta)} left" if eta is not None else ", time left not known yet"
+        phase = r.get("phase") or "time left not known yet"  # phase: what the run does before its first task
+        left = f", about {_duration(eta)} left" if eta is not None else f", {phase}"
         return f"started {started}, running for {_duration(elapsed)}{left}"
     return f"started {started}, stopped after {_duration(elapsed)}"
 

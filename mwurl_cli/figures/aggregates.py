@@ -42,7 +42,8 @@ def plot_interval_estimates(curves: list[Any], axes: list[Axes]) -> list[Axes]:
         ax.set_yticks(range(len(labels)), labels if ax is axes[0] else [])
         ax.set_ylim(len(labels) - 0.5, -0.5)
         ax.set_xlabel("exact optimality gap" if metric == "Optimality gap" else "final exact value")
-        ax.set_title(metric)
+        # per maze, the median over seeds; rliable's median is over tasks of per-task means (one maze: the mean)
+        ax.set_title("Median of seeds" if metric == "Median" else metric)
         ax.grid(True, axis="x")
         ends = [v for c in curves for e in [c.estimates[metric]] for v in (e.point, e.lo, e.hi) if np.isfinite(v)]
         lo, hi = min(ends), max(ends)

@@ -20,12 +20,22 @@ from mwurl_cli.params import Check, param
 
 @dataclass(frozen=True)
 class SarsaParams(QLearningParams):
-    """Hyperparameters of Sarsa and Expected Sarsa: Q-learning's, with their own target."""
+    """Hyperparameters of Sarsa: Q-learning's, with its own target."""
 
     alpha: float = param(
         0.1,
-        "step size of Q(s,a) <- Q(s,a) + alpha (r + gamma Q(s',a') - Q(s,a)) (Expected Sarsa: the expectation of "
-        "Q(s',.) under the epsilon-greedy policy in place of Q(s',a'))",
+        "step size of Q(s,a) <- Q(s,a) + alpha (r + gamma Q(s',a') - Q(s,a)), a' the next action taken",
+        Check(0.0, 1.0, lo_open=True),
+    )
+
+
+@dataclass(frozen=True)
+class ExpectedSarsaParams(QLearningParams):
+    """Hyperparameters of Expected Sarsa: Q-learning's, with its own target."""
+
+    alpha: float = param(
+        0.1,
+        "step size of Q(s,a) <- Q(s,a) + alpha (r + gamma sum_a' pi(a'|s') Q(s',a') - Q(s,a)), pi epsilon-greedy",
         Check(0.0, 1.0, lo_open=True),
     )
 
@@ -58,7 +68,7 @@ SARSA = MethodSpec(
 )
 EXPECTED_SARSA = MethodSpec(
     name="expected-sarsa",
-    params=SarsaParams,
+    params=ExpectedSarsaParams,
     build=ExpectedSarsa,
     summary="Expected Sarsa: the expectation of Q(s', .) under the epsilon-greedy policy (Sutton & Barto §6.6)",
     colour="#44AA99",  # teal (Paul Tol's muted scheme)

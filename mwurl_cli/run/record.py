@@ -72,7 +72,7 @@ class ProgressRecord:
         self.running[task.label] = self._stage(task)
         self.episodes_done += event.episodes
         if event.episodes:
-            self.last = f"{task.label}: episodes"
+            self.last = f"{task.label}: {event.episodes} more episodes written"
         if event.file == EVALS_CSV and self._tuning(task):  # the value follows the key and the episode
             k = len(task.key) + 1
             self.values.setdefault(task, []).extend(float(row[k]) for row in csv.reader(event.text.splitlines()))
@@ -116,6 +116,8 @@ class ProgressRecord:
             "last": self.last,
             "failure": self.failure,
         }
+        if status == "running" and self.clock_started is None:  # no process has its kernels ready yet
+            record["phase"] = "starting the workers and compiling or loading the kernels"
         if self.scores:
             record["best"] = self._best()
         return record
