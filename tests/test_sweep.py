@@ -125,6 +125,7 @@ def test_test_seeds_never_overlap_tuning_seeds_and_the_winner_is_best_on_the_tun
     summary = list(csv.DictReader(open(selected / "summary.csv")))
     assert {r["method"] for r in summary} == {"q-learning", "grid-experts"}
     assert all(r["seeds"] == "3" for r in summary)  # the final comparison: the test runs alone
+    assert all(float(r["steps_per_second"]) > 0 and float(r["wall_seconds"]) > 0 for r in summary)  # the journal's
     checked = cli("check", selected)
     assert checked.exit_code == 0, checked.output
 

@@ -138,22 +138,19 @@ def views(run: RunData) -> list[RunData]:
             rename = {m: f"{m} [{tag}]" for m in mazes} if tag else {}
         else:
             rename = {m: f"{m} p{p.id}" for m in mazes}
-        tasks = {
-            label.partition("/")[2]: t
-            for label, t in run.manifest.get("tasks", {}).items()
-            if label.startswith(f"point {p.id}/")
-        }
+        tasks = {label.partition("/")[2]: t for label, t in run.tasks.items() if label.startswith(f"point {p.id}/")}
         config = {**run.config, **_model_of(run.config, p)}
         out.append(
             PointView(
                 run.path,
                 config,
-                {**run.manifest, "tasks": {_renamed(k, rename): v for k, v in tasks.items()}},
+                run.manifest,
                 _only(run.episodes, p.id, rename),
                 _only(run.evals, p.id, rename),
                 _PointCsvs(run.extras, p.id, rename),
                 {v: k for k, v in rename.items()},
                 p.phase == "tune",
+                tasks={_renamed(k, rename): v for k, v in tasks.items()},  # each finished task's journal record
             )
         )
     return out
