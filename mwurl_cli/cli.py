@@ -225,8 +225,9 @@ def compare(
     out: Annotated[
         Path | None,
         typer.Option(
-            help="With a config: the folder under which the run is made (default results). With several results "
-            "folders: where the comparison goes (default results/compare-<timestamp>)."
+            help="With a config: the folder under which the run is made (default results). With results folders: "
+            "the folder the comparison is written into, made if needed (new, empty, or an earlier comparison's); "
+            "by default one folder into itself, several into a new results/compare-<timestamp>."
         ),
     ] = None,
     format: FormatsOption = None,
@@ -270,7 +271,10 @@ def plot(
     folders: Annotated[list[Path], typer.Argument(metavar="RESULTS_DIR...", help="Results folders to draw.")],
     out: Annotated[
         Path | None,
-        typer.Option(help="With several folders: where the figures go (default results/compare-<timestamp>)."),
+        typer.Option(
+            help="The folder the figures (and the summary) are written into, made if needed (new, empty, or an "
+            "earlier comparison's); by default one folder into itself, several into a new results/compare-<timestamp>."
+        ),
     ] = None,
     format: FormatsOption = None,
 ) -> None:

@@ -100,6 +100,8 @@ def test_the_best_is_one_method_in_the_table_the_summary_and_the_figures(run_dir
 
     other = Path(shutil.copytree(run_dir, tmp_path / "other"))
     result = compare_runs([run_dir, other], tmp_path / "both")
+    assert {r["method"] for r in result.rows} >= {"q-learning [A]", "q-learning [B]"}  # short labels, and their key
+    assert f"folders: A = {run_dir}; B = {other}" in result.notes
     for m in result.mazes:
         rows = [r for r in result.rows if r["maze"] == m.maze]
         bests = [r["method"] for r in rows if r["best"]]
@@ -182,10 +184,15 @@ def test_two_folders_with_different_methods_and_what_is_left_out(run_dir, tmp_pa
     result = CliRunner().invoke(app, ["compare", str(run_dir), str(other), str(changed), "--out", str(out)])
     assert result.exit_code == 0, result.output
     assert f"left out q-learning on open5 from {changed}: its max_steps differ" in result.output
-    (folder,) = list(out.iterdir())
+    folder = out  # --out DIR: into DIR itself
     labels = {r["method"] for r in table(folder / "summary.csv")}
-    assert {"q-learning", f"q-learning [{other.name}]", "policy-experts", "actor-critic", "reward-experts"} <= labels
+    assert labels == {"q-learning [A]", "q-learning [B]", "policy-experts [A]", "actor-critic", "reward-experts [A]"}
+    assert f"folders: A = {run_dir}; B = {other}; C = {changed}" in result.output
     assert (folder / "plots" / "open5-learning.png").is_file()
+    again = CliRunner().invoke(app, ["compare", str(run_dir), str(other), "--out", str(out), "--no-plots"])
+    assert again.exit_code == 0, again.output  # an earlier comparison's folder takes the new one
+    refused = CliRunner().invoke(app, ["compare", str(run_dir), str(other), "--out", str(tmp_path / "r")])
+    assert refused.exit_code == 2 and "which no comparison wrote" in refused.output
 
 
 def test_unfinished_seeds_are_left_out_and_said(run_dir, tmp_path):

@@ -38,13 +38,13 @@ def collect(runs: list[RunData]) -> Comparison:
     """Group every (maze, method) of the runs by maze; keep what is comparable and say what was left out.
 
     Runs on the same maze must share its model (dynamics, rewards, gamma, max_steps); a later run that differs is
-    left out for that maze. The same method in two folders gets the folder's name in its label. Seeds that did not
-    finish every episode (an interrupted run) are left out of the statistics.
+    left out for that maze. A method that is in two folders is labelled with each folder's letter (see
+    `folder_tags`). Seeds that did not finish every episode (an interrupted run) are left out of the statistics.
     """
     mazes: dict[str, list[Entry]] = {}
     model: dict[str, tuple[str, Any]] = {}
-    notes: list[str] = []
-    for run in [v for r in runs for v in (views(r) if is_sweep(r) else [r])]:  # a sweep: its points, see study
+    tags, repeated, notes = folder_tags(runs)
+    for run, tag in [(v, tags[i]) for i, r in enumerate(runs) for v in (views(r) if is_sweep(r) else [r])]:
         pairs = dict.fromkeys(zip(run.evals["maze"].tolist(), run.evals["method"].tolist(), strict=True))
         for maze, method in pairs:
             signature = tuple(repr(run.config.get(k)) for k in MODEL_KEYS)
@@ -56,7 +56,7 @@ def collect(runs: list[RunData]) -> Comparison:
                 )
                 continue
             entries = mazes.setdefault(maze, [])
-            label = method if all(e.label != method for e in entries) else f"{method} [{run.path.name}]"
+            label = f"{method} [{tag}]" if method in repeated else method
             entry = Entry(label, method, maze, run)
             total = int(run.config.get("episodes", 0))
             episodes = run.rows_of("episodes")
@@ -75,6 +75,17 @@ def collect(runs: list[RunData]) -> Comparison:
         if len(entries) == 1 and not getattr(entries[0].run, "tuning", False):  # a sweep's point is alone
             notes.append(f"{maze}: only {entries[0].label} ran on it, so there is nothing to compare it with")
     return Comparison({m: e for m, e in mazes.items() if e}, notes)
+
+
+def folder_tags(runs: list[RunData]) -> tuple[list[str], set[str], list[str]]:
+    """Short labels for compared folders: a letter each (A, B, ...) in the order given, the methods that are in more
+    than one folder (their entries are labelled `method [A]`, `method [B]`), and a note keying the letters to the
+    folders where there are such methods."""
+    methods = [set(r.evals["method"].tolist()) for r in runs]
+    repeated = {m for i, ms in enumerate(methods) for m in ms if any(m in o for o in methods[i + 1 :])}
+    tags = [chr(ord("A") + i) if i < 26 else f"F{i + 1}" for i in range(len(runs))]
+    key = "folders: " + "; ".join(f"{t} = {r.path}" for t, r in zip(tags, runs, strict=True))
+    return tags, repeated, [key] if repeated else []
 
 
 def _count(rows: np.ndarray | slice | tuple) -> int:

@@ -30,7 +30,7 @@ class Shown:
 def compare_folders(dirs: list[Path], out: Path | None, shown: Shown, ran: bool = False) -> None:
     """Compare results folders into `out` (one folder alone: into itself; several: a new results/compare-<stamp>,
     made only once every folder was read) and draw the figures in each of `shown.formats`."""
-    target = dirs[0] if len(dirs) == 1 and out is None else _new_folder(out or Path("results"))
+    target = _target(dirs, out)
     line = finished_line(dirs[0]) if ran else _compare_line(target)
     result = stoppable(line, lambda: _compared(dirs, target, shown.formats))
     for note in result.notes:
@@ -43,7 +43,7 @@ def compare_folders(dirs: list[Path], out: Path | None, shown: Shown, ran: bool 
 
 def plot_folders(dirs: list[Path], out: Path | None, formats: tuple[str, ...]) -> None:
     """The figures of results folders alone (`mwurl plot`): no table, the summary rewritten only where it is."""
-    target = dirs[0] if len(dirs) == 1 and out is None else _new_folder(out or Path("results"))
+    target = _target(dirs, out)
     result = stoppable(_compare_line(target), lambda: _compared(dirs, target, formats))
     for note in result.notes:
         typer.echo(f"note: {note}", err=True)
@@ -79,6 +79,44 @@ def draw(result: CompareResult, folder: Path, fmt: str) -> list[Path]:
     for panels, heats in result.sweeps:
         paths += draw_sweep(panels, heats, folder, fmt)
     return paths + draw_comparison(result.mazes, folder, fmt)
+
+
+def _target(dirs: list[Path], out: Path | None) -> Path | Callable[[], Path]:
+    """Where a comparison goes: one folder alone into itself; `--out DIR` into DIR; else a new
+    results/compare-<stamp>."""
+    if out is not None:
+        return _given_folder(out)
+    return dirs[0] if len(dirs) == 1 else _new_folder(Path("results"))
+
+
+#: What a comparison writes into its folder: anything else there means the folder is not one a comparison made.
+COMPARISON_FILES = ("summary.csv", "plots", "sweep.csv")
+
+
+def _given_folder(out: Path) -> Callable[[], Path]:
+    """A function that makes `out` (a new or empty folder, or one an earlier comparison wrote) for the comparison."""
+    refuse_checked(out, "comparison")
+    if out.exists():
+        if not out.is_dir():
+            raise MwurlError(f"{out}: not a folder; give a folder for the comparison (nothing was written)")
+        other = sorted(p.name for p in out.iterdir() if p.name not in COMPARISON_FILES and not _sweep_csv(p.name))
+        if other:
+            raise MwurlError(
+                f"{out}: holds {other[0]}, which no comparison wrote; give a new or empty folder (nothing was written)"
+            )
+
+    def make() -> Path:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise MwurlError(f"{out}: cannot create the comparison's folder ({e.strerror or e})") from None
+        return out
+
+    return make
+
+
+def _sweep_csv(name: str) -> bool:
+    return name.startswith("sweep-") and name.endswith(".csv")
 
 
 def _new_folder(base: Path) -> Callable[[], Path]:

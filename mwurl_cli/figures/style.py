@@ -11,6 +11,7 @@ by its name: variants read as one family, and past the ten colours it is the lin
 from __future__ import annotations
 
 import hashlib
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -195,4 +196,4 @@ def save_figure(fig: Figure, path: Path) -> Path:
 
 def slug(label: str) -> str:
     """A label as part of a file name."""
-    return "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in label).strip("-")
+    return re.sub(r"-{2,}", "-", "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in label)).strip("-")
