@@ -3,8 +3,10 @@ bundled configs, --no-plots draws nothing, and every format is a real file of it
 
 from __future__ import annotations
 
+import csv
 from collections import defaultdict
 
+import numpy as np
 import pytest
 from commands import cli
 from conftest import ROOT
@@ -78,6 +80,17 @@ def test_no_plots_draws_nothing_and_each_format_is_its_kind(tmp_path):
             assert (folder / "plots" / f"{stem}{suffix}").read_bytes()[:5].startswith(head), (stem, suffix)
     svg = (folder / "plots" / "maze10-learning.svg").read_text()
     assert ">q-learning<" in svg  # text kept as text: a paper's editor can change it
+    for stem in stems:  # every figure's numbers beside it
+        with open(folder / "plots" / f"{stem}.csv") as f:
+            assert len(list(csv.reader(f))) >= 2, stem
+    with open(folder / "plots" / "maze10-aggregates.csv") as f:
+        drawn = {(r["panel"], r["method"]): float(r["y"]) for r in csv.DictReader(f)}
+    with open(folder / "evals.csv") as f:
+        evals = [r for r in csv.DictReader(f) if r["method"] == "q-learning"]
+    last = max(int(r["episode"]) for r in evals)
+    finals = np.sort([float(r["value"]) for r in evals if int(r["episode"]) == last])
+    assert drawn[("Mean", "q-learning")] == pytest.approx(finals.mean(), abs=1e-12)
+    assert drawn[("Median", "q-learning")] == pytest.approx(np.median(finals), abs=1e-12)
 
 
 def _limits(lines: dict[str, list[float]]):
