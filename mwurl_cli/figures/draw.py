@@ -15,15 +15,6 @@ from typing import Any
 
 import matplotlib
 
-from mwurl_cli.analysis.figure_tables import (
-    aggregates_table,
-    csv_text,
-    heatmap_table,
-    learning_table,
-    reliability_table,
-    rows_table,
-    sensitivity_table,
-)
 from mwurl_cli.figures.aggregates import aggregates_figure, reliability_figure
 from mwurl_cli.figures.learning import learning_figure
 from mwurl_cli.figures.policies import policy_figure, policy_table_figure
@@ -41,10 +32,19 @@ from mwurl_cli.figures.style import (
     wrapped,
 )
 from mwurl_cli.figures.sweep import heatmap_figure, sensitivity_figure
+from mwurl_cli.figures.tables import (
+    aggregates_table,
+    csv_text,
+    heatmap_table,
+    learning_table,
+    reliability_table,
+    rows_table,
+    sensitivity_table,
+)
 from mwurl_cli.files import write_atomic
 
 FORMATS = ("png", "pdf", "svg")
-#: A figure's numbers: a header and its rows (see analysis.figure_tables).
+#: A figure's numbers: a header and its rows (see figures.tables).
 Table = tuple[tuple[str, ...], list[tuple]]
 
 

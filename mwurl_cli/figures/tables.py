@@ -3,7 +3,7 @@
 Aggregate figures (learning, aggregates, reliability, a sweep's sensitivity) are written long: one row per drawn
 point, `panel, method, x, y, lo, hi` (lo and hi empty where there is no interval). Figures of rows (final policies,
 a method's own figures, a heatmap) are written as the rows they draw, led by the method. Generic: every figure's data
-comes from `figure_data` and `study`, whatever the method.
+comes from `analysis.figure_data` and `analysis.study` (passed in), whatever the method.
 """
 
 from __future__ import annotations
