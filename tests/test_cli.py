@@ -303,18 +303,21 @@ def test_the_summary_table_is_readable_in_a_terminal_of_any_width(tmp_path, colu
     assert table and all(len(line) <= columns for line in table)
     assert "…" not in runs[False] and "…" not in runs[True]
     header = table[1]
-    for name in ("maze", "method", "final return", "95% CI", "deployed"):  # the return and its CI at 80 columns
+    for name in ("maze", "method", "deployed", "gap", "p vs best", "seeds"):  # what picks the best, at 80 columns
         assert name in header
-    assert columns < 120 or all(name in header for name in ("optimal", "gap", "success", "behaviour"))
+    assert columns < 120 or all(name in header for name in ("final return", "95% CI", "optimal"))
     (run_dir,) = list((tmp_path / "out").iterdir())[:1]
     summary = list(csv.DictReader(open(run_dir / "summary.csv")))
+    names = [c.strip() for c in header.strip("┃").split("┃")]
     body = [line for line in table if line.startswith("│")]
-    for row in summary:  # every final return and interval printed whole, to the column's precision
+    for row in summary:  # every number printed whole, to the column's precision
         line = next(line for line in body if f" {row['method']} " in line)
-        cells = [c.strip() for c in line.strip("│").split("│")]
-        shown = float(cells[2].rstrip("*"))
-        assert abs(shown - float(row["final_return"])) <= 0.5 * 10 ** -len(cells[2].rstrip("*").partition(".")[2])
-        assert cells[3].startswith("[") and cells[3].endswith("]")
+        cells = dict(zip(names, (c.strip() for c in line.strip("│").split("│")), strict=True))
+        for name, key in (("deployed", "value"), ("final return", "final_return")):
+            if name in cells:
+                shown = cells[name].rstrip("*")
+                assert abs(float(shown) - float(row[key])) <= 0.5 * 10 ** -len(shown.partition(".")[2]), name
+        assert "95% CI" not in cells or (cells["95% CI"].startswith("[") and cells["95% CI"].endswith("]"))
     assert runs[False].count("final return: mean over seeds") == 1  # the legend once
     every = all(name in header for name in ("IQM", "p vs best", "steps/s", "time s"))
     assert ("not shown at this width:" in runs[False]) == (not every)

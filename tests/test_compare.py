@@ -251,7 +251,7 @@ def test_not_a_results_folder_and_bad_format(tmp_path):
 def test_compare_a_config_runs_then_compares(tmp_path):
     config = write(tmp_path / "c.yaml", CONFIG.replace("episodes: 60", "episodes: 20").replace("seeds: 3", "seeds: 1"))
     result = CliRunner().invoke(
-        app, ["compare", str(config), "--out", str(tmp_path / "res"), "--format", "pdf", "--jobs", "1"]
+        app, ["compare", str(config), "--out", str(tmp_path / "res"), "--format", "pdf", "--jobs", "1", "--wide"]
     )
     assert result.exit_code == 0, result.output
     (folder,) = list((tmp_path / "res").iterdir())
