@@ -144,4 +144,3 @@ def best_labels(values: dict[str, np.ndarray]) -> list[str]:
     means = {label: float(v.mean()) for label, v in values.items()}
     top = max(means.values())
     return [label for label, m in means.items() if top - m <= BEST_ROUNDING * max(1.0, abs(top))]
-

@@ -123,7 +123,9 @@ def summarize(result: RunResult, wide: bool = False, quiet: bool = False) -> Non
     run_dir = result.run_dir
     moment("summary")
     with signals.saying(finished_line(run_dir)):
-        summary = stoppable(finished_line(run_dir), lambda: compare_runs([run_dir], run_dir, figures=False, audit=False))
+        summary = stoppable(
+            finished_line(run_dir), lambda: compare_runs([run_dir], run_dir, figures=False, audit=False)
+        )
         print_summary(summary.rows, title(summary), wide, quiet)
         print_claims(summary.claims)
         typer.echo(f"results: {run_dir}")
