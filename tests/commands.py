@@ -49,5 +49,10 @@ def one_error(code: int, text: str, *words: str) -> str:
     return lines[0]
 
 
+def names(line: str, *words: str) -> bool:
+    """Whether an error line says every one of `words` (a test asserts it: `assert names(refused(result), ...)`)."""
+    return all(word in line for word in words)
+
+
 def refused(result: Any, *words: str) -> str:
     return one_error(result.exit_code, result.output, *words)

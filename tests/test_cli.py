@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 import pytest
-from commands import cli, refused
+from commands import cli, names, refused
 from conftest import ROOT, mwurl_command, write
 from typer.testing import CliRunner
 
@@ -105,7 +105,7 @@ def test_bad_maze_through_the_cli(tmp_path, maze, words):
     ],
 )
 def test_bad_options_through_the_cli(small_config, tmp_path, args, words):
-    refused(cli("run", small_config, "--out", tmp_path, *args), words)
+    assert names(refused(cli("run", small_config, "--out", tmp_path, *args)), words)
 
 
 @pytest.mark.parametrize(
@@ -127,7 +127,7 @@ def test_bad_options_through_the_cli(small_config, tmp_path, args, words):
 def test_bad_config_through_the_cli(tmp_path, text, words):
     path = write(tmp_path / "c.yaml", text)
     for command in ("run", "check"):
-        refused(cli(command, path, *(["--out", tmp_path] if command == "run" else [])), str(path), words)
+        assert names(refused(cli(command, path, *(["--out", tmp_path] if command == "run" else []))), str(path), words)
 
 
 TINY = f"{ROOT}/mazes/tiny.txt"
@@ -176,7 +176,7 @@ def test_bad_replay_files_through_the_cli(tmp_path, ratings, words):
         f"mazes: [{TINY}]\nepisodes: 50\nmethods: {{reward-experts: "
         f"{{feedback: replay, replay_file: {replay}, feedback_every: 10}}}}\n",
     )
-    refused(cli("run", config, "--out", tmp_path / "res"), words)
+    assert names(refused(cli("run", config, "--out", tmp_path / "res")), words)
 
 
 def test_bad_maze_files_and_output_through_the_cli(tmp_path):
@@ -189,11 +189,11 @@ def test_bad_maze_files_and_output_through_the_cli(tmp_path):
         ("adir", "is a directory"),
     ]:
         config = write(tmp_path / f"{name}.yaml", f"mazes: [{tmp_path / name}]\nmethods: {{q-learning: {{}}}}\n")
-        refused(cli("run", config, "--out", tmp_path / "res"), words)
-        refused(cli("show", tmp_path / name), words)
+        assert names(refused(cli("run", config, "--out", tmp_path / "res")), words)
+        assert names(refused(cli("show", tmp_path / name)), words)
     blocker = write(tmp_path / "file", "")
     config = write(tmp_path / "ok.yaml", f"mazes: [{TINY}]\nmethods: {{q-learning: {{}}}}\n")
-    refused(cli("run", config, "--out", blocker / "sub"), "cannot create the results folder")
+    assert names(refused(cli("run", config, "--out", blocker / "sub")), "cannot create the results folder")
 
 
 def test_maze_too_large_for_enumerated_policy_experts(tmp_path):
@@ -201,7 +201,7 @@ def test_maze_too_large_for_enumerated_policy_experts(tmp_path):
         tmp_path / "c.yaml", f"mazes: [{ROOT}/mazes/maze10.txt]\nmethods: {{policy-experts: {{update: linear}}}}\n"
     )
     for command in ("run", "check"):
-        refused(cli(command, config), "maze10.txt: maze10 has", "4^", "update: exp")
+        assert names(refused(cli(command, config)), "maze10.txt: maze10 has", "4^", "update: exp")
 
 
 def test_eta_above_one_half_warns_for_the_linear_rule_only(tmp_path):
@@ -233,9 +233,9 @@ def test_gamma_one_without_a_step_cost_warns_in_check_and_run(tmp_path, settings
 
 
 def test_missing_files_through_the_cli(tmp_path):
-    refused(cli("run", tmp_path / "none.yaml"), "no such config file")
-    refused(cli("check", tmp_path), "not a results folder (no manifest.json)")
-    refused(cli("show", tmp_path / "none.txt"), "no such maze file")
+    assert names(refused(cli("run", tmp_path / "none.yaml")), "no such config file")
+    assert names(refused(cli("check", tmp_path)), "not a results folder (no manifest.json)")
+    assert names(refused(cli("show", tmp_path / "none.txt")), "no such maze file")
 
 
 def test_help_imports_neither_numba_nor_matplotlib():

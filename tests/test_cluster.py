@@ -9,7 +9,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from commands import cli, refused
+from commands import cli, names, refused
 from conftest import PATIENCE, ROOT, needs, wait_until, write
 
 from mwurl_cli.config.load import load_config
@@ -108,7 +108,7 @@ def test_a_scheduler_and_two_workers_write_the_rows_of_jobs_1(tmp_path, schedule
 @pytest.mark.slow
 def test_no_scheduler_at_the_address_is_one_line(tmp_path):
     result = cli("run", ROOT / "configs" / "quickstart.yaml", "--cluster", "tcp://127.0.0.1:9", "--out", tmp_path)
-    refused(result, "--cluster tcp://127.0.0.1:9: no scheduler answers there")
+    assert names(refused(result), "--cluster tcp://127.0.0.1:9: no scheduler answers there")
 
 
 @pytest.mark.slow
@@ -116,7 +116,7 @@ def test_workers_of_other_versions_are_refused(tmp_path, monkeypatch):
     real = cluster.versions
     monkeypatch.setattr(cluster, "versions", lambda: {**real(), "numba": "0.0.1"})  # this process's, not theirs
     config = write(tmp_path / "c.yaml", EVERY.format(root=ROOT, episodes=20))
-    refused(cli("run", config, "--out", tmp_path, "--cluster", "local:1"), "runs other versions", "numba")
+    assert names(refused(cli("run", config, "--out", tmp_path, "--cluster", "local:1")), "runs other versions", "numba")
 
 
 @pytest.mark.slow

@@ -15,7 +15,7 @@ import threading
 from pathlib import Path
 
 import pytest
-from commands import cli, command, one_error
+from commands import cli, command, names, one_error
 from conftest import ROOT, needs, write
 
 #: Four rooms with two methods: long enough (thousands of episodes) that a test can act while it runs.
@@ -155,26 +155,26 @@ def test_no_room_for_the_first_files_is_refused_before_anything_is_made(probe, t
 def test_numbers_too_large_for_a_float_are_one_line_naming_the_key(tmp_path, key, value):
     result = cli("check", ROOT / "configs" / "quickstart.yaml", "--set", f"{key}={value}")
     code, err = result.exit_code, result.stderr
-    one_error(code, err, key, "too large for a number")
+    assert names(one_error(code, err), key, "too large for a number")
 
 
 def test_a_number_too_large_in_a_config_file_names_its_line(tmp_path):
     text = (ROOT / "configs" / "quickstart.yaml").read_text().replace("episodes: 300", "episodes: 1e400")
     code, _, err = command("check", write(tmp_path / "big.yaml", text))
-    one_error(code, err, "big.yaml:", "episodes must be an integer", "too large for a number")
+    assert names(one_error(code, err), "big.yaml:", "episodes must be an integer", "too large for a number")
 
 
 @pytest.mark.slow
 def test_a_plan_too_large_to_hold_is_refused_with_its_count_and_the_bound(tmp_path):
     code, _, err = command("check", ROOT / "configs" / "all-methods.yaml", "--set", "seeds=100000")
-    one_error(code, err, "2 maze(s) x 7 method(s) x 100000 seed(s) = 1400000 tasks", "at most 100000")
+    assert names(one_error(code, err), "2 maze(s) x 7 method(s) x 100000 seed(s) = 1400000 tasks", "at most 100000")
     aliases = ["  q-learning: &p {alpha: 0.5}", *(f"  q-learning@v{i}: *p" for i in range(3000))]
     many = write(tmp_path / "many.yaml", f"mazes: [{ROOT}/mazes/open5.txt]\nmethods:\n" + "\n".join(aliases) + "\n")
     code, _, err = command("check", many, "--set", "seeds=100000")
-    one_error(code, err, "3001 method(s) x 100000 seed(s) = 300100000 tasks", "at most 100000")
+    assert names(one_error(code, err), "3001 method(s) x 100000 seed(s) = 300100000 tasks", "at most 100000")
     sweep = (ROOT / "configs" / "study-eta.yaml").read_text()
     code, _, err = command("check", write(tmp_path / "sweep.yaml", sweep), "--set", "seeds=3000")
-    one_error(code, err, "more than 100000 tasks in its first", "a run holds at most that")
+    assert names(one_error(code, err), "more than 100000 tasks in its first", "a run holds at most that")
 
 
 @pytest.mark.slow
@@ -252,7 +252,7 @@ def test_gymnasium_keywords_are_checked_against_the_environment(tmp_path, entry,
     config = write(tmp_path / "g.yaml", f"mazes: ['{entry}']\nmethods:\n  q-learning: {{}}\n")
     result = cli("check", config)
     code, err = result.exit_code, result.stderr
-    one_error(code, err, *words)
+    assert names(one_error(code, err), *words)
 
 
 @pytest.mark.slow

@@ -9,7 +9,7 @@ import warnings
 
 import numpy as np
 import pytest
-from commands import cli, refused
+from commands import cli, names, refused
 from conftest import ROOT, write
 
 from mwurl_cli.face.render import render_episode
@@ -220,7 +220,7 @@ gymnasium.register("mwurltest/NoModel-v0", entry_point=NoModel)
 )
 def test_bad_gym_entries_get_one_line(tmp_path, entry, words):
     config = write(tmp_path / "g.yaml", GYM_RUN.format(maze=f"'{entry}'", methods="  q-learning: {}"))
-    refused(cli("check", config), *words)
+    assert names(refused(cli("check", config)), *words)
 
 
 def test_time_limits_that_differ_need_max_steps(tmp_path):
@@ -236,7 +236,7 @@ def test_without_gymnasium_a_gym_entry_says_what_to_install(tmp_path, monkeypatc
 
     monkeypatch.setitem(sys.modules, "gymnasium", None)
     config = write(tmp_path / "g.yaml", GYM_RUN.format(maze="gym:Taxi-v4", methods="  q-learning: {}"))
-    refused(cli("check", config), "pip install 'mwurl[gym]'")
+    assert names(refused(cli("check", config)), "pip install 'mwurl[gym]'")
 
 
 # Export: mwurl mazes as Gymnasium environments

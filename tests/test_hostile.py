@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
-from commands import cli, command, one_error, refused
+from commands import cli, command, names, one_error, refused
 from conftest import ROOT, needs, write
 
 from mwurl_cli.folder.manifest import write_manifest
@@ -90,7 +90,7 @@ def test_export_never_writes_into_or_over_what_the_folder_checks(folder, target)
 
 @needs("polars", "parquet")
 def test_export_to_a_file_is_one_line(folder, tmp_path):
-    refused(cli("export", folder, "--out", write(tmp_path / "a-file", "x")), "is a file, not a folder")
+    assert names(refused(cli("export", folder, "--out", write(tmp_path / "a-file", "x"))), "is a file, not a folder")
 
 
 def test_a_report_beside_the_rows_is_written_whole(folder):
@@ -183,7 +183,7 @@ EVIL = "esc\x1b]0;HACKED\x07\x1b[31mRED\x1b[2J[bold]B\u202e"
 
 def test_a_config_name_with_control_characters_is_refused(tmp_path):
     config = write(tmp_path / "e.yaml", SMALL.replace("name: small", 'name: "esc\\e]0;HACKED\\a"'))
-    refused(cli("check", config), "name holds the control character \\x1b")
+    assert names(refused(cli("check", config)), "name holds the control character \\x1b")
 
 
 def test_names_from_a_folder_reach_ls_status_and_the_report_as_text(folder, tmp_path):
@@ -315,16 +315,17 @@ def test_a_name_longer_than_the_system_allows_is_one_line(folder, tmp_path):
         ("ls", long),
         ("check", write(tmp_path / "m.yaml", SMALL.replace(f"{ROOT}/mazes/open5.txt", str(long)))),
     ):
-        refused(cli(*args))
+        assert refused(cli(*args)).startswith("error: ")
     result = cli("run", tmp_path / "m.yaml", "--maze", f"{long}.txt", "--out", tmp_path / "out")
     code, out = result.exit_code, result.output
-    one_error(code, out)
+    assert one_error(code, out).startswith("error: ")
 
 
 def test_a_maze_name_too_long_for_its_figures_is_refused(tmp_path):
     maze = write(tmp_path / (("m" * 245) + ".txt"), (ROOT / "mazes" / "open5.txt").read_text())
-    refused(
-        cli("check", write(tmp_path / "m.yaml", SMALL.replace(f"{ROOT}/mazes/open5.txt", str(maze)))), "at most 100"
+    assert names(
+        refused(cli("check", write(tmp_path / "m.yaml", SMALL.replace(f"{ROOT}/mazes/open5.txt", str(maze))))),
+        "at most 100",
     )
 
 
@@ -363,7 +364,7 @@ def test_an_edited_csv_makes_status_refuse_as_check_does(folder):
 def test_a_lock_file_that_is_a_folder_makes_status_refuse_as_resume_does(folder):
     (folder / ".owner.lock").mkdir()
     for verb in ("status", "resume", "check"):
-        refused(cli(verb, folder), ".owner.lock: a directory")
+        assert names(refused(cli(verb, folder)), ".owner.lock: a directory")
 
 
 @pytest.mark.slow
@@ -389,7 +390,7 @@ def test_an_empty_cluster_address_is_refused(tmp_path):
 
 
 def test_no_plots_with_a_format_is_refused(folder):
-    refused(cli("compare", folder, "--no-plots", "--format", "svg"), "--format", "--no-plots")
+    assert names(refused(cli("compare", folder, "--no-plots", "--format", "svg")), "--format", "--no-plots")
 
 
 @pytest.mark.parametrize(
@@ -400,7 +401,7 @@ def test_no_plots_with_a_format_is_refused(folder):
     ],
 )
 def test_text_is_not_taken_for_a_number_or_a_boolean(tmp_path, line, words):
-    refused(cli("check", write(tmp_path / "c.yaml", SMALL + line + "\n")), words)
+    assert names(refused(cli("check", write(tmp_path / "c.yaml", SMALL + line + "\n"))), words)
 
 
 @pytest.mark.slow
@@ -431,4 +432,4 @@ def test_an_oserror_of_the_machine_is_one_line(monkeypatch, folder):
         raise OSError(errno.ENOSPC, "No space left on device", str(folder / "x"))
 
     monkeypatch.setattr(status, "status_of", full)
-    refused(cli("status", folder), "no space left on its disk")
+    assert names(refused(cli("status", folder)), "no space left on its disk")

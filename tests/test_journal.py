@@ -9,7 +9,7 @@ import shutil
 from pathlib import Path
 
 import pytest
-from commands import cli, refused
+from commands import cli, names, refused
 from conftest import ROOT, write
 from folders import finished, rewrite_journal
 
@@ -135,7 +135,7 @@ def test_a_line_recording_a_task_twice_is_named(folder):
     manifest = read_manifest(folder)
     manifest["journal"] = {"lines": 3, "link": text[2].partition(" ")[0], "rows": manifest["journal"]["rows"]}
     write_manifest(folder, manifest)
-    refused(cli("check", folder), f"{JOURNAL}:3: the line records q-learning/open5/seed 1 a second time")
+    assert names(refused(cli("check", folder)), f"{JOURNAL}:3: the line records q-learning/open5/seed 1 a second time")
 
 
 def _stopped(folder: Path, last: str) -> None:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from commands import cli, refused
+from commands import cli, names, refused
 from conftest import ROOT, write
 
 from mwurl_cli.config.sweep import load_study
@@ -132,7 +132,7 @@ def test_test_seeds_never_overlap_tuning_seeds_and_the_winner_is_best_on_the_tun
 
 def test_overlapping_test_seeds_are_refused(tmp_path):
     text = GRID + "  select: {metric: final, test_seeds: [1, 5]}\n"
-    refused(cli("check", write(tmp_path / "s.yaml", text)), "test seeds [1]", "must be others")
+    assert names(refused(cli("check", write(tmp_path / "s.yaml", text))), "test seeds [1]", "must be others")
 
 
 @pytest.mark.slow
@@ -210,7 +210,7 @@ def test_jobs_and_interruptions_change_no_row(selected, tmp_path, monkeypatch):
     ],
 )
 def test_bad_sweeps_get_one_line_naming_the_point_or_key(tmp_path, block, words):
-    refused(cli("check", write(tmp_path / "s.yaml", BASE + block)), *words)
+    assert names(refused(cli("check", write(tmp_path / "s.yaml", BASE + block))), *words)
 
 
 def test_the_sweep_option_crosses_its_keys_from_the_command_line(tmp_path):
@@ -228,7 +228,7 @@ def test_a_duplicated_row_in_a_sweeps_folder_is_named(selected, tmp_path):
     copy = Path(shutil.copytree(selected, tmp_path / "copy"))
     text = lines(copy / "episodes.csv")
     (copy / "episodes.csv").write_text("\n".join([*text[:5], text[4], *text[5:]]) + "\n")
-    refused(cli("check", copy), "episodes.csv:6", "point 0/q-learning/open5/seed 0")
+    assert names(refused(cli("check", copy)), "episodes.csv:6", "point 0/q-learning/open5/seed 0")
 
 
 @pytest.mark.slow
