@@ -69,6 +69,18 @@ def test_status_of_a_damaged_or_missing_folder_is_one_line(tmp_path, stopped):
     assert "damaged manifest (its checksum does not match its contents" in done.stderr
 
 
+def status_while_stopped(process, folder: Path) -> str:
+    """`mwurl status FOLDER`'s output, taken while the run writing it is stopped (SIGSTOP), so that the run cannot
+    move on or end under it; the status must exit 0."""
+    os.kill(process.popen.pid, signal.SIGSTOP)
+    try:
+        done = subprocess.run([*mwurl_command(), "status", str(folder)], capture_output=True, text=True)
+    finally:
+        os.kill(process.popen.pid, signal.SIGCONT)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return done.stdout
+
+
 @pytest.mark.slow
 def test_status_during_a_run_reports_progress_and_leaves_its_files_as_an_unwatched_run_s(tmp_path, spawn):
     """The all-methods config (with longer tasks, so that the run outlasts a status command on any machine): five
@@ -84,13 +96,8 @@ def test_status_during_a_run_reports_progress_and_leaves_its_files_as_an_unwatch
     seen = []
     for k in range(5):
         process.wait_for("moment: task done", count=1 + 7 * k)
-        os.kill(process.popen.pid, signal.SIGSTOP)
-        try:
-            done = subprocess.run([*mwurl_command(), "status", str(folder)], capture_output=True, text=True)
-        finally:
-            os.kill(process.popen.pid, signal.SIGCONT)
-        assert done.returncode == 0, done.stdout + done.stderr
-        line = next(line for line in done.stdout.splitlines() if "finished," in line)
+        shown = status_while_stopped(process, folder)
+        line = next(line for line in shown.splitlines() if "finished," in line)
         seen.append(int(line.split("tasks ")[1].split(" finished")[0]))
     code, _, err = process.finish()
     assert code == 0, err
@@ -105,14 +112,9 @@ def test_status_says_what_a_run_does_before_its_first_task(tmp_path, spawn):
     process = spawn("run", ROOT / "configs" / "quickstart.yaml", "--out", tmp_path, "--jobs", "1")
     process.wait_for("moment: kernels")
     (folder,) = [p for p in tmp_path.iterdir() if not p.name.startswith(".")]
-    os.kill(process.popen.pid, signal.SIGSTOP)
-    try:
-        done = subprocess.run([*mwurl_command(), "status", str(folder)], capture_output=True, text=True)
-    finally:
-        os.kill(process.popen.pid, signal.SIGCONT)
-    assert done.returncode == 0, done.stdout + done.stderr
-    assert "tasks 0 finished, 0 running, 30 left" in done.stdout, done.stdout
-    assert "starting the workers and compiling or loading the kernels" in done.stdout, done.stdout
+    shown = status_while_stopped(process, folder)
+    assert "tasks 0 finished, 0 running, 30 left" in shown, shown
+    assert "starting the workers and compiling or loading the kernels" in shown, shown
     code, _, err = process.finish()
     assert code == 0, err
 
