@@ -102,3 +102,23 @@ def test_the_bootstrap_drawn_in_pieces_is_the_bootstrap_drawn_at_once(x, values)
         assert bootstrap_ci(x, rng=np.random.Generator(np.random.PCG64(3))) == whole
     finally:
         stats.BOOT_VALUES = saved
+
+
+@settings(max_examples=30, deadline=None)
+@given(values.filter(lambda v: len(v) >= 2), values.filter(lambda v: len(v) >= 2), st.booleans())
+def test_the_improvement_interval_counted_together_is_the_one_drawn_resample_by_resample(x, y, same_size):
+    """The reliability figure's interval of P(best > other): its resamples are drawn in one call where the seed
+    counts are equal and counted all at once, and equal the definition, one resample at a time, to the last bit."""
+    from mwurl_cli.analysis.figure_data import ESTIMATE_BOOT, LEVEL, _improvement
+
+    best, other = np.array(x), np.array(y if not same_size else (y * len(x))[: len(x)])
+    rng = np.random.Generator(np.random.PCG64(3))
+    draws = [
+        probability_of_improvement(
+            best[rng.integers(0, len(best), len(best))], other[rng.integers(0, len(other), len(other))]
+        )
+        for _ in range(ESTIMATE_BOOT)
+    ]
+    lo, hi = np.quantile(draws, [(1 - LEVEL) / 2, (1 + LEVEL) / 2])
+    got = _improvement(best, other, np.random.Generator(np.random.PCG64(3)))
+    assert (got.lo, got.hi) == (float(lo), float(hi))

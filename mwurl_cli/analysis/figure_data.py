@@ -180,18 +180,32 @@ def _estimates(finals: np.ndarray, gaps: np.ndarray, rng: np.random.Generator) -
 
 def _improvement(best: np.ndarray, other: np.ndarray, rng: np.random.Generator) -> Estimate:
     """P(X > Y) + P(X = Y) / 2 for a seed of the best method against one of another, with an interval from
-    resampling each method's seeds."""
+    resampling each method's seeds (the resamples drawn one by one, their probabilities counted together)."""
     point = probability_of_improvement(best, other)
-    if len(best) < 2 or len(other) < 2:
+    nb, no = len(best), len(other)
+    if nb < 2 or no < 2:
         return Estimate(point, np.nan, np.nan)
-    draws = [
-        probability_of_improvement(
-            best[rng.integers(0, len(best), len(best))], other[rng.integers(0, len(other), len(other))]
-        )
-        for _ in range(ESTIMATE_BOOT)
-    ]
+    picks = _resamples(rng, nb, no)
+    xs, ys = best[picks[:, :nb]], other[picks[:, nb:]]
+    step = max(1, 4_000_000 // (nb * no))  # resamples counted at once: a few million pairs
+    draws = np.concatenate([_pairs(xs[i : i + step], ys[i : i + step]) for i in range(0, ESTIMATE_BOOT, step)])
     lo, hi = np.quantile(draws, [(1 - LEVEL) / 2, (1 + LEVEL) / 2])
     return Estimate(point, float(lo), float(hi))
+
+
+def _resamples(rng: np.random.Generator, nb: int, no: int) -> np.ndarray:
+    """ESTIMATE_BOOT rows of nb indices below nb then no below no, drawn in the order of one integers(0, nb, nb)
+    and one integers(0, no, no) call per row (with nb = no that is one call: the same stream, drawn at once)."""
+    if nb == no:
+        return rng.integers(0, nb, size=(ESTIMATE_BOOT, 2 * nb))
+    return np.array([np.concatenate([rng.integers(0, nb, nb), rng.integers(0, no, no)]) for _ in range(ESTIMATE_BOOT)])
+
+
+def _pairs(xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    """probability_of_improvement of each row of xs against the same row of ys: the same halves, summed exactly."""
+    x, y = xs[:, :, None], ys[:, None, :]
+    u = (x > y).sum(axis=(1, 2)) + 0.5 * (x == y).sum(axis=(1, 2))
+    return u / (xs.shape[1] * ys.shape[1])
 
 
 def _profile(finals: dict[str, np.ndarray], rng: np.random.Generator) -> tuple[np.ndarray, dict[str, Band]]:

@@ -82,7 +82,7 @@ def csv_text(header: tuple[str, ...], rows: list[tuple]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header)
-    w.writerows([_plain(v) for v in row] for row in rows)
+    w.writerows(rows)  # a NumPy scalar is written as str() writes it, which is how its .item() reads
     return buf.getvalue()
 
 
@@ -96,7 +96,3 @@ def _band(panel: str, label: str, band: Any) -> list[tuple]:
 
 def _or_empty(v: Any) -> Any:
     return "" if v == "" or (isinstance(v, float | np.floating) and math.isnan(v)) else v
-
-
-def _plain(v: Any) -> Any:
-    return v.item() if isinstance(v, np.generic) else v
