@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 from collections import defaultdict
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from conftest import ROOT
 from matplotlib.colors import to_hex
 from matplotlib.lines import Line2D
 
+from mwurl_cli.face import drawing
 from mwurl_cli.figures import draw
 from mwurl_cli.figures.style import method_of
 
@@ -50,6 +52,7 @@ def test_a_method_has_one_colour_in_every_figure_of_the_bundled_configs(tmp_path
 
     draw_methods = set(REGISTRY)
     monkeypatch.setattr(draw, "save_figure", reading)
+    monkeypatch.setattr(drawing, "FIGURE_WORKERS", 1)  # drawn here, where the patch sees each figure
     for config in ("quickstart", "all-methods", "study-eta"):
         result = cli("compare", str(ROOT / "configs" / f"{config}.yaml"), "--out", str(tmp_path), *SMALL)
         assert result.exit_code == 0, result.output
@@ -72,7 +75,7 @@ def test_no_plots_draws_nothing_and_each_format_is_its_kind(tmp_path):
     result = cli("plot", str(folder), "--format", "pdf", "--format", "svg", "--format", "png")
     assert result.exit_code == 0, result.output
     files = sorted((folder / "plots").iterdir())
-    stems = {p.stem for p in files}
+    stems = {p.stem for p in files if p.suffix in (".png", ".pdf", ".svg")}
     assert {"maze10-learning", "maze10-aggregates", "maze10-reliability", "maze10-policies"} <= stems
     magic = {".pdf": b"%PDF", ".png": b"\x89PNG", ".svg": b"<?xml"}
     for stem in stems:
@@ -121,3 +124,70 @@ def test_an_outlier_method_is_cut_at_the_axis_and_named_and_spread_methods_are_n
     assert lo < -17.8 and hi > -7.0 and note == ""  # three methods spread evenly: every one is drawn
     (lo, hi), note = _limits({"a": flat, "b": [-1400.0] * 10})  # two methods: nothing to call the bulk
     assert lo < -1400 and note == ""
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    """A small quickstart folder: seven figures, two of them a method's own."""
+    base = tmp_path_factory.mktemp("quick")
+    assert cli("run", str(ROOT / "configs" / "quickstart.yaml"), "--out", str(base), *SMALL).exit_code == 0
+    (folder,) = [p for p in base.iterdir() if p.is_dir()]
+    return folder
+
+
+def _files(folder):
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+@pytest.mark.slow
+def test_figures_drawn_by_worker_processes_are_the_figures_drawn_here(quick, tmp_path, monkeypatch):
+    """The drawing processes make the same files, byte for byte (figures, their CSVs, the captions' index), as the
+    main process drawing each figure itself."""
+    assert cli("plot", str(quick), "--out", str(tmp_path / "workers")).exit_code == 0
+    monkeypatch.setattr(drawing, "FIGURE_WORKERS", 1)
+    assert cli("plot", str(quick), "--out", str(tmp_path / "here")).exit_code == 0
+    workers, here = _files(tmp_path / "workers" / "plots"), _files(tmp_path / "here" / "plots")
+    assert len([n for n in here if n.endswith(".png")]) == 7 and workers == here
+
+
+@pytest.mark.slow
+def test_every_figure_has_its_numbers_and_a_caption_that_says_what_it_shows(quick, tmp_path):
+    import json
+
+    assert cli("plot", str(quick), "--out", str(tmp_path)).exit_code == 0
+    plots = tmp_path / "plots"
+    index = json.loads((plots / "figures.json").read_text())
+    pngs = sorted(p.name for p in plots.glob("*.png"))
+    assert sorted(f for e in index["figures"] for f in e["files"]) == pngs
+    for e in index["figures"]:
+        assert (plots / f"{e['stem']}.csv").is_file(), e["stem"]
+        words = e["caption"].split()
+        assert len(words) >= 8 and e["caption"].endswith("."), e  # a sentence, not a file name
+        assert e["stem"].replace("-", " ") not in e["caption"], e
+
+
+@pytest.mark.slow
+def test_the_report_shows_the_figures_drawn_from_the_folder_as_it_is_each_once(quick, tmp_path, spawn):
+    """After `mwurl plot` the report draws nothing and embeds the folder's own figures, each once, under its
+    caption; with a figure gone it draws them again for the page alone (and leaves the folder as it was)."""
+    import base64
+    import re
+    import shutil
+
+    folder = Path(shutil.copytree(quick, tmp_path / "folder"))
+    assert cli("plot", str(folder)).exit_code == 0
+    process = spawn("report", folder, "--out", tmp_path / "a.html")
+    code, _, err = process.finish()
+    assert code == 0 and "moment: ended" in process.lines and "moment: drawing" not in process.lines, err
+    page = (tmp_path / "a.html").read_text()
+    images = re.findall(r"data:image/png;base64,([^']+)'", page)
+    own = {base64.b64encode(p.read_bytes()).decode() for p in (folder / "plots").glob("*.png")}
+    assert len(images) == len(set(images)) == len(own) == 7 and set(images) == own
+    captions = re.findall(r"<figcaption>([^<]+)</figcaption>", page)
+    assert len(captions) == 7 and not [c for c in captions if c.endswith(".png") or len(c.split()) < 8]
+    (folder / "plots" / "maze10-learning.png").unlink()
+    process = spawn("report", folder, "--out", tmp_path / "b.html")
+    code, _, err = process.finish()
+    assert code == 0 and "moment: drawing" in process.lines, err
+    assert not (folder / "plots" / "maze10-learning.png").exists()
+    assert len(set(re.findall(r"data:image/png;base64,([^']+)'", (tmp_path / "b.html").read_text()))) == 7

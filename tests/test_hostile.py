@@ -415,9 +415,12 @@ def test_a_signal_after_the_work_is_done_still_gives_its_exit_code(tmp_path, spa
 
 
 @pytest.mark.slow
-def test_an_interrupted_plot_says_what_it_left(folder, spawn):
-    process = spawn("plot", folder, env={"MWURL_TEST_HOLD": "drawing"})
-    process.wait_for("moment: drawing")
+@pytest.mark.parametrize("moment", ["drawing", "figure"])
+def test_an_interrupted_plot_says_what_it_left(folder, spawn, moment):
+    """Before the figures, and while the drawing processes are at them (the first one back, the others being
+    drawn): one line, exit 130, no temporary file, the folder sound."""
+    process = spawn("plot", folder, env={"MWURL_TEST_HOLD": moment})
+    process.wait_for(f"moment: {moment}")
     process.signal(signal.SIGINT)
     code, _, err = process.finish()
     assert code == 130 and "no row was changed" in err and "each one there is whole" in err, err

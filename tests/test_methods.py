@@ -57,9 +57,10 @@ def test_figures_draw_each_method_in_its_own_colour():
     from mwurl_cli.figures import style
 
     style.use_palette({spec.name: spec.colour for spec in REGISTRY.values()})
-    for name, spec in REGISTRY.items():
-        assert style.look(name) == style.Look(spec.colour, "-")
+    for i, (name, spec) in enumerate(REGISTRY.items()):
+        assert style.look(name) == style.Look(spec.colour, "-", style.MARKERS[i])  # a marker each, too
         assert style.look(f"{name}@a").colour == spec.colour != style.look("no-such-method").colour
+        assert style.look(f"{name}@a").marker == style.MARKERS[i]
 
 
 @pytest.mark.parametrize("name", sorted(REGISTRY))

@@ -3,17 +3,24 @@ data it returns (`figures`), the summary table printed; a signal stops it betwee
 
 from __future__ import annotations
 
+import glob
+import hashlib
+import json
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import typer
 
+from mwurl_cli import __version__
 from mwurl_cli.analysis.compare import CompareResult, compare_runs
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.face.running import finished_line, stoppable, title
 from mwurl_cli.face.table import print_claims, print_summary
+from mwurl_cli.files import read_json, write_output
 from mwurl_cli.folder.outputs import refuse_checked
 from mwurl_cli.trace import moment
 
@@ -60,25 +67,121 @@ def _say_figures(figures: list[Path]) -> None:
 
 
 def _compared(dirs: list[Path], target: Path | Callable[[], Path], formats: tuple[str, ...]) -> CompareResult:
+    start = warm_drawing() if formats else None  # the drawing processes load while the folders are read
     result = compare_runs(dirs, target, figures=bool(formats))
     if formats:
-        moment("drawing")
         for fmt in formats:
-            result.figures += draw(result, result.out_dir / "plots", fmt)
+            result.figures += draw(result, result.out_dir / "plots", fmt, figures_source(dirs), start)
     return result
 
 
-def draw(result: CompareResult, folder: Path, fmt: str) -> list[Path]:
-    """Every figure of a comparison in one format; returns the files written."""
-    from mwurl_cli.figures.draw import draw_comparison, draw_sweep
-    from mwurl_cli.figures.style import use_palette
+def warm_drawing() -> str:
+    """Start loading what the drawing processes need, in the background (see run.pool.warm); returns their start
+    method."""
+    from mwurl_cli.figures.jobs import DRAWING_MODULES
+    from mwurl_cli.run.pool import warm
+
+    return warm(DRAWING_MODULES)
+
+
+def draw(result: CompareResult, folder: Path, fmt: str, source: str, start: str | None = None) -> list[Path]:
+    """Every figure of a comparison in one format, with its numbers beside it and the captions of all of them in
+    folder/figures.json; returns the figure files written."""
+    from mwurl_cli.figures.jobs import figure_jobs
+
+    jobs = figure_jobs(result.mazes, result.sweeps)
+    moment("drawing")
+    paths = draw_jobs(jobs, folder, fmt, start)
+    write_captions(folder, jobs, paths, source)
+    return paths
+
+
+#: Figures are drawn in up to this many worker processes (each one's own matplotlib: figures are independent).
+FIGURE_WORKERS = 4
+
+
+def draw_jobs(jobs: list[Any], folder: Path, fmt: str, start: str | None = None) -> list[Path]:
+    """Draw the figures of `jobs` into `folder`: in worker processes, one per core up to FIGURE_WORKERS, where
+    there are two figures or more and two cores (a process costs more than it saves on one figure alone); in job
+    order. `start`: how the workers start (`warm_drawing`'s answer; spawn by default). A signal stops the drawing
+    between figures; a figure a stopped worker was writing leaves nothing."""
+    from mwurl_cli.figures.worker import draw_one, drawn, ready_to_draw
+    from mwurl_cli.run.pool import run_pool
+
+    palette = {spec.name: spec.colour for spec in _methods()}
+    workers = min(len(jobs), os.cpu_count() or 1, FIGURE_WORKERS)
+    if workers < 2:
+        ready_to_draw(palette, lambda _: None)
+        return [draw_one((job, folder, fmt)) for job in jobs]
+    paths: dict[int, Path] = {}
+
+    def handle(i: int, event: Any) -> None:
+        if i >= 0:
+            paths[i] = event
+            moment("figure")
+
+    try:
+        items = [(job, folder, fmt) for job in jobs]
+        run_pool(drawn, items, workers, handle, prelude=(ready_to_draw, palette), start=start or "spawn")
+    finally:
+        for job in jobs:  # a worker killed while writing leaves its temporary file: none is kept
+            for tmp in folder.glob(f".{glob.escape(job.stem)}.*.tmp"):
+                tmp.unlink(missing_ok=True)
+    return [paths[i] for i in sorted(paths)]
+
+
+def _methods() -> list[Any]:
     from mwurl_cli.methods import REGISTRY
 
-    use_palette({spec.name: spec.colour for spec in REGISTRY.values()})
-    paths: list[Path] = []
-    for panels, heats in result.sweeps:
-        paths += draw_sweep(panels, heats, folder, fmt)
-    return paths + draw_comparison(result.mazes, folder, fmt)
+    return list(REGISTRY.values())
+
+
+#: The index of a plots/ folder: its figures' captions and the folders' state they were drawn from.
+INDEX = "figures.json"
+
+
+def figures_source(dirs: list[Path]) -> str:
+    """What a comparison's figures are drawn from, as one digest: this mwurl's version and each folder's place and
+    manifest (which a resume, an upgrade or a new task changes; comparing a folder does not)."""
+    digest = hashlib.sha256(__version__.encode())
+    for d in dirs:
+        digest.update(str(Path(d).resolve()).encode() + b"\0" + (Path(d) / "manifest.json").read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def write_captions(folder: Path, jobs: list[Any], paths: list[Path], source: str) -> None:
+    """folder/figures.json: each figure drawn there (in every format drawn from the same source) with its maze,
+    kind, method and caption, in the comparison's order, and the `figures_source` it was drawn from."""
+    index = read_index(folder)
+    files = {e["stem"]: e["files"] for e in index["figures"]} if index.get("source") == source else {}
+    drawn = {p.stem: p.name for p in paths}
+    entries = [
+        {
+            "stem": job.stem,
+            "maze": job.maze,
+            "kind": job.kind,
+            "method": job.data[1] if job.kind == "own" else None,
+            "caption": job.caption,
+            "files": sorted({*files.get(job.stem, ()), drawn[job.stem]}),
+        }
+        for job in jobs
+        if job.stem in drawn
+    ]
+    text = json.dumps({"format": 1, "source": source, "figures": entries}, indent=1) + "\n"
+    write_output(folder / INDEX, lambda tmp: tmp.write_text(text, encoding="utf-8"), "figures' index")
+
+
+def read_index(folder: Path) -> dict[str, Any]:
+    """A plots/ folder's index (empty where there is none, or one that cannot be read: the figures are then drawn
+    again)."""
+    try:
+        index = read_json(folder / INDEX, 16 << 20)
+    except (OSError, ValueError):
+        return {"figures": []}
+    ok = isinstance(index, dict) and isinstance(index.get("figures"), list)
+    if not ok or not all(isinstance(e, dict) and isinstance(e.get("files"), list) for e in index["figures"]):
+        return {"figures": []}
+    return index
 
 
 def _target(dirs: list[Path], out: Path | None) -> Path | Callable[[], Path]:

@@ -13,6 +13,7 @@ import platform
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -21,26 +22,12 @@ import yaml
 from mwurl_cli import __version__, signals
 from mwurl_cli.analysis.compare import CompareResult, compare_runs
 from mwurl_cli.errors import printable
+from mwurl_cli.face.table import LEGEND
 from mwurl_cli.files import check_target, write_output
 from mwurl_cli.folder.manifest import read_manifest
 from mwurl_cli.folder.outputs import refuse_checked
 from mwurl_cli.params import load_plain
 
-#: Columns of the page's summary table: (summary.csv column, header, digits).
-TABLE = (
-    ("maze", "maze", None),
-    ("method", "method", None),
-    ("final_return", "final return", 4),
-    ("final_return_lo", "95% CI low", 4),
-    ("final_return_hi", "95% CI high", 4),
-    ("value", "exact value", 4),
-    ("optimal", "optimal", 4),
-    ("gap", "gap", 3),
-    ("success", "success", 3),
-    ("episodes_to_5pct", "episodes to 5%", 3),
-    ("p_vs_best", "p vs best", 2),
-    ("seeds", "seeds", None),
-)
 STYLE = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:0 auto;max-width:72rem;padding:1rem;
 line-height:1.45;color:#1b1b1b}
@@ -61,21 +48,45 @@ SCRIPT = (
 
 def write_report(run_dirs: list[Path], out: Path) -> Path:
     """The report of `run_dirs` into the HTML file `out`, whole or not at all; returns it. A target that is a file a
-    results folder checks, a folder, a FIFO or a device is refused before any work."""
-    from mwurl_cli.face.drawing import draw
+    results folder checks, a folder, a FIFO or a device is refused before any work. The figures one folder's
+    `mwurl compare` or `mwurl plot` drew are used as they are where they were drawn from the folder as it is
+    (plots/figures.json says from what); otherwise they are drawn for the page alone."""
+    from mwurl_cli.face.drawing import draw, figures_source, warm_drawing
 
     refuse_checked(out, "report")
     check_target(out, "report")
+    source = figures_source(run_dirs)
+    figures = _drawn_figures(run_dirs[0] / "plots", source) if len(run_dirs) == 1 else []
+    start = warm_drawing() if not figures else None
     with tempfile.TemporaryDirectory(prefix="mwurl-report-") as tmp:
-        result = compare_runs(run_dirs, Path(tmp) / "comparison")
+        result = compare_runs(run_dirs, Path(tmp) / "comparison", figures=not figures)
         signals.check()
-        figures = draw(result, Path(tmp) / "plots", "png")
+        if not figures:
+            draw(result, Path(tmp) / "plots", "png", source, start)
+            figures = _drawn_figures(Path(tmp) / "plots", source)
         page = _page(run_dirs, result, figures)
     signals.check()
     return write_output(out, lambda tmp: tmp.write_text(page, encoding="utf-8"), "report")
 
 
-def _page(run_dirs: list[Path], result: CompareResult, figures: list[Path]) -> str:
+def _drawn_figures(plots: Path, source: str) -> list[Figure]:
+    """The PNG figures a plots/ folder holds, in their order, with their captions, where its index says they were
+    drawn from `source` and each one is there; else none."""
+    from mwurl_cli.face.drawing import read_index
+
+    index = read_index(plots)
+    if index.get("source") != source:
+        return []
+    figures = []
+    for e in index["figures"]:
+        png = next((plots / name for name in e["files"] if str(name).endswith(".png")), None)
+        if png is None or not png.is_file():
+            return []
+        figures.append(Figure(png, str(e.get("maze")), str(e.get("kind")), e.get("method"), str(e.get("caption"))))
+    return figures
+
+
+def _page(run_dirs: list[Path], result: CompareResult, figures: list[Figure]) -> str:
     names = ", ".join(d.name for d in run_dirs)
     parts = [
         "<!doctype html><html lang='en'><head><meta charset='utf-8'>",
@@ -89,11 +100,7 @@ def _page(run_dirs: list[Path], result: CompareResult, figures: list[Path]) -> s
         *(f"<p class='meta'>note: {_h(note)}</p>" for note in result.notes),
         "<h2>Summary</h2>",
         _table(result.rows),
-        "<p class='meta'>final return: mean over seeds of the last 10% of episodes with its 95% percentile-bootstrap "
-        "interval; exact value, gap, success: of the deployed policy at the last evaluation point, computed exactly; "
-        "episodes to 5%: median episodes until the gap is within 5% of |optimal|; best method: the highest mean exact "
-        "value of the deployed policy, every method within 1e-9 of it best too; p vs best: two-sided Mann-Whitney U "
-        "on the seeds' deployed values, against the first best in the table's order</p>",
+        f"<p class='meta'>{_h(LEGEND)}</p>",
         *_claims(result.claims),
         *_figures_by_maze(result, figures),
         *_methods(run_dirs, figures),
@@ -110,16 +117,15 @@ def _h(text: object) -> str:
 
 
 def _table(rows: list[dict[str, Any]]) -> str:
-    head = "".join(f"<th>{_h(h)}</th>" for _, h, _ in TABLE)
-    body = []
-    for r in rows:
-        cells = []
-        for key, _, digits in TABLE:
-            value = r.get(key, "")
-            text = f"{value:.{digits}g}" if digits and isinstance(value, float) else str(value)
-            text = {"inf": "never", "nan": "-"}.get(text, text)
-            cells.append(f"<td>{_h(text)}</td>")
-        body.append("<tr>" + "".join(cells) + "</tr>")
+    """The summary as `mwurl compare` prints it: its columns, headers and numbers, the best of each column in bold
+    and starred."""
+    from mwurl_cli.face.table import COLUMNS, summary_cells
+
+    head = "".join(f"<th>{_h(c.header)}</th>" for c in COLUMNS)
+    body = [
+        "<tr>" + "".join(f"<td><b>{_h(t)}</b></td>" if best else f"<td>{_h(t)}</td>" for t, best in row) + "</tr>"
+        for row in summary_cells(rows)
+    ]
     return f"<div class='scroll'><table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table></div>"
 
 
@@ -154,39 +160,29 @@ def _claims(claims: list[Any]) -> list[str]:
     ]
 
 
-#: The comparison's figures of a maze, in the page's order, with what each shows.
-SHOWN = (
-    ("learning", "return per episode, exact value and exact success probability of the deployed policy"),
-    ("aggregates", "interval estimates of the final exact value: median, IQM, mean, and the exact optimality gap"),
-    (
-        "reliability",
-        "performance profile (the fraction of seeds whose final exact value is above each threshold), "
-        "probability of improvement of the best method over each other one, and sample efficiency (the IQM of the "
-        "exact value against episodes)",
-    ),
-    ("policies", "final policies on exact state values, one colour scale"),
-)
+#: Figures of a maze shown in its section; the others are a sweep's (their own section) or a method's (its own).
+MAZE_KINDS = ("learning", "aggregates", "reliability", "policies")
 
 
-def _figures_by_maze(result: CompareResult, figures: list[Path]) -> list[str]:
+def _figures_by_maze(result: CompareResult, figures: list[Figure]) -> list[str]:
     out = []
-    by_name = {p.stem: p for p in figures}
-    for m in result.mazes:
-        out.append(f"<h2>{_h(m.maze)}</h2>")
-        for suffix, caption in SHOWN:
-            path = by_name.get(f"{m.maze}-{suffix}")
-            if path is not None:
-                out.append(_figure(path, f"{m.maze}: {caption}"))
-    sweeps = [p for p in figures if "-sweep-" in p.stem or p.stem.endswith("-heatmap")]
+    for maze in dict.fromkeys([m.maze for m in result.mazes] + [f.maze for f in figures]):
+        shown = [f for f in figures if f.maze == maze and f.kind in MAZE_KINDS]
+        if shown:
+            out.append(f"<h2>{_h(maze)}</h2>")
+            out += [_figure(f) for f in shown]
+    sweeps = [f for f in figures if f.kind in ("sensitivity", "heatmap")]
     if sweeps:
         out.append("<h2>Sweep</h2>")
-        out += [_figure(p, p.stem.replace("-", " ")) for p in sweeps]
+        out += [_figure(f) for f in sweeps]
     return out
 
 
-def _methods(run_dirs: list[Path], figures: list[Path]) -> list[str]:
-    """A section per method of the folders: its parameters as the config holds them, and its own figures."""
+def _methods(run_dirs: list[Path], figures: list[Figure]) -> list[str]:
+    """A section per method of the folders: its parameters as the config holds them, and its own figures (each
+    under the method label that drew it, so that no figure is shown twice)."""
     out = ["<h2>Methods</h2>"]
+    own = [f for f in figures if f.kind == "own"]
     seen: set[str] = set()
     for d in run_dirs:
         config = load_plain((d / "config.yaml").read_text(encoding="utf-8")) or {}
@@ -194,40 +190,53 @@ def _methods(run_dirs: list[Path], figures: list[Path]) -> list[str]:
             if name in seen:
                 continue
             seen.add(name)
-            own = [p for p in figures if f"-{_slug(name)}-" in p.stem]
             out.append(f"<h3>{_h(name)}</h3>")
             out.append(f"<pre>{_h(yaml.safe_dump(params, sort_keys=False).strip())}</pre>")
-            out += [_figure(p, p.stem.replace("-", " ")) for p in own]
+            out += [_figure(f) for f in own if _label_of(f.method) == name]
     return out
 
 
-def _slug(label: str) -> str:
-    return "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in label).strip("-")
+def _label_of(label: str | None) -> str:
+    """The method a figure's label names, without the folder it came from (`q-learning [A]`)."""
+    return (label or "").split(" [")[0]
 
 
-def _figure(path: Path, caption: str) -> str:
-    """A PNG embedded at its size on paper (its pixels at 200 dpi, as CSS pixels at 96 to the inch), never wider
-    than the page."""
-    raw = path.read_bytes()
-    width = int.from_bytes(raw[16:20], "big") * 96 // 200  # the IHDR chunk's width
-    data = base64.b64encode(raw).decode("ascii")
+@dataclass(frozen=True)
+class Figure:
+    """A figure of the page: its PNG, what it is (figures.jobs: maze, kind, method label) and its caption."""
+
+    path: Path
+    maze: str
+    kind: str
+    method: str | None
+    caption: str
+
+
+def _figure(f: Figure) -> str:
+    """A PNG embedded at the page's full width (its text then reads at its size on paper, or larger), with its
+    caption."""
+    data = base64.b64encode(f.path.read_bytes()).decode("ascii")
     return (
-        f"<figure><img src='data:image/png;base64,{data}' alt='{_h(caption)}' style='width:{width}px'>"
-        f"<figcaption>{_h(caption)}</figcaption></figure>"
+        f"<figure><img src='data:image/png;base64,{data}' alt='{_h(f.caption)}'>"
+        f"<figcaption>{_h(f.caption)}</figcaption></figure>"
     )
 
 
 def _provenance(run_dirs: list[Path]) -> str:
-    """Versions, the machine, and per folder its command, timings, config and hashes."""
+    """Versions, the machine, and per folder its command, timings, config and hashes, each as a table."""
     versions = {"mwurl": __version__, "python": platform.python_version()}
     for package in ("numpy", "numba", "matplotlib", "gymnasium", "distributed", "polars"):
         try:
             versions[package] = importlib.metadata.version(package)
         except importlib.metadata.PackageNotFoundError:
             versions[package] = "not installed"
-    machine = f"{platform.platform()}, {os.cpu_count()} cores, {platform.node()}; python {sys.executable}"
-    out = ["<h2>Provenance</h2>", "<p>this report: " + _h(", ".join(f"{k} {v}" for k, v in versions.items()))]
-    out.append(f"; {_h(machine)}</p>")
+    machine = {
+        "platform": platform.platform(),
+        "cores": os.cpu_count(),
+        "host": platform.node(),
+        "python": sys.executable,
+    }
+    out = ["<h2>Provenance</h2>", "<h3>This report</h3>", _facts({**versions, **machine})]
     for d in run_dirs:
         m = read_manifest(d)
         identity = m.get("identity", {})
@@ -239,17 +248,32 @@ def _provenance(run_dirs: list[Path]) -> str:
             "started": m.get("started", ""),
             "finished": m.get("finished", ""),
             "wall seconds": m.get("wall_seconds", ""),
-            "executor": m.get("executor", ""),
-            "kernels": m.get("kernels", ""),
-            "overrides": m.get("overrides", ""),
+            "executor": _plain(m.get("executor", "")),
+            "kernels": _plain(m.get("kernels", "")),
+            "overrides": _plain(m.get("overrides", "")),
             "config sha256": identity.get("config_sha256", ""),
-            "mazes sha256": identity.get("mazes", {}),
-            "environments": m.get("environments", ""),
+            **{f"maze {k} sha256": v for k, v in (identity.get("mazes") or {}).items()},
+            "environments": _plain(m.get("environments", "")),
         }
-        cell = "<td style='text-align:left;white-space:normal'>"
-        rows = "".join(
-            f"<tr><th>{_h(k)}</th>{cell}{_h(str(v))}</td></tr>" for k, v in facts.items() if v not in ("", {}, None)
-        )
-        out.append(f"<h3>{_h(d.name)}</h3><div class='scroll'><table>{rows}</table></div>")
+        out += [f"<h3>{_h(d.name)}</h3>", _facts(facts)]
         out.append(f"<pre>{_h((d / 'config.yaml').read_text(encoding='utf-8'))}</pre>")
     return "\n".join(out)
+
+
+def _facts(facts: dict[str, Any]) -> str:
+    """A table of name and value, one row each, empty values left out."""
+    cell = "<td style='text-align:left;white-space:normal'>"
+    rows = "".join(
+        f"<tr><th>{_h(k)}</th>{cell}{_h(str(v))}</td></tr>" for k, v in facts.items() if v not in ("", {}, [], None)
+    )
+    return f"<div class='scroll'><table>{rows}</table></div>"
+
+
+def _plain(value: Any) -> str:
+    """A manifest's value as a person reads it: `kind processes, workers 2` for {'kind': 'processes', 'workers': 2},
+    a list joined by commas."""
+    if isinstance(value, dict):
+        return ", ".join(f"{k} {_plain(v)}" for k, v in value.items())
+    if isinstance(value, list):
+        return ", ".join(_plain(v) for v in value)
+    return "" if value is None else str(value)

@@ -10,20 +10,18 @@ from typing import Any
 import numpy as np
 from matplotlib.axes import Axes
 
+from mwurl_cli.figures.learning import legend_below, method_lines
 from mwurl_cli.figures.style import (
     CHAR,
     COLUMN,
-    INTERVAL,
     LINE,
     OPTIMAL,
     PAGE,
-    VECTOR,
     count_axis,
     look,
     new_figure,
     place,
     place_row,
-    title_lines,
     wrapped,
 )
 
@@ -54,15 +52,11 @@ def plot_interval_estimates(curves: list[Any], axes: list[Axes]) -> list[Axes]:
 
 def aggregates_figure(m: Any) -> Any:
     """The interval estimates of every method, four metrics side by side, the method names at the left."""
-    title = wrapped(
-        f"{m.maze}, {m.seeds}: the deployed policy's exact value at the end; tick: estimate, bar: {INTERVAL}", PAGE
-    )
     names = max(len(c.label) for c in m.curves)
-    fig = new_figure(PAGE, 0.95 + LINE * title_lines(title) + 0.22 * len(m.curves))
+    fig = new_figure(PAGE, 0.95 + 0.22 * len(m.curves))
     axes = list(fig.subplots(1, 4))
     plot_interval_estimates(m.curves, axes)
-    fig.suptitle(title, y=1 - 0.04 / fig.get_size_inches()[1], va="top")
-    place(fig, left=0.15 + CHAR * names, top=0.32 + LINE * title_lines(title), bottom=0.42, wgap=0.25)
+    place(fig, left=0.15 + CHAR * names, top=0.32, bottom=0.42, wgap=0.25)
     return fig
 
 
@@ -70,11 +64,7 @@ def plot_profile(m: Any, *, ax: Axes | None = None) -> Axes:
     """The fraction of seeds whose final exact value is above tau, for every tau, with its band."""
     ax = ax if ax is not None else new_figure(COLUMN, 2.4).subplots()
     _, bands = m.profile
-    for c in m.curves:
-        band, style = bands[c.label], look(c.label)
-        ax.step(band.x, band.mean, where="post", label=c.label, **style.line())
-        if band.lo is not None:
-            ax.fill_between(band.x, band.lo, band.hi, step="post", color=style.colour, alpha=0.12, lw=0)
+    method_lines(ax, m.curves, lambda c: bands[c.label], steps=True)
     ax.axvline(m.optimal, **OPTIMAL)
     ax.set(xlabel="final exact value tau", ylabel="fraction of seeds above tau", ylim=(-0.02, 1.02))
     ax.set_title(wrapped(f"{m.maze}: performance profile, {m.seeds}", COLUMN))
@@ -109,15 +99,11 @@ def plot_improvement(m: Any, *, ax: Axes | None = None) -> Axes:
 def plot_efficiency(m: Any, *, ax: Axes | None = None) -> Axes:
     """IQM over seeds of the exact value at each evaluation point, with its band (rliable's sample efficiency)."""
     ax = ax if ax is not None else new_figure(COLUMN, 2.4).subplots()
-    for c in m.curves:
-        band, style = c.efficiency, look(c.label)
-        ax.plot(band.x, band.mean, label=c.label, **style.line())
-        if band.lo is not None:
-            ax.fill_between(band.x, band.lo, band.hi, color=style.colour, alpha=0.15, lw=0, rasterized=VECTOR["on"])
+    method_lines(ax, m.curves, lambda c: c.efficiency)
     ax.axhline(m.optimal, **OPTIMAL)
     ax.set(xlabel="episode", ylabel="IQM of the exact value")
     count_axis(ax)
-    ax.set_title(wrapped(f"{m.maze}: sample efficiency, {m.seeds}; bands: {INTERVAL}", COLUMN))
+    ax.set_title(f"{m.maze}: sample efficiency")
     ax.grid(True)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6)
     return ax
@@ -127,9 +113,8 @@ def reliability_figure(m: Any) -> Any:
     """rliable's three other views side by side: the performance profile, the probability of improvement of the
     best method over each other, and the sample-efficiency curve (one legend of the methods below them)."""
     names = max((len(label) for label in m.improvement), default=10)
-    title = wrapped(f"{m.maze}, {m.seeds}: the deployed policy's exact value; bands and bars: {INTERVAL}", PAGE)
     legend_rows = -(-(len(m.curves) + 1) // 4)
-    fig = new_figure(PAGE, 2.3 + LINE * (title_lines(title) + legend_rows))
+    fig = new_figure(PAGE, 2.3 + LINE * legend_rows)
     a, b, c = fig.subplots(1, 3, width_ratios=(1.0, 0.8, 1.0))
     plot_profile(m, ax=a)
     plot_improvement(m, ax=b)
@@ -139,9 +124,7 @@ def reliability_figure(m: Any) -> Any:
         ax.set_title(name)
         if ax.get_legend() is not None:
             ax.get_legend().remove()
-    handles, labels = a.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncols=min(len(labels), 4), bbox_to_anchor=(0.5, 0.0))
-    fig.suptitle(title, y=1 - 0.04 / fig.get_size_inches()[1], va="top")
-    top, bottom = 0.3 + LINE * title_lines(title), 0.45 + LINE * legend_rows
+    legend_below(fig, a, m.curves)
+    top, bottom = 0.3, 0.45 + LINE * legend_rows
     place_row(fig, [a, b, c], [0.55, 0.35 + CHAR * names, 0.6], [1.0, 0.75, 1.0], right=0.12, top=top, bottom=bottom)
     return fig

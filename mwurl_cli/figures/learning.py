@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 from matplotlib.axes import Axes
 
+from mwurl_cli.figures.jobs import SEED_LINES
 from mwurl_cli.figures.style import (
     COLUMN,
-    INTERVAL,
     LINE,
     OPTIMAL,
     PAGE,
@@ -27,36 +27,66 @@ from mwurl_cli.figures.style import (
     look,
     new_figure,
     place_row,
-    title_lines,
-    wrapped,
 )
 
-BAND_ALPHA, SEED_ALPHA = 0.15, 0.3
+BAND_ALPHA, SEED_ALPHA = 0.18, 0.3
+#: A method whose mean swings, reversing by more than a twentieth of the panel's range at more than this share of
+#: its points, is drawn thin and under the others, its band fainter: its swings would hide the rest.
+SWING_SHARE = 0.25
 
 
 def _axes(ax: Axes | None) -> Axes:
     return ax if ax is not None else new_figure(COLUMN, 2.4).subplots()
 
 
-def _band(ax: Axes, band: Any, label: str) -> None:
-    style = look(label)
-    ax.plot(band.x, band.mean, label=label, **style.line())
-    if band.lo is not None:
-        ax.fill_between(band.x, band.lo, band.hi, color=style.colour, alpha=BAND_ALPHA, lw=0, rasterized=VECTOR["on"])
+def method_lines(
+    ax: Axes, curves: list[Any], band_of: Any, seeds_of: Any = None, seed_lines: int = 0, steps: bool = False
+) -> None:
+    """Each method's mean line with its markers, and its band (or, with few seeds, each seed as a thin line); a
+    method that swings (see SWING_SHARE) first, thin and faint, under the others. `steps`: drawn as steps (a
+    performance profile)."""
+    bands = [band_of(c) for c in curves]
+    every = np.concatenate([b.mean for b in bands]) if bands else np.zeros(1)
+    span = float(np.nanmax(every) - np.nanmin(every)) if np.isfinite(every).any() else 0.0
+    swinging = [_swings(b.mean, span) for b in bands]
+    step = {"drawstyle": "steps-post"} if steps else {}
+    for k in sorted(range(len(curves)), key=lambda i: not swinging[i]):
+        c, band, thin = curves[k], bands[k], swinging[k]
+        style = look(c.label)
+        faint = 0.4 if thin else 1.0
+        if c.seeds <= seed_lines and seeds_of is not None:
+            seeds = {"color": style.colour, "lw": 0.5, "alpha": SEED_ALPHA * faint, "ls": style.dashes, "zorder": 1}
+            ax.plot(band.x, seeds_of(c).T, **seeds, **step)
+        elif band.lo is not None:
+            ax.fill_between(
+                band.x, band.lo, band.hi, color=style.colour, alpha=BAND_ALPHA * faint, lw=0, zorder=1,
+                rasterized=VECTOR["on"], step="post" if steps else None,
+            )  # fmt: skip
+        line = {**style.marked(k, len(curves), len(band.x)), "label": c.label, "zorder": 1.5 if thin else 2.5}
+        ax.plot(band.x, band.mean, **line, **({"lw": 0.6, "alpha": 0.8} if thin else {}), **step)
 
 
-def _seeds(ax: Axes, x: np.ndarray, mean: np.ndarray, seeds: np.ndarray, label: str) -> None:
-    """Each seed as a thin line, the mean over them as the method's line."""
-    style = look(label)
-    ax.plot(x, seeds.T, color=style.colour, lw=0.5, alpha=SEED_ALPHA, ls=style.dashes)
-    ax.plot(x, mean, label=label, **style.line())
+def legend_below(fig: Any, ax: Axes, curves: list[Any]) -> None:
+    """One legend of the methods below the panels, from `ax`'s lines, in the methods' order (whatever order they
+    were drawn in), four to a row."""
+    handles, labels = ax.get_legend_handles_labels()
+    order = {c.label: i for i, c in enumerate(curves)}
+    pairs = sorted(zip(handles, labels, strict=True), key=lambda h: order.get(h[1], len(order)))
+    handles, labels = [h for h, _ in pairs], [label for _, label in pairs]
+    fig.legend(handles, labels, loc="lower center", ncols=min(len(labels), 4), bbox_to_anchor=(0.5, 0.0))
+
+
+def _swings(mean: np.ndarray, span: float) -> bool:
+    """Whether a mean line reverses, by more than a twentieth of `span`, at more than SWING_SHARE of its points."""
+    steps = np.diff(mean[np.isfinite(mean)])
+    steps = steps[np.abs(steps) > 0.05 * span] if span > 0 else steps[:0]
+    return len(mean) >= 8 and int(np.sum(np.sign(steps[1:]) != np.sign(steps[:-1]))) > SWING_SHARE * len(mean)
 
 
 def plot_returns(curves: list[Any], window: int, *, ax: Axes | None = None) -> Axes:
     """The maze's own return per episode, the trailing mean over `window` episodes, mean over seeds and its band."""
     ax = _axes(ax)
-    for c in curves:
-        _band(ax, c.returns, c.label)
+    method_lines(ax, curves, lambda c: c.returns, None, 0)
     _robust_limits(ax, {c.label: c.returns.mean for c in curves})
     ax.set(xlabel="episode", ylabel=f"return, mean of {window} episode{'s' if window > 1 else ''}")
     count_axis(ax)
@@ -68,11 +98,8 @@ def plot_returns(curves: list[Any], window: int, *, ax: Axes | None = None) -> A
 def plot_value(curves: list[Any], optimal: float, seed_lines: int, *, ax: Axes | None = None) -> Axes:
     """The exact value of each method's deployed policy, and (thin dotted) of its behaviour while learning."""
     ax = _axes(ax)
+    method_lines(ax, curves, lambda c: c.value, lambda c: c.value_seeds, seed_lines)
     for c in curves:
-        if c.seeds <= seed_lines:
-            _seeds(ax, c.value.x, c.value.mean, c.value_seeds, c.label)
-        else:
-            _band(ax, c.value, c.label)
         if c.behaviour is not None:
             label = f"_{c.label}: behaviour"  # a leading _ keeps it out of the legend
             ax.plot(c.value.x, c.behaviour, color=look(c.label).colour, lw=0.8, ls=(0, (1, 1.2)), label=label)
@@ -88,11 +115,7 @@ def plot_value(curves: list[Any], optimal: float, seed_lines: int, *, ax: Axes |
 def plot_success(curves: list[Any], seed_lines: int, *, ax: Axes | None = None) -> Axes:
     """The exact probability that each method's deployed policy reaches a goal within max_steps."""
     ax = _axes(ax)
-    for c in curves:
-        if c.seeds <= seed_lines:
-            _seeds(ax, c.success.x, c.success.mean, c.success_seeds, c.label)
-        else:
-            _band(ax, c.success, c.label)
+    method_lines(ax, curves, lambda c: c.success, lambda c: c.success_seeds, seed_lines)
     ax.set(xlabel="episode", ylabel="P(goal within max_steps)", ylim=(-0.02, 1.02))
     count_axis(ax)
     ax.set_title("Exact success probability")
@@ -170,19 +193,15 @@ def _beyond(late: dict[str, np.ndarray], extreme: tuple[float, str], floor: floa
     return value < rest_lo - 2 * span if side < 0 else value > rest_hi + 2 * span
 
 
-def learning_figure(m: Any, seed_lines: int) -> Any:
+def learning_figure(m: Any, seed_lines: int = SEED_LINES) -> Any:
     """The three learning panels of a maze side by side, with one legend of the methods below them."""
-    shown = "exact panels: thin lines each seed" if all(cv.seeds <= seed_lines for cv in m.curves) else "bands likewise"
-    title = wrapped(f"{m.maze}, {m.seeds}: lines are means over seeds; return band: {INTERVAL}; {shown}", PAGE)
     legend_rows = -(-(len(m.curves) + 1) // 4)
-    fig = new_figure(PAGE, 2.2 + LINE * (title_lines(title) + legend_rows))
+    fig = new_figure(PAGE, 2.2 + LINE * legend_rows)
     a, b, c = fig.subplots(1, 3)
     plot_returns(m.curves, m.window, ax=a)
     plot_value(m.curves, m.optimal, seed_lines, ax=b)
     plot_success(m.curves, seed_lines, ax=c)
-    handles, labels = b.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncols=min(len(labels), 4), bbox_to_anchor=(0.5, 0.0))
-    fig.suptitle(title, y=1 - 0.04 / fig.get_size_inches()[1], va="top")
-    top, bottom = 0.3 + LINE * title_lines(title), 0.45 + LINE * legend_rows
+    legend_below(fig, b, m.curves)
+    top, bottom = 0.3, 0.45 + LINE * legend_rows
     place_row(fig, [a, b, c], [label_room(ax) + 0.1 for ax in (a, b, c)], [1, 1, 1], right=0.12, top=top, bottom=bottom)
     return fig

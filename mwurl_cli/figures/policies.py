@@ -11,7 +11,7 @@ from matplotlib.axes import Axes
 from matplotlib.colors import LinearSegmentedColormap, Normalize
 from matplotlib.patches import Rectangle
 
-from mwurl_cli.figures.style import PAGE, new_figure, place, wrapped
+from mwurl_cli.figures.style import PAGE, new_figure, place
 from mwurl_cli.model.maze import CLIFF, END_CELLS, GOAL, HOLE, START, WALL, parse_maze
 
 VALUE_MAP = LinearSegmentedColormap.from_list("value", ["#b2182b", "#f7f7f7", "#2166ac"])
@@ -61,7 +61,7 @@ def policy_figure(m: Any) -> Any | None:
     rows = -(-len(shown) // cols)
     maze = parse_maze(m.maze_text)
     width = PAGE
-    height = min(9.0, rows * (width / cols) * maze.height / maze.width + 0.7)
+    height = min(9.0, rows * (width / cols) * maze.height / maze.width + 0.5)
     fig = new_figure(width, height)
     axes = np.atleast_1d(fig.subplots(rows, cols)).ravel()
     for ax in axes[len(shown) :]:
@@ -71,10 +71,9 @@ def policy_figure(m: Any) -> Any | None:
     image = None
     for ax, c in zip(axes, shown, strict=False):
         image = plot_policy(m.maze_text, c.policy, norm, title=f"{c.label} (seed {c.policy_seed})", ax=ax)
-    fig.suptitle(f"{m.maze}: final policies (arrow: most probable action, length: its probability)", y=0.995, va="top")
-    place(fig, left=0.1, right=0.95, top=0.45, bottom=0.1, wgap=0.15, hgap=0.3)
+    place(fig, left=0.1, right=0.95, top=0.25, bottom=0.1, wgap=0.15, hgap=0.3)
     h = fig.get_size_inches()[1]
-    cax = fig.add_axes((1 - 0.72 / width, 0.1 / h, 0.12 / width, 1 - 0.55 / h))
+    cax = fig.add_axes((1 - 0.72 / width, 0.1 / h, 0.12 / width, 1 - 0.35 / h))
     fig.colorbar(image, cax=cax, label="exact state value")
     return fig
 
@@ -100,9 +99,4 @@ def policy_table_figure(m: Any) -> Any | None:
     table.auto_set_font_size(False)
     table.set_fontsize(6)
     table.auto_set_column_width(list(range(len(header))))
-    title = (
-        f"{m.maze}: final policies (exact value, most probable action and its probability); the first {n} of "
-        f"{len(first['state'])} states, all in policy-table.csv"
-    )
-    ax.set_title(wrapped(title, fig.get_size_inches()[0] * 0.9))
     return fig

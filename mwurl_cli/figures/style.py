@@ -11,7 +11,6 @@ by its name: variants read as one family, and past the ten colours it is the lin
 from __future__ import annotations
 
 import hashlib
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,6 +31,9 @@ PALETTE: dict[str, str] = {}
 SPARE = ("#AA4499", "#555555")
 #: Line styles of a method's variants (solid is the method itself), chosen by a hash of the variant's name.
 DASHES = ((0, (5, 2)), (0, (1, 1.5)), (0, (6, 2, 1.5, 2)), (0, (11, 3)), (0, (3, 1.5, 1, 1.5, 1, 1.5)))
+#: A marker per method, by its place among the installed methods (so it is the same in every figure): lines that lie
+#: on each other stay told apart by their markers, which each line places at its own offset (`marks`).
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "<", ">", "p")
 #: Widths in inches: one column of a two-column paper, and the whole page.
 COLUMN, PAGE = 3.4, 7.0
 #: Fonts and lines a paper takes at those widths (8 pt text, fonts embedded in PDF, text kept as text in SVG).
@@ -54,7 +56,6 @@ RC = {
     "svg.fonttype": "none",
     "savefig.dpi": 200,
 }
-INTERVAL = "95% percentile-bootstrap interval over seeds"
 OPTIMAL = {"color": "black", "lw": 0.8, "ls": (0, (4, 2)), "label": "optimal"}
 
 
@@ -64,10 +65,25 @@ class Look:
 
     colour: str
     dashes: Any  # "-" or an (offset, pattern) pair
+    marker: str = "o"
 
     def line(self) -> dict[str, Any]:
         """Keyword arguments of Axes.plot for this label."""
         return {"color": self.colour, "ls": self.dashes}
+
+    def marked(self, k: int, n: int, points: int) -> dict[str, Any]:
+        """Keyword arguments of Axes.plot for the k-th of n lines of `points` points, with its markers: about six
+        a line, each line's shifted by k/n of the gap between them, so that lines on each other show every
+        marker."""
+        every = max(1, points // 6)
+        return {
+            **self.line(),
+            "marker": self.marker,
+            "markevery": (min(points - 1, every * k // max(n, 1) + every // 2), every),
+            "ms": 3.2,
+            "mec": "white",
+            "mew": 0.4,
+        }
 
 
 def use_palette(colours: dict[str, str]) -> None:
@@ -85,7 +101,8 @@ def look(label: str) -> Look:
     """The colour of the label's method and, for a variant, a line style of its own."""
     method = method_of(label)
     colour = PALETTE.get(method) or SPARE[_hash(method) % len(SPARE)]
-    return Look(colour, "-" if label == method else DASHES[_hash(label) % len(DASHES)])
+    place = list(PALETTE).index(method) if method in PALETTE else _hash(method)
+    return Look(colour, "-" if label == method else DASHES[_hash(label) % len(DASHES)], MARKERS[place % len(MARKERS)])
 
 
 def _hash(text: str) -> int:
@@ -192,8 +209,3 @@ def save_figure(fig: Figure, path: Path) -> Path:
         write_output(path, lambda tmp: fig.savefig(tmp, format=path.suffix[1:]), "figure")
     signals.check()
     return path
-
-
-def slug(label: str) -> str:
-    """A label as part of a file name."""
-    return re.sub(r"-{2,}", "-", "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in label)).strip("-")

@@ -11,7 +11,7 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import NullFormatter, ScalarFormatter
 
 from mwurl_cli.figures.policies import VALUE_MAP
-from mwurl_cli.figures.style import COLUMN, INTERVAL, label_room, look, new_figure, place, wrapped
+from mwurl_cli.figures.style import COLUMN, label_room, look, new_figure, place, wrapped
 
 #: The two measures of a sensitivity figure and how each is drawn.
 MEASURES = (("value", "-", "asymptotic: at the end"), ("interim", (0, (4, 2)), "interim: over the first 10%"))
@@ -66,7 +66,7 @@ def sensitivity_figure(panel: Any) -> Any:
     fig = new_figure(COLUMN * 1.6, 3.0)
     ax = fig.subplots()
     plot_sensitivity(panel, ax=ax)
-    ax.set_title(wrapped(ax.get_title() + f"; bands: {INTERVAL}", COLUMN * 1.6))
+    ax.set_title(wrapped(ax.get_title(), COLUMN * 1.6))
     place(fig, top=0.55, left=max(0.6, label_room(ax) + 0.08))
     return fig
 

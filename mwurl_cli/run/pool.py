@@ -45,12 +45,15 @@ def run_pool(
     handle: Callable[[int, Any], None],
     kind: Callable[[Any], Hashable] = lambda job: None,
     prelude: tuple[Work, Any] | None = None,
+    start: str = "spawn",
 ) -> None:
     """Run `work(jobs[i], emit)` for every i in `n_workers` processes; `handle(i, event)` gets each event in the
     main process, in the order the job emitted them. Jobs of the same `kind(job)` are expected to take about as
     long as each other. `prelude` = (fn, arg): each worker runs fn(arg, emit) before its first job, and its events
-    come to `handle(-1, event)`. Stops between events on a signal."""
-    ctx = multiprocessing.get_context("spawn")
+    come to `handle(-1, event)`. Stops between events on a signal. `start` is multiprocessing's start method: spawn
+    (a fresh interpreter: nothing of the main process's threads or state), or forkserver (forked from a server that
+    has loaded what the workers need, see `warm`)."""
+    ctx = multiprocessing.get_context(start)
     workers: dict[Connection, _Worker] = {}
     queue = _Queue(jobs, kind)
 
@@ -61,7 +64,9 @@ def run_pool(
     try:
         for _ in range(min(n_workers, len(jobs))):
             here, there = ctx.Pipe()
-            process = ctx.Process(target=_serve, args=(there, work, os.getpid(), prelude), daemon=True)
+            # a forkserver worker's parent is the server, which ends when this process does
+            parent = os.getpid() if start == "spawn" else None
+            process = ctx.Process(target=_serve, args=(there, work, parent, prelude), daemon=True)
             process.start()
             there.close()
             workers[here] = _Worker(process, here)
@@ -70,6 +75,19 @@ def run_pool(
             _serve_events(workers, queue, handle)
     finally:
         _stop(workers)
+
+
+def warm(modules: list[str]) -> str:
+    """Start, in the background, the server that forkserver workers are forked from, with `modules` loaded, so that
+    a pool started later begins at once; returns the start method to give run_pool (spawn where there is no
+    forkserver)."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return "spawn"
+    from multiprocessing import forkserver
+
+    multiprocessing.get_context("forkserver").set_forkserver_preload(modules)
+    forkserver.ensure_running()
+    return "forkserver"
 
 
 def _serve_events(workers: dict, queue: _Queue, handle: Callable[[int, Any], None]) -> None:
@@ -161,10 +179,12 @@ def _stop(workers: dict) -> None:
             process.join(2)
 
 
-def _serve(conn: Connection, work: Work, parent: int, prelude: tuple[Work, Any] | None = None) -> None:
-    """A worker's loop: its prelude, then take a job, run it, send its events; None or a closed pipe ends it."""
+def _serve(conn: Connection, work: Work, parent: int | None, prelude: tuple[Work, Any] | None = None) -> None:
+    """A worker's loop: its prelude, then take a job, run it, send its events; None or a closed pipe ends it. It
+    ends with `parent` (None: the process that forked it)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    parent = os.getppid() if parent is None else parent
     _die_with_parent(parent)
     if prelude is not None and not _guarded(conn, lambda: prelude[0](prelude[1], lambda e: conn.send(("ready", e)))):
         return
