@@ -1,7 +1,8 @@
 """What `mwurl compare` costs with its figures and without (`--no-plots`), on a folder of 1 million episode rows
 (Q-learning on FrozenLake 8x8, 4 seeds x 250,000 episodes; target: under 3 s with figures) and on the quickstart's
-folder. Each folder is made first by `mwurl run`; each comparison is a command of its own, best of --repeats,
-alternating with and without figures. Nothing here is a test: it prints figures.
+folder (targets: with figures at most 2.5x --no-plots; `mwurl report` of the folder whose figures are drawn at most
+1 s more than --no-plots). Each folder is made first by `mwurl run`; each command is a process of its own, best of
+--repeats, alternating. Nothing here is a test: it prints figures.
 
     python benchmarks/compare_figures.py [--repeats 3] [--episodes 250000]
 """
@@ -38,13 +39,15 @@ def mwurl(*args: str) -> float:
     return time.perf_counter() - t
 
 
-def compare(folder: Path, repeats: int) -> tuple[float, float]:
-    """Best wall seconds of compare with figures and with --no-plots, alternating."""
-    with_figures, without = [], []
+def compare(folder: Path, repeats: int) -> tuple[float, float, float]:
+    """Best wall seconds of compare with figures, with --no-plots, and of the report (its figures drawn by the
+    compare before it), alternating."""
+    with_figures, without, report = [], [], []
     for _ in range(repeats):
         with_figures.append(mwurl("compare", str(folder)))
         without.append(mwurl("compare", str(folder), "--no-plots"))
-    return min(with_figures), min(without)
+        report.append(mwurl("report", str(folder), "--out", str(folder.parent / "report.html")))
+    return min(with_figures), min(without), min(report)
 
 
 def main() -> None:
@@ -60,11 +63,12 @@ def main() -> None:
         for name in ("large", "quick"):
             (folder,) = list(Path(tmp, name).iterdir())
             rows = sum(1 for _ in open(folder / "episodes.csv")) - 1
-            shown, bare = compare(folder, args.repeats)
+            shown, bare, report = compare(folder, args.repeats)
             extra = f" (made in {made:.1f} s)" if name == "large" else ""
             print(
                 f"{name}: {rows:,} episode rows{extra}; compare with figures {shown:.2f} s, --no-plots {bare:.2f} s, "
-                f"the figures {shown - bare:.2f} s ({shown / bare:.1f}x)",
+                f"the figures {shown - bare:.2f} s ({shown / bare:.1f}x); report {report:.2f} s "
+                f"({report - bare:+.2f} s over --no-plots)",
                 flush=True,
             )
 
