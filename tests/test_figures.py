@@ -191,3 +191,33 @@ def test_the_report_shows_the_figures_drawn_from_the_folder_as_it_is_each_once(q
     assert code == 0 and "moment: drawing" in process.lines, err
     assert not (folder / "plots" / "maze10-learning.png").exists()
     assert len(set(re.findall(r"data:image/png;base64,([^']+)'", (tmp_path / "b.html").read_text()))) == 7
+
+
+@pytest.mark.slow
+def test_no_text_of_any_figure_of_two_compared_folders_lies_outside_it(quick, tmp_path):
+    """Everything a figure draws (legend entries, labels, titles, notes, tick labels) is inside the figure, in each
+    figure of a comparison of two folders, whose labels are the longest (`policy-experts@q-star [B]`)."""
+    import shutil
+
+    from mwurl_cli.analysis.compare import compare_runs
+    from mwurl_cli.figures.draw import KINDS
+    from mwurl_cli.figures.jobs import figure_jobs
+    from mwurl_cli.figures.style import RC, use_palette
+    from mwurl_cli.methods import REGISTRY
+
+    other = Path(shutil.copytree(quick, tmp_path / "other"))
+    result = compare_runs([quick, other], tmp_path / "both")
+    use_palette({spec.name: spec.colour for spec in REGISTRY.values()})
+    jobs = figure_jobs(result.mazes, result.sweeps)
+    assert len(jobs) >= 10 and any("policy-experts@q-star [B]" in c.label for m in result.mazes for c in m.curves)
+    import matplotlib
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    for job in jobs:
+        with matplotlib.rc_context(RC):
+            fig = KINDS[job.kind][0](job.data)
+            canvas = FigureCanvasAgg(fig)
+            canvas.draw()
+            drawn, box = fig.get_tightbbox(canvas.get_renderer()), fig.bbox_inches  # in inches, what was drawn
+            inside = box.x0 - 0.01 <= drawn.x0 and drawn.x1 <= box.x1 + 0.01 and box.y0 - 0.01 <= drawn.y0
+            assert inside and drawn.y1 <= box.y1 + 0.01, (job.stem, drawn, box)

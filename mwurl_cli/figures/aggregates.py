@@ -56,7 +56,7 @@ def aggregates_figure(m: Any) -> Any:
     fig = new_figure(PAGE, 0.95 + 0.22 * len(m.curves))
     axes = list(fig.subplots(1, 4))
     plot_interval_estimates(m.curves, axes)
-    place(fig, left=0.15 + CHAR * names, top=0.32, bottom=0.42, wgap=0.25)
+    place(fig, left=0.15 + CHAR * names, right=0.2, top=0.32, bottom=0.42, wgap=0.25)  # room for a last tick
     return fig
 
 
