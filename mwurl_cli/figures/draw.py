@@ -86,7 +86,7 @@ def _own(data: tuple) -> Any:
     ax.set_title(wrapped(f"{maze}, {label}: {spec.title}", COLUMN * 1.45))
     rows = _legend_below(fig)
     fig.set_size_inches(COLUMN * 1.45, 2.7 + LINE * rows)
-    place(fig, top=0.5, bottom=0.42 + LINE * rows + (0.08 if rows else 0), right=0.65 if len(fig.axes) > 1 else 0.15)
+    place(fig, top=0.35, bottom=0.42 + LINE * rows + (0.08 if rows else 0), right=0.65 if len(fig.axes) > 1 else 0.15)
     return fig
 
 
