@@ -486,3 +486,37 @@ def config_reference(
         typer.echo(as_markdown(config_sections(), headers))
         return
     print_sections(config_sections(), headers)
+
+
+maze_app = typer.Typer(help="Make maze files.", no_args_is_help=True, rich_markup_mode=None)
+app.add_typer(maze_app, name="maze")
+
+
+class FamilyName(str, Enum):
+    perfect = "perfect"
+    rooms = "rooms"
+    open = "open"
+
+
+@maze_app.command("generate")
+@_user_errors
+def maze_generate(
+    family: Annotated[FamilyName, typer.Argument(help="perfect (one path between any two cells), rooms or open.")],
+    size: Annotated[str, typer.Option("--size", help="WIDTHxHEIGHT, such as 15x15 (odd sides: perfect, rooms).")],
+    out: Annotated[Path, typer.Option("--out", help="The folder the maze files go into (made if need be).")],
+    count: Annotated[int, typer.Option("--count", help="How many mazes, 1 to 10,000.")] = 1,
+    seed: Annotated[int, typer.Option("--seed", help="Maze i draws from SeedSequence([seed, i]).")] = 0,
+    extra: Annotated[float, typer.Option("--extra", help="perfect, rooms: the fraction of walls opened.")] = 0.0,
+    rooms: Annotated[int, typer.Option("--rooms", help="rooms: k, for k x k rooms.")] = 2,
+    holes: Annotated[float, typer.Option("--holes", help="open: the chance of a hole in each cell.")] = 0.2,
+    start: Annotated[str, typer.Option("--start", help="corner (top left) or random.")] = "corner",
+    goal: Annotated[str, typer.Option("--goal", help="corner (bottom right), far or random.")] = "corner",
+) -> None:
+    """Write a family of mazes made from a seed as maze files into --out: the same files a config's family entry
+    ({family: perfect, size: 15x15, count: 50, seed: 0}) runs on, byte for byte. A file already there with other
+    text is refused (nothing is written)."""
+    from mwurl_cli.face.mazes import generate_files
+
+    raw = {"family": family.value, "size": size, "count": count, "seed": seed, "start": start, "goal": goal}
+    raw |= {"extra": extra, "rooms": rooms, "holes": holes}
+    generate_files(raw, out)

@@ -183,14 +183,14 @@ def test_bad_maze_files_and_output_through_the_cli(tmp_path):
     (tmp_path / "bin.txt").write_bytes(b"S\x00G\n")
     (tmp_path / "latin.txt").write_bytes(b"S.G\n\xe9..\n")
     (tmp_path / "adir").mkdir()
-    for name, words in [
-        ("bin.txt", "is a binary file"),
-        ("latin.txt", "latin.txt:2:1: not UTF-8"),
-        ("adir", "is a directory"),
+    for name, words, shown in [
+        ("bin.txt", "is a binary file", "is a binary file"),
+        ("latin.txt", "latin.txt:2:1: not UTF-8", "latin.txt:2:1: not UTF-8"),
+        ("adir", "holds no maze file (*.txt)", "is a directory"),  # a folder in a config: the maze files in it
     ]:
         config = write(tmp_path / f"{name}.yaml", f"mazes: [{tmp_path / name}]\nmethods: {{q-learning: {{}}}}\n")
         assert names(refused(cli("run", config, "--out", tmp_path / "res")), words)
-        assert names(refused(cli("show", tmp_path / name)), words)
+        assert names(refused(cli("show", tmp_path / name)), shown)
     blocker = write(tmp_path / "file", "")
     config = write(tmp_path / "ok.yaml", f"mazes: [{TINY}]\nmethods: {{q-learning: {{}}}}\n")
     assert names(refused(cli("run", config, "--out", blocker / "sub")), "cannot create the results folder")

@@ -109,7 +109,10 @@ def test_bad_values_name_the_place(tmp_path, extra, where, words):
         (BASE.replace("alpha: 0.5", "epsilon: 1.2"), "methods.q-learning.epsilon must be a number in [0, 1]"),
         (BASE.replace("q-learning:", "q-lerning:"), "unknown method 'methods.q-lerning'; did you mean 'q-learning'?"),
         (BASE.replace("mazes: [", "mazes: [nowhere.txt, "), "maze file 'nowhere.txt' not found"),
-        (BASE.replace("mazes: [", "mazes: 3 #"), "mazes must be a maze file, a gym:ID environment or a list"),
+        (
+            BASE.replace("mazes: [", "mazes: 3 #"),
+            "mazes must be a maze file, a folder or glob of them, a gym:ID environment, a maze family",
+        ),
         (BASE.split("methods:")[0] + "methods: {}\n", "methods must map at least one method"),
         ("name: [unclosed\n", "YAML syntax error"),
         ("", "the config is empty"),

@@ -12,6 +12,7 @@ from typing import Any
 import yaml
 
 from mwurl_cli.config.claims import check_claims
+from mwurl_cli.config.suite import expand, family_of, generated, is_many, written
 from mwurl_cli.errors import CONTROL, MwurlError, printable
 from mwurl_cli.methods import REGISTRY, Setting
 from mwurl_cli.model.gym_import import GymSource, is_gym, parse_source, time_limit
@@ -84,6 +85,8 @@ class Config:
     sweep: Any = None  # the sweep: block as written (plain data), or None
     points: tuple[Any, ...] = ()  # a sweep's points (sweep.Point), tuning and test; () for a plain run
     claims: tuple[dict[str, Any], ...] = ()  # the published results it reproduces (see `config.claims`)
+    maze_entries: tuple[Any, ...] = ()  # the mazes: entries as config.yaml records them (files, gym:, families)
+    suite: bool = False  # compared across its mazes (a folder, a glob or a family of mazes, or suite: true)
 
     @property
     def method_names(self) -> tuple[str, ...]:
@@ -99,6 +102,7 @@ NAME = re.compile(r"[^/\\\0.][^/\\\0]{0,99}")  # one folder name: no separator, 
 TOP_KEYS = (
     "name",
     "mazes",
+    "suite",
     "dynamics",
     "rewards",
     "gamma",
@@ -343,7 +347,10 @@ def _validate(raw: dict, where: Where, base_dir: Path) -> Config:
     settings = validate_section(Settings, {k: raw[k] for k in fields_of(Settings) if k in raw}, (), where)
     dynamics = validate_section(Dynamics, raw.get("dynamics"), ("dynamics",), where)
     rewards = validate_section(Rewards, raw.get("rewards"), ("rewards",), where)
-    mazes = _mazes(raw.get("mazes"), where, base_dir)
+    mazes, entries, many = _mazes(raw.get("mazes"), where, base_dir)
+    suite = raw.get("suite", many)
+    if not isinstance(suite, bool):
+        raise MwurlError(f"{where.value(('suite',))}: suite must be true or false, not {suite!r}")
     if "max_steps" not in raw and (limit := _gym_max_steps(mazes, where)) is not None:
         settings = dataclasses.replace(settings, max_steps=limit)
     seeds = _seeds(raw.get("seeds", 1), where)
@@ -375,6 +382,8 @@ def _validate(raw: dict, where: Where, base_dir: Path) -> Config:
         )
     return Config(
         mazes=mazes,
+        maze_entries=entries,
+        suite=suite,
         dynamics=dynamics,
         rewards=rewards,
         seeds=seeds,
@@ -481,32 +490,53 @@ def base_method(name: str) -> str:
     return name.partition("@")[0]
 
 
-def _mazes(value: Any, where: Where, base_dir: Path) -> tuple[Path | GymSource, ...]:
-    if isinstance(value, str):
+def _mazes(value: Any, where: Where, base_dir: Path) -> tuple[tuple[Path | GymSource, ...], tuple[Any, ...], bool]:
+    """The mazes an entry names, the entries as config.yaml records them, and whether they make a suite (a folder,
+    a glob or a family among them; see `config.suite`)."""
+    here = where.value(("mazes",))
+    if isinstance(value, str | dict):
         value = [value]
-    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
+    if not isinstance(value, list) or not value or not all(isinstance(v, str | dict) for v in value):
         raise MwurlError(
-            f"{where.value(('mazes',))}: mazes must be a maze file, a gym:ID environment or a list of them "
-            "(mazes: [mazes/maze10.txt, gym:FrozenLake-v1])"
+            f"{here}: mazes must be a maze file, a folder or glob of them, a gym:ID environment, a maze family or a "
+            "list of them (mazes: [mazes/maze10.txt, suite/*.txt, {family: perfect, size: 11x11, count: 50}])"
         )
     paths: list[Path | GymSource] = []
+    entries: list[Any] = []
+    many = False
     for text in value:
-        if is_gym(text):
-            paths.append(parse_source(text, where.value(("mazes",))))
-            continue
-        candidates = [Path(text)] if Path(text).is_absolute() else [Path(text), base_dir / text, base_dir.parent / text]
-        found = next((c for c in candidates if c.exists()), None)
-        if found is None:
-            tried = " or ".join(str(c) for c in dict.fromkeys(candidates))
-            raise MwurlError(f"{where.value(('mazes',))}: maze file {text!r} not found (looked for {tried})")
-        paths.append(found.resolve())
+        if isinstance(text, dict):
+            family = family_of(text, here)
+            paths += generated(family, here)
+            entries.append(written(family))
+            many = True
+        elif is_gym(text):
+            paths.append(parse_source(text, here))
+            entries.append(str(paths[-1]))
+        elif is_many(text):
+            found = expand(text, base_dir, here)
+            paths += found
+            entries += [str(p) for p in found]
+            many = True
+        else:
+            paths.append(_maze_file(text, base_dir, here))
+            entries.append(str(paths[-1]))
     stems = [p.stem for p in paths]
     for stem in stems:
         _check_stem(stem, where)
     for stem in stems:
         if stems.count(stem) > 1:
-            raise MwurlError(f"{where.value(('mazes',))}: two mazes are named {stem!r}; maze file names must differ")
-    return tuple(paths)
+            raise MwurlError(f"{here}: two mazes are named {stem!r}; maze file names must differ")
+    return tuple(paths), tuple(entries), many
+
+
+def _maze_file(text: str, base_dir: Path, here: str) -> Path:
+    candidates = [Path(text)] if Path(text).is_absolute() else [Path(text), base_dir / text, base_dir.parent / text]
+    found = next((c for c in candidates if c.exists()), None)
+    if found is None:
+        tried = " or ".join(str(c) for c in dict.fromkeys(candidates))
+        raise MwurlError(f"{here}: maze file {text!r} not found (looked for {tried})")
+    return found.resolve()
 
 
 #: The longest maze file name (without .txt) a config takes: it names the maze's figures (<maze>-<method>-<what>.png),
@@ -581,7 +611,8 @@ def config_to_dict(config: Config) -> dict[str, Any]:
     """The resolved config as plain YAML-ready data; `parse_config` of it gives the same Config."""
     return {
         "name": config.name,
-        "mazes": [str(p) for p in config.mazes],
+        "mazes": list(config.maze_entries) or [str(p) for p in config.mazes],
+        **({"suite": True} if config.suite else {}),
         "dynamics": to_plain(config.dynamics),
         "rewards": to_plain(config.rewards),
         "gamma": config.gamma,

@@ -302,7 +302,9 @@ def with_tests(config: Config, chosen: list[dict[str, Any]]) -> Config:
         winner = tune[c["point"]]
         mazes = tuple(m for m in winner.config.mazes if m.stem == c["maze"])
         methods = tuple((m, p) for m, p in winner.config.methods if m == c["method"])
-        test_config = dataclasses.replace(winner.config, mazes=mazes, methods=methods, seeds=tuple(c["test_seeds"]))
+        test_config = dataclasses.replace(
+            winner.config, mazes=mazes, maze_entries=(), methods=methods, seeds=tuple(c["test_seeds"])
+        )
         tests.append(Point(len(tune) + j, "test", winner.values, test_config, of=winner.id))
     return dataclasses.replace(config, points=(*tune, *tests))
 

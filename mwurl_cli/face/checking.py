@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import shlex
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -19,7 +20,7 @@ def check_config_file(path: Path, sets: tuple[str, ...] = (), sweeps: tuple[str,
     runs = len(make_plan(cfg).tasks)
     for warning in dict.fromkeys([*cfg.warnings, *(w for p in cfg.points for w in p.config.warnings)]):
         typer.echo(f"warning: {warning}", err=True)
-    mazes = ", ".join(f"{m.name} ({m.n_states} states)" for m in mdps)
+    mazes = _mazes_line(cfg, mdps)
     if not cfg.points:
         typer.echo(
             f"ok: {path}: {len(cfg.mazes)} maze(s) x {len(cfg.methods)} method(s) x {len(cfg.seeds)} seed(s) = "
@@ -30,6 +31,17 @@ def check_config_file(path: Path, sets: tuple[str, ...] = (), sweeps: tuple[str,
     tests = f", then each method's best rerun on test seeds ({select['test_seeds']})" if select else ""
     typer.echo(f"sweep: {len(cfg.points)} points, {runs} runs{tests}")
     typer.echo(f"ok: {path}: a sweep of {len(cfg.points)} points, {runs} runs; mazes: {mazes}")
+
+
+def _mazes_line(cfg: Any, mdps: list[Any]) -> str:
+    """Each maze and its states; for a suite, how many mazes it makes and reads, of what kind, and their sizes."""
+    if not cfg.suite or len(mdps) <= 6:
+        return ", ".join(f"{m.name} ({m.n_states} states)" for m in mdps)
+    from mwurl_cli.config.suite import described
+
+    states = sorted(m.n_states for m in mdps)
+    span = f"{states[0]}" if states[0] == states[-1] else f"{states[0]}-{states[-1]}"
+    return f"{described(cfg.maze_entries)}, {span} states each; {mdps[0].name} ... {mdps[-1].name}"
 
 
 def check_folder(run_dir: Path) -> int:

@@ -60,8 +60,15 @@ STRUCTURED: dict[str, Row] = {
     "mazes": (
         "mazes",
         "(required)",
-        "a maze file, gym:ID?key=value&..., or a list of them",
+        "a maze file, a folder or glob of maze files, gym:ID?key=value&..., a maze family (see mazes below), or a "
+        "list of them",
         "the mazes every method runs on; a path is found in the working directory, the config's folder or its parent",
+    ),
+    "suite": (
+        "suite",
+        "true with a folder, glob or family of mazes, else false",
+        "true | false",
+        "compared across its mazes: mwurl compare leads with the aggregates over mazes (--per-maze: each maze's too)",
     ),
     "dynamics": ("dynamics", "{}", "a mapping (see dynamics below)", "how the agent moves on a maze file"),
     "rewards": ("rewards", "{}", "a mapping (see rewards below)", "the reward of a transition on a maze file"),
@@ -85,6 +92,21 @@ STRUCTURED: dict[str, Row] = {
         "published results the run reproduces: mwurl compare prints each beside mwurl's number, with its rule",
     ),
 }
+
+FAMILY: list[Row] = [
+    (f"mazes[].{key}", str(default), accepts, "")
+    for key, default, accepts in (
+        ("family", "(required)", "perfect (one path between any two cells), rooms (k x k rooms), open (holes)"),
+        ("size", "(required)", "WIDTHxHEIGHT, such as 11x11 (odd sides for perfect and rooms)"),
+        ("count", 1, "how many mazes, 1 to 10,000; named FAMILY-WxH-sSEED-INDEX"),
+        ("seed", 0, "a whole number from 0: maze i draws from SeedSequence([seed, i])"),
+        ("extra", 0, "perfect, rooms: the fraction of remaining inner walls (of doorways) opened, 0 to 1"),
+        ("rooms", 2, "rooms: k, for k x k rooms"),
+        ("holes", 0.2, "open: the chance of a hole in each cell, 0 to 1"),
+        ("start", "corner", "corner (top left) or random"),
+        ("goal", "corner", "corner (bottom right), far (farthest from the start) or random"),
+    )
+]
 
 CLAIMS: list[Row] = [
     ("claims[].what", "(required)", "text", "what the claim says; {name} is filled in from `each`"),
@@ -159,6 +181,7 @@ def config_sections() -> list[tuple[str, list[Row]]]:
         ("rewards", rows_of(Rewards, "rewards.")),
         ("sweep", SWEEP),
         ("claims", CLAIMS),
+        ("mazes: a family of mazes, made from a seed (mwurl maze generate writes the same files)", FAMILY),
         (f"maze files: one row of cells per line ({' '.join(ALPHABET)})", MAZE),
     ]
 
