@@ -92,6 +92,15 @@ FormatsOption = Annotated[
 ]
 
 
+PerMazeOption = Annotated[
+    bool,
+    typer.Option(
+        "--per-maze",
+        help="A suite: each maze's table and figures too (by default only the aggregates across its mazes).",
+    ),
+]
+
+
 def _user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
     """Turn MwurlError, and an error of the machine rather than of mwurl (a full disk, a name too long, a folder that
     cannot be written, see `environment_error`), into one `error:` line on stderr and exit code 2; anything else is
@@ -232,6 +241,7 @@ def compare(
     ] = None,
     format: FormatsOption = None,
     no_plots: Annotated[bool, typer.Option("--no-plots", help="Only the summary and the table: no figures.")] = False,
+    per_maze: PerMazeOption = False,
     jobs: JobsOption = None,
     cluster: ClusterOption = None,
     set_: SetOption = None,
@@ -248,7 +258,7 @@ def compare(
 
     if no_plots and format:
         raise MwurlError("--format chooses the figures' format, and --no-plots draws none; give one of them")
-    shown = Shown(() if no_plots else tuple(f.value for f in format or [FigureFormat.png]), wide, quiet)
+    shown = Shown(() if no_plots else tuple(f.value for f in format or [FigureFormat.png]), wide, quiet, per_maze)
     if len(targets) == 1 and targets[0].is_file():
         changes = Changes(tuple(set_ or ()), tuple(sweep or ()))
         cfg = load_changed(targets[0], changes)
@@ -277,13 +287,14 @@ def plot(
         ),
     ] = None,
     format: FormatsOption = None,
+    per_maze: PerMazeOption = False,
 ) -> None:
     """Draw the figures of finished (or interrupted) results folders again, in the formats asked for, without the
     table: the comparison's figures into FOLDER/plots (several folders: a folder of their own). No row changes."""
     from mwurl_cli.face.drawing import plot_folders
 
     _folders(folders)
-    plot_folders(list(folders), out, tuple(f.value for f in format or [FigureFormat.png]))
+    plot_folders(list(folders), out, tuple(f.value for f in format or [FigureFormat.png]), per_maze)
 
 
 def _folders(paths: list[Path]) -> None:

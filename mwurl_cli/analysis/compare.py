@@ -27,7 +27,7 @@ from mwurl_cli.analysis.figure_data import figure_data
 from mwurl_cli.analysis.reproductions import Measured, measure_claims
 from mwurl_cli.analysis.stats import bootstrap_ci, iqm, mann_whitney, probability_of_improvement
 from mwurl_cli.analysis.study import heatmaps, is_sweep, seed_measures, sensitivity, sweep_rows, write_sweep
-from mwurl_cli.folder.csvs import write_summary
+from mwurl_cli.folder.csvs import write_summary, write_table
 from mwurl_cli.folder.lock import FolderLock
 from mwurl_cli.folder.manifest import EarlierFolder
 from mwurl_cli.folder.results import RunData, load_run, tasks_of
@@ -129,10 +129,16 @@ class CompareResult:
     sweeps: list[tuple[list[Any], list[Any]]] = field(default_factory=list)  # per sweep: (panels, heatmaps)
     claims: list[Measured] = field(default_factory=list)  # the folders' claims, each beside mwurl's number
     figures: list[Path] = field(default_factory=list)  # the files the figures were drawn into
+    suite: Any = None  # suite.SuiteFigures: the aggregates across the mazes of a suite (None: not a suite)
+    suite_rows: list[dict[str, Any]] = field(default_factory=list)  # aggregates.csv's rows
 
 
 def compare_runs(
-    run_dirs: list[Path], out_dir: Path | Callable[[], Path], figures: bool = True, audit: bool = True
+    run_dirs: list[Path],
+    out_dir: Path | Callable[[], Path],
+    figures: bool = True,
+    audit: bool = True,
+    per_maze: bool = False,
 ) -> CompareResult:
     """Load results folders (each checked as `mwurl check` checks it), summarize them into out_dir/summary.csv and,
     with `figures`, compute what the figures draw; no CSV row changes. `out_dir` may be a function that makes the
@@ -140,7 +146,8 @@ def compare_runs(
 
     `audit=False` is for the run that has just written the one folder and accounted for every row as it went: its
     values are read (each bad one named with its line) but its rows are not hashed again, which at 100,000 tasks
-    saves the run 6 s and the memory of reading twice at once."""
+    saves the run 6 s and the memory of reading twice at once. A suite (a folder whose config says suite) is
+    aggregated across its mazes too (`analysis.suite`); its per-maze figures' data only with `per_maze`."""
     notes, runs = [], []
     into = out_dir if isinstance(out_dir, Path) else None
     writes_into = [Path(d) for d in run_dirs if into is not None and Path(d).resolve() == into.resolve()]
@@ -152,7 +159,8 @@ def compare_runs(
         comparison.notes[:0] = notes
         signals.check()
         target = into if into is not None else out_dir()
-        result = _summarize_into(comparison, target, figures, [r for r in runs if is_sweep(r)])
+        suite = any(r.config.get("suite") for r in runs)
+        result = _summarize_into(comparison, target, figures, [r for r in runs if is_sweep(r)], (suite, per_maze))
         result.claims = [m for r in runs for m in measure_claims(r, r.config.get("claims") or [])]
         return result
 
@@ -177,10 +185,15 @@ def _read_folder(run_dir: Path, audit: bool, locked_here: bool, notes: list[str]
     return run
 
 
-def _summarize_into(comparison: Comparison, out_dir: Path, figures: bool, sweeps: list[RunData]) -> CompareResult:
+def _summarize_into(
+    comparison: Comparison, out_dir: Path, figures: bool, sweeps: list[RunData], suite: tuple[bool, bool]
+) -> CompareResult:
     rows = summarize(comparison)
     out_dir.mkdir(parents=True, exist_ok=True)
+    aggregated = _suite_into(comparison, out_dir, rows) if suite[0] else None
     result = CompareResult(out_dir, write_summary(out_dir, rows), rows, comparison.notes)
+    if aggregated is not None:
+        result.suite, result.suite_rows = aggregated
     for run in sweeps:
         measures = seed_measures(run)
         table = sweep_rows(run, measures)
@@ -188,8 +201,34 @@ def _summarize_into(comparison: Comparison, out_dir: Path, figures: bool, sweeps
         result.report += run.manifest.get("report", [])
         if figures:
             result.sweeps.append((sensitivity(run, table, measures), heatmaps(run, table)))
-    if figures:
+    if figures and (not suite[0] or suite[1]):
         # a sweep's tuning points are drawn by its sweep figures, not one comparison each
         drawn = {m: es for m, es in comparison.mazes.items() if not all(getattr(e.run, "tuning", False) for e in es)}
         result.mazes = figure_data(Comparison(drawn, []))
     return result
+
+
+def _suite_into(comparison: Comparison, out_dir: Path, rows: list[dict[str, Any]]) -> tuple[Any, list[dict]]:
+    """A suite's aggregates across its mazes (aggregates.csv), every run's normalized score at every evaluation
+    point (scores.csv), and each summary row's final mean score and the uniform policy's value."""
+    from mwurl_cli.analysis.suite import aggregate_rows, suite_figures, suite_scores, uniform_values
+
+    uniform = uniform_values(comparison)
+    curves = suite_scores(comparison, uniform)
+    figures = suite_figures(curves)
+    mazes = list(comparison.mazes)
+    for r in rows:
+        s = curves[r["method"]][1]
+        r["uniform"] = uniform[r["maze"]]
+        r["score"] = float(s[:, mazes.index(r["maze"]), -1].mean())
+    table = aggregate_rows(figures)
+    write_table(out_dir / "aggregates.csv", table)
+    scored = [
+        {"maze": maze, "method": label, "seed": seed, "episode": int(x), "score": float(s[k, j, i])}
+        for label, (points, s, seeds) in curves.items()
+        for j, maze in enumerate(mazes)
+        for k, seed in enumerate(seeds)
+        for i, x in enumerate(points)
+    ]
+    write_table(out_dir / "scores.csv", scored)
+    return figures, table

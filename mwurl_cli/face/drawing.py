@@ -19,7 +19,7 @@ from mwurl_cli import __version__
 from mwurl_cli.analysis.compare import CompareResult, compare_runs
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.face.running import finished_line, stoppable, title
-from mwurl_cli.face.table import print_claims, print_summary
+from mwurl_cli.face.table import print_claims, print_suite, print_summary
 from mwurl_cli.files import read_json, write_output
 from mwurl_cli.folder.outputs import refuse_checked
 from mwurl_cli.trace import moment
@@ -32,6 +32,7 @@ class Shown:
     formats: tuple[str, ...] = ("png",)
     wide: bool = False
     quiet: bool = False
+    per_maze: bool = False  # a suite: each maze's table and figures too, beside the aggregates across mazes
 
 
 def compare_folders(dirs: list[Path], out: Path | None, shown: Shown, ran: bool = False) -> None:
@@ -39,19 +40,24 @@ def compare_folders(dirs: list[Path], out: Path | None, shown: Shown, ran: bool 
     made only once every folder was read) and draw the figures in each of `shown.formats`."""
     target = _target(dirs, out)
     line = finished_line(dirs[0]) if ran else _compare_line(target)
-    result = stoppable(line, lambda: _compared(dirs, target, shown.formats))
+    result = stoppable(line, lambda: _compared(dirs, target, shown.formats, shown.per_maze))
     for note in result.notes:
         typer.echo(f"note: {note}", err=True)
-    print_summary(result.rows, title(result), shown.wide, shown.quiet)
+    if result.suite is not None:
+        print_suite(result.suite, shown.quiet)
+    if result.suite is None or shown.per_maze:
+        print_summary(result.rows, title(result), shown.wide, shown.quiet)
+    else:
+        typer.echo(f"per maze: {len(result.rows)} rows in summary.csv (--per-maze prints them and draws each maze)")
     print_claims(result.claims)
     typer.echo(f"summary: {result.summary}")
     _say_figures(result.figures)
 
 
-def plot_folders(dirs: list[Path], out: Path | None, formats: tuple[str, ...]) -> None:
+def plot_folders(dirs: list[Path], out: Path | None, formats: tuple[str, ...], per_maze: bool = False) -> None:
     """The figures of results folders alone (`mwurl plot`): no table, the summary rewritten only where it is."""
     target = _target(dirs, out)
-    result = stoppable(_compare_line(target), lambda: _compared(dirs, target, formats))
+    result = stoppable(_compare_line(target), lambda: _compared(dirs, target, formats, per_maze))
     for note in result.notes:
         typer.echo(f"note: {note}", err=True)
     _say_figures(result.figures)
@@ -66,9 +72,11 @@ def _say_figures(figures: list[Path]) -> None:
         typer.echo(f"figure: {path}")
 
 
-def _compared(dirs: list[Path], target: Path | Callable[[], Path], formats: tuple[str, ...]) -> CompareResult:
+def _compared(
+    dirs: list[Path], target: Path | Callable[[], Path], formats: tuple[str, ...], per_maze: bool = False
+) -> CompareResult:
     start = warm_drawing() if formats else None  # the drawing processes load while the folders are read
-    result = compare_runs(dirs, target, figures=bool(formats))
+    result = compare_runs(dirs, target, figures=bool(formats), per_maze=per_maze)
     if formats:
         for fmt in formats:
             result.figures += draw(result, result.out_dir / "plots", fmt, figures_source(dirs), start)
@@ -89,7 +97,7 @@ def draw(result: CompareResult, folder: Path, fmt: str, source: str, start: str 
     folder/figures.json; returns the figure files written."""
     from mwurl_cli.figures.jobs import figure_jobs
 
-    jobs = figure_jobs(result.mazes, result.sweeps)
+    jobs = figure_jobs(result.mazes, result.sweeps, result.suite)
     moment("drawing")
     paths = draw_jobs(jobs, folder, fmt, start)
     write_captions(folder, jobs, paths, source)
@@ -193,7 +201,7 @@ def _target(dirs: list[Path], out: Path | None) -> Path | Callable[[], Path]:
 
 
 #: What a comparison writes into its folder: anything else there means the folder is not one a comparison made.
-COMPARISON_FILES = ("summary.csv", "plots", "sweep.csv")
+COMPARISON_FILES = ("summary.csv", "plots", "sweep.csv", "aggregates.csv", "scores.csv")
 
 
 def _given_folder(out: Path) -> Callable[[], Path]:

@@ -28,9 +28,11 @@ from mwurl_cli.figures.style import (
 METRICS = ("Median", "IQM", "Mean", "Optimality gap")
 
 
-def plot_interval_estimates(curves: list[Any], axes: list[Axes]) -> list[Axes]:
-    """One panel per metric: each method's point estimate (a tick) and 95% interval (a bar), one row per method."""
+def plot_interval_estimates(curves: list[Any], axes: list[Axes], what: str = "exact value") -> list[Axes]:
+    """One panel per metric: each method's point estimate (a tick) and 95% interval (a bar), one row per method;
+    `what` the scores are (the exact value on one maze, the normalized score across a suite)."""
     labels = [c.label for c in curves]
+    across = what != "exact value"
     for ax, metric in zip(axes, METRICS, strict=True):
         for i, c in enumerate(curves):
             e, style = c.estimates[metric], look(c.label)
@@ -39,9 +41,11 @@ def plot_interval_estimates(curves: list[Any], axes: list[Axes]) -> list[Axes]:
             ax.plot([e.point, e.point], [i - 0.35, i + 0.35], color="black", lw=1.2, solid_capstyle="butt")
         ax.set_yticks(range(len(labels)), labels if ax is axes[0] else [])
         ax.set_ylim(len(labels) - 0.5, -0.5)
-        ax.set_xlabel("exact optimality gap" if metric == "Optimality gap" else "final exact value")
+        ax.set_xlabel(
+            ("optimality gap" if across else "exact optimality gap") if metric == "Optimality gap" else f"final {what}"
+        )
         # per maze, the median over seeds; rliable's median is over tasks of per-task means (one maze: the mean)
-        ax.set_title("Median of seeds" if metric == "Median" else metric)
+        ax.set_title("Median of seeds" if metric == "Median" and not across else metric)
         ax.grid(True, axis="x")
         ends = [v for c in curves for e in [c.estimates[metric]] for v in (e.point, e.lo, e.hi) if np.isfinite(v)]
         lo, hi = min(ends), max(ends)
@@ -55,7 +59,7 @@ def aggregates_figure(m: Any) -> Any:
     names = max(len(c.label) for c in m.curves)
     fig = new_figure(PAGE, 0.95 + 0.22 * len(m.curves))
     axes = list(fig.subplots(1, 4))
-    plot_interval_estimates(m.curves, axes)
+    plot_interval_estimates(m.curves, axes, getattr(m, "what", "exact value"))
     place(fig, left=0.15 + CHAR * names, right=0.2, top=0.32, bottom=0.42, wgap=0.25)  # room for a last tick
     return fig
 
@@ -66,7 +70,9 @@ def plot_profile(m: Any, *, ax: Axes | None = None) -> Axes:
     _, bands = m.profile
     method_lines(ax, m.curves, lambda c: bands[c.label], steps=True)
     ax.axvline(m.optimal, **OPTIMAL)
-    ax.set(xlabel="final exact value tau", ylabel="fraction of seeds above tau", ylim=(-0.02, 1.02))
+    what = getattr(m, "what", "exact value")
+    runs = "seeds" if what == "exact value" else "runs"
+    ax.set(xlabel=f"final {what} tau", ylabel=f"fraction of {runs} above tau", ylim=(-0.02, 1.02))
     ax.set_title(wrapped(f"{m.maze}: performance profile, {m.seeds}", COLUMN))
     ax.grid(True)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6)
@@ -101,7 +107,7 @@ def plot_efficiency(m: Any, *, ax: Axes | None = None) -> Axes:
     ax = ax if ax is not None else new_figure(COLUMN, 2.4).subplots()
     method_lines(ax, m.curves, lambda c: c.efficiency)
     ax.axhline(m.optimal, **OPTIMAL)
-    ax.set(xlabel="episode", ylabel="IQM of the exact value")
+    ax.set(xlabel="episode", ylabel=f"IQM of the {getattr(m, 'what', 'exact value')}")
     count_axis(ax)
     ax.set_title(f"{m.maze}: sample efficiency")
     ax.grid(True)

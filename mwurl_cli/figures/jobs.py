@@ -28,10 +28,15 @@ class Job:
     caption: str
 
 
-def figure_jobs(mazes: list[Any], sweeps: list[tuple[list[Any], list[Any]]]) -> list[Job]:
-    """Every figure of a comparison (see the module): a sweep's first, then one set per maze, each method's own
-    last. A figure with nothing to draw is not a job (the reliability figure of one method alone)."""
+def figure_jobs(mazes: list[Any], sweeps: list[tuple[list[Any], list[Any]]], suite: Any = None) -> list[Job]:
+    """Every figure of a comparison (see the module): a suite's aggregates across its mazes first, then a sweep's,
+    then one set per maze, each method's own last. A figure with nothing to draw is not a job (the reliability
+    figure of one method alone)."""
     jobs: list[Job] = []
+    if suite is not None:
+        jobs.append(Job("suite-aggregates", "aggregates", suite, "suite", suite_aggregates(suite)))
+        if len(suite.curves) > 1:
+            jobs.append(Job("suite-reliability", "reliability", suite, "suite", suite_reliability(suite)))
     for panels, heats in sweeps:
         jobs += [Job(f"{p.maze}-sweep-{slug(p.name)}", "sensitivity", p, p.maze, sensitivity(p)) for p in panels]
         jobs += [Job(f"{h.maze}-{slug(h.method)}-heatmap", "heatmap", h, h.maze, heatmap(h)) for h in heats]
@@ -64,6 +69,26 @@ DRAWING_MODULES = [
 def slug(label: str) -> str:
     """A label as part of a file name."""
     return re.sub(r"-{2,}", "-", "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in label)).strip("-")
+
+
+def suite_aggregates(s: Any) -> str:
+    return (
+        f"Across the suite, {s.seeds}: interval estimates of the final normalized score, (V - V_uniform) / "
+        "(V* - V_uniform) of the deployed policy, exact (uniform random policy 0, optimum 1): the median and the mean "
+        "of the per-maze means, the interquartile mean of every run on every maze, and the optimality gap "
+        "1 - mean(min(score, 1)), as rliable defines them. Tick: the estimate; bar: the 95% stratified bootstrap "
+        "interval (runs resampled within each maze)."
+    )
+
+
+def suite_reliability(s: Any) -> str:
+    return (
+        f"Across the suite, {s.seeds}, on the final normalized score. Left: the performance profile, the fraction "
+        "of all runs on all mazes above each threshold. Middle: the probability of improvement of "
+        f"{s.best} (the best method: the highest mean score) over each other method, P(X > Y) + P(X = Y) / 2 for a "
+        "run of each on a maze, averaged over mazes. Right: sample efficiency, the interquartile mean over every "
+        "run on every maze at each evaluation point. Bands and bars: 95% stratified bootstrap intervals."
+    )
 
 
 def learning(m: Any) -> str:

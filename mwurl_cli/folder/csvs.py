@@ -254,11 +254,15 @@ def _column(path: Path, name: str, column: tuple[str, ...], kind: str) -> np.nda
 
 def write_summary(run_dir: Path, rows: list[dict[str, Any]]) -> Path:
     """Write summary.csv (one row per maze and method) atomically; returns its path."""
+    return write_table(run_dir / SUMMARY_CSV, rows)
+
+
+def write_table(path: Path, rows: list[dict[str, Any]]) -> Path:
+    """Write rows (mappings with the first row's keys) as a CSV file, whole; returns its path."""
     buf = io.StringIO()
     if rows:
         writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
         writer.writeheader()
         writer.writerows(rows)
-    path = run_dir / SUMMARY_CSV
     write_atomic(path, buf.getvalue())
     return path
