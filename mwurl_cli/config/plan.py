@@ -189,7 +189,22 @@ def check_config(config: Config) -> list[TabularMDP]:
             spec = spec_of(name)
             if spec.check:
                 spec.check(mdp, params, setting, f"{path}: ")
+        if config.suite:
+            _check_scorable(config, mdp, path)
     return mdps
+
+
+def _check_scorable(config: Config, mdp: TabularMDP, path: Path | GymSource) -> None:
+    """A suite's maze must have a normalized score: its optimum above the uniform random policy's value."""
+    from mwurl_cli.model.mdp import at_start, evaluate_policy, optimal_values, uniform_policy
+
+    optimal = at_start(optimal_values(mdp, config.gamma, config.max_steps)[0], mdp.start_states, mdp.start_prob)
+    uniform = evaluate_policy(mdp, uniform_policy(mdp), config.gamma, config.max_steps, success=False).value
+    if abs(optimal - uniform) <= 1e-12 * max(1.0, abs(optimal)):
+        raise MwurlError(
+            f"{config.source}: mazes: {path.stem}: the optimal value {optimal:.6g} equals the uniform random "
+            "policy's, so no score can be normalized on it; leave it out of the suite"
+        )
 
 
 def seed_sequence(config: Config, k: int) -> np.random.SeedSequence:
