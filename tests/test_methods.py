@@ -150,12 +150,17 @@ def test_every_kernel_runs_without_jit_and_gives_the_same_numbers():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("config", sorted(p.name for p in (ROOT / "configs").glob("*.yaml")))
+@pytest.mark.parametrize(
+    "config",
+    sorted(str(p.relative_to(ROOT / "configs")) for p in (ROOT / "configs").glob("*.yaml"))
+    + sorted(str(p.relative_to(ROOT / "configs")) for p in (ROOT / "configs" / "suites").glob("*.yaml")),
+)
 def test_every_bundled_config_runs_through_the_cli(config, tmp_path):
     args = ["--feedback", "oracle"] if config == "human-feedback.yaml" else []  # no person in CI
+    episodes = "20" if config.startswith("suites/") else "60"  # a suite: its 50 mazes, fewer episodes each
     result = CliRunner().invoke(
         app,
-        ["run", str(ROOT / "configs" / config), "--out", str(tmp_path), "--seeds", "2", "--episodes", "60", *args],
+        ["run", str(ROOT / "configs" / config), "--out", str(tmp_path), "--seeds", "2", "--episodes", episodes, *args],
     )
     assert result.exit_code == 0, result.output
     run_dir = next(tmp_path.iterdir())

@@ -98,7 +98,8 @@ def _page(run_dirs: list[Path], result: CompareResult, figures: list[Figure]) ->
         "every number below is read from the folders' own files</p>",
         *(f"<p class='meta'>selected: {_h(line)}</p>" for line in result.report),
         *(f"<p class='meta'>note: {_h(note)}</p>" for note in result.notes),
-        "<h2>Summary</h2>",
+        *_suite(result),
+        "<h2>Summary</h2>" if result.suite is None else "<h2>Each maze</h2>",
         _table(result.rows),
         f"<p class='meta'>{_h(LEGEND)}</p>",
         *_claims(result.claims),
@@ -127,6 +128,22 @@ def _table(rows: list[dict[str, Any]]) -> str:
         for row in summary_cells(rows)
     ]
     return f"<div class='scroll'><table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table></div>"
+
+
+def _suite(result: CompareResult) -> list[str]:
+    """A suite's aggregates across its mazes, as `mwurl compare` prints them, with what they mean."""
+    if result.suite is None:
+        return []
+    from mwurl_cli.face.table import SUITE_LEGEND, suite_cells
+
+    headers, rows = suite_cells(result.suite)
+    head = "".join(f"<th>{_h(h)}</th>" for h in headers)
+    body = "".join("<tr>" + "".join(f"<td>{_h(c)}</td>" for c in row) + "</tr>" for row in rows)
+    return [
+        f"<h2>Across the suite: {_h(result.suite.seeds)}</h2>",
+        f"<div class='scroll'><table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>",
+        f"<p class='meta'>{_h(SUITE_LEGEND)}</p>",
+    ]
 
 
 def _claims(claims: list[Any]) -> list[str]:
@@ -169,7 +186,7 @@ def _figures_by_maze(result: CompareResult, figures: list[Figure]) -> list[str]:
     for maze in dict.fromkeys([m.maze for m in result.mazes] + [f.maze for f in figures]):
         shown = [f for f in figures if f.maze == maze and f.kind in MAZE_KINDS]
         if shown:
-            out.append(f"<h2>{_h(maze)}</h2>")
+            out.append(f"<h2>{_h('Figures across the suite' if maze == 'suite' else maze)}</h2>")
             out += [_figure(f) for f in shown]
     sweeps = [f for f in figures if f.kind in ("sensitivity", "heatmap")]
     if sweeps:

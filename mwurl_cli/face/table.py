@@ -178,35 +178,49 @@ def _parse(text: str) -> float | None:
 
 
 def print_suite(suite: Any, quiet: bool = False) -> None:
-    """A suite's aggregates across its mazes, one row per method: rliable's estimates of the final normalized
-    score, each with its stratified 95% interval, and the probability that the best method's run beats its."""
+    """A suite's aggregates across its mazes, one row per method (see `suite_cells`), and what they mean."""
     from rich.console import Console
     from rich.table import Table
 
+    headers, rows = suite_cells(suite)
     table = Table(title=f"across the suite: {suite.seeds}, final normalized score", title_justify="left")
-    for header in ("method", "IQM", "median", "mean", "optimality gap", f"P({suite.best} >)"):
+    for header in headers:
         table.add_column(header, justify="left" if header == "method" else "right", no_wrap=True)
-    for c in suite.curves:
-        e = c.estimates
-        cells = [_interval(e[m]) for m in ("IQM", "Median", "Mean", "Optimality gap")]
-        better = suite.improvement.get(c.label)
-        label = c.label + ("*" if c.label == suite.best else "")
-        table.add_row(label, *cells, _interval(better) if better is not None else "-")
+    for row in rows:
+        table.add_row(*row)
     Console(width=max(Console().width, 100) if fitted() else 10_000).print(table)
     if not quiet:
-        typer.echo(
-            "normalized score: (V - V_uniform) / (V* - V_uniform) of the deployed policy, exact (the uniform random "
-            "policy 0, the optimum 1); IQM over every run on every maze, median and mean of the per-maze means, "
-            "optimality gap 1 - mean(min(score, 1)); [95% stratified bootstrap interval: runs resampled within each "
-            "maze]; * best: the highest mean score; P(best >): its run beats the method's on a maze, averaged over "
-            "mazes"
-        )
+        typer.echo(SUITE_LEGEND)
+
+
+SUITE_LEGEND = (
+    "normalized score: (V - V_uniform) / (V* - V_uniform) of the deployed policy, exact (the uniform random policy 0, "
+    "the optimum 1); IQM over every run on every maze, median and mean of the per-maze means, optimality gap "
+    "1 - mean(min(score, 1)); [95% stratified bootstrap interval: runs resampled within each maze]; * best: the "
+    "highest mean score; P(best >): its run beats the method's on a maze, averaged over mazes"
+)
+
+
+def suite_cells(suite: Any) -> tuple[list[str], list[list[str]]]:
+    """The headers and rows of a suite's table: rliable's estimates of the final normalized score, each with its
+    stratified 95% interval, and the probability that a run of the best method beats the method's."""
+    headers = ["method", "IQM", "median", "mean", "optimality gap", f"P({suite.best} >)"]
+    rows = []
+    for c in suite.curves:
+        cells = [_interval(c.estimates[m]) for m in ("IQM", "Median", "Mean", "Optimality gap")]
+        better = suite.improvement.get(c.label)
+        label = c.label + ("*" if c.label == suite.best else "")
+        rows.append([label, *cells, _interval(better) if better is not None else "-"])
+    return headers, rows
 
 
 def _interval(e: Any) -> str:
-    if e.lo != e.lo:  # one run: no interval
-        return f"{e.point:.3f}"
-    return f"{e.point:.3f} [{e.lo:.3f}, {e.hi:.3f}]"
+    """An estimate and its interval, three decimals (-0.000 written 0.000)."""
+
+    def text(x: float) -> str:
+        return f"{x:.3f}".replace("-0.000", "0.000")
+
+    return text(e.point) if e.lo != e.lo else f"{text(e.point)} [{text(e.lo)}, {text(e.hi)}]"  # NaN: one run
 
 
 def print_claims(claims: list[Any]) -> None:
