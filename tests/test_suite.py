@@ -111,3 +111,21 @@ def test_a_suite_maze_without_a_normalized_score_is_one_line(tmp_path):
     config = write(tmp_path / "flat.yaml", "mazes: [{family: perfect, size: 5x5}]\nrewards: {step: 0, goal: 0}\n"
                    "gamma: 0.9\nmethods: {q-learning: {}}\n")  # fmt: skip
     assert names(refused(cli("check", config)), "perfect-5x5-s0-0", "equals the uniform random policy's")
+
+
+def test_on_every_maze_of_the_bundled_suite_the_optimum_scores_1_and_the_uniform_policy_0():
+    from conftest import ROOT
+
+    from mwurl_cli.config.load import load_config
+    from mwurl_cli.config.plan import prepare_mdp
+
+    config = load_config(ROOT / "configs" / "suites" / "perfect-11x11.yaml")
+    assert config.suite and len(config.mazes) == 50
+    for path in config.mazes:
+        mdp = prepare_mdp(config, path)
+        v, q = optimal_values(mdp, config.gamma, config.max_steps)
+        best = evaluate_policy(mdp, greedy_policy(q), config.gamma, config.max_steps).value
+        uniform = evaluate_policy(mdp, uniform_policy(mdp), config.gamma, config.max_steps).value
+        optimal = float(v[mdp.start_states[0]])
+        assert abs(scores(np.array(best), np.array(optimal), uniform) - 1) <= 1e-12, path.stem
+        assert abs(scores(np.array(uniform), np.array(optimal), uniform)) <= 1e-12, path.stem
