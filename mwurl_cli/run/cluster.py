@@ -322,6 +322,7 @@ def connect(address: str) -> tuple[Any, Any]:
     # distributed logs a lost connection with its traceback; mwurl says it in one line (ClusterLost)
     for name in [n for n in logging.root.manager.loggerDict if n.split(".")[0] == "distributed"] + ["distributed"]:
         logging.getLogger(name).setLevel(logging.CRITICAL)
+    _bounded_logs()
     local = None
     try:
         if address.startswith("local:"):
@@ -351,6 +352,19 @@ def connect(address: str) -> tuple[Any, Any]:
         raise MwurlError(
             f"--cluster {address}: something answers there, but not a Dask scheduler ({type(e).__name__})"
         ) from None
+
+
+#: How many recent messages (and transitions) distributed keeps for debugging, per connection. Its default, 1,000,
+#: keeps the last 1,000 batches sent to each worker and to the scheduler, each holding whole units (their tasks,
+#: configs and maze texts): at 100,000 tiny tasks that was 4 KB a task in the process that runs the scheduler.
+LOG_LENGTH = 16
+
+
+def _bounded_logs() -> None:
+    """Keep distributed's message logs short in this process: the client's, and a local:N cluster's scheduler's."""
+    import dask
+
+    dask.config.set({"distributed.admin.low-level-log-length": LOG_LENGTH})
 
 
 def _scheduler_address(path: str) -> str:
