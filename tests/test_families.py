@@ -124,6 +124,10 @@ def test_check_says_how_many_mazes_a_suite_makes_and_reads(tmp_path):
     assert result.exit_code == 0, result.output
     assert "4 maze(s) x 1 method(s)" in result.output
     assert "perfect-7x7-s4-0 (" in result.output and "open5 (" in result.output
+    many = write(tmp_path / "many.yaml", (SUITE % ROOT).replace("count: 3", "count: 10"))
+    result = cli("check", many)
+    assert result.exit_code == 0, result.output
+    assert "11 mazes: 10 generated (10 perfect 7x7 from seed 4), 1 file" in result.output  # of what kind
 
 
 @pytest.mark.parametrize(

@@ -100,6 +100,10 @@ def test_a_suite_is_compared_across_its_mazes_and_each_maze_only_when_asked(tmp_
     assert len(scored) == 3 * 2 * 2 * len({r["episode"] for r in scored})
     # both start from the uniform random policy (Q and preferences at 0): every score at episode 0 is 0
     assert all(abs(float(r["score"])) <= 1e-12 for r in scored if r["episode"] == "0")
+    report = cli("report", folder, "--out", tmp_path / "suite.html")
+    page = (tmp_path / "suite.html").read_text()
+    assert report.exit_code == 0 and "<h2>Across the suite: 3 mazes x 2 seeds</h2>" in page, report.output
+    assert page.count("<figcaption>Across the suite") == 2 and page.count("<img") == 2  # the suite's two, once
     per_maze = cli("plot", folder, "--per-maze")
     assert per_maze.exit_code == 0, per_maze.output
     assert (folder / "plots" / "perfect-7x7-s1-0-learning.png").is_file()

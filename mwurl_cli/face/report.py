@@ -98,7 +98,7 @@ def _page(run_dirs: list[Path], result: CompareResult, figures: list[Figure]) ->
         "every number below is read from the folders' own files</p>",
         *(f"<p class='meta'>selected: {_h(line)}</p>" for line in result.report),
         *(f"<p class='meta'>note: {_h(note)}</p>" for note in result.notes),
-        *_suite(result),
+        *_suite(result, figures),
         "<h2>Summary</h2>" if result.suite is None else "<h2>Each maze</h2>",
         _table(result.rows),
         f"<p class='meta'>{_h(LEGEND)}</p>",
@@ -130,8 +130,9 @@ def _table(rows: list[dict[str, Any]]) -> str:
     return f"<div class='scroll'><table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table></div>"
 
 
-def _suite(result: CompareResult) -> list[str]:
-    """A suite's aggregates across its mazes, as `mwurl compare` prints them, with what they mean."""
+def _suite(result: CompareResult, figures: list[Figure]) -> list[str]:
+    """A suite's aggregates across its mazes, as `mwurl compare` prints them, with what they mean, and its
+    figures."""
     if result.suite is None:
         return []
     from mwurl_cli.face.table import SUITE_LEGEND, suite_cells
@@ -143,6 +144,7 @@ def _suite(result: CompareResult) -> list[str]:
         f"<h2>Across the suite: {_h(result.suite.seeds)}</h2>",
         f"<div class='scroll'><table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>",
         f"<p class='meta'>{_h(SUITE_LEGEND)}</p>",
+        *(_figure(f) for f in figures if f.maze == "suite"),
     ]
 
 
@@ -184,9 +186,9 @@ MAZE_KINDS = ("learning", "aggregates", "reliability", "policies")
 def _figures_by_maze(result: CompareResult, figures: list[Figure]) -> list[str]:
     out = []
     for maze in dict.fromkeys([m.maze for m in result.mazes] + [f.maze for f in figures]):
-        shown = [f for f in figures if f.maze == maze and f.kind in MAZE_KINDS]
+        shown = [f for f in figures if f.maze == maze and f.kind in MAZE_KINDS and maze != "suite"]
         if shown:
-            out.append(f"<h2>{_h('Figures across the suite' if maze == 'suite' else maze)}</h2>")
+            out.append(f"<h2>{_h(maze)}</h2>")
             out += [_figure(f) for f in shown]
     sweeps = [f for f in figures if f.kind in ("sensitivity", "heatmap")]
     if sweeps:
