@@ -342,3 +342,19 @@ def test_a_unit_whose_workers_keep_dying_or_that_the_scheduler_cancelled_stops_t
         with pytest.raises(cluster.ClusterLost) as e:
             units.finished(future)
         assert words in str(e.value) and "\n" not in str(e.value)
+
+
+@pytest.mark.slow
+def test_a_local_cluster_keeps_no_more_than_a_few_units_it_sent():
+    """distributed keeps each connection's recent messages for debugging, and a message to a worker holds a whole
+    unit (its tasks, configs, maze texts): for local:N the scheduler keeps LOG_LENGTH of them per worker, not 1,000,
+    and so does the client of what it sent the scheduler."""
+    client, local = cluster.connect("local:1")
+    try:
+        client.wait_for_workers(1)
+        streams = list(local.scheduler.stream_comms.values())
+        assert streams and all(s.recent_message_log.maxlen == cluster.LOG_LENGTH for s in streams)
+        assert client.scheduler_comm.recent_message_log.maxlen == cluster.LOG_LENGTH
+    finally:
+        client.close()
+        local.close()
