@@ -251,7 +251,9 @@ def compare(
 ) -> None:
     """Run every method of CONFIG on the same mazes and seeds (or load finished RESULTS_DIRs), then write
     summary.csv and plots/: learning curves, rliable's interval estimates, performance profile, probability of
-    improvement and sample efficiency, final policies, and each method's own figures. No row changes."""
+    improvement and sample efficiency, final policies, and each method's own figures. A suite (many mazes: a
+    family, folder or glob) is aggregated across its mazes on exact normalized scores first (aggregates.csv,
+    scores.csv and two figures; --per-maze: each maze's too). No row changes."""
     from mwurl_cli.config.changes import Changes, load_changed
     from mwurl_cli.face.drawing import Shown, compare_folders
     from mwurl_cli.face.running import execute
