@@ -27,6 +27,10 @@ from mwurl_cli.analysis.figure_data import Band, Estimate
 from mwurl_cli.analysis.stats import LEVEL, probability_of_improvement
 from mwurl_cli.errors import MwurlError
 
+#: Resamples of an aggregate's interval, and of the profile's and the IQM curve's bands. The median over mazes of
+#: per-maze means takes few values (tenths, with 10 seeds), so a percentile can sit on a step of its distribution and
+#: an end of the interval move by a whole step with the draws: the bundled suite's reward-experts median ends at 0.85
+#: or 0.90 by the draw (P(median <= 0.85) = 0.979, against the 0.975 the interval's end is), at any number of them.
 BOOT, CURVE_BOOT = 2000, 500
 METRICS = ("Median", "IQM", "Mean", "Optimality gap")
 #: A maze whose optimum is within this of the uniform policy's value has no normalized score.
@@ -151,7 +155,9 @@ def _estimate(final: np.ndarray, name: str, rng: np.random.Generator) -> Estimat
     point = float(statistic(name, final))
     if final.shape[0] < 2:
         return Estimate(point, np.nan, np.nan)
-    lo, hi = np.quantile(statistic(name, stratified(final, rng, BOOT)), [(1 - LEVEL) / 2, (1 + LEVEL) / 2])
+    step = max(1, 4_000_000 // final.size)  # resamples at once: a few million scores
+    draws = np.concatenate([statistic(name, stratified(final, rng, min(step, BOOT - i))) for i in range(0, BOOT, step)])
+    lo, hi = np.quantile(draws, [(1 - LEVEL) / 2, (1 + LEVEL) / 2])
     return Estimate(point, float(lo), float(hi))
 
 
