@@ -88,6 +88,7 @@ def test_generate_writes_the_files_a_config_runs_on(tmp_path):
         (["perfect", "--size", "eleven"], ("is not WIDTHxHEIGHT",)),
         (["perfect", "--size", "11x11", "--count", "0"], ("count", "from 1 to 10,000")),
         (["perfect", "--size", "11x11", "--goal", "middle"], ("goal 'middle' is not one of corner, far, random",)),
+        (["perfect", "--size", "999x999", "--count", "10000"], ("9,980,010,000 cells", "at most 2,000,000")),
     ],
 )
 def test_a_family_that_cannot_be_made_is_one_line(tmp_path, args, words):

@@ -31,6 +31,9 @@ FAMILY_KEYS = {
     "goal": "corner, far or random",
 }
 COUNT_MAX = 10_000
+#: A family's cells in all (count x width x height): they are made in Python, about 7 s a million (0.7 s for ten
+#: 101x101 perfect mazes), so at most about 15 s.
+CELLS_MAX = 2_000_000
 #: Changes whenever a family's mazes change for the same entry (the cache is kept per version of the makers).
 MAKERS_VERSION = 1
 
@@ -67,6 +70,11 @@ def family_of(raw: dict[str, Any], where: str) -> Family:
     for key, low, high in (("count", 1, COUNT_MAX), ("seed", 0, 2**63 - 1), ("rooms", 1, 1000)):
         if key in raw:
             values[key] = _whole(raw[key], low, high, f"{where}: {key}")
+    if values.get("count", 1) * width * height > CELLS_MAX:
+        raise MwurlError(
+            f"{where}: {values.get('count', 1):,} mazes of {width}x{height} are "
+            f"{values.get('count', 1) * width * height:,} cells; a family makes at most {CELLS_MAX:,} in all"
+        )
     for key in ("extra", "holes"):
         if key in raw:
             values[key] = _fraction(raw[key], f"{where}: {key}")

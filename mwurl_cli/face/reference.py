@@ -98,7 +98,7 @@ FAMILY: list[Row] = [
     for key, default, accepts in (
         ("family", "(required)", "perfect (one path between any two cells), rooms (k x k rooms), open (holes)"),
         ("size", "(required)", "WIDTHxHEIGHT, such as 11x11 (odd sides for perfect and rooms)"),
-        ("count", 1, "how many mazes, 1 to 10,000; named FAMILY-WxH-sSEED-INDEX"),
+        ("count", 1, "how many mazes, 1 to 10,000 (2 million cells in all); named FAMILY-WxH-sSEED-INDEX"),
         ("seed", 0, "a whole number from 0: maze i draws from SeedSequence([seed, i])"),
         ("extra", 0, "perfect, rooms: the fraction of remaining inner walls (of doorways) opened, 0 to 1"),
         ("rooms", 2, "rooms: k, for k x k rooms"),
