@@ -10,22 +10,26 @@ import sys
 
 
 def _hold() -> None:
-    import time
+    """Wait, without polling, until a signal has asked the command to stop: mwurl's handler says the moment
+    "signal N", on which `_hook` writes to a pipe that this waits on (a signal that came before is seen at once)."""
+    import select
 
     from mwurl_cli import signals
 
-    until = time.monotonic() + 600  # a test that never sends its signal must not hang the command forever
-    while signals.requested() is None and time.monotonic() < until:
-        time.sleep(0.01)
+    if signals.requested() is None:
+        select.select([_WAKE[0]], [], [], 600)  # a test that never sends its signal must not hang the command forever
 
 
 def _hook(event: str, args: tuple) -> None:
     if event != "mwurl.moment":
         return
     os.write(2, f"moment: {args[0]}\n".encode())
+    if args[0].startswith("signal "):
+        os.write(_WAKE[1], b"s")
     if os.environ.get("MWURL_TEST_HOLD") == args[0]:
         _hold()
 
 
 if os.environ.get("MWURL_TEST_MOMENTS"):
+    _WAKE = os.pipe()  # written when a signal comes (see `_hold`)
     sys.addaudithook(_hook)
