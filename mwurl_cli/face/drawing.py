@@ -168,7 +168,7 @@ def write_captions(folder: Path, jobs: list[Any], paths: list[Path], source: str
             "stem": job.stem,
             "maze": job.maze,
             "kind": job.kind,
-            "method": job.data[1] if job.kind == "own" else None,
+            "method": job.method,
             "caption": job.caption,
             "files": sorted({*files.get(job.stem, ()), drawn[job.stem]}),
         }

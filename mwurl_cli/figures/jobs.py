@@ -19,13 +19,14 @@ SEED_LINES = 3
 @dataclass(frozen=True)
 class Job:
     """One figure to draw, as plain data a worker process can be sent: its file's stem, its kind (a key of KINDS),
-    what it draws, the maze it belongs to and its caption."""
+    what it draws, the maze it belongs to, its caption and, for a method's own figure, the method label."""
 
     stem: str
     kind: str
     data: Any
     maze: str
     caption: str
+    method: str | None = None  # the method label whose own figure it is (none for a maze's or a sweep's)
 
 
 def figure_jobs(mazes: list[Any], sweeps: list[tuple[list[Any], list[Any]]], suite: Any = None) -> list[Job]:
@@ -51,7 +52,7 @@ def figure_jobs(mazes: list[Any], sweeps: list[tuple[list[Any], list[Any]]], sui
             for spec, rows, params in c.figures:
                 data = (m.maze, c.label, c.seeds, spec, rows, params)
                 caption = own(m.maze, c.label, c.seeds, spec)
-                jobs.append(Job(f"{m.maze}-{slug(c.label)}-{spec.suffix}", "own", data, m.maze, caption))
+                jobs.append(Job(f"{m.maze}-{slug(c.label)}-{spec.suffix}", "own", data, m.maze, caption, c.label))
     return jobs
 
 
