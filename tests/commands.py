@@ -3,6 +3,7 @@ them too):
 
 - `mwurl_command()`: the installed `mwurl` beside this Python, as a list for subprocess;
 - `command(*args)`: that command in a process of its own, as a user runs it -> (exit code, stdout, stderr);
+- `wait_until(condition, what)`: `condition()` polled until it is true (the one place a test polls);
 - `cli(*args)`: the same command line in this process (typer's runner) -> its Result, without a process's start-up;
 - `one_error(code, text, *words)`: the one line a refusal prints (exit code 2, "error: ...", no traceback), which
   must contain each of `words`; lines of progress (they begin with "[") are passed over; `refused(result, *words)`
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -56,3 +58,13 @@ def names(line: str, *words: str) -> bool:
 
 def refused(result: Any, *words: str) -> str:
     return one_error(result.exit_code, result.output, *words)
+
+
+def wait_until(condition, what: str, timeout: float = PATIENCE, every: float = 0.02):
+    """Poll `condition()` until it gives something true and return that; only a hang reaches `timeout` (it fails,
+    saying `what` never happened). The one place tests wait for an event they cannot be told of."""
+    until = time.monotonic() + timeout
+    while not (value := condition()):
+        assert time.monotonic() < until, f"{what}: not within {timeout:g} s"
+        time.sleep(every)
+    return value

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from commands import PATIENCE, mwurl_command  # noqa: F401 - the tests import them from here too
+from commands import PATIENCE, mwurl_command, wait_until  # noqa: F401 - the tests import them from here too
 from hypothesis import settings
 from moments import traced
 
@@ -51,16 +51,6 @@ def needs(module: str, extra: str):
 
     missing = importlib.util.find_spec(module) is None
     return pytest.mark.skipif(missing, reason=f"the {extra} extra is not installed: pip install -e '.[{extra}]'")
-
-
-def wait_until(condition, what: str, timeout: float = PATIENCE, every: float = 0.02):
-    """Poll `condition()` until it gives something true and return that; only a hang reaches `timeout` (it fails,
-    saying `what` never happened). The one place tests wait for an event they cannot be told of."""
-    until = time.monotonic() + timeout
-    while not (value := condition()):
-        assert time.monotonic() < until, f"{what}: not within {timeout:g} s"
-        time.sleep(every)
-    return value
 
 
 def write(path: Path, text: str) -> Path:

@@ -18,7 +18,7 @@ from collections import Counter, defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
-from commands import mwurl_command
+from commands import mwurl_command, wait_until
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -222,10 +222,11 @@ def _check_stop(trial: Trial, proc: subprocess.Popen, err: str) -> str | None:
         said = [line for line in err.splitlines() if line.strip() and not line.startswith("[")]
         if len(said) != 1 or not said[0].startswith("interrupted"):
             return f"expected one 'interrupted' line, got {said!r}"
-    deadline = time.monotonic() + HANG  # an event waited for: the session empty
-    while (left := _alive_in_session(proc.pid)) and time.monotonic() < deadline:
-        time.sleep(0.02)
-    return f"processes of the run outlived it: {left}" if left else None
+    try:  # an event waited for: the session empty
+        wait_until(lambda: not _alive_in_session(proc.pid), "the run's session empties", HANG)
+    except AssertionError:
+        return f"processes of the run outlived it: {_alive_in_session(proc.pid)}"
+    return None
 
 
 def _alive_in_session(sid: int) -> list[str]:
