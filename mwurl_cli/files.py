@@ -10,6 +10,7 @@ and says that nothing was written.
 
 from __future__ import annotations
 
+import glob
 import json
 import os
 import stat
@@ -24,6 +25,11 @@ def temporary(path: Path) -> Path:
     """The temporary file beside `path` that a write goes through (hidden, named by this process, short enough for
     any name a folder may hold)."""
     return path.with_name(f".{path.name[:180]}.{os.getpid()}.tmp")
+
+
+def leftovers(path: Path) -> list[Path]:
+    """The temporary files beside `path` that writes by any process left (a process killed while it wrote)."""
+    return list(path.parent.glob(f".{glob.escape(path.name[:180])}.*.tmp"))
 
 
 def write_atomic(path: Path, data: str | bytes) -> None:

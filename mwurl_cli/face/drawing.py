@@ -3,7 +3,6 @@ data it returns (`figures`), the summary table printed; a signal stops it betwee
 
 from __future__ import annotations
 
-import glob
 import hashlib
 import json
 import os
@@ -20,7 +19,7 @@ from mwurl_cli.analysis.compare import CompareResult, compare_runs
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.face.running import finished_line, stoppable, title
 from mwurl_cli.face.table import print_claims, print_suite, print_summary
-from mwurl_cli.files import read_json, write_output
+from mwurl_cli.files import leftovers, read_json, write_output
 from mwurl_cli.folder.outputs import refuse_checked
 from mwurl_cli.trace import moment
 
@@ -133,8 +132,9 @@ def draw_jobs(jobs: list[Any], folder: Path, fmt: str, start: str | None = None)
         run_pool(drawn, items, workers, handle, prelude=(ready_to_draw, palette), start=start or "spawn")
     finally:
         for job in jobs:  # a worker killed while writing leaves its temporary file: none is kept
-            for tmp in folder.glob(f".{glob.escape(job.stem)}.*.tmp"):
-                tmp.unlink(missing_ok=True)
+            for target in (folder / f"{job.stem}.{fmt}", folder / f"{job.stem}.csv"):
+                for tmp in leftovers(target):
+                    tmp.unlink(missing_ok=True)
     return [paths[i] for i in sorted(paths)]
 
 
