@@ -17,7 +17,7 @@ matrix of runs x mazes (its seeds common to every maze), and the aggregates are 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -25,7 +25,6 @@ import numpy as np
 from mwurl_cli.analysis.comparable import Comparison, best_labels, seed_evals
 from mwurl_cli.analysis.figure_data import Band, Estimate
 from mwurl_cli.analysis.stats import LEVEL, probability_of_improvement
-from mwurl_cli.errors import MwurlError
 
 #: Resamples of an aggregate's interval, and of the profile's and the IQM curve's bands. The median over mazes of
 #: per-maze means takes few values (tenths, with 10 seeds), so a percentile can sit on a step of its distribution and
@@ -33,8 +32,6 @@ from mwurl_cli.errors import MwurlError
 #: or 0.90 by the draw (P(median <= 0.85) = 0.979, against the 0.975 the interval's end is), at any number of them.
 BOOT, CURVE_BOOT = 2000, 500
 METRICS = ("Median", "IQM", "Mean", "Optimality gap")
-#: A maze whose optimum is within this of the uniform policy's value has no normalized score.
-FLAT = 1e-12
 
 
 @dataclass
@@ -58,7 +55,6 @@ class SuiteFigures:
     profile: tuple[np.ndarray, dict[str, Band]]
     best: str
     improvement: dict[str, Estimate]
-    mazes: list[str] = field(default_factory=list)
     optimal: float = 1.0
     what: str = "normalized score"
 
@@ -68,19 +64,10 @@ def scores(value: np.ndarray, optimal: np.ndarray, uniform: float) -> np.ndarray
     return (value - uniform) / (optimal - uniform)
 
 
-def check_scorable(name: str, optimal: float, uniform: float) -> None:
-    """Refuse, in one line, a maze on which no score can be normalized: the optimum equals the uniform policy."""
-    if abs(optimal - uniform) <= FLAT * max(1.0, abs(optimal)):
-        raise MwurlError(
-            f"{name}: the optimal value {optimal:.6g} equals the uniform random policy's, so no score can be "
-            "normalized on it; leave it out of the suite"
-        )
-
-
 def uniform_values(comparison: Comparison) -> dict[str, float]:
     """The uniform random policy's exact value on each maze of the comparison (from the first folder that ran it,
     on its own copy of the maze), each maze checked scorable against its optimum."""
-    from mwurl_cli.config.plan import load_run_config, prepare_mdp
+    from mwurl_cli.config.plan import check_scorable, load_run_config, prepare_mdp
     from mwurl_cli.model.mdp import evaluate_policy, uniform_policy
 
     configs: dict[Any, Any] = {}

@@ -200,10 +200,20 @@ def _check_scorable(config: Config, mdp: TabularMDP, path: Path | GymSource) -> 
 
     optimal = at_start(optimal_values(mdp, config.gamma, config.max_steps)[0], mdp.start_states, mdp.start_prob)
     uniform = evaluate_policy(mdp, uniform_policy(mdp), config.gamma, config.max_steps, success=False).value
-    if abs(optimal - uniform) <= 1e-12 * max(1.0, abs(optimal)):
+    check_scorable(f"{config.source}: mazes: {path.stem}", optimal, uniform)
+
+
+#: A maze whose optimum is within this (relative) of the uniform policy's value has no normalized score.
+FLAT = 1e-12
+
+
+def check_scorable(where: str, optimal: float, uniform: float) -> None:
+    """Refuse, in one line, a maze on which no score can be normalized: its optimum equals the uniform random
+    policy's value."""
+    if abs(optimal - uniform) <= FLAT * max(1.0, abs(optimal)):
         raise MwurlError(
-            f"{config.source}: mazes: {path.stem}: the optimal value {optimal:.6g} equals the uniform random "
-            "policy's, so no score can be normalized on it; leave it out of the suite"
+            f"{where}: the optimal value {optimal:.6g} equals the uniform random policy's, so no score can be "
+            "normalized on it; leave it out of the suite"
         )
 
 
