@@ -69,6 +69,7 @@ def ignore() -> None:
 
 
 def _record(signum: int, frame: Any) -> None:
+    moment(f"signal {signum}")  # a signal came, whatever it now means (see `_handle`)
     if _state.signum is None:
         _state.signum = signum
 

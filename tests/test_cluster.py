@@ -275,10 +275,10 @@ mazes: [{root}/mazes/maze50.txt]
 dynamics: {{slip: 0.1}}
 rewards: {{step: -1, goal: 0}}
 gamma: 1
-episodes: 60000
+episodes: 480000
 max_steps: 3000
 seeds: 1
-eval_every: 1000
+eval_every: 8000
 methods:
   q-learning: {{alpha: 0.5, epsilon: 0.3}}
 """
@@ -286,21 +286,17 @@ methods:
 
 @pytest.mark.slow
 def test_a_long_task_sends_its_rows_and_checkpoints_while_it_runs(tmp_path, spawn):
-    """At the default segment and checkpoint period: one task of about fifteen seconds (its exact evaluations) sends
+    """At the default segment and checkpoint period: one task of about ten seconds (held at its first checkpoint) sends
     rows and a checkpoint after its first segment, long before it ends (the checkpoint says how many rows it covers,
     and they are in the folder); the client stopped then resumes it on the cluster from that checkpoint, to the rows
     of --jobs 1."""
     config = write(tmp_path / "c.yaml", LONG.format(root=ROOT))
-    process = spawn("run", config, "--out", tmp_path / "dask", "--cluster", "local:2")
-
-    def checkpoint() -> list[Path]:  # written after the rows it covers
-        assert process.popen.poll() is None, "the task ended before its first checkpoint came"
-        return list((tmp_path / "dask").glob("long-*/checkpoints/*.ckpt"))
-
-    wait_until(checkpoint, "the long task's first checkpoint")
+    held = {"MWURL_TEST_HOLD": "checkpoint written"}  # held there, however fast the machine ends the task
+    process = spawn("run", config, "--out", tmp_path / "dask", "--cluster", "local:2", env=held)
+    process.wait_for("moment: checkpoint written")
     folder = only(tmp_path / "dask")
     (path,) = list(folder.glob("checkpoints/*.ckpt"))
-    covered = read_checkpoint(path, "q-learning/maze50/seed 0", 60000)
+    covered = read_checkpoint(path, "q-learning/maze50/seed 0", 480000)
     assert (
         covered.rows["evals.csv"] >= 1
         and (folder / "evals.csv").read_text().count("\n") - 1 >= covered.rows["evals.csv"]

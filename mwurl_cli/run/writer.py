@@ -106,6 +106,7 @@ class FolderWriter:
             path = checkpoint_path(self.run_dir, task.label)
             write_checkpoint(path, task.label, event.episodes, dict(rows), digests(hashes), event.state)
             self.checkpointed.add(task.label)
+            moment("checkpoint written")
         elif isinstance(event, Done):
             self.journal.append(task.label, rows, digests(hashes), event.timing)
             del self.counts[task.label], self.hashes[task.label]
