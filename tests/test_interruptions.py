@@ -54,8 +54,10 @@ def ended(session: int) -> None:
     wait_until(lambda: not _alive_in_session(session), "every process of the command's session ends")
 
 
-#: One method whose chunks grow (no evaluation between the start and the end): after a few calls a kernel call
-#: lasts about half a second (the default chunk), so a signal sent as one begins lands inside it.
+#: One method whose chunks grow (no evaluation between the start and the end): a call's episodes double until it
+#: takes a quarter of the default half-second chunk, so from about the 15th call on each lasts 0.25-1 s, and a
+#: signal sent as one begins lands inside it (the test's reaction, not the kernel's length, is what a busy machine
+#: slows: it reacts in milliseconds).
 LONG_CALLS = f"""\
 name: calls
 mazes: [{ROOT}/mazes/four-rooms.txt]
@@ -70,21 +72,24 @@ methods:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("calls", [8, 11, 14])
+@pytest.mark.parametrize("calls", [15, 17, 20])
 def test_ctrl_c_during_a_compiled_call_with_one_job_stops_cleanly(tmp_path, spawn, calls):
-    """Defect 1: the signal arrives while a kernel runs (the `calls`-th call had begun and not returned when it was
-    sent: the moments say so); the run stops after that call, with one line."""
+    """Defect 1: the signal arrives while a kernel runs; the run stops after that call, with one line. Where it
+    arrived is read from the command's own moments, in the order it said them: its handler runs at the first Python
+    line after the compiled call, so "signal 2" comes between the `calls`-th "kernel call" and its "kernel
+    returned" exactly when the signal came before the call returned."""
     config = write(tmp_path / "calls.yaml", LONG_CALLS)
     process = spawn("run", config, "--jobs", "1", "--out", tmp_path / "out", env=ENV)
     process.wait_for("moment: kernel call", count=calls)
-    returned = sum(line == "moment: kernel returned" for line in list(process.lines))
     process.signal(signal.SIGINT)
     code, _, err = process.finish()
-    assert returned == calls - 1, "the call returned before the signal was sent"
     assert code == 130, err
     assert one_line(err).startswith("interrupted: finished rows are kept in")
     assert "SystemError" not in err
-    assert process.lines.count("moment: kernel call") == calls  # it stopped after that call
+    said = [line for line in process.lines if line is not None and line.startswith("moment: ")]
+    begun = [i for i, line in enumerate(said) if line == "moment: kernel call"]
+    assert len(begun) == calls  # it stopped after that call
+    assert said[begun[-1] + 1 : begun[-1] + 3] == ["moment: signal 2", "moment: kernel returned"], said[-6:]
     assert json.loads((folder_of(tmp_path / "out") / "manifest.json").read_text())["status"] == "interrupted"
 
 
