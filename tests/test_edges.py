@@ -262,7 +262,7 @@ def test_a_signal_during_a_sweeps_final_summary_says_what_is_kept(tmp_path, spaw
         tmp_path / "s.yaml",
         sweep.replace("mazes: [mazes/open5.txt, mazes/tiny.txt]", f"mazes: [{ROOT}/mazes/tiny.txt]"),
     )
-    process = spawn("run", config, "--out", tmp_path / "out")
+    process = spawn("run", config, "--out", tmp_path / "out", env={"MWURL_TEST_HOLD": "summary"})  # held there
     process.wait_for("moment: summary")
     process.signal(signal.SIGTERM)
     code, _, err = process.finish()

@@ -370,7 +370,8 @@ def test_a_lock_file_that_is_a_folder_makes_status_refuse_as_resume_does(folder)
 @pytest.mark.slow
 def test_a_stopped_run_shows_no_running_task(tmp_path, spawn):
     config = write(tmp_path / "s.yaml", SMALL.replace("episodes: 30", "episodes: 2000").replace("seeds: 2", "seeds: 4"))
-    process = spawn("run", config, "--out", tmp_path / "out", "--jobs", "2")
+    held = {"MWURL_TEST_HOLD": "task done"}  # the writer holds at its first task until the signal: more to come
+    process = spawn("run", config, "--out", tmp_path / "out", "--jobs", "2", env=held)
     process.wait_for("moment: task done")
     process.signal(signal.SIGINT)
     assert process.finish()[0] == 130
