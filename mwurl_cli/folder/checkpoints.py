@@ -38,7 +38,7 @@ def write_checkpoint(
 
 
 @dataclass(frozen=True)
-class Checkpoint:
+class CheckpointFile:
     """A task's saved state: episodes done, the rows per file written before it and their SHA-256, the state."""
 
     episodes: int
@@ -47,7 +47,7 @@ class Checkpoint:
     state: bytes
 
 
-def read_checkpoint(path: Path, label: str, total_episodes: int) -> Checkpoint:
+def read_checkpoint(path: Path, label: str, total_episodes: int) -> CheckpointFile:
     """Load and verify the checkpoint of task `label`; anything wrong is one located MwurlError."""
     fix = "delete it to rerun that task from its start"
     try:
@@ -70,4 +70,4 @@ def read_checkpoint(path: Path, label: str, total_episodes: int) -> Checkpoint:
         raise MwurlError(f"{path}: checkpoint at episode {episodes}, outside the run's 0..{total_episodes - 1}; {fix}")
     if hashlib.sha256(state).hexdigest() != header.get("state_sha256"):
         raise MwurlError(f"{path}: damaged checkpoint (its state does not match its checksum); {fix}")
-    return Checkpoint(episodes, rows, digests, state)
+    return CheckpointFile(episodes, rows, digests, state)

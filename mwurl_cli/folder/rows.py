@@ -16,7 +16,7 @@ import numpy as np
 from mwurl_cli.config.plan import Plan, Task
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.files import replace_with, write_atomic
-from mwurl_cli.folder.checkpoints import Checkpoint, checkpoint_path, read_checkpoint
+from mwurl_cli.folder.checkpoints import CheckpointFile, checkpoint_path, read_checkpoint
 from mwurl_cli.folder.journal import Finished
 from mwurl_cli.folder.layout import CHECKPOINTS, EPISODES_CSV, EVALS_CSV, key_label, key_width, parse_key
 from mwurl_cli.folder.manifest import manifest_path
@@ -203,7 +203,7 @@ class FolderRows:
     file the rows to keep of each unfinished task."""
 
     finished: set[tuple[str, str, int]]
-    starts: dict[Task, Checkpoint | None]
+    starts: dict[Task, CheckpointFile | None]
     keep: dict[str, dict[tuple[str, str, int], int]]
     files: dict[str, FileRows]
 
