@@ -111,6 +111,14 @@ def test_a_suite_is_compared_across_its_mazes_and_each_maze_only_when_asked(tmp_
     assert shown.exit_code == 0 and "perfect-7x7-s1-2" in shown.output
 
 
+def test_a_suite_run_ends_with_the_aggregates_across_its_mazes_not_a_row_per_maze(tmp_path):
+    config = write(tmp_path / "suite.yaml", SUITE)
+    result = cli("run", config, "--out", tmp_path / "r", "--quiet", "--jobs", "1")
+    assert result.exit_code == 0, result.output
+    table = result.output[result.output.index("across the suite: 3 mazes x 2 seeds") :]
+    assert "per maze: 6 rows in summary.csv" in table and "perfect-7x7-s1-0" not in table, table
+
+
 def test_a_suite_maze_without_a_normalized_score_is_one_line(tmp_path):
     config = write(tmp_path / "flat.yaml", "mazes: [{family: perfect, size: 5x5}]\nrewards: {step: 0, goal: 0}\n"
                    "gamma: 0.9\nmethods: {q-learning: {}}\n")  # fmt: skip

@@ -18,7 +18,7 @@ from mwurl_cli import __version__
 from mwurl_cli.analysis.compare import CompareResult, compare_runs
 from mwurl_cli.errors import MwurlError
 from mwurl_cli.face.running import finished_line, stoppable, title
-from mwurl_cli.face.table import print_claims, print_suite, print_summary
+from mwurl_cli.face.table import print_claims, print_tables
 from mwurl_cli.files import leftovers, read_json, write_output
 from mwurl_cli.folder.outputs import refuse_checked
 from mwurl_cli.trace import moment
@@ -42,12 +42,7 @@ def compare_folders(dirs: list[Path], out: Path | None, shown: Shown, ran: bool 
     result = stoppable(line, lambda: _compared(dirs, target, shown.formats, shown.per_maze))
     for note in result.notes:
         typer.echo(f"note: {note}", err=True)
-    if result.suite is not None:
-        print_suite(result.suite, shown.quiet)
-    if result.suite is None or shown.per_maze:
-        print_summary(result.rows, title(result), shown.wide, shown.quiet)
-    else:
-        typer.echo(f"per maze: {len(result.rows)} rows in summary.csv (--per-maze prints them and draws each maze)")
+    print_tables(result, title(result), shown.wide, shown.quiet, shown.per_maze)
     print_claims(result.claims)
     typer.echo(f"summary: {result.summary}")
     _say_figures(result.figures)

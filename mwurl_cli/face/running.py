@@ -14,7 +14,7 @@ import typer
 from mwurl_cli import signals
 from mwurl_cli.config.load import Config
 from mwurl_cli.face.display import Display
-from mwurl_cli.face.table import print_claims, print_summary
+from mwurl_cli.face.table import print_claims, print_tables
 from mwurl_cli.run.runner import Interrupted, Paused, RunOptions, RunResult, resume_experiment, run_experiment
 from mwurl_cli.trace import moment
 
@@ -126,7 +126,7 @@ def summarize(result: RunResult, wide: bool = False, quiet: bool = False) -> Non
         summary = stoppable(
             finished_line(run_dir), lambda: compare_runs([run_dir], run_dir, figures=False, audit=False)
         )
-        print_summary(summary.rows, title(summary), wide, quiet)
+        print_tables(summary, title(summary), wide, quiet)
         print_claims(summary.claims)
         typer.echo(f"results: {run_dir}")
 

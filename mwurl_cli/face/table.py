@@ -177,6 +177,18 @@ def _parse(text: str) -> float | None:
         return None
 
 
+def print_tables(result: Any, title: str, wide: bool = False, quiet: bool = False, per_maze: bool = False) -> None:
+    """A comparison's tables, as `run` and `compare` print them: a suite's aggregates across its mazes, and its
+    per-maze table only with `per_maze` (a line counting its rows else); any other comparison's summary table."""
+    if result.suite is not None:
+        print_suite(result.suite, quiet)
+    if result.suite is None or per_maze:
+        print_summary(result.rows, title, wide, quiet)
+    else:
+        rows = len(result.rows)
+        typer.echo(f"per maze: {rows} rows in summary.csv (mwurl compare --per-maze prints them and draws each maze)")
+
+
 def print_suite(suite: Any, quiet: bool = False) -> None:
     """A suite's aggregates across its mazes, one row per method (see `suite_cells`), and what they mean."""
     from rich.console import Console
