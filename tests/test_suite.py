@@ -5,6 +5,7 @@ through the CLI: the aggregates first, per-maze figures only when asked."""
 from __future__ import annotations
 
 import csv
+import json
 
 import numpy as np
 import pytest
@@ -109,6 +110,8 @@ def test_a_suite_is_compared_across_its_mazes_and_each_maze_only_when_asked(tmp_
     assert (folder / "plots" / "perfect-7x7-s1-0-learning.png").is_file()
     shown = cli("compare", folder, "--per-maze", "--no-plots", "--quiet")
     assert shown.exit_code == 0 and "perfect-7x7-s1-2" in shown.output
+    listed = cli("ls", tmp_path / "r", "--format", "json")
+    assert json.loads(listed.stdout)[0]["mazes"] == "perfect-7x7-s1-0 perfect-7x7-s1-1 perfect-7x7-s1-2", listed.output
 
 
 def test_a_suite_run_ends_with_the_aggregates_across_its_mazes_not_a_row_per_maze(tmp_path):

@@ -247,15 +247,26 @@ def _row(folder: Path) -> dict[str, Any]:
             "config": str(config.get("name", "")),
             "overrides": _overrides(s.manifest.get("overrides", {})),
             "methods": " ".join(map(str, config.get("methods", {}))),
-            "mazes": " ".join(
-                Path(str(m)).stem if not str(m).startswith("gym:") else str(m) for m in config.get("mazes", [])
-            ),
+            "mazes": " ".join(_maze_names(config.get("mazes", []))),
             "seeds": _count(config.get("seeds", [])),
             "episodes": config.get("episodes", ""),
             "size": size,
         }
     except Exception:  # noqa: BLE001 - any folder that does not read is one line "damaged"; the listing goes on
         return dict.fromkeys(COLUMNS, "") | {"name": folder.name, "status": "damaged", "size": size}
+
+
+def _maze_names(entries: list[Any]) -> list[str]:
+    """The mazes a folder's config names: a file's stem, a gym: id as it is, a family entry's generated mazes."""
+    from mwurl_cli.config.suite import family_of
+
+    names = []
+    for entry in entries:
+        if isinstance(entry, dict):
+            names += family_of(entry, "mazes").names()
+        else:
+            names.append(str(entry) if str(entry).startswith("gym:") else Path(str(entry)).stem)
+    return names
 
 
 def _size(folder: Path) -> int:
